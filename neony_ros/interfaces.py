@@ -1,0 +1,65 @@
+"""Every topic and service name, its type and its QoS, in one place.
+
+Only standard interfaces are used, so any ROS 2 tool can read every topic and every bag.
+State-like topics (the latest value is what matters: frustration, elation, the object's
+distance) are *latched*: reliable, transient-local, depth 1, so a late subscriber gets the
+current value at once. Event streams (outcomes, choices, rewards) are reliable with a deep
+queue so no event is lost.
+"""
+
+from dataclasses import dataclass
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32MultiArray, String
+from std_srvs.srv import Trigger
+
+LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EVENTS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic's name, message type and QoS profile."""
+
+    name: str
+    type: type
+    qos: QoSProfile
+
+
+@dataclass(frozen=True)
+class Service:
+    """A service's name and type."""
+
+    name: str
+    type: type
+
+
+# affect node
+FRUSTRATION = Topic('/affect/frustration', Float64, LATCHED)
+ELATION = Topic('/affect/elation', Bool, LATCHED)
+SENSE_OF_CONTROL = Topic('/affect/sense_of_control', Float64, LATCHED)
+# [trial, frustration, elation (0/1), sense_of_control]: the same values as the three topics
+# above, bundled with the index of the outcome they follow, so the decision node can tell a
+# fresh update from a stale one (plain Float64 carries no stamp).
+AFFECT_STATE = Topic('/affect/state', Float64MultiArray, LATCHED)
+AFFECT_STATE_FIELDS = ('trial', 'frustration', 'elation', 'sense_of_control')
+
+# decision node
+DECISION_ACT = Service('/decision/act', Trigger)
+CHOICE = Topic('/decision/choice', String, EVENTS)
+REWARD = Topic('/decision/reward', Float64, EVENTS)
+Q_VALUES = Topic('/decision/q_values', Float64MultiArray, LATCHED)
+# [trial, outcome]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none, 1 success).
+OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
+OUTCOME_FIELDS = ('trial', 'outcome')
+
+# modules the decision node calls
+REACH = Service('/reaching/reach', Trigger)
+WALK = Service('/walking/walk', Trigger)
+
+# sim node (published by the sim; the decision node reads the distance)
+OBJECT_DISTANCE = Topic('/object/distance', Float64, LATCHED)

@@ -1,0 +1,1 @@
+"""The paper's model as plain Python: affect (frustration, elation) and Q-learning. No rclpy."""

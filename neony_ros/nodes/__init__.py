@@ -1,0 +1,1 @@
+"""rclpy plumbing: one module per node; each translates messages and holds handles."""

@@ -1,0 +1,71 @@
+"""affect_node (node name ``affect``): frustration, elation and sense of control.
+
+Consumes ``/decision/outcome`` ([trial, outcome]) and, once per outcome, publishes
+``/affect/frustration``, ``/affect/elation``, ``/affect/sense_of_control`` and the bundled
+``/affect/state`` ([trial, frustration, elation, sense_of_control]) that lets the decision node
+wait for the update caused by its previous trial. Parameter ``elation_mode`` may be changed at
+run time; the change is published at once (same trial index).
+"""
+
+from rclpy.node import Node
+from std_msgs.msg import Bool, Float64
+
+from neony_ros import interfaces as ifc
+from neony_ros.model.affect import Affect, AffectConfig, Outcome
+from neony_ros.nodes.common import declare_config, labelled_array, run_node
+
+
+class AffectNode(Node):
+    """Holds the :class:`Affect` model and translates outcomes into affect topics."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('affect', **node_kwargs)
+        self.affect = Affect(declare_config(self, AffectConfig, self._reconfigure))
+        self.trial = 0
+        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
+                     for t in (ifc.FRUSTRATION, ifc.ELATION, ifc.SENSE_OF_CONTROL,
+                               ifc.AFFECT_STATE)}
+        self.create_subscription(ifc.OUTCOME.type, ifc.OUTCOME.name, self._on_outcome,
+                                 ifc.OUTCOME.qos)
+        self._publish()
+        self.get_logger().info(f'ready: elation_mode={self.affect.config.elation_mode}')
+
+    def _reconfigure(self, config: AffectConfig) -> None:
+        self.affect.reconfigure(config)
+        self._publish()
+
+    def _on_outcome(self, msg) -> None:
+        if len(msg.data) != len(ifc.OUTCOME_FIELDS):
+            self.get_logger().error(
+                f'ignored a {ifc.OUTCOME.name} message with {len(msg.data)} values; expected '
+                f'[{", ".join(ifc.OUTCOME_FIELDS)}].')
+            return
+        trial, code = int(msg.data[0]), int(msg.data[1])
+        try:
+            outcome = Outcome(code)
+        except ValueError:
+            self.get_logger().error(
+                f'ignored outcome {code} for trial {trial}; allowed: -1 failure, 0 none, '
+                f'1 success.')
+            return
+        self.affect.update(outcome)
+        self.trial = trial
+        self._publish()
+
+    def _publish(self) -> None:
+        f, elated = self.affect.frustration, self.affect.elated
+        soc = self.affect.sense_of_control
+        self._pub[ifc.FRUSTRATION.name].publish(Float64(data=f))
+        self._pub[ifc.ELATION.name].publish(Bool(data=elated))
+        self._pub[ifc.SENSE_OF_CONTROL.name].publish(Float64(data=soc))
+        self._pub[ifc.AFFECT_STATE.name].publish(labelled_array(
+            [self.trial, f, float(elated), soc], [','.join(ifc.AFFECT_STATE_FIELDS)]))
+
+
+def main(args=None):
+    """Console script ``affect_node``."""
+    raise SystemExit(run_node(AffectNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,214 @@
+"""Plumbing shared by every node: parameters from typed specs, awaiting with timeouts, main()."""
+
+import sys
+from typing import Callable, Optional, Sequence
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from neony_ros import params
+from neony_ros.rosenv import apply_ros_defaults
+
+# Timeouts are wall-clock limits: they must fire even while sim time (use_sim_time) stands still.
+_STEADY = Clock(clock_type=ClockType.STEADY_TIME)
+
+
+class ConfigError(ValueError):
+    """A parameter value that is not allowed; the message is one sentence for the user."""
+
+
+def _descriptor(name: str, default, spec: params.Spec) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, description=spec.description,
+                            additional_constraints=f'Allowed: {spec.allowed()}.',
+                            read_only=spec.read_only)
+    scalar = not isinstance(default, (tuple, list, str, bool))
+    if scalar and spec.low is not None and spec.high is not None:
+        if isinstance(default, int):
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                         to_value=float(spec.high), step=0.0)]
+    return d
+
+
+def _coerce(value, default):
+    """Accept an integer written for a floating-point parameter (``1`` for ``1.0``)."""
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
+def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
+                   extra: Sequence[str] = ()):
+    """Declare every parameter of config dataclass ``cls`` on ``node``; return the config.
+
+    Values from ``--params-file``/``-p`` are checked here with the project's own sentences
+    (raising :class:`ConfigError`), an override naming no declared parameter is refused rather
+    than ignored, and later ``set_parameters`` calls are validated before they apply; after a
+    successful change ``on_change(new_config)`` runs. ``extra`` names parameters the node
+    declares itself.
+    """
+    table = params.specs(cls)
+    overrides = dict(getattr(node, '_parameter_overrides', {}))
+    known = set(table) | set(extra) | {'use_sim_time'}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ConfigError(
+            f"node '{node.get_name()}' has no parameter(s) {', '.join(unknown)}; "
+            f"its parameters are {', '.join(sorted(known))}.")
+    values = {}
+    for name, (default, spec) in table.items():
+        value = default
+        if name in overrides:
+            value = _coerce(overrides[name].value, default)
+            why = params.check_value(name, value, default, spec)
+            if why:
+                raise ConfigError(why)
+        values[name] = value
+        node.declare_parameter(name, list(value) if isinstance(value, tuple) else value,
+                               _descriptor(name, default, spec), ignore_override=True)
+
+    def validate(changed):
+        for p in changed:
+            if p.name in table:
+                default, spec = table[p.name]
+                why = params.check_value(p.name, _coerce(p.value, default), default, spec)
+                if why:
+                    return SetParametersResult(successful=False, reason=why)
+        return SetParametersResult(successful=True)
+
+    def applied(changed):
+        if on_change is not None and any(p.name in table for p in changed):
+            on_change(current_config(node, cls))
+
+    node.add_on_set_parameters_callback(validate)
+    node.add_post_set_parameters_callback(applied)
+    return params.build(cls, values)
+
+
+def current_config(node: Node, cls):
+    """Build config ``cls`` from the node's current parameter values."""
+    table = params.specs(cls)
+    return params.build(cls, {name: _coerce(node.get_parameter(name).value, default)
+                              for name, (default, _) in table.items()})
+
+
+def set_parameter(node: Node, name: str, value) -> SetParametersResult:
+    """Set one parameter on ``node`` (a convenience for launchers and tests)."""
+    return node.set_parameters([Parameter(name, value=value)])[0]
+
+
+def labelled_array(values, labels: Sequence[str]) -> Float64MultiArray:
+    """Pack an N-d array into Float64MultiArray with one labelled dimension per axis."""
+    import numpy as np
+    a = np.asarray(values, dtype=float)
+    if a.ndim != len(labels):
+        raise ValueError(f'{a.ndim}-d array needs {a.ndim} labels, got {len(labels)}.')
+    msg = Float64MultiArray()
+    stride = a.size
+    for size, label in zip(a.shape, labels):
+        msg.layout.dim.append(MultiArrayDimension(label=label, size=size, stride=stride))
+        stride //= max(size, 1)
+    msg.data = a.ravel().tolist()
+    return msg
+
+
+async def wait_for(node: Node, future: Future, timeout_s: float, group) -> bool:
+    """Await ``future`` for at most ``timeout_s`` of wall time; return whether it completed.
+
+    rclpy futures have no timeout of their own; a one-shot wall-clock timer in ``group``
+    wakes the awaiting coroutine instead.
+    """
+    if future.done():
+        return True
+    waker = Future()
+    future.add_done_callback(lambda _f: waker.done() or waker.set_result(True))
+    timer = node.create_timer(timeout_s, lambda: waker.done() or waker.set_result(False),
+                              callback_group=group, clock=_STEADY)
+    try:
+        return bool(await waker)
+    finally:
+        node.destroy_timer(timer)
+
+
+async def sleep(node: Node, duration_s: float, group) -> None:
+    """Yield to the executor for ``duration_s`` of wall time (for polling what has no event)."""
+    await wait_for(node, Future(), duration_s, group)
+
+
+async def call_service(node: Node, client, request, timeout_s: float, group):
+    """Call ``client`` and await its response; raise TimeoutError with a sentence on failure.
+
+    A request sent before the server is discovered would be lost, so readiness is awaited
+    first (polled every 5 ms within the same deadline).
+    """
+    start = _STEADY.now().nanoseconds
+    while not client.service_is_ready():
+        left = timeout_s - (_STEADY.now().nanoseconds - start) * 1e-9
+        if left <= 0.0:
+            raise TimeoutError(f'service {client.srv_name} is not available '
+                               f'(waited {timeout_s:g} s).')
+        await sleep(node, min(0.005, left), group)
+    left = timeout_s - (_STEADY.now().nanoseconds - start) * 1e-9
+    future = client.call_async(request)
+    if not await wait_for(node, future, max(left, 1e-3), group):
+        client.remove_pending_request(future)
+        raise TimeoutError(f'service {client.srv_name} did not answer within {timeout_s:g} s.')
+    return future.result()
+
+
+def events_executor(context=None):
+    """Return an EventsExecutor: 5-10x the message rate of the SingleThreadedExecutor here.
+
+    Use it for nodes whose callbacks are all plain functions, spun on the thread that owns
+    the nodes (on a background thread it hung, DESIGN.md sec. 5). In rclpy 7.1 it does not
+    run coroutine (``async def``) service callbacks: nodes with those use
+    :class:`rclpy.executors.SingleThreadedExecutor`.
+    """
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
+
+
+def run_node(make_node: Callable[[], Node], args=None, executor_factory=events_executor) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
+
+    A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
+    """
+    apply_ros_defaults()
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
+        print(f'error: could not start ROS: {exc}', file=sys.stderr)
+        return 2
+    try:
+        node = make_node()
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = executor_factory()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+

@@ -1,0 +1,156 @@
+"""decision_node (node name ``decision``): the top of the paper's hierarchy.
+
+Service ``/decision/act`` (std_srvs/Trigger) runs one trial: discretise ``/object/distance``,
+pick ``reach``/``walk``/``none`` by softmax over Q at the temperature the current frustration
+gives, call the module services (``walk`` then, on success, ``reach``), learn from the outcome
+(ignoring negative errors while elated), and answer success = outcome, message = the option.
+
+Synchronisation: the trial that follows trial k waits (up to ``affect_timeout_s``) until
+``/affect/state`` reports the update caused by trial k, so a choice never uses a stale
+frustration or elation. A module service that is missing or does not answer within
+``module_timeout_s`` aborts the trial: it fails, is logged, and is not learned from.
+"""
+
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
+
+from neony_ros import interfaces as ifc
+from neony_ros.model.affect import Outcome
+from neony_ros.model.decision import OPTIONS, DecisionConfig, DecisionModule
+from neony_ros.nodes.common import call_service, declare_config, labelled_array, run_node, wait_for
+
+Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
+
+
+class DecisionNode(Node):
+    """Holds the :class:`DecisionModule`; runs trials on request."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('decision', **node_kwargs)
+        self.module = DecisionModule(declare_config(self, DecisionConfig, self._reconfigure))
+        self.trial = 0
+        self.distance_m = None
+        self.affect = None  # (trial, frustration, elated) from the latest /affect/state
+        self._affect_waiters = []
+        # Everything awaited inside the service callback lives in its own reentrant group: the
+        # service's default (mutually exclusive) group stays held across its awaits.
+        self._io = ReentrantCallbackGroup()
+        self.create_subscription(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
+                                 self._on_distance, ifc.OBJECT_DISTANCE.qos,
+                                 callback_group=self._io)
+        self.create_subscription(ifc.AFFECT_STATE.type, ifc.AFFECT_STATE.name,
+                                 self._on_affect, ifc.AFFECT_STATE.qos, callback_group=self._io)
+        self._choice = self.create_publisher(ifc.CHOICE.type, ifc.CHOICE.name, ifc.CHOICE.qos)
+        self._reward = self.create_publisher(ifc.REWARD.type, ifc.REWARD.name, ifc.REWARD.qos)
+        self._q = self.create_publisher(ifc.Q_VALUES.type, ifc.Q_VALUES.name, ifc.Q_VALUES.qos)
+        self._outcome = self.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name,
+                                              ifc.OUTCOME.qos)
+        self._module_clients = {
+            s.name: self.create_client(s.type, s.name, callback_group=self._io)
+            for s in (ifc.REACH, ifc.WALK)}
+        self.create_service(ifc.DECISION_ACT.type, ifc.DECISION_ACT.name, self._act)
+        self._publish_q()
+        self.get_logger().info(f'ready: seed={self.module.config.seed}')
+
+    def _reconfigure(self, config: DecisionConfig) -> None:
+        self.module.reconfigure(config)
+
+    def _on_distance(self, msg: Float64) -> None:
+        self.distance_m = msg.data
+
+    def _on_affect(self, msg) -> None:
+        if len(msg.data) != len(ifc.AFFECT_STATE_FIELDS):
+            self.get_logger().error(
+                f'ignored a {ifc.AFFECT_STATE.name} message with {len(msg.data)} values; '
+                f'expected [{", ".join(ifc.AFFECT_STATE_FIELDS)}].')
+            return
+        self.affect = (int(msg.data[0]), float(msg.data[1]), bool(msg.data[2] > 0.5))
+        for trial, future in list(self._affect_waiters):
+            if self.affect[0] >= trial and not future.done():
+                future.set_result(True)
+        self._affect_waiters = [(t, f) for t, f in self._affect_waiters if not f.done()]
+
+    async def _fresh_affect(self):
+        """Return (frustration, elated) in force after the last finished trial, or None."""
+        if self.affect is not None and self.affect[0] >= self.trial:
+            return self.affect[1:]
+        future = Future()
+        self._affect_waiters.append((self.trial, future))
+        if not await wait_for(self, future, self.module.config.affect_timeout_s, self._io):
+            return None
+        return self.affect[1:]
+
+    async def _call(self, service: ifc.Service) -> bool:
+        client = self._module_clients[service.name]
+        response = await call_service(self, client, service.type.Request(),
+                                      self.module.config.module_timeout_s, self._io)
+        return bool(response.success)
+
+    async def _act(self, request, response):
+        response.success = False
+        if self.distance_m is None:
+            response.message = f'no {ifc.OBJECT_DISTANCE.name} received yet: no trial was run.'
+            self.get_logger().error(response.message)
+            return response
+        try:
+            state = self.module.state_of(self.distance_m)
+        except ValueError as exc:
+            response.message = str(exc)
+            self.get_logger().error(response.message)
+            return response
+        affect = await self._fresh_affect()
+        if affect is None:
+            response.message = (
+                f'no {ifc.AFFECT_STATE.name} update for trial {self.trial} within '
+                f'{self.module.config.affect_timeout_s:g} s (is affect_node running?): '
+                'no trial was run.')
+            self.get_logger().error(response.message)
+            return response
+        frustration, elated = affect
+        option = self.module.choose(state, frustration)
+        response.message = option
+        try:
+            success = None
+            if option == 'reach':
+                success = await self._call(ifc.REACH)
+            elif option == 'walk':
+                success = await self._call(ifc.WALK)
+                if success:
+                    success = await self._call(ifc.REACH)
+        except TimeoutError as exc:
+            self.get_logger().error(f"trial {self.trial + 1} ('{option}') aborted: {exc}")
+            return response
+        outcome = self.module.outcome_of(option, success)
+        reward = self.module.learn(state, option, outcome, elated)
+        self.trial += 1
+        self._outcome.publish(Int32MultiArray(
+            layout=_vector_layout(ifc.OUTCOME_FIELDS), data=[self.trial, int(outcome)]))
+        self._choice.publish(String(data=option))
+        self._reward.publish(Float64(data=reward))
+        self._publish_q()
+        response.success = outcome == Outcome.SUCCESS
+        return response
+
+    def _publish_q(self) -> None:
+        self._q.publish(labelled_array(self.module.q.values, Q_LABELS))
+
+
+def _vector_layout(fields):
+    msg = Int32MultiArray()
+    msg.layout.dim.append(MultiArrayDimension(label=','.join(fields), size=len(fields),
+                                              stride=len(fields)))
+    return msg.layout
+
+
+def main(args=None):
+    """Console script ``decision_node``."""
+    # The trial is an async service callback awaiting nested service calls, which needs the
+    # SingleThreadedExecutor (the EventsExecutor of rclpy 7.1 does not await coroutines).
+    raise SystemExit(run_node(DecisionNode, args, executor_factory=SingleThreadedExecutor))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,138 @@
+"""Typed parameter specifications shared by the model, the nodes and ``config/neony.yaml``.
+
+Each configurable value is declared once, as a dataclass field whose metadata says what it
+means and which values are allowed. The nodes turn these specs into ROS parameter descriptors
+(description and range), the YAML file mirrors the defaults (a test checks it), and every
+bad value is refused with one sentence naming the parameter and the allowed values.
+"""
+
+from dataclasses import MISSING, dataclass, field, fields
+import math
+from typing import Any, Callable, Optional, Sequence
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a parameter means and which values it may take."""
+
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    choices: Optional[tuple] = None
+    length: Optional[int] = None
+    increasing: bool = False
+    read_only: bool = False
+    check: Optional[Callable[[Any], Optional[str]]] = None
+
+    def allowed(self) -> str:
+        """Describe the allowed values in words, for error messages and descriptors."""
+        parts = []
+        if self.choices is not None:
+            parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
+        if self.low is not None or self.high is not None:
+            lo = '-inf' if self.low is None else f'{self.low:g}'
+            hi = 'inf' if self.high is None else f'{self.high:g}'
+            what = 'each element' if self.length is not None or self.increasing else 'a value'
+            parts.append(f'{what} in [{lo}, {hi}]')
+        if self.length is not None:
+            parts.append(f'exactly {self.length} elements')
+        if self.increasing:
+            parts.append('strictly increasing')
+        return ', '.join(parts) if parts else 'any value of the declared type'
+
+
+def param(default: Any, description: str, **kwargs) -> Any:
+    """Declare a dataclass field that is also a ROS parameter."""
+    spec = Spec(description=description, **kwargs)
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda: tuple(default), metadata={'spec': spec})
+    return field(default=default, metadata={'spec': spec})
+
+
+def specs(cls) -> dict:
+    """Return ``{name: (default, Spec)}`` for every parameter field of a config dataclass."""
+    out = {}
+    for f in fields(cls):
+        spec = f.metadata.get('spec')
+        if spec is None:
+            continue
+        if f.default is not MISSING:
+            default = f.default
+        else:
+            default = f.default_factory()
+        out[f.name] = (default, spec)
+    return out
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str]:
+    """Return None when ``value`` is allowed for parameter ``name``, else one clear sentence."""
+    def refuse(why: str) -> str:
+        return f"parameter '{name}' {why}; allowed: {spec.allowed()}."
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            return refuse(f'must be a bool, got {value!r}')
+    elif isinstance(default, int):
+        if not isinstance(value, int) or isinstance(value, bool):
+            return refuse(f'must be an integer, got {value!r}')
+    elif isinstance(default, float):
+        if not _is_number(value):
+            return refuse(f'must be a number, got {value!r}')
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            return refuse(f'must be a string, got {value!r}')
+    elif isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
+            return refuse(f'must be a list of numbers, got {value!r}')
+    items: Sequence = value if isinstance(value, (list, tuple)) else [value]
+    if spec.choices is not None and value not in spec.choices:
+        return refuse(f'is {value!r}')
+    for v in items:
+        if _is_number(v) and not math.isfinite(v):
+            return refuse(f'is not finite ({v!r})')
+        if spec.low is not None and v < spec.low:
+            return refuse(f'is {value!r}, below {spec.low:g}')
+        if spec.high is not None and v > spec.high:
+            return refuse(f'is {value!r}, above {spec.high:g}')
+    if spec.length is not None and len(items) != spec.length:
+        return refuse(f'has {len(items)} elements')
+    if spec.increasing and any(b <= a for a, b in zip(items, items[1:])):
+        return refuse(f'is {list(items)!r}, not strictly increasing')
+    if spec.check is not None:
+        why = spec.check(value)
+        if why:
+            return refuse(why)
+    return None
+
+
+def build(cls, values: dict):
+    """Build config ``cls`` from ``values``, raising ValueError with a sentence on a bad value.
+
+    Unknown keys are refused as well: a misspelt parameter must not be silently ignored.
+    """
+    table = specs(cls)
+    unknown = sorted(set(values) - set(table))
+    if unknown:
+        raise ValueError(
+            f'unknown parameter(s) {", ".join(unknown)}; known: {", ".join(sorted(table))}.')
+    kwargs = {}
+    for name, value in values.items():
+        default, spec = table[name]
+        why = check_value(name, value, default, spec)
+        if why:
+            raise ValueError(why)
+        if isinstance(default, tuple):
+            value = tuple(float(v) for v in value)
+        elif isinstance(default, float):
+            value = float(value)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def defaults(cls) -> dict:
+    """Return the default value of every parameter of ``cls`` (tuples as lists, as YAML has)."""
+    return {name: (list(d) if isinstance(d, tuple) else d) for name, (d, _) in specs(cls).items()}

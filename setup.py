@@ -1,0 +1,40 @@
+"""ament_python package setup: installs executables where `ros2 run` looks for them."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'neony_ros'
+
+# Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`).
+NODES = {
+    'affect_node': 'neony_ros.nodes.affect:main',
+    'decision_node': 'neony_ros.nodes.decision:main',
+}
+
+TOOLS = {
+    'neony_launch': 'neony_ros.launch:main',
+}
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={PACKAGE: ['physics/models/*.xml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/models', glob(f'{PACKAGE}/physics/models/*.xml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    extras_require={'test': ['pytest', 'hypothesis']},
+    zip_safe=True,
+    maintainer='neony_ros developers',
+    maintainer_email='neony@example.com',
+    description='Simulated infant humanoid reproducing the "Trying anyways" elation model.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [f'{name} = {target}' for name, target in {**NODES, **TOOLS}.items()],
+    },
+)

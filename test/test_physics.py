@@ -50,6 +50,7 @@ def _run_cycles(robot, order, n_cycles):
 
 # ---------------------------------------------------------------- the model
 def test_model_is_a_newborn_sized_humanoid(fresh):
+    """The paper used a 3.5 kg newborn-sized robot, 4 joints per leg; the postures must fit."""
     assert fresh.robot_mass_kg() == pytest.approx(3.5, abs=0.2)
     assert fresh.leg_joint_names == LEG_JOINT_NAMES and len(LEG_JOINT_NAMES) == 8
     assert fresh.arm_joint_names == ARM_JOINT_NAMES and len(ARM_JOINT_NAMES) == 6
@@ -65,6 +66,7 @@ def test_model_is_a_newborn_sized_humanoid(fresh):
 
 
 def test_bad_model_path_raises_value_error(tmp_path):
+    """A missing or broken model file must fail with one clear sentence, not a traceback."""
     with pytest.raises(ValueError, match='does not exist'):
         Robot(tmp_path / 'missing.xml')
     broken = tmp_path / 'broken.xml'
@@ -74,6 +76,7 @@ def test_bad_model_path_raises_value_error(tmp_path):
 
 
 def test_model_without_required_names_raises_value_error(tmp_path):
+    """Names are resolved at start-up, so a model lacking a joint fails loudly there."""
     model = tmp_path / 'tiny.xml'
     model.write_text('<mujoco><worldbody><geom type="plane" size="1 1 1"/></worldbody></mujoco>')
     with pytest.raises(ValueError, match="no joint named 'left_hip_pitch'"):
@@ -81,6 +84,7 @@ def test_model_without_required_names_raises_value_error(tmp_path):
 
 
 def test_bad_joint_name_raises_value_error(fresh):
+    """A typo in a joint or keyframe name must be refused, not ignored."""
     with pytest.raises(ValueError, match='Unknown joint'):
         fresh.set_targets({'left_hip_yaw': 0.1})
     with pytest.raises(ValueError, match='keyframe'):
@@ -108,6 +112,7 @@ def test_bad_joint_name_raises_value_error(fresh):
     ],
 )
 def test_bad_trajectory_raises_value_error(fresh, names, times, positions, message):
+    """Every malformed trajectory is refused before it touches the state."""
     before = fresh.state_bytes(), fresh.targets()
     with pytest.raises(ValueError, match=message):
         fresh.start_motion(names, times, np.asarray(positions, dtype=float))
@@ -116,12 +121,14 @@ def test_bad_trajectory_raises_value_error(fresh, names, times, positions, messa
 
 
 def test_out_of_range_target_is_refused_not_clipped(fresh):
+    """Targets outside the joint range are errors; silent clipping would hide bugs."""
     with pytest.raises(ValueError, match='outside its range'):
         fresh.set_targets({'left_ankle_roll': math.radians(40)})
 
 
 # ------------------------------------------------------------- standing/time
 def test_stands_for_three_seconds_holding_the_keyframe(fresh):
+    """The stand keyframe is a settled posture: holding it must not fall or drift."""
     fresh.step(int(round(3.0 / fresh.timestep_s)))
     assert not fresh.fallen()
     assert fresh.torso_height_m() > 0.33
@@ -129,6 +136,7 @@ def test_stands_for_three_seconds_holding_the_keyframe(fresh):
 
 
 def test_execute_advances_sim_time_by_exactly_the_trajectory_duration(fresh):
+    """Lockstep: sim time advances by the commanded duration and nothing else."""
     t0 = fresh.time_s
     names = ['left_shoulder_pitch', 'right_elbow']
     result = fresh.execute(names, [0.237, 0.5], np.radians([[30.0, 40.0], [10.0, 20.0]]))
@@ -139,6 +147,7 @@ def test_execute_advances_sim_time_by_exactly_the_trajectory_duration(fresh):
 
 
 def test_chunked_advance_equals_one_execute_and_stops_at_motion_end(robot):
+    """Publishing during a motion (chunked advance) must not change the physics."""
     joints, times, positions = gait.cycle(1)
     robot.mature = True
     robot.reset()
@@ -158,6 +167,7 @@ def test_chunked_advance_equals_one_execute_and_stops_at_motion_end(robot):
 
 
 def test_unnamed_joints_keep_their_targets(fresh):
+    """A trajectory for some joints leaves the others holding their targets."""
     before = fresh.targets()
     fresh.execute(['left_elbow'], [0.1], [[1.0]])
     after = fresh.targets()
@@ -169,6 +179,7 @@ def test_unnamed_joints_keep_their_targets(fresh):
 
 # --------------------------------------------------------------- determinism
 def test_two_instances_given_the_same_commands_are_bit_identical():
+    """Determinism is a feature: same seed and commands give the same bytes."""
     a, b = Robot(), Robot()
     rng_a, rng_b = np.random.default_rng(7), np.random.default_rng(7)
     for r, rng in ((a, rng_a), (b, rng_b)):
@@ -184,6 +195,7 @@ def test_two_instances_given_the_same_commands_are_bit_identical():
 
 
 def test_reset_restores_pose_keeps_object_and_keeps_clock_monotonic(fresh):
+    """Reset restarts the robot only: the object stays and the clock never rewinds."""
     pose0, torso0 = fresh.joint_positions(), fresh.torso_position()
     fresh.place_object(0.3, 0.1, 0.4)
     fresh.execute(*gait.cycle(1))
@@ -199,6 +211,7 @@ def test_reset_restores_pose_keeps_object_and_keeps_clock_monotonic(fresh):
 
 
 def test_reset_noise_is_small_and_needs_a_generator(fresh):
+    """Reset noise is bounded and only comes from a seeded generator."""
     pose0 = fresh.joint_positions()
     fresh.reset(noise_rad=math.radians(0.5), rng=np.random.default_rng(1))
     delta = fresh.joint_positions() - pose0
@@ -209,6 +222,7 @@ def test_reset_noise_is_small_and_needs_a_generator(fresh):
 
 # ---------------------------------------------------------------- the object
 def test_object_placement_and_horizontal_distance(fresh):
+    """The decision state is the horizontal torso-to-ball distance."""
     fresh.place_object(0.47, 0.0)
     assert fresh.object_position()[2] == pytest.approx(CHEST_HEIGHT_M)
     p = fresh.torso_position()
@@ -220,6 +234,7 @@ def test_object_placement_and_horizontal_distance(fresh):
 
 
 def test_reach_touches_a_close_ball_and_not_a_far_one(fresh):
+    """The predefined reach succeeds on a close ball and fails on a far one by real contact."""
     for distance in (0.16, 0.18):  # 0.12 and 0.14 m ahead of the torso's front face
         fresh.reset()
         _place_ahead(fresh, distance)
@@ -233,6 +248,7 @@ def test_reach_touches_a_close_ball_and_not_a_far_one(fresh):
 
 
 def test_reach_limit_is_where_the_arm_ends(fresh):
+    """The documented reach limit is measured: at the limit it touches, 2 cm beyond it does not."""
     lo, hi = gait.REACH_RANGE_M
     _place_ahead(fresh, hi)
     assert fresh.execute(*gait.reach_sequence()).touched
@@ -242,6 +258,7 @@ def test_reach_limit_is_where_the_arm_ends(fresh):
 
 
 def test_trunk_lean_extends_the_reach_without_falling(fresh):
+    """Leaning the trunk with the hips reaches further than the arms alone."""
     far = gait.REACH_RANGE_LEAN_M[1]
     _place_ahead(fresh, far)
     assert not fresh.execute(*gait.reach_sequence()).touched
@@ -252,6 +269,7 @@ def test_trunk_lean_extends_the_reach_without_falling(fresh):
 
 
 def test_young_robot_can_still_reach(fresh):
+    """The maturity tie stops locomotion only; the arms still reach."""
     fresh.mature = False
     _place_ahead(fresh, 0.17)
     result = fresh.execute(*gait.reach_sequence())
@@ -260,12 +278,14 @@ def test_young_robot_can_still_reach(fresh):
 
 # --------------------------------------------------------------------- falls
 def test_extreme_hip_flexion_falls(fresh):
+    """A bad leg posture topples the robot, so falls are detectable (the -30 reward)."""
     hips = ['left_hip_pitch', 'right_hip_pitch']
     result = fresh.execute(hips, [0.2, 1.5], np.radians([[110.0, 110.0], [110.0, 110.0]]))
     assert result.fell and fresh.fallen()
 
 
 def test_a_known_bad_transition_falls_and_a_good_one_does_not(fresh):
+    """Single posture transitions differ in safety: what the walking learner faces."""
     # From settled P6 (the stand keyframe): P6 -> P1 is the gait, P6 -> P3 falls.
     assert not fresh.execute(*gait.posture_sequence(['P1', 'P1'])).fell
     fresh.reset()
@@ -275,6 +295,7 @@ def test_a_known_bad_transition_falls_and_a_good_one_does_not(fresh):
 
 # ---------------------------------------------------------------------- gait
 def test_correct_cycle_walks_forward_without_falling(fresh):
+    """The hand-written P1..P6 cycle is a real gait: forward progress, no fall."""
     moved, fell, max_tilt = _run_cycles(fresh, gait.CORRECT_CYCLE, 10)
     assert not fell
     assert moved >= 0.3
@@ -291,11 +312,13 @@ def test_correct_cycle_walks_forward_without_falling(fresh):
     ],
 )
 def test_wrong_order_falls_or_goes_nowhere(fresh, order):
+    """The same postures in a wrong order do not walk: the order has to be learned."""
     moved, fell, _ = _run_cycles(fresh, order, 10)
     assert fell or moved < 0.05
 
 
 def test_young_robot_makes_no_progress_and_does_not_fall(fresh):
+    """Before onset walking brings no result and no fall (the paper's young robot)."""
     fresh.mature = False
     moved, fell, _ = _run_cycles(fresh, gait.CORRECT_CYCLE, 10)
     assert not fell
@@ -303,6 +326,7 @@ def test_young_robot_makes_no_progress_and_does_not_fall(fresh):
 
 
 def test_walking_onset_releases_the_tie(fresh):
+    """Releasing the tie mid-run neither jolts the robot nor prevents walking."""
     fresh.mature = False
     moved_young, _, _ = _run_cycles(fresh, gait.CORRECT_CYCLE, 2)
     fresh.mature = True  # onset mid-run: no jolt, and walking now works
@@ -312,6 +336,7 @@ def test_walking_onset_releases_the_tie(fresh):
 
 
 def test_immature_tie_also_prevents_falls_from_bad_postures(fresh):
+    """Even a bad posture cannot topple the tied young robot."""
     fresh.mature = False
     hips = ['left_hip_pitch', 'right_hip_pitch']
     result = fresh.execute(hips, [0.2, 1.5], np.radians([[110.0, 110.0], [110.0, 110.0]]))
@@ -320,6 +345,7 @@ def test_immature_tie_also_prevents_falls_from_bad_postures(fresh):
 
 # ----------------------------------------------------------------- accessors
 def test_named_accessors_have_documented_shapes_and_units(fresh):
+    """The sim node publishes these accessors; their shapes and ranges are part of the API."""
     assert fresh.joint_positions().shape == (14,)
     assert fresh.joint_velocities().shape == (14,)
     assert fresh.joint_efforts().shape == (14,)

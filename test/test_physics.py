@@ -357,3 +357,23 @@ def test_named_accessors_have_documented_shapes_and_units(fresh):
     fresh.step(100)
     assert np.abs(fresh.joint_efforts()).max() < 5.0  # within the actuator force range
     assert np.abs(fresh.joint_efforts()[:8]).max() > 0.05  # the legs carry the weight
+
+
+# ----------------------------------------------------------------- rendering
+def test_render_png_writes_a_picture_of_the_scene(tmp_path):
+    """The docs pictures come from render.py; a headless machine must be able to make them."""
+    import mujoco
+
+    from neony_ros.physics import render
+
+    r = Robot()
+    try:
+        image = render.render_frame(r, 64, 48, camera=render.DEFAULT_CAMERA)
+    except (mujoco.FatalError, RuntimeError) as exc:  # no OpenGL backend on this machine
+        pytest.skip(f'offscreen rendering unavailable: {exc}')
+    assert image.shape == (48, 64, 3) and image.std() > 5  # not a blank frame
+    out = tmp_path / 'neony.png'
+    assert render.main(['--out', str(out), '--object-distance', '0.3']) == 0
+    assert out.read_bytes().startswith(b'\x89PNG')
+    with pytest.raises(ValueError, match='no camera'):
+        render.render_png(r, tmp_path / 'x.png', camera='nowhere')

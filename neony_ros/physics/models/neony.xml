@@ -17,14 +17,17 @@
 
   <visual>
     <global offwidth="1280" offheight="480"/>
-    <quality shadowsize="2048"/>
+    <quality shadowsize="4096"/>
+    <map shadowclip="0.6"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6"/>
   </visual>
 
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.77"
              width="256" height="256"/>
-    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.85 0.95" rgb2="1 1 1"
+             width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0"/>
     <material name="skin" rgba="0.95 0.78 0.66 1"/>
     <material name="suit" rgba="0.35 0.55 0.85 1"/>
     <material name="shoe" rgba="0.25 0.25 0.3 1"/>
@@ -50,7 +53,6 @@
           friction="1.0 0.005 0.0001" material="floor"/>
     <camera name="side" pos="0.55 -1.05 0.55" xyaxes="0.89 0.46 0 -0.12 0.23 0.97"
             mode="fixed"/>
-    <camera name="track" pos="0.3 -1.0 0.45" xyaxes="1 0 0 0 0.25 1" mode="trackcom"/>
 
     <!-- The object: a 3.5 cm ball on a dowel, moved at run time through mocap_pos. -->
     <body name="object" mocap="true" pos="0.40 0 0.375">

@@ -6,7 +6,7 @@ means and which values are allowed. The nodes turn these specs into ROS paramete
 bad value is refused with one sentence naming the parameter and the allowed values.
 """
 
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field, fields, MISSING
 import math
 from typing import Any, Callable, Optional, Sequence
 

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from neony_ros.model.affect import Outcome
-from neony_ros.model.learning import QTable, choose, temperature
+from neony_ros.model.learning import choose, QTable, temperature
 from neony_ros.params import param
 
 OPTIONS = ('reach', 'walk', 'none')

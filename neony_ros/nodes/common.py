@@ -43,8 +43,15 @@ def _descriptor(name: str, default, spec: params.Spec) -> ParameterDescriptor:
     return d
 
 
-def _coerce(value, default):
-    """Accept an integer written for a floating-point parameter (``1`` for ``1.0``)."""
+def _coerce(value, default, spec: params.Spec):
+    """Read a value the way the user meant it.
+
+    An integer written for a floating-point parameter (``1`` for ``1.0``) is that number, and
+    for a choice among ``'on'``/``'off'`` YAML's bools (``-p elation_mode:=off`` parses as
+    false) are those words.
+    """
+    if isinstance(value, bool) and spec.choices and {'on', 'off'} <= set(spec.choices):
+        return 'on' if value else 'off'
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if isinstance(default, tuple) and isinstance(value, (list, tuple)):
@@ -74,7 +81,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     for name, (default, spec) in table.items():
         value = default
         if name in overrides:
-            value = _coerce(overrides[name].value, default)
+            value = _coerce(overrides[name].value, default, spec)
             why = params.check_value(name, value, default, spec)
             if why:
                 raise ConfigError(why)
@@ -86,7 +93,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
         for p in changed:
             if p.name in table:
                 default, spec = table[p.name]
-                why = params.check_value(p.name, _coerce(p.value, default), default, spec)
+                why = params.check_value(p.name, _coerce(p.value, default, spec), default, spec)
                 if why:
                     return SetParametersResult(successful=False, reason=why)
         return SetParametersResult(successful=True)
@@ -103,8 +110,8 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
 def current_config(node: Node, cls):
     """Build config ``cls`` from the node's current parameter values."""
     table = params.specs(cls)
-    return params.build(cls, {name: _coerce(node.get_parameter(name).value, default)
-                              for name, (default, _) in table.items()})
+    return params.build(cls, {name: _coerce(node.get_parameter(name).value, default, spec)
+                              for name, (default, spec) in table.items()})
 
 
 def set_parameter(node: Node, name: str, value) -> SetParametersResult:

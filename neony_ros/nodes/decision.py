@@ -19,7 +19,7 @@ from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Outcome
-from neony_ros.model.decision import OPTIONS, DecisionConfig, DecisionModule
+from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
 from neony_ros.nodes.common import call_service, declare_config, labelled_array, run_node, wait_for
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))

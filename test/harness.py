@@ -1,0 +1,167 @@
+"""Test harness: per-test rclpy contexts, bounded spinning, and test-only module servers.
+
+Run as a script it serves ``/reaching/reach`` and ``/walking/walk`` in a process of its own:
+``python test/harness.py --reach-p 0.7 --walk-p 0.5 --seed 1``.
+"""
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from neony_ros import interfaces as ifc
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG = os.path.join(REPO, 'config', 'neony.yaml')
+
+
+class ModuleServers(Node):
+    """Stand-ins for the reaching and walking modules: succeed with chosen probabilities."""
+
+    def __init__(self, reach_p: float, walk_p: float, seed: int = 1, **kwargs):
+        super().__init__('test_modules', **kwargs)
+        self.p = {'reach': reach_p, 'walk': walk_p}
+        self.rng = np.random.default_rng(seed)
+        self.calls = {'reach': 0, 'walk': 0}
+        self.create_service(Trigger, ifc.REACH.name, self._serve('reach'))
+        self.create_service(Trigger, ifc.WALK.name, self._serve('walk'))
+
+    def _serve(self, name):
+        def callback(request, response):
+            self.calls[name] += 1
+            response.success = bool(self.rng.random() < self.p[name])
+            response.message = name
+            return response
+        return callback
+
+
+class Graph:
+    """Nodes on one SingleThreadedExecutor in one rclpy Context; every spin is bounded."""
+
+    def __init__(self, params_file: str = CONFIG, ros_args=()):
+        self.context = rclpy.Context()
+        args = ['--ros-args', '--params-file', params_file, *ros_args]
+        rclpy.init(args=args, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+        self.probe = self.add(Node('test_probe', context=self.context))
+
+    def add(self, node):
+        """Put ``node`` on the executor; it is destroyed at close, in reverse order."""
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout_s`` passes; return the predicate."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return bool(predicate())
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def call(self, client, request, timeout_s: float = 10.0):
+        """Call a service and spin until it answers; fail the test on a timeout."""
+        assert self.spin_until(client.service_is_ready, timeout_s), \
+            f'service {client.srv_name} never appeared'
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout_s), f'{client.srv_name} did not answer'
+        return future.result()
+
+    def close(self):
+        """Destroy nodes in reverse order, then the executor and the context."""
+        for node in reversed(self.nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+class Recorder:
+    """Collect every message of some topics on the probe node."""
+
+    def __init__(self, node: Node, *topics):
+        self.messages = {t.name: [] for t in topics}
+        self._subs = [node.create_subscription(t.type, t.name, self.messages[t.name].append,
+                                               _deep(t.qos)) for t in topics]
+
+
+def _deep(qos):
+    """Return the topic's QoS with a queue deep enough that a test loses no message."""
+    from rclpy.qos import QoSProfile
+    return QoSProfile(depth=10000, reliability=qos.reliability, durability=qos.durability)
+
+
+def publish_distance(node: Node, distance_m: float):
+    """Publish a latched ``/object/distance`` the way the sim node will."""
+    pub = node.create_publisher(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
+                                ifc.OBJECT_DISTANCE.qos)
+    pub.publish(Float64(data=distance_m))
+    return pub
+
+
+def start_process(argv, env_extra=None):
+    """Start a child process in the suite's ROS domain, output captured."""
+    env = dict(os.environ, PYTHONUNBUFFERED='1', **(env_extra or {}))
+    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def stop_process(proc, timeout_s: float = 10.0) -> str:
+    """Ctrl-C a child process, wait for it, and return its output."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out
+
+
+def executable(name: str) -> str:
+    """Path of a console script installed into the running interpreter's environment."""
+    path = os.path.join(os.path.dirname(sys.executable), name)
+    assert os.path.exists(path), f'{name} is not installed next to {sys.executable}'
+    return path
+
+
+def main():
+    """Serve the test-only module services until Ctrl-C."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('--reach-p', type=float, required=True)
+    parser.add_argument('--walk-p', type=float, required=True)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--distance', type=float, default=None,
+                        help='also publish a latched /object/distance (m)')
+    a = parser.parse_args()
+    rclpy.init()
+    node = ModuleServers(a.reach_p, a.walk_p, a.seed)
+    if a.distance is not None:
+        publish_distance(node, a.distance)
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    executor.add_node(node)
+    print('module servers ready', flush=True)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

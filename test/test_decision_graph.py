@@ -1,0 +1,166 @@
+"""affect + decision + test module servers on one executor in one process.
+
+Trials are fully seeded (the decision's softmax draws and the servers' success draws), so each
+scenario gives the same numbers on every run; tolerances are stated against the closed form.
+"""
+
+import time
+
+import numpy as np
+import pytest
+from std_srvs.srv import Trigger
+
+from harness import Graph, ModuleServers, publish_distance, Recorder
+from neony_ros import interfaces as ifc
+from neony_ros.model.decision import OPTIONS
+from neony_ros.model.learning import steady_state_q
+from neony_ros.nodes.affect import AffectNode
+from neony_ros.nodes.common import set_parameter
+from neony_ros.nodes.decision import DecisionNode
+
+REACH_P, WALK_P = 0.7, 0.5
+# With near-uniform choices (tau_min = 1e4) each option is tried about a third of the time.
+UNIFORM = ['-p', 'decision:tau_min:=10000.0']
+
+
+def run_trials(graph, n, timeout_s=10.0):
+    """Call /decision/act n times; return the responses."""
+    client = graph.probe.create_client(Trigger, ifc.DECISION_ACT.name)
+    return [graph.call(client, Trigger.Request(), timeout_s) for _ in range(n)]
+
+
+def make_graph(ros_args=(), reach_p=REACH_P, walk_p=WALK_P, distance=0.10, seed=1):
+    graph = Graph(ros_args=ros_args)
+    ctx = graph.context
+    graph.affect = graph.add(AffectNode(context=ctx))
+    graph.decision = graph.add(DecisionNode(context=ctx))
+    graph.modules = graph.add(ModuleServers(reach_p, walk_p, seed, context=ctx))
+    graph.distance_pub = publish_distance(graph.probe, distance)
+    graph.spin_until(lambda: graph.decision.distance_m is not None, 5.0)
+    return graph
+
+
+@pytest.fixture
+def graph_factory():
+    graphs = []
+
+    def factory(*args, **kwargs):
+        graphs.append(make_graph(*args, **kwargs))
+        return graphs[-1]
+    yield factory
+    for g in reversed(graphs):
+        g.close()
+
+
+def mean_q_over_second_half(q_messages, state):
+    """Average the published Q-values of one state over the second half of the run."""
+    table = np.array([m.data for m in q_messages]).reshape(len(q_messages), 6, 3)
+    return table[len(table) // 2:, state, :].mean(axis=0)
+
+
+N_TRIALS = 3000
+
+
+@pytest.mark.parametrize('elation_mode', ['off', 'on'])
+def test_learned_q_matches_the_closed_form(graph_factory, elation_mode):
+    graph = graph_factory(UNIFORM + ['-p', f'affect:elation_mode:={elation_mode}'])
+    log = Recorder(graph.probe, ifc.Q_VALUES, ifc.CHOICE)
+    responses = run_trials(graph, N_TRIALS)
+    assert graph.spin_until(lambda: len(log.messages[ifc.CHOICE.name]) == N_TRIALS, 5.0)
+    choices = [r.message for r in responses]
+    late = {o: choices[N_TRIALS // 2:].count(o) for o in OPTIONS}
+    assert min(late.values()) > 400, late
+    alpha = 0.1
+    alpha_neg = 0.0 if elation_mode == 'on' else alpha
+    p_success = {'reach': REACH_P, 'walk': REACH_P * WALK_P}
+    state = graph.decision.module.state_of(0.10)
+    learned = mean_q_over_second_half(log.messages[ifc.Q_VALUES.name], state)
+    for i, option in enumerate(('reach', 'walk')):
+        p = p_success[option]
+        expected = steady_state_q(p, 60, -30, alpha, alpha_neg)
+        if elation_mode == 'on':
+            tolerance = 0.5  # only positive errors: Q climbs to 60 and stays
+        else:
+            # Averaged over the second half, Q's error is essentially the sampling error of
+            # the success rate over that option's n updates: 90*sqrt(p(1-p)/n). Allow 3 sd.
+            tolerance = 3 * 90 * np.sqrt(p * (1 - p) / late[option])
+        assert learned[i] == pytest.approx(expected, abs=tolerance), (option, learned)
+    assert learned[2] == 0.0  # 'none' always earns 0
+    # The response reports the outcome: success only when the chosen module succeeded.
+    assert not any(r.success for r in responses if r.message == 'none')
+
+
+def test_frustration_rises_under_repeated_failure_and_decays_under_success(graph_factory):
+    # 'none' so costly that the robot keeps trying: every trial is a real failure or success.
+    graph = graph_factory(['-p', 'decision:reward_none:=-1000.0'], reach_p=0.0, walk_p=0.0)
+    log = Recorder(graph.probe, ifc.FRUSTRATION, ifc.SENSE_OF_CONTROL)
+    failures = run_trials(graph, 30)
+    assert graph.spin_until(lambda: len(log.messages[ifc.FRUSTRATION.name]) >= 31, 5.0)
+    peak = log.messages[ifc.FRUSTRATION.name][-1].data
+    graph.modules.p = {'reach': 1.0, 'walk': 1.0}
+    successes = run_trials(graph, 30)
+    assert graph.spin_until(lambda: len(log.messages[ifc.FRUSTRATION.name]) >= 61, 5.0)
+    trace = [m.data for m in log.messages[ifc.FRUSTRATION.name]]
+    # 'none' can only be picked before its first -1000 has been learned.
+    assert sum(r.message == 'none' for r in failures + successes) <= 3
+    assert peak > 0.95  # steady state of df/dt = -f + 1 under constant failure is 1
+    assert trace[-1] < 0.05 < peak
+    assert log.messages[ifc.SENSE_OF_CONTROL.name][-1].data > 0.95
+    assert all(r.success for r in successes[5:])
+
+
+def choice_sequence(graph_factory, seed, n=200):
+    graph = graph_factory(['-p', f'decision:seed:={seed}', '-p', 'decision:tau_min:=20.0'])
+    return [r.message for r in run_trials(graph, n)]
+
+
+def test_equal_seeds_give_equal_choice_sequences(graph_factory):
+    first, second = choice_sequence(graph_factory, 7), choice_sequence(graph_factory, 7)
+    other = choice_sequence(graph_factory, 8)
+    assert first == second
+    assert first != other
+    assert len(set(first)) == 3
+
+
+def test_a_missing_module_service_fails_the_trial_and_the_node_keeps_serving(graph_factory):
+    graph = graph_factory(UNIFORM + ['-p', 'decision:module_timeout_s:=0.3'])
+    graph.executor.remove_node(graph.modules)
+    graph.modules.destroy_node()
+    graph.nodes.remove(graph.modules)
+    started = time.monotonic()
+    responses = run_trials(graph, 12)
+    elapsed = time.monotonic() - started
+    tried = [r for r in responses if r.message != 'none']
+    assert tried and not any(r.success for r in tried)
+    assert elapsed < 0.3 * len(tried) + 3.0  # each failed trial ends at the timeout
+    # Aborted trials are not learned from.
+    assert graph.decision.module.q.values[graph.decision.module.state_of(0.1), :2].tolist() \
+        == [0.0, 0.0]
+    graph.modules = graph.add(ModuleServers(1.0, 1.0, context=graph.context))
+    responses = run_trials(graph, 12)
+    assert any(r.success for r in responses)
+
+
+def test_a_trial_without_a_distance_is_refused(graph_factory):
+    graph = Graph()
+    try:
+        graph.add(AffectNode(context=graph.context))
+        graph.add(DecisionNode(context=graph.context))
+        response = run_trials(graph, 1)[0]
+        assert not response.success
+        assert 'no /object/distance' in response.message
+    finally:
+        graph.close()
+
+
+def test_elation_mode_changes_at_run_time_and_bad_values_are_refused(graph_factory):
+    graph = graph_factory()
+    log = Recorder(graph.probe, ifc.ELATION)
+    assert set_parameter(graph.affect, 'elation_mode', 'on').successful
+    assert graph.spin_until(
+        lambda: log.messages[ifc.ELATION.name] and log.messages[ifc.ELATION.name][-1].data, 5.0)
+    refused = set_parameter(graph.affect, 'elation_mode', 'maybe')
+    assert not refused.successful
+    assert "parameter 'elation_mode'" in refused.reason and "'dynamic'" in refused.reason
+    refused = set_parameter(graph.decision, 'tau_min', -1.0)
+    assert not refused.successful and 'tau_min' in refused.reason

@@ -120,8 +120,8 @@ REACH_LEAN_DEG: float = 20.0
 
 #: Measured on models/neony.xml, ball (3.5 cm radius) at 0.375 m, placed straight ahead:
 #: horizontal torso-centre-to-ball distances that the reach touches (docs/physics.md).
-REACH_RANGE_M: tuple[float, float] = (0.10, 0.18)
-REACH_RANGE_LEAN_M: tuple[float, float] = (0.16, 0.23)
+REACH_RANGE_M: tuple[float, float] = (0.09, 0.18)
+REACH_RANGE_LEAN_M: tuple[float, float] = (0.155, 0.235)
 
 #: Arm joint order used by the reach helpers (both arms move together).
 ARM_JOINT_NAMES: tuple[str, ...] = (

@@ -207,7 +207,10 @@ def test_reset_restores_pose_keeps_object_and_keeps_clock_monotonic(fresh):
     assert np.all(fresh.joint_velocities() == 0.0)
     assert fresh.time_s == t_before
     np.testing.assert_allclose(fresh.object_position(), [0.3, 0.1, 0.4])
-    np.testing.assert_allclose(list(fresh.targets().values()), pose0)
+    key_ctrl = fresh.model.key('stand').ctrl
+    np.testing.assert_array_equal(list(fresh.targets().values()), key_ctrl)
+    legs = list(fresh.targets().values())[:8]
+    np.testing.assert_allclose(legs, gait.posture_rad('P6'), atol=1e-6)
 
 
 def test_reset_noise_is_small_and_needs_a_generator(fresh):
@@ -291,6 +294,27 @@ def test_a_known_bad_transition_falls_and_a_good_one_does_not(fresh):
     fresh.reset()
     result = fresh.execute(*gait.posture_sequence(['P3', 'P3']))
     assert result.fell
+
+
+def test_falling_transitions_are_the_documented_ones(robot):
+    """The walking learner relies on FALLING_TRANSITIONS; recompute all 30 from the physics."""
+    robot.mature = True
+    cycle = gait.CORRECT_CYCLE
+    falls = []
+    for a in cycle:
+        for b in cycle:
+            if a == b:
+                continue
+            robot.reset()  # settled P6, then along the correct cycle to a, then settle in a
+            assert not robot.execute(*gait.posture_sequence(cycle[: cycle.index(a) + 1])).fell
+            robot.execute(*gait.posture_sequence([a], 0.4, 0.5))
+            fell = robot.execute(*gait.posture_sequence([b])).fell
+            fell = robot.execute(*gait.posture_sequence([b], 0.1, 1.0)).fell or fell
+            if fell:
+                falls.append((a, b))
+    assert tuple(falls) == gait.FALLING_TRANSITIONS
+    for a, b in zip(cycle, cycle[1:] + cycle[:1], strict=True):  # the gait itself is safe
+        assert (a, b) not in falls
 
 
 # ---------------------------------------------------------------------- gait

@@ -43,6 +43,25 @@ CORRECT_CYCLE: tuple[str, ...] = ('P1', 'P2', 'P3', 'P4', 'P5', 'P6')
 #: Posture the ``stand`` keyframe was settled in.
 START_POSTURE: str = 'P6'
 
+#: Ordered posture pairs (from, to) whose single transition makes the robot fall, measured on
+#: models/neony.xml from settled postures (reached along the correct cycle, held 0.5 s; the
+#: transition is 0.4 s + 0.1 s hold, then 1 s hold). The other 18 of the 30 pairs are safe.
+#: test_physics.py recomputes this list from the physics.
+FALLING_TRANSITIONS: tuple[tuple[str, str], ...] = (
+    ('P1', 'P3'),
+    ('P1', 'P5'),
+    ('P2', 'P6'),
+    ('P3', 'P1'),
+    ('P3', 'P5'),
+    ('P3', 'P6'),
+    ('P4', 'P2'),
+    ('P4', 'P6'),
+    ('P5', 'P3'),
+    ('P6', 'P2'),
+    ('P6', 'P3'),
+    ('P6', 'P4'),
+)
+
 #: Timing used by the study: move for 0.4 s, then hold for 0.1 s.
 TRANSITION_S: float = 0.4
 HOLD_S: float = 0.1
@@ -120,8 +139,8 @@ REACH_LEAN_DEG: float = 20.0
 
 #: Measured on models/neony.xml, ball (3.5 cm radius) at 0.375 m, placed straight ahead:
 #: horizontal torso-centre-to-ball distances that the reach touches (docs/physics.md).
-REACH_RANGE_M: tuple[float, float] = (0.09, 0.18)
-REACH_RANGE_LEAN_M: tuple[float, float] = (0.155, 0.235)
+REACH_RANGE_M: tuple[float, float] = (0.10, 0.18)
+REACH_RANGE_LEAN_M: tuple[float, float] = (0.17, 0.235)
 
 #: Arm joint order used by the reach helpers (both arms move together).
 ARM_JOINT_NAMES: tuple[str, ...] = (

@@ -153,10 +153,11 @@ class Robot:
         """Put the robot back in a keyframe, so every episode starts from the same pose.
 
         The object stays where it is and sim time keeps running forward (the
-        sim clock published on /clock must be monotonic). ``noise_rad`` adds a
-        seeded uniform offset in [-noise, noise] to every actuated joint and
-        its target; keep it well under 1 deg (DESIGN.md section 6: 2 deg noise
-        makes the gait fall).
+        sim clock published on /clock must be monotonic). Targets become the
+        keyframe's ``ctrl``. ``noise_rad`` adds a seeded uniform offset in
+        [-noise, noise] to every actuated joint angle (not to the targets);
+        keep it well under 1 deg (DESIGN.md section 6: 2 deg noise makes the
+        gait fall).
         """
         key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
         if key < 0:
@@ -173,12 +174,13 @@ class Robot:
         d.qacc[:] = 0.0
         d.qfrc_applied[:] = 0.0
         d.xfrc_applied[:] = 0.0
-        pose = d.qpos[self._qpos_adr].copy()
         if noise_rad > 0:
+            pose = d.qpos[self._qpos_adr]
             pose += rng.uniform(-noise_rad, noise_rad, size=pose.shape)
-            pose = np.clip(pose, self._lower, self._upper)
-            d.qpos[self._qpos_adr] = pose
-        self._targets = pose.copy()
+            d.qpos[self._qpos_adr] = np.clip(pose, self._lower, self._upper)
+        # Targets are the keyframe's commanded posture (e.g. P6 exactly), not the settled
+        # angles, so the first motion interpolates from the posture the gait assumes.
+        self._targets = m.key_ctrl[key][self._act_ids].copy()
         d.ctrl[self._act_ids] = self._targets
         self._motion = None
         mujoco.mj_forward(m, d)

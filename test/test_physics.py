@@ -107,6 +107,7 @@ def test_bad_joint_name_raises_value_error(fresh):
         (['left_knee'], [0.1], [[math.inf]], 'finite'),
         (['left_knee'], [0.1], [[-0.5]], 'outside its range'),
         (['left_knee'], [0.1], [[5.0]], 'outside its range'),
+        (['left_knee', 'left_elbow'], [0.1, 0.2], [[0.5, 0.5], [0.5, -1.0]], "'left_elbow'"),
         (['left_knee', 'right_knee'], [0.1, 0.2], [[0.5, 0.5]], 'shape'),
         (['left_knee'], [0.1, 0.2], [[0.5, 0.5], [0.5, 0.5]], 'shape'),
     ],

@@ -244,10 +244,11 @@ class Robot:
         if not np.all(np.isfinite(pos)):
             raise ValueError('Joint targets must be finite numbers (no NaN or inf).')
         lo, hi = self._lower[idx], self._upper[idx]
-        bad = np.argwhere((pos < lo - 1e-9) | (pos > hi + 1e-9))
+        rows = pos.reshape(-1, len(idx))
+        bad = np.argwhere((rows < lo - 1e-9) | (rows > hi + 1e-9))
         if bad.size:
-            j = int(bad[0][-1])
-            value = float(pos.reshape(-1, len(idx))[int(bad[0][0]) if pos.ndim > 1 else 0, j])
+            i, j = (int(k) for k in bad[0])
+            value = float(rows[i, j])
             raise ValueError(
                 f'Target {value:.4f} rad for {names[j]!r} is outside its range '
                 f'[{lo[j]:.4f}, {hi[j]:.4f}] rad.'

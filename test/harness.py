@@ -97,6 +97,11 @@ class Recorder:
                                                _deep(t.qos)) for t in topics]
 
 
+    def connected(self) -> bool:
+        """Whether every recorded topic has a publisher matched (discovery is done)."""
+        return all(sub.get_publisher_count() > 0 for sub in self._subs)
+
+
 def _deep(qos):
     """Return the topic's QoS with a queue deep enough that a test loses no message."""
     from rclpy.qos import QoSProfile
@@ -150,8 +155,7 @@ def main():
     node = ModuleServers(a.reach_p, a.walk_p, a.seed)
     if a.distance is not None:
         publish_distance(node, a.distance)
-    from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor()
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     print('module servers ready', flush=True)
     try:

@@ -11,7 +11,7 @@ from rcl_interfaces.msg import (
 )
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -178,22 +178,13 @@ async def call_service(node: Node, client, request, timeout_s: float, group):
     return future.result()
 
 
-def events_executor(context=None):
-    """Return an EventsExecutor: 5-10x the message rate of the SingleThreadedExecutor here.
-
-    Use it for nodes whose callbacks are all plain functions, spun on the thread that owns
-    the nodes (on a background thread it hung, DESIGN.md sec. 5). In rclpy 7.1 it does not
-    run coroutine (``async def``) service callbacks: nodes with those use
-    :class:`rclpy.executors.SingleThreadedExecutor`.
-    """
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor(context=context)
-
-
-def run_node(make_node: Callable[[], Node], args=None, executor_factory=events_executor) -> int:
+def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
     A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
+    The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
+    awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
+    node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
     """
     apply_ros_defaults()
     try:
@@ -207,7 +198,10 @@ def run_node(make_node: Callable[[], Node], args=None, executor_factory=events_e
         print(f'error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = executor_factory()
+    except KeyboardInterrupt:  # Ctrl-C while starting up is a clean stop too
+        rclpy.try_shutdown()
+        return 0
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()

@@ -12,7 +12,6 @@ frustration or elation. A module service that is missing or does not answer with
 """
 
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
@@ -147,9 +146,7 @@ def _vector_layout(fields):
 
 def main(args=None):
     """Console script ``decision_node``."""
-    # The trial is an async service callback awaiting nested service calls, which needs the
-    # SingleThreadedExecutor (the EventsExecutor of rclpy 7.1 does not await coroutines).
-    raise SystemExit(run_node(DecisionNode, args, executor_factory=SingleThreadedExecutor))
+    raise SystemExit(run_node(DecisionNode, args))
 
 
 if __name__ == '__main__':

@@ -9,13 +9,23 @@ queue so no event is lost.
 
 from dataclasses import dataclass
 
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32MultiArray, String
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Sensor-like streams (clock, joint states, odometry): reliable, so a lockstep motion's final
+# state is never dropped, with a short queue.
+STREAM = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
 EVENTS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
@@ -61,5 +71,20 @@ OUTCOME_FIELDS = ('trial', 'outcome')
 REACH = Service('/reaching/reach', Trigger)
 WALK = Service('/walking/walk', Trigger)
 
-# sim node (published by the sim; the decision node reads the distance)
+# sim node
+CLOCK = Topic('/clock', Clock, STREAM)
+JOINT_STATES = Topic('/joint_states', JointState, STREAM)
+ODOM = Topic('/neony/odom', Odometry, STREAM)
+TOUCH = Topic('/neony/touch', Bool, LATCHED)
+FALLEN = Topic('/neony/fallen', Bool, LATCHED)
+OBJECT_POSE = Topic('/object/pose', PointStamped, LATCHED)
 OBJECT_DISTANCE = Topic('/object/distance', Float64, LATCHED)
+REAL_TIME_FACTOR = Topic('/sim/real_time_factor', Float64, STREAM)
+JOINT_TRAJECTORY = Topic('/neony/joint_trajectory', JointTrajectory, EVENTS)
+OBJECT_PLACE = Topic('/object/place', PointStamped, EVENTS)
+SIM_RESET = Service('/sim/reset', Trigger)
+SIM_STEP = Service('/sim/step', Trigger)
+
+# walking node
+WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
+WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, LATCHED)

@@ -192,24 +192,22 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
         print(f'error: could not start ROS: {exc}', file=sys.stderr)
         return 2
+    node = executor = None
     try:
         node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
         return 2
-    except KeyboardInterrupt:  # Ctrl-C while starting up is a clean stop too
-        rclpy.try_shutdown()
-        return 0
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any point: clean stop
         pass
     finally:
-        executor.remove_node(node)
-        node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 

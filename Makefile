@@ -20,7 +20,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/neony_launch
+	$(VENV)/bin/neony_launch --trials 20
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -30,8 +30,8 @@ class Spec:
         if self.choices is not None:
             parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
         if self.low is not None or self.high is not None:
-            lo = '-inf' if self.low is None else f'{self.low:g}'
-            hi = 'inf' if self.high is None else f'{self.high:g}'
+            lo = '-inf' if self.low is None else _number(self.low)
+            hi = 'inf' if self.high is None else _number(self.high)
             what = 'each element' if self.length is not None or self.increasing else 'a value'
             parts.append(f'{what} in [{lo}, {hi}]')
         if self.length is not None:
@@ -39,6 +39,10 @@ class Spec:
         if self.increasing:
             parts.append('strictly increasing')
         return ', '.join(parts) if parts else 'any value of the declared type'
+
+
+def _number(value: float) -> str:
+    return str(value) if isinstance(value, int) else f'{value:g}'
 
 
 def param(default: Any, description: str, **kwargs) -> Any:
@@ -95,9 +99,9 @@ def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str
         if _is_number(v) and not math.isfinite(v):
             return refuse(f'is not finite ({v!r})')
         if spec.low is not None and v < spec.low:
-            return refuse(f'is {value!r}, below {spec.low:g}')
+            return refuse(f'is {value!r}, below {_number(spec.low)}')
         if spec.high is not None and v > spec.high:
-            return refuse(f'is {value!r}, above {spec.high:g}')
+            return refuse(f'is {value!r}, above {_number(spec.high)}')
     if spec.length is not None and len(items) != spec.length:
         return refuse(f'has {len(items)} elements')
     if spec.increasing and any(b <= a for a, b in zip(items, items[1:])):

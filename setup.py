@@ -10,6 +10,7 @@ PACKAGE = 'neony_ros'
 NODES = {
     'affect_node': 'neony_ros.nodes.affect:main',
     'decision_node': 'neony_ros.nodes.decision:main',
+    'sim_node': 'neony_ros.nodes.sim:main',
 }
 
 TOOLS = {

@@ -27,3 +27,18 @@ decision:
     distance_bin_edges_m: [0.16, 0.20, 0.24, 0.28, 0.32]
     module_timeout_s: 30.0
     affect_timeout_s: 5.0
+
+sim:
+  ros__parameters:
+    timestep_s: 0.005       # physics step (s), implicitfast
+    state_rate_hz: 20.0     # /joint_states and /neony/odom rate during a motion (sim time)
+    seed: 0                 # reset-noise generator
+    reset_noise_deg: 0.0    # joint noise on /sim/reset (deg); keep < 1
+    mature: true            # false = young robot (maturity tie on); true = walking onset
+    fall_height_m: 0.25     # torso below this = fallen
+    fall_tilt_rad: 0.7      # torso tilt above this = fallen
+    mode: "lockstep"        # lockstep | realtime
+    real_time_factor: 1.0   # realtime mode only
+    object_distance_m: 0.4  # initial ball distance in front of the torso (m)
+    object_height_m: 0.375  # initial ball centre height (m)
+    viewer: false           # MuJoCo passive viewer (realtime mode, needs a display)

@@ -7,8 +7,9 @@ from harness import CONFIG
 from neony_ros import params
 from neony_ros.model.affect import AffectConfig
 from neony_ros.model.decision import DecisionConfig
+from neony_ros.physics.config import SimConfig
 
-NODES = {'affect': AffectConfig, 'decision': DecisionConfig}
+NODES = {'affect': AffectConfig, 'decision': DecisionConfig, 'sim': SimConfig}
 
 
 def test_yaml_mirrors_the_typed_defaults():

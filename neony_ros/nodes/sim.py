@@ -1,0 +1,448 @@
+"""sim_node (node name ``sim``): the MuJoCo infant humanoid, the object and sim time.
+
+Lockstep (``mode: lockstep``, the default; DESIGN.md section 3). Physics advances only while
+a commanded motion runs. A ``/neony/joint_trajectory`` message is validated on arrival (unknown
+or repeated joint names, no points, a point whose number of positions differs from the number
+of names, NaN/inf, times not strictly increasing or not positive, targets outside the joint
+ranges: rejected with one logged sentence, nothing changes). A valid one runs for exactly
+round(T / timestep) physics steps, T = the last point's ``time_from_start``; targets are
+interpolated linearly from those in force (velocities and accelerations in the message are
+ignored). Joints not named keep their targets. Then the sim holds: no physics while idle.
+
+Trajectories that arrive while one runs are queued (FIFO, at most ``QUEUE_LIMIT``; more are
+rejected) and each starts, in arrival order, from the targets the previous one ended with: no
+replacement, so the result depends only on the sequence of commands, never on timing.
+
+Publishing during a motion, all stamped with sim time = whole physics steps x timestep
+(exact in nanoseconds; sim time never rewinds, not even on reset):
+
+- every 1/``state_rate_hz`` of sim time from the motion's start: ``/clock``, ``/neony/odom``,
+  then ``/joint_states``;
+- at the motion's end, in this order: ``/clock`` (end time), ``/neony/touch``,
+  ``/neony/fallen``, ``/object/distance``, ``/neony/odom``, then ``/joint_states`` stamped
+  start + duration, then ``/sim/real_time_factor`` (sim s / wall s of that motion).
+
+``/neony/touch`` and ``/neony/fallen`` (latched) published at a motion's end report the
+motion as a whole: true if a hand touched the ball / the robot was fallen at ANY physics step
+of it (the semantics of ``Robot.execute``'s ``MotionResult``), not just at its last step. They
+are written by the same writer thread before the final ``/joint_states``; DDS orders messages
+per topic only, so a module that waits for the final ``/joint_states`` stamp and then reads the
+latched touch/fallen values should still confirm their freshness (both are latched, so the
+motion's value is there by the time it looks, unless a later command replaced it).
+
+Other commands: ``/object/place`` (PointStamped, frame ``world`` or empty; NaN/inf or a height
+outside (0, 0.6] m rejected) moves the ball at once, even mid-motion, and republishes
+``/object/pose`` and ``/object/distance``; ``/sim/reset`` (Trigger) cancels the running and
+queued motions, puts the robot (not the ball) in the ``stand`` keyframe with seeded noise of
+``reset_noise_deg`` and publishes the state (touch/fallen: instantaneous values);
+``/sim/step`` (Trigger) runs one control period (1/``state_rate_hz``) holding the targets and
+publishes like a motion's end; it is refused while a motion runs. Setting parameter ``mature``
+applies or releases the maturity tie at once (walking onset).
+
+Execution: a motion runs in slices of at most ``SLICE_STEPS`` physics steps per executor
+callback (a guard condition re-arms itself), so services, placements and parameter changes are
+served between slices while lockstep determinism is untouched (slicing never changes the
+physics). Targets are interpolated for a whole slice at once with the same arithmetic as
+``Robot`` (bit-identical to ``Robot.execute``, checked by a test), which keeps the node within
+about 0.8-0.9 of raw ``mj_step`` speed.
+
+``mode: realtime`` free-runs physics on a wall-clock (steady) timer at ``real_time_factor``,
+holding the targets when no motion runs; the sim itself never uses sim time for its timers.
+"""
+
+from collections import deque
+import dataclasses
+import math
+import time
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PointStamped
+import mujoco
+from nav_msgs.msg import Odometry
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from neony_ros import interfaces as ifc
+from neony_ros.nodes.common import ConfigError, declare_config, run_node
+from neony_ros.physics import robot as rb
+from neony_ros.physics.config import SimConfig
+
+#: Trajectories waiting behind the running one; more are rejected.
+QUEUE_LIMIT = 100
+#: Physics steps run per executor callback before other callbacks get a turn.
+SLICE_STEPS = 200
+#: Highest ball centre the dowel supports (m).
+OBJECT_MAX_HEIGHT_M = 0.6
+WORLD_FRAME = 'world'
+
+
+@dataclasses.dataclass
+class _Run:
+    """A motion being executed by the node (row 0 of ``points`` = targets at its start)."""
+
+    idx: np.ndarray
+    times: np.ndarray
+    points: np.ndarray
+    base: np.ndarray
+    n_steps: int
+    start_steps: int
+    start_wall: float
+    dt: float
+    touched: bool = False
+    fell: bool = False
+    done: int = 0
+
+
+def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
+    """Turn a JointTrajectory into (names, times, positions), refusing ragged points."""
+    names = list(msg.joint_names)
+    if len(msg.points) == 0:
+        raise ValueError('A trajectory needs at least one point.')
+    for i, p in enumerate(msg.points):
+        if len(p.positions) != len(names):
+            raise ValueError(f'Trajectory point {i} has {len(p.positions)} positions for '
+                             f'{len(names)} joint names.')
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                      for p in msg.points])
+    positions = np.array([list(p.positions) for p in msg.points], dtype=float)
+    return names, times, positions.reshape(len(msg.points), len(names))
+
+
+class SimNode(Node):
+    """Owns one :class:`Robot`; runs commanded motions and publishes the simulated world."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('sim', **node_kwargs)
+        self.declare_parameter('model', '', ParameterDescriptor(
+            name='model', description='MJCF model file; empty = the package default '
+            'models/neony.xml.', read_only=True))
+        self.config = declare_config(self, SimConfig, self._reconfigure, extra=('model',))
+        c = self.config
+        path = self.get_parameter('model').value or None
+        try:
+            self.robot = rb.Robot(path, timestep_s=c.timestep_s, mature=c.mature,
+                                  fall_height_m=c.fall_height_m, fall_tilt_rad=c.fall_tilt_rad)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.dt_ns = round(c.timestep_s * 1e9)
+        if abs(self.dt_ns * 1e-9 - c.timestep_s) > 1e-15:
+            raise ConfigError(f"parameter 'timestep_s' is {c.timestep_s!r}, not a whole number "
+                              'of nanoseconds.')
+        period = 1.0 / (c.state_rate_hz * c.timestep_s)
+        self.steps_per_state = round(period)
+        if self.steps_per_state < 1 or abs(period - self.steps_per_state) > 1e-6:
+            raise ConfigError(
+                f"parameter 'state_rate_hz' is {c.state_rate_hz!r}: 1/(state_rate_hz * "
+                f'timestep_s) = {period:g} is not a whole number of physics steps.')
+        self.rng = np.random.default_rng(c.seed)
+        self._resolve_ids()
+        torso = self.robot.torso_position()
+        self.robot.place_object(torso[0] + c.object_distance_m, torso[1], c.object_height_m)
+        self.steps = 0  # sim time in whole physics steps: the source of every stamp
+        self.run: _Run | None = None
+        self.queue: deque = deque()
+        self.rejected: list[str] = []  # every rejection sentence, for tests and diagnostics
+        self.motions_done = 0
+        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
+            ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
+            ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR)}
+        self._joint_state = JointState(name=list(self.robot.joint_names))
+        self.create_subscription(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
+                                 self._on_trajectory, ifc.JOINT_TRAJECTORY.qos)
+        self.create_subscription(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name, self._on_place,
+                                 ifc.OBJECT_PLACE.qos)
+        self.create_service(ifc.SIM_RESET.type, ifc.SIM_RESET.name, self._on_reset)
+        self.create_service(ifc.SIM_STEP.type, ifc.SIM_STEP.name, self._on_step)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._viewer = None
+        if c.mode == 'lockstep':
+            self._pump = self.create_guard_condition(self._on_pump)
+        else:
+            self._rt_last = (time.monotonic(), self.steps)
+            self._timer = self.create_timer(self._tick_period(), self._on_tick,
+                                            clock=self._steady)
+            if c.viewer:
+                self._open_viewer()
+        self._publish_object()
+        self._publish_state(final=True, touched=self.robot.hand_touches_object(),
+                            fell=self.robot.fallen())
+        self.get_logger().info(
+            f'ready: mode={c.mode} timestep={c.timestep_s:g} s state_rate={c.state_rate_hz:g} '
+            f'Hz mature={c.mature} object at {c.object_distance_m:g} m')
+
+    # ---------------------------------------------------------------- set-up
+    def _resolve_ids(self) -> None:
+        m, d = self.robot.model, self.robot.data
+        act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
+               for n in self.robot.joint_names]
+        self._act = np.array(act)
+        self._act_all = bool(np.array_equal(self._act, np.arange(m.nu)))
+        self._ball = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, rb.OBJECT_GEOM)
+        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, rb.TORSO_BODY)
+        self._xpos, self._xmat = d.xpos, d.xmat
+
+    def _tick_period(self) -> float:
+        return self.steps_per_state * self.config.timestep_s / self.config.real_time_factor
+
+    def _open_viewer(self) -> None:
+        try:
+            import mujoco.viewer
+            self._viewer = mujoco.viewer.launch_passive(self.robot.model, self.robot.data)
+        except Exception as exc:  # no display, no GL: watching is optional
+            self.get_logger().warning(f'no MuJoCo viewer: {exc}')
+
+    def _reconfigure(self, config: SimConfig) -> None:
+        old, self.config = self.config, config
+        self.robot.fall_height_m = config.fall_height_m
+        self.robot.fall_tilt_rad = config.fall_tilt_rad
+        if config.mature != old.mature:
+            self.robot.mature = config.mature
+            self.get_logger().info(
+                f"mature={config.mature}: maturity tie {'released' if config.mature else 'on'} "
+                f'at t={self._now_s():.3f} s')
+        if config.real_time_factor != old.real_time_factor and config.mode == 'realtime':
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(self._tick_period(), self._on_tick,
+                                            clock=self._steady)
+
+    # -------------------------------------------------------------- commands
+    def _reject(self, what: str, why: str) -> None:
+        sentence = f'rejected {what}: {why}'
+        self.rejected.append(sentence)
+        self.get_logger().error(sentence)
+
+    def _on_trajectory(self, msg) -> None:
+        what = f'a {ifc.JOINT_TRAJECTORY.name} message'
+        try:
+            names, times, positions = trajectory_arrays(msg)
+            # Robot.start_motion is the validator (its sentences); the node does its own stepping.
+            self.robot.start_motion(names, times, positions)
+        except ValueError as exc:
+            self._reject(what, str(exc))
+            return
+        if len(self.queue) >= QUEUE_LIMIT:
+            self._reject(what, f'{QUEUE_LIMIT} trajectories are already queued.')
+            return
+        self.queue.append((names, times, positions))
+        if self.run is None:
+            self._start_next()
+            if self.config.mode == 'lockstep':
+                self._pump.trigger()
+
+    def _start_next(self) -> None:
+        names, times, positions = self.queue.popleft()
+        r = self.robot
+        base = np.array([r.targets()[n] for n in r.joint_names])
+        idx = np.array([r.joint_names.index(n) for n in names], dtype=int)
+        self.run = _Run(
+            idx=idx, times=np.concatenate([[0.0], times]),
+            points=np.vstack([base[idx], positions]), base=base,
+            n_steps=max(1, int(round(times[-1] / r.timestep_s))),
+            start_steps=self.steps, start_wall=time.perf_counter(), dt=r.timestep_s,
+            touched=r.hand_touches_object(), fell=r.fallen())
+
+    def _on_place(self, msg: PointStamped) -> None:
+        p = msg.point
+        what = f'a {ifc.OBJECT_PLACE.name} message'
+        if msg.header.frame_id not in ('', WORLD_FRAME):
+            self._reject(what, f"frame {msg.header.frame_id!r} is not '{WORLD_FRAME}'.")
+            return
+        if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+            self._reject(what, 'the object position must be finite numbers of metres.')
+            return
+        if not 0.0 < p.z <= OBJECT_MAX_HEIGHT_M:
+            self._reject(what, f'the ball height {p.z:g} m is outside (0, '
+                               f'{OBJECT_MAX_HEIGHT_M:g}] m.')
+            return
+        self.robot.place_object(p.x, p.y, p.z)
+        self._publish_object()
+
+    def _on_reset(self, request, response):
+        cancelled = (self.run is not None) + len(self.queue)
+        self.run = None
+        self.queue.clear()
+        noise = math.radians(self.config.reset_noise_deg)
+        self.robot.reset(noise_rad=noise, rng=self.rng if noise > 0 else None)
+        self._publish_state(final=True, touched=self.robot.hand_touches_object(),
+                            fell=self.robot.fallen())
+        response.success = True
+        response.message = (f'robot reset to the stand pose at t={self._now_s():.3f} s'
+                            + (f'; {cancelled} motion(s) cancelled.' if cancelled else '.'))
+        if cancelled:
+            self.get_logger().warning(response.message)
+        return response
+
+    def _on_step(self, request, response):
+        if self.run is not None:
+            response.success = False
+            response.message = 'a motion is running: /sim/step is refused until it ends.'
+            self.get_logger().error(response.message)
+            return response
+        r = self.robot
+        touched, fell = r.hand_touches_object(), r.fallen()
+        for _ in range(self.steps_per_state):
+            r.step(1)
+            touched = touched or r.hand_touches_object()
+            fell = fell or r.fallen()
+        self.steps += self.steps_per_state
+        self._publish_state(final=True, touched=touched, fell=fell)
+        response.success = True
+        response.message = f'stepped to t={self._now_s():.3f} s'
+        return response
+
+    # --------------------------------------------------------------- physics
+    def _on_pump(self) -> None:
+        """Run one slice of the current motion (lockstep); re-arm while work remains."""
+        budget = SLICE_STEPS
+        while self.run is not None and budget > 0:
+            budget -= self._advance_run(budget)
+        if self.run is not None:
+            self._pump.trigger()
+
+    def _on_tick(self) -> None:
+        """Run one control period in real time: the motion if any, else hold the targets."""
+        if self.run is not None:
+            self._advance_run(self.steps_per_state)
+        else:
+            self.robot.step(self.steps_per_state)
+            self.steps += self.steps_per_state
+            self._publish_state(final=False)
+        now = time.monotonic()
+        wall0, steps0 = self._rt_last
+        if now - wall0 >= 1.0:
+            rtf = (self.steps - steps0) * self.config.timestep_s / (now - wall0)
+            self._pub[ifc.REAL_TIME_FACTOR.name].publish(Float64(data=rtf))
+            self._rt_last = (now, self.steps)
+        if self._viewer is not None and self._viewer.is_running():
+            self._viewer.sync()
+
+    def _advance_run(self, budget: int) -> int:
+        """Step the running motion up to the next state sample (at most ``budget`` steps).
+
+        Returns the number of steps taken; publishes the state sample, or the final state and
+        the next queued motion when the motion ends.
+        """
+        run = self.run
+        to_sample = self.steps_per_state - run.done % self.steps_per_state
+        n = min(budget, to_sample, run.n_steps - run.done)
+        rows = self._rows(run, run.done + 1, run.done + n)
+        m, d, r = self.robot.model, self.robot.data, self.robot
+        ball, torso, xpos, xmat = self._ball, self._torso, self._xpos, self._xmat
+        fall_h, fall_zz = r.fall_height_m, math.cos(r.fall_tilt_rad) + 1e-9
+        touched, fell = run.touched, run.fell
+        ctrl = d.ctrl
+        for row in rows:
+            if self._act_all:
+                ctrl[:] = row
+            else:
+                ctrl[self._act] = row
+            mujoco.mj_step(m, d)
+            # Cheap pre-checks; the Robot's own tests confirm, so semantics are Robot's.
+            if not touched and d.ncon and ball in d.contact.geom.ravel().tolist():
+                touched = r.hand_touches_object()
+            if not fell and (xpos[torso, 2] < fall_h or xmat[torso, 8] < fall_zz):
+                fell = r.fallen()
+        run.touched, run.fell = touched, fell
+        run.done += n
+        self.steps += n
+        if run.done >= run.n_steps:
+            self._finish_run()
+        elif run.done % self.steps_per_state == 0:
+            self._publish_state(final=False)
+        return n
+
+    @staticmethod
+    def _rows(run: _Run, first: int, last: int) -> np.ndarray:
+        """Return actuator targets for motion steps first..last, as ``Robot`` computes them."""
+        ks = np.arange(first, last + 1)
+        times, points = run.times, run.points
+        t = ks * run.dt
+        seg = np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2)
+        w = (t - times[seg]) / (times[seg + 1] - times[seg])
+        interp = points[seg] + w[:, None] * (points[seg + 1] - points[seg])
+        interp[(t >= times[-1]) | (ks == run.n_steps)] = points[-1]
+        rows = np.repeat(run.base[None, :], len(ks), axis=0)
+        rows[:, run.idx] = interp
+        return rows
+
+    def _finish_run(self) -> None:
+        run, r = self.run, self.robot
+        final = run.base.copy()
+        final[run.idx] = run.points[-1]
+        # Hand the final targets back to the Robot: it holds them (and /sim/step uses them).
+        r.set_targets(dict(zip(r.joint_names, final.tolist(), strict=True)))
+        self.run = None
+        self.motions_done += 1
+        self._publish_state(final=True, touched=run.touched, fell=run.fell)
+        wall = time.perf_counter() - run.start_wall
+        sim = run.n_steps * self.config.timestep_s
+        self._pub[ifc.REAL_TIME_FACTOR.name].publish(Float64(data=sim / max(wall, 1e-9)))
+        if self.queue:
+            self._start_next()
+
+    # ------------------------------------------------------------ publishing
+    def _now_s(self) -> float:
+        return self.steps * self.dt_ns * 1e-9
+
+    def _stamp(self) -> Time:
+        ns = self.steps * self.dt_ns
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _publish_state(self, final: bool, touched: bool = False, fell: bool = False) -> None:
+        """Publish one state sample; a final one adds touch, fallen and distance first."""
+        stamp = self._stamp()
+        r = self.robot
+        self._pub[ifc.CLOCK.name].publish(ClockMsg(clock=stamp))
+        if final:
+            self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
+            self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
+            self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = WORLD_FRAME
+        odom.child_frame_id = rb.TORSO_BODY
+        x, y, z = r.torso_position().tolist()
+        pose = odom.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = x, y, z
+        qw, qx, qy, qz = r.torso_quaternion().tolist()
+        pose.orientation.w, pose.orientation.x = qw, qx
+        pose.orientation.y, pose.orientation.z = qy, qz
+        tw = odom.twist.twist
+        tw.linear.x, tw.linear.y, tw.linear.z = r.torso_linear_velocity().tolist()
+        tw.angular.x, tw.angular.y, tw.angular.z = r.torso_angular_velocity().tolist()
+        self._pub[ifc.ODOM.name].publish(odom)
+        js = self._joint_state
+        js.header.stamp = stamp
+        js.position = r.joint_positions().tolist()
+        js.velocity = r.joint_velocities().tolist()
+        js.effort = r.joint_efforts().tolist()
+        self._pub[ifc.JOINT_STATES.name].publish(js)
+
+    def _publish_object(self) -> None:
+        r = self.robot
+        x, y, z = r.object_position().tolist()
+        pose = PointStamped()
+        pose.header.stamp = self._stamp()
+        pose.header.frame_id = WORLD_FRAME
+        pose.point.x, pose.point.y, pose.point.z = x, y, z
+        self._pub[ifc.OBJECT_POSE.name].publish(pose)
+        self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
+
+    def destroy_node(self):
+        if self._viewer is not None:
+            self._viewer.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Console script ``sim_node``."""
+    raise SystemExit(run_node(SimNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,355 @@
+"""sim_node in-process (one SingleThreadedExecutor): lockstep timing, commands, contact, falls.
+
+Every check runs the real MuJoCo physics through the node's topics and services, the way the
+walking and reaching modules will use it.
+"""
+
+import math
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PointStamped
+import numpy as np
+import pytest
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from harness import Graph, Recorder
+from neony_ros import interfaces as ifc
+from neony_ros.nodes.common import set_parameter
+from neony_ros.nodes.sim import SimNode
+from neony_ros.physics import gait
+from neony_ros.physics.robot import Robot
+
+STATE_TOPICS = (ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN,
+                ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR)
+LATCHED_TOPICS = (ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE)
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def trajectory(names, times, positions) -> JointTrajectory:
+    msg = JointTrajectory(joint_names=list(names))
+    for t, row in zip(times, np.atleast_2d(positions)):
+        sec = math.floor(t)
+        msg.points.append(JointTrajectoryPoint(
+            positions=[float(v) for v in row],
+            time_from_start=Duration(sec=int(sec), nanosec=int(round((t - sec) * 1e9)))))
+    return msg
+
+
+class Sim:
+    """A sim node with a probe that commands it and records everything it publishes."""
+
+    def __init__(self, ros_args=()):
+        self.graph = Graph(ros_args=ros_args)
+        self.node = self.graph.add(SimNode(context=self.graph.context))
+        probe = self.graph.probe
+        self.log = Recorder(probe, *STATE_TOPICS)
+        self.traj = probe.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
+                                           ifc.JOINT_TRAJECTORY.qos)
+        self.place_pub = probe.create_publisher(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name,
+                                                ifc.OBJECT_PLACE.qos)
+        self.reset_client = probe.create_client(Trigger, ifc.SIM_RESET.name)
+        self.step_client = probe.create_client(Trigger, ifc.SIM_STEP.name)
+        assert self.graph.spin_until(
+            lambda: self.log.connected() and self.traj.get_subscription_count() > 0
+            and self.place_pub.get_subscription_count() > 0
+            and all(self.last(t) is not None for t in LATCHED_TOPICS), 10.0)
+
+    def last(self, topic):
+        msgs = self.log.messages[topic.name]
+        return msgs[-1] if msgs else None
+
+    def now_ns(self) -> int:
+        return self.node.steps * self.node.dt_ns
+
+    def final_states_at(self, end_ns):
+        return [m for m in self.log.messages[ifc.JOINT_STATES.name]
+                if ns(m.header.stamp) == end_ns]
+
+    def move(self, names, times, positions, timeout_s=20.0):
+        """Send one trajectory and spin until its final /joint_states; return that message."""
+        start = self.now_ns()
+        steps = max(1, round(float(np.asarray(times)[-1]) / self.node.robot.timestep_s))
+        end = start + steps * self.node.dt_ns
+        self.traj.publish(trajectory(names, times, positions))
+        assert self.graph.spin_until(lambda: self.final_states_at(end), timeout_s)
+        return self.final_states_at(end)[-1]
+
+    def reject(self, msg):
+        """Send a trajectory expected to be rejected; spin until the node says so."""
+        before = len(self.node.rejected)
+        self.traj.publish(msg)
+        assert self.graph.spin_until(lambda: len(self.node.rejected) > before, 5.0)
+        return self.node.rejected[-1]
+
+    def place(self, x, y, z, frame='world'):
+        msg = PointStamped()
+        msg.header.frame_id = frame
+        msg.point.x, msg.point.y, msg.point.z = float(x), float(y), float(z)
+        self.place_pub.publish(msg)
+
+    def close(self):
+        self.graph.close()
+
+
+@pytest.fixture
+def sim_factory():
+    sims = []
+
+    def factory(*ros_args):
+        sims.append(Sim(ros_args))
+        return sims[-1]
+    yield factory
+    for s in reversed(sims):
+        s.close()
+
+
+@pytest.fixture
+def sim(sim_factory):
+    return sim_factory()
+
+
+def arms(deg):
+    return gait.ARM_JOINT_NAMES, [1.0], np.radians([list(deg) * 2])
+
+
+def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
+    """The clock advances by the motion's duration; the final state carries that stamp.
+
+    In between, state comes at state_rate_hz of sim time, and afterwards the sim holds.
+    """
+    t0 = sim.now_ns()
+    count0 = len(sim.log.messages[ifc.JOINT_STATES.name])
+    final = sim.move(*gait.posture_sequence(['P1']))  # 0.4 s + 0.1 s hold
+    end = t0 + 500_000_000
+    assert ns(final.header.stamp) == end
+    assert ns(sim.last(ifc.CLOCK).clock) == end
+    stamps = [ns(m.header.stamp) for m in sim.log.messages[ifc.JOINT_STATES.name][count0:]]
+    assert stamps == [t0 + k * 50_000_000 for k in range(1, 11)]  # 20 Hz
+    assert final.name == list(sim.node.robot.joint_names)
+    assert len(final.position) == len(final.velocity) == len(final.effort) == 14
+    assert np.allclose(final.position[:8], gait.posture_rad('P1'), atol=0.06)
+    # Holding: nothing more is published and physics does not run while idle.
+    state = sim.node.robot.state_bytes()
+    sim.graph.spin_until(lambda: False, 0.3)
+    assert sim.node.robot.state_bytes() == state
+    assert len(sim.log.messages[ifc.JOINT_STATES.name]) == count0 + 10
+    assert sim.last(ifc.REAL_TIME_FACTOR).data > 1.0
+
+
+def test_the_node_reproduces_robot_execute_bit_for_bit(sim):
+    """The node's own vectorised stepping is the Robot's: same commands, identical state."""
+    sequence = [gait.posture_sequence(['P1', 'P2', 'P3']), gait.reach_sequence()]
+    robot = Robot()
+    robot.place_object(0.4, 0.0, 0.375)
+    for names, times, positions in sequence:
+        final = sim.move(names, times, positions)
+        robot.execute(names, times, positions)
+    assert np.array_equal(np.array(final.position), robot.joint_positions())
+    assert sim.node.robot.state_bytes()[:-8] == robot.state_bytes()[:-8]  # time: float sums
+    assert sim.node.robot.targets() == robot.targets()
+
+
+def test_queued_trajectories_run_in_order_from_the_previous_targets(sim):
+    """A trajectory that arrives while another runs is queued, not a replacement.
+
+    Both run in full, back to back, with the same result as sending them one by one.
+    """
+    t0 = sim.now_ns()
+    a, b = gait.posture_sequence(['P1']), gait.posture_sequence(['P2'])
+    sim.traj.publish(trajectory(*a))
+    sim.traj.publish(trajectory(*b))
+    end = t0 + 1_000_000_000
+    assert sim.graph.spin_until(lambda: sim.final_states_at(end), 10.0)
+    robot = Robot()
+    robot.execute(*a)
+    robot.execute(*b)
+    assert np.array_equal(np.array(sim.final_states_at(end)[-1].position),
+                          robot.joint_positions())
+    assert sim.node.motions_done == 2
+
+
+def test_reset_restores_the_start_pose_but_not_the_object_or_the_clock(sim):
+    """Reset puts the robot back in `stand`, leaves the ball where it was, never rewinds time."""
+    start = sim.node.robot.joint_positions()
+    sim.move(*gait.cycle(1))
+    sim.place(0.7, 0.1, 0.3)
+    assert sim.graph.spin_until(lambda: sim.last(ifc.OBJECT_POSE).point.x == 0.7, 5.0)
+    t = sim.now_ns()
+    assert sim.last(ifc.ODOM).pose.pose.position.x > 0.03
+    response = sim.graph.call(sim.reset_client, Trigger.Request())
+    assert response.success, response.message
+    assert sim.graph.spin_until(lambda: sim.last(ifc.ODOM).pose.pose.position.x < 1e-3, 5.0)
+    js = sim.last(ifc.JOINT_STATES)
+    assert ns(js.header.stamp) == t
+    assert np.allclose(js.position, start, atol=1e-9)
+    assert sim.node.robot.targets() == Robot().targets()
+    assert np.allclose(sim.node.robot.object_position(), [0.7, 0.1, 0.3])
+
+
+def test_object_placement_publishes_pose_and_horizontal_distance(sim):
+    """The ball starts object_distance_m ahead on the midline; placing moves it.
+
+    Placing republishes its pose and horizontal torso distance; bad placements change nothing.
+    """
+    torso = sim.node.robot.torso_position()
+    assert sim.last(ifc.OBJECT_DISTANCE).data == pytest.approx(0.4, abs=1e-12)
+    assert sim.last(ifc.OBJECT_POSE).point.z == pytest.approx(0.375)
+    sim.place(torso[0] + 0.3, torso[1] + 0.4, 0.3)
+    assert sim.graph.spin_until(lambda: abs(sim.last(ifc.OBJECT_DISTANCE).data - 0.5) < 1e-9,
+                                5.0)
+    pose = sim.last(ifc.OBJECT_POSE)
+    assert (pose.header.frame_id, pose.point.z) == ('world', 0.3)
+    for bad, fragment in (((math.nan, 0, 0.3), 'finite'), ((0.2, 0, math.inf), 'finite'),
+                          ((0.2, 0, 0.0), 'outside'), ((0.2, 0, 0.9), 'outside')):
+        before = len(sim.node.rejected)
+        sim.place(*bad)
+        assert sim.graph.spin_until(lambda: len(sim.node.rejected) > before, 5.0)
+        assert fragment in sim.node.rejected[-1]
+    before = len(sim.node.rejected)
+    sim.place(0.2, 0.0, 0.3, frame='map')
+    assert sim.graph.spin_until(lambda: len(sim.node.rejected) > before, 5.0)
+    assert "frame 'map'" in sim.node.rejected[-1]
+    assert sim.node.robot.object_distance_m() == pytest.approx(0.5)
+
+
+def test_an_arm_driven_into_the_ball_touches_it(sim):
+    """The predefined reach touches a ball in range (/neony/touch true); out of range, no."""
+    sim.place(sim.node.robot.torso_position()[0] + 0.30, 0.0, 0.375)
+    sim.move(*gait.reach_sequence())
+    assert sim.last(ifc.TOUCH).data is False
+    sim.move(*gait.rest_arms_sequence())
+    sim.place(sim.node.robot.torso_position()[0] + 0.14, 0.0, 0.375)
+    assert sim.graph.spin_until(lambda: sim.last(ifc.OBJECT_DISTANCE).data < 0.15, 5.0)
+    sim.move(*gait.reach_sequence())
+    assert sim.last(ifc.TOUCH).data is True
+    assert sim.last(ifc.FALLEN).data is False
+
+
+def test_touch_reports_a_contact_at_any_step_of_the_motion(sim):
+    """Touch during the motion counts even if the hand has left the ball by its end."""
+    sim.place(sim.node.robot.torso_position()[0] + 0.14, 0.0, 0.375)
+    names, times, positions = gait.reach_sequence(hold_s=0.0)
+    rest = np.radians(gait.REST_ARM_DEG * 2)
+    final = sim.move(names, [0.8, 1.6], np.vstack([positions[0], rest]))
+    assert sim.last(ifc.TOUCH).data is True
+    assert not sim.node.robot.hand_touches_object()
+    assert final is sim.last(ifc.JOINT_STATES)
+
+
+def test_legs_driven_into_a_bad_posture_fall(sim):
+    """A transition known to topple the robot reports /neony/fallen true, and reset clears it."""
+    sim.move(*gait.posture_sequence(['P1', 'P2', 'P3', 'P4']))
+    assert sim.last(ifc.FALLEN).data is False
+    sim.move(*gait.posture_sequence(['P2'], hold_s=1.0))  # P4 -> P2 falls
+    assert sim.last(ifc.FALLEN).data is True
+    assert sim.last(ifc.ODOM).pose.pose.position.z < 0.25 or sim.node.robot.fallen()
+    sim.graph.call(sim.reset_client, Trigger.Request())
+    assert sim.graph.spin_until(lambda: sim.last(ifc.FALLEN).data is False, 5.0)
+
+
+def bad_trajectories():
+    ok_names = list(gait.ARM_JOINT_NAMES[:2])
+    cases = {
+        'unknown joint': (trajectory(['left_wrist'], [0.5], [[0.1]]), 'Unknown joint'),
+        'repeated joint': (trajectory(['left_elbow', 'left_elbow'], [0.5], [[0.1, 0.1]]),
+                           'must not repeat'),
+        'no joints': (trajectory([], [0.5], [[]]), 'at least one joint'),
+        'no points': (JointTrajectory(joint_names=ok_names), 'at least one point'),
+        'non-increasing times': (trajectory(ok_names, [0.5, 0.5], [[0.1, 0.1]] * 2),
+                                 'strictly increasing'),
+        'decreasing times': (trajectory(ok_names, [0.5, 0.3], [[0.1, 0.1]] * 2),
+                             'strictly increasing'),
+        'zero time': (trajectory(ok_names, [0.0], [[0.1, 0.1]]), 'positive'),
+        'nan target': (trajectory(ok_names, [0.5], [[math.nan, 0.1]]), 'finite'),
+        'inf target': (trajectory(ok_names, [0.5], [[0.1, math.inf]]), 'finite'),
+        'out of range': (trajectory(ok_names, [0.5], [[0.1, 2.0]]), 'outside its range'),
+    }
+    wrong = trajectory(ok_names, [0.5], [[0.1, 0.1]])
+    wrong.points[0].positions = [0.1]
+    cases['wrong number of positions'] = (wrong, '1 positions for 2 joint names')
+    return cases
+
+
+def test_every_bad_trajectory_is_rejected_and_changes_nothing(sim):
+    """Each malformed command is refused with its own sentence; clock and state stay put."""
+    sim.move(*arms(gait.REACH_ARM_DEG))
+    state, targets = sim.node.robot.state_bytes(), sim.node.robot.targets()
+    clock, count = sim.now_ns(), len(sim.log.messages[ifc.CLOCK.name])
+    for case, (msg, fragment) in bad_trajectories().items():
+        sentence = sim.reject(msg)
+        assert fragment in sentence, (case, sentence)
+        assert sentence.startswith(f'rejected a {ifc.JOINT_TRAJECTORY.name} message: ')
+    sim.graph.spin_until(lambda: False, 0.1)
+    assert sim.node.robot.state_bytes() == state
+    assert sim.node.robot.targets() == targets
+    assert sim.now_ns() == clock
+    assert len(sim.log.messages[ifc.CLOCK.name]) == count
+    # A rejected command while a motion runs leaves the running motion alone.
+    names, times, positions = gait.posture_sequence(['P1'])
+    sim.traj.publish(trajectory(names, times, positions))
+    sim.traj.publish(bad_trajectories()['nan target'][0])
+    end = clock + 500_000_000
+    assert sim.graph.spin_until(lambda: sim.final_states_at(end), 10.0)
+    assert sim.node.motions_done == 2
+
+
+def test_step_advances_exactly_one_control_period_holding_the_targets(sim):
+    """/sim/step runs 1/state_rate_hz of physics with the targets in force and publishes it."""
+    t0 = sim.now_ns()
+    targets = sim.node.robot.targets()
+    response = sim.graph.call(sim.step_client, Trigger.Request())
+    assert response.success, response.message
+    assert sim.now_ns() == t0 + 50_000_000
+    assert sim.graph.spin_until(lambda: ns(sim.last(ifc.CLOCK).clock) == t0 + 50_000_000, 5.0)
+    assert ns(sim.last(ifc.JOINT_STATES).header.stamp) == t0 + 50_000_000
+    assert sim.node.robot.targets() == targets
+    robot = Robot()
+    robot.step(10)
+    assert sim.node.robot.state_bytes()[:-8] == robot.state_bytes()[:-8]
+
+
+def test_step_is_refused_while_a_motion_runs(sim):
+    """A /sim/step arriving mid-motion is refused (deterministic: the motion runs unchanged)."""
+    sim.traj.publish(trajectory(*gait.cycle(2)))
+    assert sim.graph.spin_until(lambda: sim.node.run is not None, 5.0)
+    future = sim.step_client.call_async(Trigger.Request())
+    assert sim.graph.spin_until(future.done, 10.0)
+    assert not future.result().success and 'motion is running' in future.result().message
+
+
+def test_maturity_flip_ties_and_releases_the_torso(sim_factory):
+    """Young (mature false): the gait goes nowhere; flipping mature at run time walks."""
+    sim = sim_factory('-p', 'sim:mature:=false')
+    assert sim.node.robot.mature is False
+    sim.move(*gait.cycle(2))
+    assert abs(sim.last(ifc.ODOM).pose.pose.position.x) < 0.01
+    assert sim.last(ifc.FALLEN).data is False
+    assert set_parameter(sim.node, 'mature', True).successful
+    assert sim.node.robot.mature is True
+    x0 = sim.last(ifc.ODOM).pose.pose.position.x
+    sim.move(*gait.cycle(2))
+    assert sim.last(ifc.ODOM).pose.pose.position.x - x0 > 0.1
+    assert sim.last(ifc.FALLEN).data is False
+    assert not set_parameter(sim.node, 'mode', 'realtime').successful  # read-only
+
+
+def test_the_gait_walks_through_the_node(sim):
+    """The 6-posture cycle sent through the node walks at least 0.3 m without falling.
+
+    One posture per trajectory, as the walking module will; a wrong order falls or goes nowhere.
+    """
+    for _ in range(5):
+        for posture in gait.CORRECT_CYCLE:
+            sim.move(*gait.posture_sequence([posture]))
+            assert sim.last(ifc.FALLEN).data is False
+    assert sim.last(ifc.ODOM).pose.pose.position.x >= 0.3
+    sim.graph.call(sim.reset_client, Trigger.Request())
+    fell = False
+    for posture in ('P1', 'P3', 'P2', 'P4', 'P6', 'P5') * 2:
+        sim.move(*gait.posture_sequence([posture]))
+        fell = fell or sim.last(ifc.FALLEN).data
+    assert fell or abs(sim.last(ifc.ODOM).pose.pose.position.x) < 0.05

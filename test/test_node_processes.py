@@ -56,7 +56,8 @@ def test_decision_scenario_across_processes_matches_the_closed_form(processes):
         started = time.monotonic()
         responses = [graph.call(client, Trigger.Request(), 30.0) for _ in range(N_TRIALS)]
         per_trial_ms = (time.monotonic() - started) / N_TRIALS * 1e3
-        ok = graph.spin_until(lambda: len(log.messages[ifc.CHOICE.name]) == N_TRIALS, 10.0)
+        ok = graph.spin_until(lambda: len(log.messages[ifc.CHOICE.name]) == N_TRIALS and len(
+            log.messages[ifc.FRUSTRATION.name]) >= N_TRIALS, 10.0)
         assert ok, {k: len(v) for k, v in log.messages.items()}
     finally:
         graph.close()

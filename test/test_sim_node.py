@@ -32,11 +32,20 @@ def ns(stamp) -> int:
 def trajectory(names, times, positions) -> JointTrajectory:
     msg = JointTrajectory(joint_names=list(names))
     for t, row in zip(times, np.atleast_2d(positions)):
-        sec = math.floor(t)
-        msg.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in row],
-            time_from_start=Duration(sec=int(sec), nanosec=int(round((t - sec) * 1e9)))))
+        sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
+                                               time_from_start=Duration(sec=sec, nanosec=nanosec)))
     return msg
+
+
+def as_sent(command):
+    """Return a (names, times, positions) command with times as a JointTrajectory carries them.
+
+    time_from_start is whole nanoseconds, so 2.9000000000000004 s arrives as 2.9 s; the
+    Robot a test compares with must get the same times.
+    """
+    names, times, positions = command
+    return names, np.array([round(t * 1e9) / 1e9 for t in times]), positions
 
 
 class Sim:
@@ -142,12 +151,12 @@ def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
 
 def test_the_node_reproduces_robot_execute_bit_for_bit(sim):
     """The node's own vectorised stepping is the Robot's: same commands, identical state."""
-    sequence = [gait.posture_sequence(['P1', 'P2', 'P3']), gait.reach_sequence()]
+    sequence = [gait.cycle(2), gait.reach_sequence(), gait.rest_arms_sequence()]
     robot = Robot()
     robot.place_object(0.4, 0.0, 0.375)
-    for names, times, positions in sequence:
-        final = sim.move(names, times, positions)
-        robot.execute(names, times, positions)
+    for command in sequence:
+        final = sim.move(*command)
+        robot.execute(*as_sent(command))
     assert np.array_equal(np.array(final.position), robot.joint_positions())
     assert sim.node.robot.state_bytes()[:-8] == robot.state_bytes()[:-8]  # time: float sums
     assert sim.node.robot.targets() == robot.targets()
@@ -165,8 +174,8 @@ def test_queued_trajectories_run_in_order_from_the_previous_targets(sim):
     end = t0 + 1_000_000_000
     assert sim.graph.spin_until(lambda: sim.final_states_at(end), 10.0)
     robot = Robot()
-    robot.execute(*a)
-    robot.execute(*b)
+    robot.execute(*as_sent(a))
+    robot.execute(*as_sent(b))
     assert np.array_equal(np.array(sim.final_states_at(end)[-1].position),
                           robot.joint_positions())
     assert sim.node.motions_done == 2

@@ -107,7 +107,9 @@ def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
         if len(p.positions) != len(names):
             raise ValueError(f'Trajectory point {i} has {len(p.positions)} positions for '
                              f'{len(names)} joint names.')
-    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+    # Whole nanoseconds / 1e9 is the double nearest to the duration the sender meant (0.6, not
+    # 0 + 600000000 * 1e-9 = 0.6000000000000001), so a node motion equals Robot.execute's.
+    times = np.array([(p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec) / 1e9
                       for p in msg.points])
     positions = np.array([list(p.positions) for p in msg.points], dtype=float)
     return names, times, positions.reshape(len(msg.points), len(names))

@@ -1,12 +1,12 @@
 """sim_node across processes: determinism between two separate processes, start-up errors."""
 
 import numpy as np
+from test_sim_node import as_sent, ns, trajectory
 
 from harness import CONFIG, executable, Graph, Recorder, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
-from test_sim_node import as_sent, ns, trajectory
 
 COMMANDS = [gait.cycle(2), gait.reach_sequence(), gait.rest_arms_sequence(),
             gait.posture_sequence(['P1', 'P2', 'P3'])]

@@ -50,12 +50,13 @@ about 0.8-0.9 of raw ``mj_step`` speed.
 holding the targets when no motion runs; the sim itself never uses sim time for its timers.
 """
 
+from array import array
 from collections import deque
 import dataclasses
 import math
 import time
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PointStamped
 import mujoco
 from nav_msgs.msg import Odometry
@@ -66,6 +67,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from neony_ros import interfaces as ifc
 from neony_ros.nodes.common import ConfigError, declare_config, run_node
@@ -115,6 +117,19 @@ def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
     return names, times, positions.reshape(len(msg.points), len(names))
 
 
+def trajectory_message(names, times_s, positions) -> JointTrajectory:
+    """Build the JointTrajectory for (names, times, positions), e.g. from ``gait``'s helpers.
+
+    Times become whole nanoseconds; the node reads them back as ``ns / 1e9``.
+    """
+    msg = JointTrajectory(joint_names=list(names))
+    for t, row in zip(times_s, np.atleast_2d(positions), strict=True):
+        sec, nanosec = divmod(round(float(t) * 1e9), 1_000_000_000)
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
+                                               time_from_start=Duration(sec=sec, nanosec=nanosec)))
+    return msg
+
+
 class SimNode(Node):
     """Owns one :class:`Robot`; runs commanded motions and publishes the simulated world."""
 
@@ -154,6 +169,9 @@ class SimNode(Node):
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
             ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR)}
         self._joint_state = JointState(name=list(self.robot.joint_names))
+        self._odom = Odometry()
+        self._odom.header.frame_id = WORLD_FRAME
+        self._odom.child_frame_id = rb.TORSO_BODY
         self.create_subscription(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
                                  self._on_trajectory, ifc.JOINT_TRAJECTORY.qos)
         self.create_subscription(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name, self._on_place,
@@ -404,10 +422,8 @@ class SimNode(Node):
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
             self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
-        odom = Odometry()
+        odom = self._odom  # reused: building an Odometry (two 36-float covariances) costs
         odom.header.stamp = stamp
-        odom.header.frame_id = WORLD_FRAME
-        odom.child_frame_id = rb.TORSO_BODY
         x, y, z = r.torso_position().tolist()
         pose = odom.pose.pose
         pose.position.x, pose.position.y, pose.position.z = x, y, z
@@ -420,9 +436,10 @@ class SimNode(Node):
         self._pub[ifc.ODOM.name].publish(odom)
         js = self._joint_state
         js.header.stamp = stamp
-        js.position = r.joint_positions().tolist()
-        js.velocity = r.joint_velocities().tolist()
-        js.effort = r.joint_efforts().tolist()
+        # array('d') skips rclpy's per-element checks of a list (same float64 values).
+        js.position = array('d', r.joint_positions().tobytes())
+        js.velocity = array('d', r.joint_velocities().tobytes())
+        js.effort = array('d', r.joint_efforts().tobytes())
         self._pub[ifc.JOINT_STATES.name].publish(js)
 
     def _publish_object(self) -> None:

@@ -1,0 +1,143 @@
+"""Benchmark: raw mj_step throughput versus the sim node's physics throughput.
+
+``python -m neony_ros.bench.sim_throughput [--cycles 20]`` measures, in one run:
+
+1. raw ``mj_step`` on the model while it walks the gait (controls precomputed, nothing else
+   in the loop): the physical limit;
+2. the lockstep sim node (in this process, one SingleThreadedExecutor) executing the same gait
+   as back-to-back JointTrajectories (one 3 s cycle each), with ``/joint_states`` at the
+   default ``state_rate_hz`` going to a subscriber in ANOTHER process (started here).
+
+It prints both figures in sim steps per wall second, their ratio (target >= 0.8) and the
+node's real-time factor. DDS stays on loopback and the run uses a ROS domain of its own
+unless ``ROS_DOMAIN_ID`` is set.
+"""
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+
+
+def _subscriber() -> None:
+    """Count /joint_states until Ctrl-C, then print the count (the other process)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from neony_ros import interfaces as ifc
+    rclpy.init()
+    node = Node('sim_throughput_subscriber')
+    count = [0]
+    node.create_subscription(ifc.JOINT_STATES.type, ifc.JOINT_STATES.name,
+                             lambda _m: count.__setitem__(0, count[0] + 1), ifc.JOINT_STATES.qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print('subscriber ready', flush=True)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    print(f'received {count[0]}', flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _raw_steps_per_s(cycles: int) -> float:
+    import mujoco
+    import numpy as np
+
+    from neony_ros.nodes.sim import _Run, SimNode
+    from neony_ros.physics import gait
+    from neony_ros.physics.robot import Robot
+    robot = Robot()
+    names, times, positions = gait.cycle(cycles)
+    base = np.array([robot.targets()[n] for n in robot.joint_names])
+    idx = np.array([robot.joint_names.index(n) for n in names])
+    n = int(round(times[-1] / robot.timestep_s))
+    run = _Run(idx=idx, times=np.concatenate([[0.0], times]), points=np.vstack([base[idx],
+               positions]), base=base, n_steps=n, start_steps=0, start_wall=0.0,
+               dt=robot.timestep_s)
+    rows = SimNode._rows(run, 1, n)
+    m, d = robot.model, robot.data
+    start = time.perf_counter()
+    for row in rows:
+        d.ctrl[:] = row
+        mujoco.mj_step(m, d)
+    return n / (time.perf_counter() - start)
+
+
+def main(argv=None) -> int:
+    """Run the benchmark and print raw steps/s, node steps/s, their ratio and the RTF."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--cycles', type=int, default=20, help='gait cycles (3 s sim each)')
+    parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
+    a = parser.parse_args(argv)
+    from neony_ros.rosenv import apply_ros_defaults
+    apply_ros_defaults()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 10))
+    if a.subscriber:
+        _subscriber()
+        return 0
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from neony_ros import interfaces as ifc
+    from neony_ros.nodes.sim import SimNode, trajectory_message
+    from neony_ros.physics import gait
+    from neony_ros.physics.config import SimConfig
+
+    raw = _raw_steps_per_s(a.cycles)
+    sub = subprocess.Popen([sys.executable, '-m', 'neony_ros.bench.sim_throughput',
+                            '--subscriber'], stdout=subprocess.PIPE, text=True,
+                           env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    sub.stdout.readline()
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    sim = SimNode(context=context)
+    driver = Node('sim_throughput_driver', context=context)
+    for node in (sim, driver):
+        executor.add_node(node)
+    pub = driver.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
+                                  ifc.JOINT_TRAJECTORY.qos)
+    states = sim._pub[ifc.JOINT_STATES.name]
+    deadline = time.monotonic() + 30.0
+    while (states.get_subscription_count() < 1 or pub.get_subscription_count() < 1) \
+            and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    cycle = gait.cycle(1)
+    steps_per_cycle = int(round(cycle[1][-1] / sim.robot.timestep_s))
+    start = time.perf_counter()
+    for _ in range(a.cycles):
+        pub.publish(trajectory_message(*cycle))
+    while sim.motions_done < a.cycles:
+        executor.spin_once(timeout_sec=0.05)
+    wall = time.perf_counter() - start
+    x = sim.robot.forward_position_m()
+    executor.shutdown()
+    sim.destroy_node()
+    driver.destroy_node()
+    rclpy.try_shutdown(context=context)
+    time.sleep(0.5)  # let the last samples arrive
+    sub.send_signal(signal.SIGINT)
+    out, _ = sub.communicate(timeout=10.0)
+    steps = a.cycles * steps_per_cycle
+    node = steps / wall
+    rate = SimConfig.__dataclass_fields__['state_rate_hz'].default
+    print(f'model timestep {sim.robot.timestep_s:g} s; {a.cycles} gait cycles = {steps} steps '
+          f'({steps * sim.robot.timestep_s:g} s sim); robot walked {x:.3f} m')
+    print(f'raw mj_step:        {raw:10.0f} steps/s  (RTF {raw * sim.robot.timestep_s:.0f})')
+    print(f'sim node lockstep:  {node:10.0f} steps/s  (RTF {node * sim.robot.timestep_s:.0f}), '
+          f'/joint_states at {rate:g} Hz to another process: {out.strip()} of '
+          f'{a.cycles * int(round(3.0 * rate))} expected')
+    print(f'ratio node / raw:   {node / raw:.3f}  (target >= 0.8)')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,10 +1,10 @@
 """Every topic and service name, its type and its QoS, in one place.
 
 Only standard interfaces are used, so any ROS 2 tool can read every topic and every bag.
-State-like topics (the latest value is what matters: frustration, elation, the object's
-distance) are *latched*: reliable, transient-local, depth 1, so a late subscriber gets the
-current value at once. Event streams (outcomes, choices, rewards) are reliable with a deep
-queue so no event is lost.
+State-like topics (the object's distance) are *latched*: reliable, transient-local, depth 1,
+so a late subscriber gets the current value at once. Traces (frustration, elation, Q-values)
+are transient-local too, with a deep history so that no value of the trace is lost. Event
+streams (outcomes, choices, rewards) are reliable with a deep queue.
 """
 
 from dataclasses import dataclass
@@ -26,6 +26,12 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 STREAM = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+# Traces whose every value matters (frustration per outcome, Q after every trial) and whose
+# latest value a late subscriber needs: transient-local with a deep history. With depth 1 a
+# reliable writer overwrites a sample a slow reader has not yet acknowledged: values are lost.
+TRACE = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                   reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EVENTS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
@@ -49,20 +55,20 @@ class Service:
 
 
 # affect node
-FRUSTRATION = Topic('/affect/frustration', Float64, LATCHED)
-ELATION = Topic('/affect/elation', Bool, LATCHED)
-SENSE_OF_CONTROL = Topic('/affect/sense_of_control', Float64, LATCHED)
+FRUSTRATION = Topic('/affect/frustration', Float64, TRACE)
+ELATION = Topic('/affect/elation', Bool, TRACE)
+SENSE_OF_CONTROL = Topic('/affect/sense_of_control', Float64, TRACE)
 # [trial, frustration, elation (0/1), sense_of_control]: the same values as the three topics
 # above, bundled with the index of the outcome they follow, so the decision node can tell a
 # fresh update from a stale one (plain Float64 carries no stamp).
-AFFECT_STATE = Topic('/affect/state', Float64MultiArray, LATCHED)
+AFFECT_STATE = Topic('/affect/state', Float64MultiArray, TRACE)
 AFFECT_STATE_FIELDS = ('trial', 'frustration', 'elation', 'sense_of_control')
 
 # decision node
 DECISION_ACT = Service('/decision/act', Trigger)
 CHOICE = Topic('/decision/choice', String, EVENTS)
 REWARD = Topic('/decision/reward', Float64, EVENTS)
-Q_VALUES = Topic('/decision/q_values', Float64MultiArray, LATCHED)
+Q_VALUES = Topic('/decision/q_values', Float64MultiArray, TRACE)
 # [trial, outcome]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none, 1 success).
 OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
 OUTCOME_FIELDS = ('trial', 'outcome')
@@ -87,4 +93,4 @@ SIM_STEP = Service('/sim/step', Trigger)
 
 # walking node
 WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
-WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, LATCHED)
+WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)

@@ -109,14 +109,19 @@ def test_frustration_rises_under_repeated_failure_and_decays_under_success(graph
     assert all(r.success for r in successes[5:])
 
 
-def choice_sequence(graph_factory, seed, n=200):
-    graph = graph_factory(['-p', f'decision:seed:={seed}', '-p', 'decision:tau_min:=20.0'])
-    return [r.message for r in run_trials(graph, n)]
+def choice_sequence(seed, n=200):
+    # Each run closes its graph before the next starts: nodes left alive on the same domain
+    # would serve the next run's requests and hand it their (transient-local) affect history.
+    graph = make_graph(['-p', f'decision:seed:={seed}', '-p', 'decision:tau_min:=20.0'])
+    try:
+        return [r.message for r in run_trials(graph, n)]
+    finally:
+        graph.close()
 
 
-def test_equal_seeds_give_equal_choice_sequences(graph_factory):
-    first, second = choice_sequence(graph_factory, 7), choice_sequence(graph_factory, 7)
-    other = choice_sequence(graph_factory, 8)
+def test_equal_seeds_give_equal_choice_sequences():
+    first, second = choice_sequence(7), choice_sequence(7)
+    other = choice_sequence(8)
     assert first == second
     assert first != other
     assert len(set(first)) == 3

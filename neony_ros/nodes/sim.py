@@ -42,9 +42,8 @@ applies or releases the maturity tie at once (walking onset).
 Execution: a motion runs in slices of at most ``SLICE_STEPS`` physics steps per executor
 callback (a guard condition re-arms itself), so services, placements and parameter changes are
 served between slices while lockstep determinism is untouched (slicing never changes the
-physics). Targets are interpolated for a whole slice at once with the same arithmetic as
-``Robot`` (bit-identical to ``Robot.execute``, checked by a test), which keeps the node within
-about 0.8-0.9 of raw ``mj_step`` speed.
+physics). The stepping itself is ``Robot.advance_steps`` (slice-at-once interpolation, cheap
+per-step touch/fall watch), so a node motion is bit-identical to ``Robot.execute``.
 
 ``mode: realtime`` free-runs physics on a wall-clock (steady) timer at ``real_time_factor``,
 holding the targets when no motion runs; the sim itself never uses sim time for its timers.
@@ -58,7 +57,6 @@ import time
 
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PointStamped
-import mujoco
 from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
@@ -85,18 +83,10 @@ WORLD_FRAME = 'world'
 
 @dataclasses.dataclass
 class _Run:
-    """A motion being executed by the node (row 0 of ``points`` = targets at its start)."""
+    """Bookkeeping of the motion the Robot is executing (the physics state is the Robot's)."""
 
-    idx: np.ndarray
-    times: np.ndarray
-    points: np.ndarray
-    base: np.ndarray
     n_steps: int
-    start_steps: int
     start_wall: float
-    dt: float
-    touched: bool = False
-    fell: bool = False
     done: int = 0
 
 
@@ -157,7 +147,6 @@ class SimNode(Node):
                 f"parameter 'state_rate_hz' is {c.state_rate_hz!r}: 1/(state_rate_hz * "
                 f'timestep_s) = {period:g} is not a whole number of physics steps.')
         self.rng = np.random.default_rng(c.seed)
-        self._resolve_ids()
         torso = self.robot.torso_position()
         self.robot.place_object(torso[0] + c.object_distance_m, torso[1], c.object_height_m)
         self.steps = 0  # sim time in whole physics steps: the source of every stamp
@@ -196,16 +185,6 @@ class SimNode(Node):
             f'Hz mature={c.mature} object at {c.object_distance_m:g} m')
 
     # ---------------------------------------------------------------- set-up
-    def _resolve_ids(self) -> None:
-        m, d = self.robot.model, self.robot.data
-        act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
-               for n in self.robot.joint_names]
-        self._act = np.array(act)
-        self._act_all = bool(np.array_equal(self._act, np.arange(m.nu)))
-        self._ball = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, rb.OBJECT_GEOM)
-        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, rb.TORSO_BODY)
-        self._xpos, self._xmat = d.xpos, d.xmat
-
     def _tick_period(self) -> float:
         return self.steps_per_state * self.config.timestep_s / self.config.real_time_factor
 
@@ -240,8 +219,8 @@ class SimNode(Node):
         what = f'a {ifc.JOINT_TRAJECTORY.name} message'
         try:
             names, times, positions = trajectory_arrays(msg)
-            # Robot.start_motion is the validator (its sentences); the node does its own stepping.
-            self.robot.start_motion(names, times, positions)
+            # The Robot's validator (its sentences); arming waits until the motion's turn.
+            self.robot.check_trajectory(names, times, positions)
         except ValueError as exc:
             self._reject(what, str(exc))
             return
@@ -256,15 +235,9 @@ class SimNode(Node):
 
     def _start_next(self) -> None:
         names, times, positions = self.queue.popleft()
-        r = self.robot
-        base = np.array([r.targets()[n] for n in r.joint_names])
-        idx = np.array([r.joint_names.index(n) for n in names], dtype=int)
-        self.run = _Run(
-            idx=idx, times=np.concatenate([[0.0], times]),
-            points=np.vstack([base[idx], positions]), base=base,
-            n_steps=max(1, int(round(times[-1] / r.timestep_s))),
-            start_steps=self.steps, start_wall=time.perf_counter(), dt=r.timestep_s,
-            touched=r.hand_touches_object(), fell=r.fallen())
+        duration = self.robot.start_motion(names, times, positions)
+        self.run = _Run(n_steps=max(1, int(round(duration / self.robot.timestep_s))),
+                        start_wall=time.perf_counter())
 
     def _on_place(self, msg: PointStamped) -> None:
         p = msg.point
@@ -349,25 +322,7 @@ class SimNode(Node):
         """
         run = self.run
         to_sample = self.steps_per_state - run.done % self.steps_per_state
-        n = min(budget, to_sample, run.n_steps - run.done)
-        rows = self._rows(run, run.done + 1, run.done + n)
-        m, d, r = self.robot.model, self.robot.data, self.robot
-        ball, torso, xpos, xmat = self._ball, self._torso, self._xpos, self._xmat
-        fall_h, fall_zz = r.fall_height_m, math.cos(r.fall_tilt_rad) + 1e-9
-        touched, fell = run.touched, run.fell
-        ctrl = d.ctrl
-        for row in rows:
-            if self._act_all:
-                ctrl[:] = row
-            else:
-                ctrl[self._act] = row
-            mujoco.mj_step(m, d)
-            # Cheap pre-checks; the Robot's own tests confirm, so semantics are Robot's.
-            if not touched and d.ncon and ball in d.contact.geom.ravel().tolist():
-                touched = r.hand_touches_object()
-            if not fell and (xpos[torso, 2] < fall_h or xmat[torso, 8] < fall_zz):
-                fell = r.fallen()
-        run.touched, run.fell = touched, fell
+        n = self.robot.advance_steps(min(budget, to_sample, run.n_steps - run.done))
         run.done += n
         self.steps += n
         if run.done >= run.n_steps:
@@ -376,29 +331,11 @@ class SimNode(Node):
             self._publish_state(final=False)
         return n
 
-    @staticmethod
-    def _rows(run: _Run, first: int, last: int) -> np.ndarray:
-        """Return actuator targets for motion steps first..last, as ``Robot`` computes them."""
-        ks = np.arange(first, last + 1)
-        times, points = run.times, run.points
-        t = ks * run.dt
-        seg = np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2)
-        w = (t - times[seg]) / (times[seg + 1] - times[seg])
-        interp = points[seg] + w[:, None] * (points[seg + 1] - points[seg])
-        interp[(t >= times[-1]) | (ks == run.n_steps)] = points[-1]
-        rows = np.repeat(run.base[None, :], len(ks), axis=0)
-        rows[:, run.idx] = interp
-        return rows
-
     def _finish_run(self) -> None:
-        run, r = self.run, self.robot
-        final = run.base.copy()
-        final[run.idx] = run.points[-1]
-        # Hand the final targets back to the Robot: it holds them (and /sim/step uses them).
-        r.set_targets(dict(zip(r.joint_names, final.tolist(), strict=True)))
+        run, result = self.run, self.robot.motion_result
         self.run = None
         self.motions_done += 1
-        self._publish_state(final=True, touched=run.touched, fell=run.fell)
+        self._publish_state(final=True, touched=result.touched, fell=result.fell)
         wall = time.perf_counter() - run.start_wall
         sim = run.n_steps * self.config.timestep_s
         self._pub[ifc.REAL_TIME_FACTOR.name].publish(Float64(data=sim / max(wall, 1e-9)))

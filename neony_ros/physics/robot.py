@@ -269,18 +269,17 @@ class Robot:
         return {n: float(v) for n, v in zip(self.joint_names, self._targets, strict=True)}
 
     # ---------------------------------------------------------------- motion
-    def start_motion(
+    def check_trajectory(
         self,
         joint_names: Sequence[str],
         times_s: Sequence[float],
         positions: np.ndarray,
-    ) -> float:
-        """Validate a trajectory and arm it; physics runs only in :meth:`advance`.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validate a trajectory without touching the robot; return (indices, times, rows).
 
-        Targets are interpolated linearly from those in force now to point 0
-        over ``[0, times_s[0]]``, then between points. Joints not named keep
-        their targets. Returns the motion duration (the last time), which is
-        rounded to a whole number of physics steps when executed.
+        Raises ValueError with one sentence for unknown or repeated names, no points, times
+        that are not positive and strictly increasing, NaN/inf, a shape mismatch or targets
+        outside the joint ranges.
         """
         names = list(joint_names)
         idx = self._check_names(names)
@@ -302,12 +301,31 @@ class Robot:
                 f'({times.size}, {len(names)}) for {times.size} points of {len(names)} joints.'
             )
         self._check_positions(idx, names, pos)
+        return idx, times, pos
+
+    def start_motion(
+        self,
+        joint_names: Sequence[str],
+        times_s: Sequence[float],
+        positions: np.ndarray,
+    ) -> float:
+        """Validate a trajectory and arm it (replacing any motion); physics runs in advance.
+
+        Targets are interpolated linearly from those in force now to point 0
+        over ``[0, times_s[0]]``, then between points. Joints not named keep
+        their targets. Returns the motion duration (the last time), which is
+        rounded to a whole number of physics steps when executed.
+        """
+        idx, times, pos = self.check_trajectory(joint_names, times_s, positions)
         steps = max(1, int(round(times[-1] / self.timestep_s)))
         self._motion = _Motion(
             idx=idx,
             times=np.concatenate([[0.0], times]),
             points=np.vstack([self._targets[idx], pos]),
             n_steps=steps,
+            start_x=self.forward_position_m(),
+            fell=self.fallen(),
+            touched=self.hand_touches_object(),
         )
         return float(times[-1])
 
@@ -329,7 +347,7 @@ class Robot:
         Chunking lets the sim node publish state during a long motion while
         keeping the total number of steps, and so the result, identical.
         """
-        self._advance(self._steps_for(duration_s), None)
+        self.advance_steps(self._steps_for(duration_s))
 
     def _steps_for(self, duration_s: float) -> int:
         """Convert a duration to a whole number of physics steps."""
@@ -337,25 +355,45 @@ class Robot:
             raise ValueError('A duration must be a non-negative number of seconds.')
         return int(round(duration_s / self.timestep_s))
 
-    def _advance(self, n: int, watch: _Watch | None) -> None:
-        """Step the active motion ``n`` times, updating interpolated targets before each step."""
+    def advance_steps(self, n: int) -> int:
+        """Step the active motion ``n`` physics steps (fewer at its end); return steps taken.
+
+        The targets of the whole slice are interpolated at once (numpy), and whether the
+        robot fell or a hand touched the ball is watched at every step with a cheap test
+        that the exact accessors confirm: per step this costs little more than mj_step.
+        """
         motion = self._motion
         if motion is None:
-            return
-        dt = self.timestep_s
-        n = min(n, motion.n_steps - motion.done)
-        for _ in range(n):
-            motion.done += 1
-            if motion.done == motion.n_steps:
-                target = motion.points[-1]
-            else:
-                target = motion.at(motion.done * dt)
-            self._targets[motion.idx] = target
-            self.data.ctrl[self._act_ids] = self._targets
-            mujoco.mj_step(self.model, self.data)
-            if watch is not None:
-                watch.fell = watch.fell or self.fallen()
-                watch.touched = watch.touched or self.hand_touches_object()
+            return 0
+        n = min(int(n), motion.n_steps - motion.done)
+        if n <= 0:
+            return 0
+        rows = motion.rows(motion.done + 1, motion.done + n, self.timestep_s, self._targets)
+        m, d = self.model, self.data
+        ctrl, act = d.ctrl, self._act_ids
+        xpos, xmat, torso, ball = d.xpos, d.xmat, self._torso, self._ball
+        low, upright = self.fall_height_m, math.cos(self.fall_tilt_rad)
+        fell, touched = motion.fell, motion.touched
+        for row in rows:
+            ctrl[act] = row
+            mujoco.mj_step(m, d)
+            if not touched and d.ncon and ball in d.contact.geom.ravel().tolist():
+                touched = self.hand_touches_object()
+            if not fell and (xpos[torso, 2] < low or xmat[torso, 8] < upright + 1e-9):
+                fell = self.fallen()
+        motion.fell, motion.touched = fell, touched
+        motion.done += n
+        self._targets[:] = rows[-1]
+        return n
+
+    @property
+    def motion_result(self) -> MotionResult | None:
+        """What the current (or just finished) motion did so far; None without a motion."""
+        motion = self._motion
+        if motion is None:
+            return None
+        return MotionResult(fell=motion.fell, moved_m=self.forward_position_m() - motion.start_x,
+                            touched=motion.touched, duration_s=motion.done * self.timestep_s)
 
     def execute(
         self,
@@ -365,16 +403,8 @@ class Robot:
     ) -> MotionResult:
         """Run a whole trajectory and report fall, forward progress and touch over it."""
         self.start_motion(joint_names, times_s, positions)
-        start_x = self.forward_position_m()
-        n_steps = self._motion.n_steps
-        watch = _Watch(fell=self.fallen(), touched=self.hand_touches_object())
-        self._advance(n_steps, watch)
-        return MotionResult(
-            fell=watch.fell,
-            moved_m=self.forward_position_m() - start_x,
-            touched=watch.touched,
-            duration_s=n_steps * self.timestep_s,
-        )
+        self.advance_steps(self._motion.n_steps)
+        return self.motion_result
 
     def step(self, n: int = 1) -> None:
         """Step physics ``n`` times holding the current targets (cancels any motion)."""
@@ -482,27 +512,30 @@ class Robot:
 
 @dataclasses.dataclass
 class _Motion:
-    """An armed trajectory: target rows at times (row 0 = targets at start, time 0)."""
+    """An armed trajectory (row 0 of ``points`` = targets at its start, time 0) and its watch."""
 
     idx: np.ndarray
     times: np.ndarray
     points: np.ndarray
     n_steps: int
-    done: int = 0
-
-    def at(self, t: float) -> np.ndarray:
-        """Linearly interpolate the targets at motion time ``t`` (held after the last point)."""
-        times = self.times
-        if t >= times[-1]:
-            return self.points[-1]
-        seg = int(np.searchsorted(times, t, side='right')) - 1
-        w = (t - times[seg]) / (times[seg + 1] - times[seg])
-        return self.points[seg] + w * (self.points[seg + 1] - self.points[seg])
-
-
-@dataclasses.dataclass
-class _Watch:
-    """What execute() watches at every step."""
-
+    start_x: float
     fell: bool
     touched: bool
+    done: int = 0
+
+    def rows(self, first: int, last: int, dt: float, base: np.ndarray) -> np.ndarray:
+        """Return the full target vectors for motion steps ``first..last`` (1-based).
+
+        Linear interpolation between points at t = k*dt; the last step gets the last point
+        exactly, so a motion always ends on its commanded targets.
+        """
+        ks = np.arange(first, last + 1)
+        t = ks * dt
+        times, points = self.times, self.points
+        seg = np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2)
+        w = (t - times[seg]) / (times[seg + 1] - times[seg])
+        interp = points[seg] + w[:, None] * (points[seg + 1] - points[seg])
+        interp[(t >= times[-1]) | (ks == self.n_steps)] = points[-1]
+        rows = np.repeat(base[None, :], len(ks), axis=0)
+        rows[:, self.idx] = interp
+        return rows

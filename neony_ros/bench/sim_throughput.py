@@ -47,20 +47,15 @@ def _subscriber() -> None:
 
 def _raw_steps_per_s(cycles: int) -> float:
     import mujoco
-    import numpy as np
 
-    from neony_ros.nodes.sim import _Run, SimNode
     from neony_ros.physics import gait
     from neony_ros.physics.robot import Robot
     robot = Robot()
     names, times, positions = gait.cycle(cycles)
-    base = np.array([robot.targets()[n] for n in robot.joint_names])
-    idx = np.array([robot.joint_names.index(n) for n in names])
-    n = int(round(times[-1] / robot.timestep_s))
-    run = _Run(idx=idx, times=np.concatenate([[0.0], times]), points=np.vstack([base[idx],
-               positions]), base=base, n_steps=n, start_steps=0, start_wall=0.0,
-               dt=robot.timestep_s)
-    rows = SimNode._rows(run, 1, n)
+    robot.start_motion(names, times, positions)
+    motion = robot._motion  # the same target rows the node's motions step through
+    n = motion.n_steps
+    rows = motion.rows(1, n, robot.timestep_s, robot._targets)
     m, d = robot.model, robot.data
     start = time.perf_counter()
     for row in rows:

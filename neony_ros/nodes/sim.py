@@ -75,7 +75,7 @@ from neony_ros.physics.config import SimConfig
 #: Trajectories waiting behind the running one; more are rejected.
 QUEUE_LIMIT = 100
 #: Physics steps run per executor callback before other callbacks get a turn.
-SLICE_STEPS = 200
+SLICE_STEPS = 1000
 #: Highest ball centre the dowel supports (m).
 OBJECT_MAX_HEIGHT_M = 0.6
 WORLD_FRAME = 'world'

@@ -368,7 +368,9 @@ class Robot:
         n = min(int(n), motion.n_steps - motion.done)
         if n <= 0:
             return 0
-        rows = motion.rows(motion.done + 1, motion.done + n, self.timestep_s, self._targets)
+        if motion.table is None:  # every step's targets, interpolated once for the motion
+            motion.table = motion.rows(1, motion.n_steps, self.timestep_s, self._targets)
+        rows = motion.table[motion.done:motion.done + n]
         m, d = self.model, self.data
         ctrl, act = d.ctrl, self._act_ids
         xpos, xmat, torso, ball = d.xpos, d.xmat, self._torso, self._ball
@@ -522,6 +524,7 @@ class _Motion:
     fell: bool
     touched: bool
     done: int = 0
+    table: np.ndarray | None = None
 
     def rows(self, first: int, last: int, dt: float, base: np.ndarray) -> np.ndarray:
         """Return the full target vectors for motion steps ``first..last`` (1-based).

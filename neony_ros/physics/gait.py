@@ -13,17 +13,9 @@ import math
 
 import numpy as np
 
-#: Order of the 8 angles in every posture: legs only, left leg first.
-LEG_JOINT_NAMES: tuple[str, ...] = (
-    'left_hip_pitch',
-    'left_knee',
-    'left_ankle_pitch',
-    'left_ankle_roll',
-    'right_hip_pitch',
-    'right_knee',
-    'right_ankle_pitch',
-    'right_ankle_roll',
-)
+# The joint orders are the wrapper's (one fact, one place): postures list the 8 angles in
+# LEG_JOINT_NAMES order, the reach helpers move ARM_JOINT_NAMES together.
+from neony_ros.physics.robot import ARM_JOINT_NAMES, LEG_JOINT_NAMES
 
 #: The six postures in degrees (+ flexion, + toe up, + leans left), in LEG_JOINT_NAMES order.
 #: P1 shift onto left, P2 lift right, P3 place right ahead, P4 shift onto right,
@@ -142,15 +134,6 @@ REACH_LEAN_DEG: float = 20.0
 REACH_RANGE_M: tuple[float, float] = (0.10, 0.18)
 REACH_RANGE_LEAN_M: tuple[float, float] = (0.17, 0.235)
 
-#: Arm joint order used by the reach helpers (both arms move together).
-ARM_JOINT_NAMES: tuple[str, ...] = (
-    'left_shoulder_pitch',
-    'left_shoulder_roll',
-    'left_elbow',
-    'right_shoulder_pitch',
-    'right_shoulder_roll',
-    'right_elbow',
-)
 
 
 def reach_sequence(

@@ -68,6 +68,8 @@ def main(argv=None) -> int:
     """Run the benchmark and print raw steps/s, node steps/s, their ratio and the RTF."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--cycles', type=int, default=20, help='gait cycles (3 s sim each)')
+    parser.add_argument('--state-rate-hz', type=float, default=None,
+                        help="override the sim node's state_rate_hz (default: its default)")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     a = parser.parse_args(argv)
     from neony_ros.rosenv import apply_ros_defaults
@@ -84,7 +86,6 @@ def main(argv=None) -> int:
     from neony_ros import interfaces as ifc
     from neony_ros.nodes.sim import SimNode, trajectory_message
     from neony_ros.physics import gait
-    from neony_ros.physics.config import SimConfig
 
     raw = _raw_steps_per_s(a.cycles)
     sub = subprocess.Popen([sys.executable, '-m', 'neony_ros.bench.sim_throughput',
@@ -94,7 +95,9 @@ def main(argv=None) -> int:
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
-    sim = SimNode(context=context)
+    overrides = [] if a.state_rate_hz is None else [
+        rclpy.parameter.Parameter('state_rate_hz', value=a.state_rate_hz)]
+    sim = SimNode(context=context, parameter_overrides=overrides)
     driver = Node('sim_throughput_driver', context=context)
     for node in (sim, driver):
         executor.add_node(node)
@@ -115,6 +118,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - start
     x = sim.robot.forward_position_m()
     executor.shutdown()
+    rate = sim.config.state_rate_hz
     sim.destroy_node()
     driver.destroy_node()
     rclpy.try_shutdown(context=context)
@@ -123,7 +127,6 @@ def main(argv=None) -> int:
     out, _ = sub.communicate(timeout=10.0)
     steps = a.cycles * steps_per_cycle
     node = steps / wall
-    rate = SimConfig.__dataclass_fields__['state_rate_hz'].default
     print(f'model timestep {sim.robot.timestep_s:g} s; {a.cycles} gait cycles = {steps} steps '
           f'({steps * sim.robot.timestep_s:g} s sim); robot walked {x:.3f} m')
     print(f'raw mj_step:        {raw:10.0f} steps/s  (RTF {raw * sim.robot.timestep_s:.0f})')

@@ -15,6 +15,7 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -32,12 +33,25 @@ class ModuleServers(Node):
         self.p = {'reach': reach_p, 'walk': walk_p}
         self.rng = np.random.default_rng(seed)
         self.calls = {'reach': 0, 'walk': 0}
+        self.hang = False  # True: accept requests and answer none until release()
+        self._held = []
         self.create_service(Trigger, ifc.REACH.name, self._serve('reach'))
         self.create_service(Trigger, ifc.WALK.name, self._serve('walk'))
 
+    def release(self):
+        """Stop hanging: let held requests finish (their callers gave up) and serve again."""
+        self.hang = False
+        for held in self._held:
+            held.set_result(None)
+        self._held.clear()
+
     def _serve(self, name):
-        def callback(request, response):
+        async def callback(request, response):
             self.calls[name] += 1
+            if self.hang:
+                held = Future()
+                self._held.append(held)
+                await held  # the caller's timeout must end the trial first
             response.success = bool(self.rng.random() < self.p[name])
             response.message = name
             return response
@@ -106,6 +120,36 @@ def _deep(qos):
     """Return the topic's QoS with a queue deep enough that a test loses no message."""
     from rclpy.qos import QoSProfile
     return QoSProfile(depth=10000, reliability=qos.reliability, durability=qos.durability)
+
+
+def replay_choices(n: int, reach_p: float, walk_p: float, seed: int = 1,
+                   decision=None, affect=None) -> list:
+    """Return the choices the model itself makes in n trials: no ROS, fresh affect each time.
+
+    The stand-in modules' draws are replayed in the order the graph would call them (walk,
+    then reach after a successful walk), so a graph that synchronises correctly must make
+    exactly these choices.
+    """
+    from neony_ros.model.affect import Affect, AffectConfig
+    from neony_ros.model.decision import DecisionConfig, DecisionModule
+
+    module = DecisionModule(decision or DecisionConfig())
+    feelings = Affect(affect or AffectConfig())
+    rng = np.random.default_rng(seed)
+    state = module.state_of(0.10)
+    choices = []
+    for _ in range(n):
+        option = module.choose(state, feelings.frustration)
+        success = None
+        if option == 'walk':
+            success = bool(rng.random() < walk_p)
+        if option == 'reach' or success:
+            success = bool(rng.random() < reach_p)
+        outcome = module.outcome_of(option, success)
+        module.learn(state, option, outcome, feelings.elated)
+        feelings.update(outcome)
+        choices.append(option)
+    return choices
 
 
 def publish_distance(node: Node, distance_m: float):

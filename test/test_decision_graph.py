@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from std_srvs.srv import Trigger
 
-from harness import Graph, ModuleServers, publish_distance, Recorder
+from harness import Graph, ModuleServers, publish_distance, Recorder, replay_choices
 from neony_ros import interfaces as ifc
 from neony_ros.model.decision import OPTIONS
 from neony_ros.model.learning import steady_state_q
@@ -144,6 +144,29 @@ def test_a_missing_module_service_fails_the_trial_and_the_node_keeps_serving(gra
     graph.modules = graph.add(ModuleServers(1.0, 1.0, context=graph.context))
     responses = run_trials(graph, 12)
     assert any(r.success for r in responses)
+
+
+def test_a_module_that_never_answers_fails_the_trial_at_the_timeout(graph_factory):
+    graph = graph_factory(['-p', 'decision:module_timeout_s:=0.3',
+                           '-p', 'decision:reward_none:=-1000.0'])
+    graph.modules.hang = True
+    started = time.monotonic()
+    responses = run_trials(graph, 4)
+    elapsed = time.monotonic() - started
+    tried = [r for r in responses if r.message != 'none']
+    assert tried and not any(r.success for r in tried)
+    assert elapsed < 0.3 * len(tried) + 3.0
+    graph.modules.release()
+    assert any(r.success for r in run_trials(graph, 10))
+
+
+def test_every_choice_uses_the_affect_update_of_the_trial_before(graph_factory):
+    # Frustration sets the temperature of every draw; had any trial used a stale
+    # frustration, the graph's choices would part from the model's own replay.
+    graph = graph_factory()
+    choices = [r.message for r in run_trials(graph, 400)]
+    assert choices == replay_choices(400, REACH_P, WALK_P)
+    assert len(set(choices)) == 3
 
 
 def test_a_trial_without_a_distance_is_refused(graph_factory):

@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 from std_srvs.srv import Trigger
 
-from harness import CONFIG, executable, Graph, Recorder, REPO, start_process, stop_process
+from harness import (
+    CONFIG,
+    executable,
+    Graph,
+    Recorder,
+    replay_choices,
+    REPO,
+    start_process,
+    stop_process,
+)
 from neony_ros import interfaces as ifc
 from neony_ros.model.learning import steady_state_q
 
@@ -71,6 +80,20 @@ def test_decision_scenario_across_processes_matches_the_closed_form(processes):
                                            abs=tolerance), option
     assert len(log.messages[ifc.FRUSTRATION.name]) >= N_TRIALS
     print(f'{per_trial_ms:.2f} ms per trial across processes')
+
+
+def test_across_processes_every_choice_is_the_model_s_own(processes):
+    processes(node_argv('affect_node'))
+    processes(node_argv('decision_node'))
+    processes([sys.executable, f'{REPO}/test/harness.py', '--reach-p', str(REACH_P),
+               '--walk-p', str(WALK_P), '--distance', '0.1'])
+    graph = Graph()
+    try:
+        client = graph.probe.create_client(Trigger, ifc.DECISION_ACT.name)
+        choices = [graph.call(client, Trigger.Request(), 30.0).message for _ in range(400)]
+    finally:
+        graph.close()
+    assert choices == replay_choices(400, REACH_P, WALK_P)
 
 
 @pytest.mark.parametrize('exe', ['affect_node', 'decision_node'])

@@ -11,6 +11,8 @@ NODES = {
     'affect_node': 'neony_ros.nodes.affect:main',
     'decision_node': 'neony_ros.nodes.decision:main',
     'sim_node': 'neony_ros.nodes.sim:main',
+    'walking_node': 'neony_ros.nodes.walking:main',
+    'reaching_node': 'neony_ros.nodes.reaching:main',
 }
 
 TOOLS = {

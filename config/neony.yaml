@@ -42,3 +42,39 @@ sim:
     object_distance_m: 0.4  # initial ball distance in front of the torso (m)
     object_height_m: 0.375  # initial ball centre height (m)
     viewer: false           # MuJoCo passive viewer (realtime mode, needs a display)
+
+walking:
+  ros__parameters:
+    seed: 0
+    # The 6 postures (deg; left hip pitch, knee, ankle pitch, ankle roll, then the right leg)
+    posture_p1_deg: [26.5, 61.8, 35.3, 3.7, 8.7, 48.9, 40.2, 3.7]      # shift onto left
+    posture_p2_deg: [29.5, 63.6, 34.1, 9.0, 37.5, 80.2, 42.7, 8.9]     # lift right
+    posture_p3_deg: [30.2, 63.3, 33.1, 8.5, 34.3, 48.4, 14.1, 8.5]     # place right ahead
+    posture_p4_deg: [8.7, 48.9, 40.2, -3.7, 26.5, 61.8, 35.3, -3.7]    # shift onto right
+    posture_p5_deg: [37.5, 80.2, 42.7, -8.9, 29.5, 63.6, 34.1, -9.0]   # lift left
+    posture_p6_deg: [34.3, 48.4, 14.1, -8.5, 30.2, 63.3, 33.1, -8.5]   # place left (start)
+    reward_progress: 10.0   # closer than ever this episode by > deadband (paper: 10)
+    reward_backwards: -3.0  # this transition moved back by > deadband (paper: -3)
+    reward_goal: 60.0       # additional, on reaching the goal distance (paper: 60)
+    reward_fall: -30.0      # losing balance, replaces the other terms (paper: -30)
+    progress_deadband_m: 0.01
+    learning_rate: 0.5      # alpha
+    discount: 0.9           # gamma
+    temperature: 2.0        # softmax tau
+    initial_q: 0.0
+    step_budget: 60         # transitions per episode
+    goal_distance_m: 0.2    # torso-object distance that ends the walk (within reach)
+    transition_s: 0.4
+    hold_s: 0.8             # long enough that a falling transition falls within itself
+    mature: true            # forwarded to the sim before every episode (walking onset)
+    motion_timeout_s: 5.0
+
+reaching:
+  ros__parameters:
+    arm_reach_deg: [90.0, 22.0, 0.0]   # shoulder pitch, shoulder roll (+ adduction), elbow
+    arm_rest_deg: [0.0, -8.0, 10.0]
+    lean_deg: 10.0          # extra hip flexion during the reach
+    reach_s: 0.8
+    hold_s: 0.4
+    return_s: 0.6
+    motion_timeout_s: 5.0

@@ -7,9 +7,12 @@ from harness import CONFIG
 from neony_ros import params
 from neony_ros.model.affect import AffectConfig
 from neony_ros.model.decision import DecisionConfig
+from neony_ros.model.reaching import ReachingConfig
+from neony_ros.model.walking import WalkingConfig
 from neony_ros.physics.config import SimConfig
 
-NODES = {'affect': AffectConfig, 'decision': DecisionConfig, 'sim': SimConfig}
+NODES = {'affect': AffectConfig, 'decision': DecisionConfig, 'sim': SimConfig,
+         'walking': WalkingConfig, 'reaching': ReachingConfig}
 
 
 def test_yaml_mirrors_the_typed_defaults():

@@ -1,0 +1,250 @@
+"""The walking module (the paper's Sec. V): Q-learning over which leg posture to go to next.
+
+States and actions are the same 6 predefined postures (8 leg angles each, ``posture_p1_deg``
+... ``posture_p6_deg``): the state is the posture the legs are in, the action the posture to
+move to next. Staying put is not an action: the diagonal of the 6x6 table is -inf, so it is
+never chosen nor taken as the best next value in the TD target. Holding a posture is safe and
+earns 0, so with falls costing -30 a learner that may hold learns to stand still for good (a
+first tuning run did). One transition moves for ``transition_s`` and holds for ``hold_s``.
+The update is :class:`~neony_ros.model.learning.QTable`'s one-step Q-learning,
+``Q(s,a) <- Q(s,a) + alpha*(r + gamma*max_b Q(s',b) - Q(s,a))``, with the ``gamma`` term
+dropped when the transition ends the episode (goal or fall). Running out of the step budget
+is a time limit, not a terminal state: that last transition still bootstraps.
+
+Rewards (paper: +10 closer, -3 backwards, +60 goal, -30 losing balance) per transition.
+Progress is the torso's *advance*: its horizontal displacement since the episode began,
+projected on the direction to the object at the start (metres), so the trunk's sideways sway
+(up to 2 cm a step) does not count.
+
+- ``closer`` (``reward_progress``): the advance exceeds the *record* by more than
+  ``progress_deadband_m``; the record then becomes this advance. The record starts at 0 and
+  only rises, so only new ground is paid: a forward-back shuffle cannot farm +10 -3 +10 ...
+  (with the paper's asymmetric rewards any oscillation would otherwise be profitable, and a
+  first learner did learn to rock on the spot), and small gains inside the deadband add up
+  until they pass it.
+- ``backwards`` (``reward_backwards``): the transition itself moved the torso back by more
+  than ``progress_deadband_m``. Measured on the model, the correct cycle moves the torso
+  +4.9 cm on the weight shifts (into P1 and P4) and -0.6 cm on each of the other four
+  transitions (lift and place), so without the deadband (1 cm) a sign test would punish two
+  thirds of the right moves.
+- ``goal`` (``reward_goal``, in addition): the transition brought the torso within
+  ``goal_distance_m`` (horizontal) of the object; the episode ends, success.
+- ``fall`` (``reward_fall``, alone: no progress terms): the robot fell during the transition;
+  the episode ends, failure.
+"""
+
+from dataclasses import dataclass
+from typing import Dict, Optional
+
+import numpy as np
+
+from neony_ros.model.learning import choose, QTable
+from neony_ros.params import param
+
+POSTURE_NAMES = ('P1', 'P2', 'P3', 'P4', 'P5', 'P6')
+N_POSTURES = len(POSTURE_NAMES)
+#: The posture the ``stand`` keyframe (and so every reset) is settled in.
+START_POSTURE = 'P6'
+#: Leg joints in the order of every posture's 8 angles (left leg first).
+LEG_JOINTS = ('left_hip_pitch', 'left_knee', 'left_ankle_pitch', 'left_ankle_roll',
+              'right_hip_pitch', 'right_knee', 'right_ankle_pitch', 'right_ankle_roll')
+REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
+
+_POSTURE_HELP = (' (deg, 8 leg angles: left hip pitch, knee, ankle pitch, ankle roll, then the '
+                 'right leg; + flexion, + toe up, + leans left).')
+
+
+def _posture(default, what):
+    return param(default, f'Posture {what}' + _POSTURE_HELP, low=-90.0, high=140.0, length=8)
+
+
+@dataclass(frozen=True)
+class WalkingConfig:
+    """Parameters of the walking module; ``config/neony.yaml`` mirrors these defaults."""
+
+    seed: int = param(0, 'Seed of the random generator that draws the softmax choices.',
+                      low=0, high=2**31 - 1, read_only=True)
+    posture_p1_deg: tuple = _posture([26.5, 61.8, 35.3, 3.7, 8.7, 48.9, 40.2, 3.7],
+                                     'P1, weight shifted onto the left leg')
+    posture_p2_deg: tuple = _posture([29.5, 63.6, 34.1, 9.0, 37.5, 80.2, 42.7, 8.9],
+                                     'P2, right leg lifted')
+    posture_p3_deg: tuple = _posture([30.2, 63.3, 33.1, 8.5, 34.3, 48.4, 14.1, 8.5],
+                                     'P3, right foot placed ahead')
+    posture_p4_deg: tuple = _posture([8.7, 48.9, 40.2, -3.7, 26.5, 61.8, 35.3, -3.7],
+                                     'P4, weight shifted onto the right leg')
+    posture_p5_deg: tuple = _posture([37.5, 80.2, 42.7, -8.9, 29.5, 63.6, 34.1, -9.0],
+                                     'P5, left leg lifted')
+    posture_p6_deg: tuple = _posture([34.3, 48.4, 14.1, -8.5, 30.2, 63.3, 33.1, -8.5],
+                                     'P6, left foot placed ahead (the start posture)')
+    reward_progress: float = param(10.0, 'Reward for a transition that gets closer to the '
+                                   'object by more than the deadband (paper: 10).',
+                                   low=-1000.0, high=1000.0)
+    reward_backwards: float = param(-3.0, 'Reward for a transition that moves away from the '
+                                    'object by more than the deadband (paper: -3).',
+                                    low=-1000.0, high=1000.0)
+    reward_goal: float = param(60.0, 'Additional reward on the transition that reaches the '
+                               'goal distance (paper: 60).', low=-1000.0, high=1000.0)
+    reward_fall: float = param(-30.0, 'Reward for a transition during which the robot fell '
+                               '(paper: -30); it replaces the progress terms.',
+                               low=-1000.0, high=1000.0)
+    progress_deadband_m: float = param(
+        0.01, 'Torso displacement towards the object (m) that counts as neither closer nor '
+        'backwards: the correct lift and place moves shift the torso back about 0.6 cm.',
+        low=0.0, high=1.0)
+    learning_rate: float = param(0.5, 'Learning rate alpha of the Q-learning update.',
+                                 low=0.0, high=1.0)
+    discount: float = param(0.9, 'Discount gamma of the Q-learning target r + gamma*max Q.',
+                            low=0.0, high=1.0)
+    temperature: float = param(2.0, 'Softmax temperature tau of the posture choice '
+                               'P(a) = exp(Q(s,a)/tau) / sum_b exp(Q(s,b)/tau).',
+                               low=1e-3, high=1e4)
+    initial_q: float = param(0.0, 'Initial value of every Q(posture, next posture).',
+                             low=-1000.0, high=1000.0, read_only=True)
+    step_budget: int = param(60, 'Most posture transitions in one walking episode.',
+                             low=1, high=100000)
+    goal_distance_m: float = param(
+        0.20, 'Horizontal torso-to-object distance (m) at or below which the goal is reached: '
+        'the last step ends 0.15-0.20 m from the ball, inside the reach with its 10 deg lean '
+        '(0.13-0.22 m).', low=0.0, high=100.0)
+    transition_s: float = param(0.4, 'Sim time (s) of the move to the next posture.',
+                                low=0.005, high=60.0)
+    hold_s: float = param(
+        0.8, 'Sim time (s) the posture is held after the move. A falling transition topples '
+        "the robot only after 0.5-1 s: with the gait study's 0.1 s hold none of the 12 "
+        'falling transitions is seen falling during its own transition (the -30 would land on '
+        'the next, innocent move), with 0.8 s all 12 are; the gait is unchanged.',
+        low=0.0, high=60.0)
+    mature: bool = param(True, 'Whether the legs can walk (walking onset). Before every episode '
+                         "the walking node sets the sim's 'mature' parameter to this value.")
+    motion_timeout_s: float = param(
+        5.0, 'Wall-clock limit (s) for the sim to finish one commanded motion or answer a '
+        'service; past it the episode fails.', low=0.001, high=3600.0)
+
+    def postures_rad(self) -> np.ndarray:
+        """Return the 6 postures as a 6x8 array of radians (rows P1..P6)."""
+        rows = [getattr(self, f'posture_{n.lower()}_deg') for n in POSTURE_NAMES]
+        return np.radians(np.asarray(rows, dtype=float))
+
+
+def reward_terms(config: WalkingConfig, step_m: float, new_ground_m: float, fell: bool,
+                 reached_goal: bool) -> Dict[str, float]:
+    """Return the reward of one transition split into its terms (sum them for the reward).
+
+    ``step_m`` is the advance made by this transition, ``new_ground_m`` the advance after it
+    minus the record before it (both metres, towards the object).
+    """
+    terms = dict.fromkeys(REWARD_TERMS, 0.0)
+    if fell:
+        terms['fall'] = config.reward_fall
+        return terms
+    if new_ground_m > config.progress_deadband_m:
+        terms['progress'] = config.reward_progress
+    elif step_m < -config.progress_deadband_m:
+        terms['backwards'] = config.reward_backwards
+    if reached_goal:
+        terms['goal'] = config.reward_goal
+    return terms
+
+
+class Episode:
+    """Book-keeping of one walking episode: advance, record, steps, end (no physics here)."""
+
+    def __init__(self, config: WalkingConfig, start_xy, object_xy, start_distance_m: float):
+        self.config = config
+        self.start = np.asarray(start_xy, dtype=float)[:2]
+        heading = np.asarray(object_xy, dtype=float)[:2] - self.start
+        norm = float(np.hypot(*heading))
+        self.heading = heading / norm if norm > 0.0 else np.array([1.0, 0.0])
+        self.start_distance_m = float(start_distance_m)
+        self.distance_m = float(start_distance_m)
+        self.advance_m = 0.0
+        self.record_m = 0.0
+        self.steps = 0
+        self.fell = False
+        self.reached_goal = self.distance_m <= config.goal_distance_m
+        self.total_reward = 0.0
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode is over: goal, fall or step budget spent."""
+        return self.reached_goal or self.fell or self.steps >= self.config.step_budget
+
+    @property
+    def success(self) -> bool:
+        """Goal reached without falling."""
+        return self.reached_goal and not self.fell
+
+    def advance_of(self, xy) -> float:
+        """Displacement of the torso since the start along the start direction to the object."""
+        return float(np.dot(np.asarray(xy, dtype=float)[:2] - self.start, self.heading))
+
+    def transition(self, end_xy, distance_m: float, fell: bool) -> Dict[str, float]:
+        """Account one finished transition; return its reward terms."""
+        advance = self.advance_of(end_xy)
+        step, new_ground = advance - self.advance_m, advance - self.record_m
+        self.steps += 1
+        self.fell = bool(fell)
+        self.distance_m = float(distance_m)
+        self.reached_goal = not self.fell and self.distance_m <= self.config.goal_distance_m
+        terms = reward_terms(self.config, step, new_ground, self.fell, self.reached_goal)
+        if terms['progress']:
+            self.record_m = advance
+        self.advance_m = advance
+        self.total_reward += sum(terms.values())
+        return terms
+
+    @property
+    def terminal(self) -> bool:
+        """Whether the last transition ended the episode by itself (goal or fall, not budget)."""
+        return self.reached_goal or self.fell
+
+    def summary(self) -> str:
+        """One line for the service's message."""
+        end = 'goal reached' if self.success else ('fell' if self.fell else 'goal not reached')
+        return (f'{end}: {self.steps} steps, advanced {self.advance_m:+.3f} m, distance '
+                f'{self.start_distance_m:.3f} -> {self.distance_m:.3f} m, '
+                f'{"fell" if self.fell else "no fall"}, return {self.total_reward:g}')
+
+
+def nearest_posture(config: WalkingConfig, leg_angles_rad) -> int:
+    """Return the index of the posture closest (max abs angle) to 8 measured leg angles."""
+    angles = np.asarray(leg_angles_rad, dtype=float).reshape(1, -1)
+    return int(np.argmin(np.max(np.abs(config.postures_rad() - angles), axis=1)))
+
+
+class WalkingLearner:
+    """The Q-table over (posture, next posture), its softmax choice and its update."""
+
+    def __init__(self, config: WalkingConfig = WalkingConfig()):
+        self.config = config
+        self.q = QTable(N_POSTURES, N_POSTURES, config.initial_q)
+        np.fill_diagonal(self.q.values, -np.inf)  # staying put is not an action
+        self.rng = np.random.default_rng(config.seed)
+
+    def reconfigure(self, config: WalkingConfig) -> None:
+        """Apply new run-time parameters; Q-values and the random generator are kept."""
+        self.config = config
+
+    def choose(self, state: int) -> int:
+        """Draw the next posture (not ``state`` itself) by softmax over Q(state, .)."""
+        return choose(self.q.values[state], self.config.temperature, self.rng)
+
+    def reward(self, progress_m: float, fell: bool, reached_goal: bool) -> Dict[str, float]:
+        """Reward terms of one transition under the current config."""
+        return reward_terms(self.config, progress_m, fell, reached_goal)
+
+    def learn(self, state: int, action: int, reward: float,
+              next_state: Optional[int]) -> float:
+        """Apply the TD update for one transition; ``next_state=None`` ends the episode."""
+        return self.q.update(state, action, reward, alpha=self.config.learning_rate,
+                             gamma=self.config.discount, next_state=next_state)
+
+    def set_values(self, values) -> None:
+        """Replace the Q-table (a loaded file); the diagonal (staying put) is ignored."""
+        a = np.array(values, dtype=float)
+        off = ~np.eye(N_POSTURES, dtype=bool)
+        if a.shape != self.q.shape or not np.all(np.isfinite(a[off])):
+            raise ValueError(f'a walking Q-table must be {N_POSTURES}x{N_POSTURES} with finite '
+                             f'off-diagonal numbers, got shape {a.shape}.')
+        np.fill_diagonal(a, -np.inf)
+        self.q.values[:] = a

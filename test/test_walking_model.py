@@ -1,0 +1,122 @@
+"""The walking module's pure logic: reward terms (deadband, record), the TD step."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from neony_ros import params
+from neony_ros.model.walking import (
+    Episode,
+    nearest_posture,
+    POSTURE_NAMES,
+    reward_terms,
+    WalkingConfig,
+    WalkingLearner,
+)
+from neony_ros.physics import gait
+
+CFG = WalkingConfig()
+
+
+def total(terms):
+    return sum(terms.values())
+
+
+def test_the_default_postures_are_the_physics_layers_gait_postures():
+    """config/neony.yaml carries the postures, and they must be the ones the physics measured."""
+    for i, name in enumerate(POSTURE_NAMES):
+        assert getattr(CFG, f'posture_{name.lower()}_deg') == gait.POSTURES_DEG[name]
+        np.testing.assert_allclose(CFG.postures_rad()[i], gait.posture_rad(name))
+
+
+@pytest.mark.parametrize('step, new_ground, expected', [
+    (0.049, 0.049, {'progress': 10.0}),        # a weight shift of the correct cycle
+    (-0.006, -0.006, {}),                      # a lift or place: back 0.6 cm, inside the band
+    (0.009, 0.009, {}),                        # forward but inside the deadband
+    (-0.02, -0.02, {'backwards': -3.0}),       # really backwards
+    (0.03, 0.005, {}),                         # forward, but back onto ground already paid for
+])
+def test_progress_terms_use_a_deadband_and_pay_only_new_ground(step, new_ground, expected):
+    terms = reward_terms(CFG, step, new_ground, fell=False, reached_goal=False)
+    assert {k: v for k, v in terms.items() if v} == expected
+
+
+def test_goal_is_paid_on_top_and_a_fall_replaces_everything():
+    assert reward_terms(CFG, 0.05, 0.05, fell=False, reached_goal=True) == {
+        'progress': 10.0, 'backwards': 0.0, 'goal': 60.0, 'fall': 0.0}
+    assert total(reward_terms(CFG, 0.05, 0.05, fell=True, reached_goal=True)) == -30.0
+    assert total(reward_terms(replace(CFG, reward_fall=-5.0), -0.1, -0.1, True, False)) == -5.0
+
+
+def test_an_episode_pays_the_correct_cycles_shifts_and_not_a_shuffle():
+    """Measured advances of the correct cycle earn +10 on the shifts, 0 on the -0.6 cm moves."""
+    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
+    x = 0.0
+    rewards = []
+    for dx in (0.049, -0.006, -0.006, 0.049, -0.006, -0.006):
+        x += dx
+        rewards.append(total(episode.transition((x, 0.02), 0.40 - x, fell=False)))
+    assert rewards == [10.0, 0.0, 0.0, 10.0, 0.0, 0.0]
+    # Rocking back and forth over the same ground earns -3 and nothing, not +10 -3 +10 ...
+    shuffle = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
+    rewards = [total(shuffle.transition((x, 0.0), 0.40 - x, False))
+               for x in (0.03, 0.0, 0.03, 0.0, 0.03)]
+    assert rewards == [10.0, -3.0, 0.0, -3.0, 0.0]
+
+
+def test_sideways_sway_is_not_progress():
+    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
+    assert total(episode.transition((0.0, 0.03), 0.401, False)) == 0.0
+    assert episode.advance_m == pytest.approx(0.0)
+
+
+def test_an_episode_ends_on_goal_fall_or_budget():
+    cfg = replace(CFG, step_budget=3)
+    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
+    e.transition((0.24, 0.0), 0.16, False)
+    assert e.done and e.terminal and e.success and 'goal reached' in e.summary()
+    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
+    e.transition((0.0, 0.0), 0.4, True)
+    assert e.done and e.terminal and not e.success and 'fell' in e.summary()
+    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
+    for _ in range(3):
+        e.transition((0.0, 0.0), 0.4, False)
+    assert e.done and not e.terminal and not e.success
+    assert Episode(cfg, (0, 0), (0.1, 0), 0.1).success  # already within reach: nothing to do
+
+
+def test_the_td_update_of_one_transition_is_q_learning():
+    cfg = replace(CFG, learning_rate=0.5, discount=0.9, initial_q=20.0)
+    learner = WalkingLearner(cfg)
+    learner.q.values[0] = [1.0, 2.0, 7.0, 3.0, 0.0, 0.0]
+    before = learner.q.values.copy()
+    delta = learner.learn(5, 0, 10.0, next_state=0)
+    assert delta == pytest.approx(10.0 + 0.9 * 7.0 - 20.0)
+    assert learner.q.values[5, 0] == pytest.approx(20.0 + 0.5 * delta)
+    changed = np.argwhere(learner.q.values != before)
+    assert changed.tolist() == [[5, 0]]
+    # A terminal transition (fall) does not bootstrap.
+    learner.learn(1, 2, -30.0, next_state=None)
+    assert learner.q.values[1, 2] == pytest.approx(20.0 + 0.5 * (-30.0 - 20.0))
+
+
+def test_choices_are_seeded_and_follow_the_softmax():
+    a, b = WalkingLearner(replace(CFG, seed=3)), WalkingLearner(replace(CFG, seed=3))
+    assert [a.choose(0) for _ in range(50)] == [b.choose(0) for _ in range(50)]
+    greedy = WalkingLearner(replace(CFG, temperature=0.01))
+    greedy.q.values[2, 4] = 5.0
+    assert {greedy.choose(2) for _ in range(20)} == {4}
+
+
+def test_nearest_posture_classifies_measured_angles():
+    for i, name in enumerate(POSTURE_NAMES):
+        noisy = gait.posture_rad(name) + np.radians(3.0)
+        assert nearest_posture(CFG, noisy) == i
+
+
+def test_bad_postures_and_tables_are_refused():
+    with pytest.raises(ValueError, match="'posture_p1_deg' has 7 elements"):
+        params.build(WalkingConfig, {'posture_p1_deg': [0.0] * 7})
+    with pytest.raises(ValueError, match='6x6'):
+        WalkingLearner().set_values(np.zeros((5, 6)))

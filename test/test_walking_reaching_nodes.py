@@ -1,0 +1,150 @@
+"""sim + walking + reaching nodes on one executor: episodes learn through the real physics.
+
+Everything runs through the topics and services (no shortcut into the Robot), except where a
+test reads the sim's Robot to confirm what the physics did (a reset really stood it up again).
+"""
+
+import time
+
+from geometry_msgs.msg import PointStamped
+import numpy as np
+import pytest
+from std_srvs.srv import Trigger
+
+from harness import Graph, Recorder
+from neony_ros import interfaces as ifc
+from neony_ros.model.walking import POSTURE_NAMES, WalkingConfig
+from neony_ros.nodes.common import set_parameter
+from neony_ros.nodes.reaching import ReachingNode
+from neony_ros.nodes.sim import SimNode
+from neony_ros.nodes.walking import WalkingNode
+
+P3, P6 = POSTURE_NAMES.index('P3'), POSTURE_NAMES.index('P6')
+
+
+def make_graph(ros_args=(), sim=True):
+    graph = Graph(ros_args=list(ros_args))
+    ctx = graph.context
+    graph.sim = graph.add(SimNode(context=ctx)) if sim else None
+    graph.walking = graph.add(WalkingNode(context=ctx))
+    graph.reaching = graph.add(ReachingNode(context=ctx))
+    graph.log = Recorder(graph.probe, ifc.WALKING_REWARD, ifc.WALKING_Q_TABLE,
+                         ifc.OBJECT_DISTANCE)
+    graph.walk = graph.probe.create_client(Trigger, ifc.WALK.name)
+    graph.reach = graph.probe.create_client(Trigger, ifc.REACH.name)
+    # The Q-table is latched: the first message is the initial table.
+    assert graph.spin_until(lambda: graph.log.messages[ifc.WALKING_Q_TABLE.name], 5.0)
+    return graph
+
+
+@pytest.fixture
+def graphs():
+    made = []
+
+    def factory(*args, **kwargs):
+        made.append(make_graph(*args, **kwargs))
+        return made[-1]
+    yield factory
+    for g in reversed(made):
+        g.close()
+
+
+def tables(graph):
+    return [np.array(m.data).reshape(6, 6) for m in graph.log.messages[ifc.WALKING_Q_TABLE.name]]
+
+
+def rewards(graph):
+    return [m.data for m in graph.log.messages[ifc.WALKING_REWARD.name]]
+
+
+def test_a_walk_episode_runs_and_the_first_transition_is_the_td_update(graphs):
+    graph = graphs(['-p', 'walking:step_budget:=6', '-p', 'walking:seed:=4',
+                    '-p', 'walking:initial_q:=5.0'])
+    response = graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert not response.success  # 6 transitions cannot cover 0.2 m
+    steps = int(response.message.split(': ')[1].split(' steps')[0])
+    assert graph.spin_until(lambda: len(rewards(graph)) == steps, 5.0)
+    q = tables(graph)
+    assert len(q) == steps + 1
+    changed = np.argwhere(q[1] != q[0])
+    assert len(changed) == 1
+    state, action = changed[0]
+    assert state == P6  # the stand pose is settled P6: the node classified the legs
+    c = WalkingConfig()
+    terminal = steps == 1  # only a fall can end a 6-step episode at its first transition
+    target = rewards(graph)[0] + (0.0 if terminal else c.discount * q[0][action].max())
+    expected = q[0][state, action] + c.learning_rate * (target - q[0][state, action])
+    assert q[1][state, action] == pytest.approx(expected, abs=1e-12)
+    assert set(rewards(graph)) <= {0.0, 10.0, -3.0, -30.0}
+
+
+def test_a_fall_is_punished_by_minus_30_and_resets_the_robot(graphs):
+    graph = graphs(['-p', 'walking:temperature:=0.001', '-p', 'walking:step_budget:=3'])
+    graph.walking.learner.q.values[P6, P3] = 100.0  # P6 -> P3 falls (gait.FALLING_TRANSITIONS)
+    response = graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert not response.success
+    assert 'fell: 1 steps' in response.message, response.message
+    assert graph.spin_until(lambda: rewards(graph), 5.0)
+    assert rewards(graph) == [-30.0]
+    alpha = WalkingConfig().learning_rate
+    assert tables(graph)[-1][P6, P3] == pytest.approx(100.0 + alpha * (-30.0 - 100.0))
+    robot = graph.sim.robot
+    assert not robot.fallen() and abs(robot.forward_position_m()) < 0.01
+    # The next episode starts from the reset stand pose (P6) and walks without falling first.
+    graph.walking.learner.q.values[P6, POSTURE_NAMES.index('P1')] = 200.0
+    n = len(rewards(graph))
+    graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert graph.spin_until(lambda: len(rewards(graph)) > n, 5.0)
+    assert rewards(graph)[n] == 10.0  # P6 -> P1, the weight shift: +4.9 cm
+
+
+def test_an_immature_robot_tries_but_makes_no_progress(graphs):
+    graph = graphs(['-p', 'walking:step_budget:=12', '-p', 'walking:temperature:=1000.0'])
+    assert set_parameter(graph.walking, 'mature', False).successful
+    response = graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert not response.success
+    assert graph.sim.get_parameter('mature').value is False  # forwarded to the sim
+    assert response.message.startswith('goal not reached: 12 steps, advanced +0.00'), \
+        response.message
+    assert graph.spin_until(lambda: len(rewards(graph)) == 12, 5.0)
+    assert rewards(graph) == [0.0] * 12  # no progress, no fall (random postures, tied torso)
+    assert set_parameter(graph.walking, 'mature', True).successful
+    graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert graph.sim.get_parameter('mature').value is True
+
+
+def test_without_a_sim_node_the_episode_fails_clearly_and_quickly(graphs):
+    graph = graphs(['-p', 'walking:motion_timeout_s:=0.5', '-p', 'reaching:motion_timeout_s:=0.5'],
+                   sim=False)
+    start = time.monotonic()
+    response = graph.call(graph.walk, Trigger.Request(), 5.0)
+    assert not response.success
+    assert 'service /sim/set_parameters is not available' in response.message
+    reach = graph.call(graph.reach, Trigger.Request(), 5.0)
+    assert not reach.success and 'not available' in reach.message, reach.message
+    assert time.monotonic() - start < 3.0
+    assert rewards(graph) == []
+
+
+def place(graph, distance_m):
+    pub = graph.probe.create_publisher(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name,
+                                       ifc.OBJECT_PLACE.qos)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
+    x = graph.sim.robot.torso_position()[0] + distance_m
+    pub.publish(PointStamped(point=PointStamped().point.__class__(x=x, y=0.0, z=0.375)))
+    distances = graph.log.messages[ifc.OBJECT_DISTANCE.name]
+    assert graph.spin_until(
+        lambda: distances and abs(distances[-1].data - distance_m) < 1e-6, 5.0)
+
+
+@pytest.mark.parametrize('distance_m, touched', [(0.14, True), (0.17, True), (0.20, True),
+                                                 (0.25, False), (0.35, False)])
+def test_a_reach_touches_close_objects_and_not_far_ones(graphs, distance_m, touched):
+    graph = graphs()
+    place(graph, distance_m)
+    response = graph.call(graph.reach, Trigger.Request(), 20.0)
+    assert response.success is touched, response.message
+    # The arms came back to rest and the robot still stands.
+    arms = graph.sim.robot.targets()
+    assert arms['left_shoulder_pitch'] == pytest.approx(0.0)
+    assert not graph.sim.robot.fallen()

@@ -52,6 +52,7 @@ OBJECT_GEOM = 'object_ball'
 HAND_GEOMS: tuple[str, ...] = ('left_hand', 'right_hand')
 MATURITY_TIE = 'maturity_tie'
 STAND_KEYFRAME = 'stand'
+OBJECT_TOUCH_SENSOR = 'object_touch'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +123,8 @@ class Robot:
         if self._mocap < 0:
             raise ValueError(f'Body {OBJECT_BODY!r} must be a mocap body to be placeable.')
         self._ball = self._id(mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM, 'geom')
+        touch = self._id(mujoco.mjtObj.mjOBJ_SENSOR, OBJECT_TOUCH_SENSOR, 'sensor')
+        self._touch_adr = int(self.model.sensor_adr[touch])
         self._hands = np.array(
             [self._id(mujoco.mjtObj.mjOBJ_GEOM, n, 'geom') for n in HAND_GEOMS]
         )
@@ -373,13 +376,14 @@ class Robot:
         rows = motion.table[motion.done:motion.done + n]
         m, d = self.model, self.data
         ctrl, act = d.ctrl, self._act_ids
-        xpos, xmat, torso, ball = d.xpos, d.xmat, self._torso, self._ball
+        xpos, xmat, torso = d.xpos, d.xmat, self._torso
+        sensordata, touch = d.sensordata, self._touch_adr
         low, upright = self.fall_height_m, math.cos(self.fall_tilt_rad)
         fell, touched = motion.fell, motion.touched
         for row in rows:
             ctrl[act] = row
             mujoco.mj_step(m, d)
-            if not touched and d.ncon and ball in d.contact.geom.ravel().tolist():
+            if not touched and sensordata[touch] > 0.0:
                 touched = self.hand_touches_object()
             if not fell and (xpos[torso, 2] < low or xmat[torso, 8] < upright + 1e-9):
                 fell = self.fallen()

@@ -60,6 +60,8 @@
             contype="0" conaffinity="2"/>
       <geom name="object_dowel" type="cylinder" fromto="0 0 -0.03 0 0 -0.6" size="0.005"
             contype="0" conaffinity="0" material="wood" mass="0"/>
+      <!-- Zone of the touch sensor: every contact point with the ball lies on its surface. -->
+      <site name="object_zone" type="sphere" size="0.045" rgba="0 0 0 0"/>
     </body>
 
     <body name="torso" pos="0 0 0.352">
@@ -158,6 +160,11 @@
     <position name="right_shoulder_roll" class="arm" joint="right_shoulder_roll"/>
     <position name="right_elbow" class="arm" joint="right_elbow"/>
   </actuator>
+  <sensor>
+    <!-- Normal force on the ball (only the hands collide with it): a cheap per-step hint that
+         Robot confirms with the exact contact test. -->
+    <touch name="object_touch" site="object_zone"/>
+  </sensor>
   <keyframe>
     <!-- "stand": posture P6 of the gait (neony_ros/physics/gait.py) settled for 3 s on the floor
          and moved to x = y = 0; the gait cycle P1..P6 starts from here. -->

@@ -1,0 +1,159 @@
+"""The walking module's learning curve, through the real sim and walking nodes.
+
+For each seed: a sim node and a walking node (fresh Q-table) on one in-process executor;
+``--episodes`` times: ``/sim/reset``, place the ball ``--distance`` m ahead of the torso (with
+a seeded jitter of +-``--jitter`` m), call ``/walking/walk`` and read its summary (success,
+fell, steps, advance). The sim's reset noise (``--reset-noise-deg``) makes every start a little
+different. Then the same with ``mature`` false (the young robot). Prints the figures and saves
+the plot (success rate, falls and advance per episode, mean over seeds)::
+
+    python -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
+"""
+
+import argparse
+import re
+import sys
+import time
+
+import numpy as np
+
+from neony_ros.experiments._graph import Graph, overrides, ros_environment
+
+SUMMARY = re.compile(r'^(?P<end>[a-z ]+): (?P<steps>\d+) steps, advanced (?P<adv>[-+.\d]+) m')
+
+
+def parse(response) -> dict:
+    """Turn a /walking/walk response into numbers."""
+    m = SUMMARY.match(response.message)
+    if m is None:
+        raise RuntimeError(f'unexpected /walking/walk answer: {response.message!r}')
+    return {'success': bool(response.success), 'fell': m['end'] == 'fell',
+            'steps': int(m['steps']), 'advance_m': float(m['adv'])}
+
+
+def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg: float,
+             mature: bool, walking_params: dict) -> list:
+    """Run one seed's episodes; return one dict per episode."""
+    from neony_ros.nodes.sim import SimNode
+    from neony_ros.nodes.walking import WalkingNode
+    graph = Graph()
+    try:
+        ctx = graph.context
+        sim = graph.add(SimNode(context=ctx, parameter_overrides=overrides(
+            {'seed': seed, 'reset_noise_deg': noise_deg, 'mature': mature})))
+        graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
+            {'seed': seed, 'mature': mature, **walking_params})))
+        rng = np.random.default_rng(1000 + seed)
+        out = []
+        for _ in range(episodes):
+            graph.trigger('/sim/reset')
+            torso = sim.robot.torso_position()
+            d = distance + rng.uniform(-jitter, jitter)
+            graph.place_object(torso[0] + d, torso[1], 0.375, d)
+            out.append(parse(graph.trigger('/walking/walk')))
+        return out
+    finally:
+        graph.close()
+
+
+def window_rate(values, lo, hi) -> float:
+    """Mean of values[lo:hi] (episodes lo+1..hi)."""
+    return float(np.mean(values[lo:hi]))
+
+
+def plot(results: np.ndarray, falls: np.ndarray, advance: np.ndarray, path: str,
+         young: np.ndarray) -> None:
+    """Save the learning curve: success, falls and advance per episode (mean over seeds)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    n = results.shape[1]
+    ep = np.arange(1, n + 1)
+    w = 10
+    kernel = np.ones(w) / w
+
+    def smooth(a):
+        return np.array([np.convolve(row, kernel, mode='valid') for row in a])
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    for ax, data, label in ((axes[0], results, 'success (goal, no fall)'),
+                            (axes[1], falls, 'fell')):
+        s = smooth(data.astype(float))
+        x = ep[w - 1:]
+        ax.plot(x, s.mean(axis=0), color='tab:blue', label='mature, mean of seeds')
+        ax.fill_between(x, s.min(axis=0), s.max(axis=0), color='tab:blue', alpha=0.2,
+                        label='min-max over seeds')
+        ax.set_ylabel(f'{label}\n({w}-episode rate)')
+        ax.set_ylim(-0.05, 1.05)
+    axes[0].axhline(0.8, color='gray', ls=':', lw=1)
+    axes[0].plot(np.arange(1, young.shape[1] + 1), young.mean(axis=0), color='tab:red',
+                 label='young (mature false)')
+    axes[0].legend(loc='lower right', fontsize=8)
+    axes[2].plot(ep, advance.mean(axis=0), color='tab:green', lw=1)
+    axes[2].fill_between(ep, advance.min(axis=0), advance.max(axis=0), color='tab:green',
+                         alpha=0.2)
+    axes[2].set_ylabel('advance towards\nthe ball (m)')
+    axes[2].set_xlabel('episode (/walking/walk call)')
+    fig.suptitle(f'walking module learning through the physics ({results.shape[0]} seeds)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None) -> int:
+    """Run the experiment, print the figures, save the plot."""
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--seeds', type=int, default=5)
+    p.add_argument('--episodes', type=int, default=200)
+    p.add_argument('--young-episodes', type=int, default=20)
+    p.add_argument('--distance', type=float, default=0.40, help='ball distance (m)')
+    p.add_argument('--jitter', type=float, default=0.01, help='+- ball placement jitter (m)')
+    p.add_argument('--reset-noise-deg', type=float, default=0.2)
+    p.add_argument('--out', default='docs/walking_curve.png')
+    a = p.parse_args(argv)
+    ros_environment(57)
+    t0 = time.monotonic()
+    runs, young = [], []
+    for seed in range(a.seeds):
+        runs.append(run_seed(seed, a.episodes, a.distance, a.jitter, a.reset_noise_deg, True,
+                             {}))
+        r = runs[-1]
+        succ, n = [e['success'] for e in r], a.episodes
+        print(f'seed {seed}: success 1-20 {window_rate(succ, 0, 20):.2f}, '
+              f'{n - 19}-{n} {window_rate(succ, n - 20, n):.2f}; '
+              f"falls {sum(e['fell'] for e in r)} (first 20: {sum(e['fell'] for e in r[:20])}, "
+              f"last 20: {sum(e['fell'] for e in r[-20:])}); mean steps last 20 "
+              f"{np.mean([e['steps'] for e in r[-20:]]):.1f}; mean advance first 20 "
+              f"{np.mean([e['advance_m'] for e in r[:20]]):+.3f} m, last 20 "
+              f"{np.mean([e['advance_m'] for e in r[-20:]]):+.3f} m", flush=True)
+        young.append(run_seed(seed, a.young_episodes, a.distance, a.jitter,
+                              a.reset_noise_deg, False, {}))
+    succ = np.array([[e['success'] for e in r] for r in runs])
+    falls = np.array([[e['fell'] for e in r] for r in runs])
+    adv = np.array([[e['advance_m'] for e in r] for r in runs])
+    ysucc = np.array([[e['success'] for e in r] for r in young])
+    yadv = np.array([[e['advance_m'] for e in r] for r in young])
+    yfell = np.array([[e['fell'] for e in r] for r in young])
+    n = a.episodes
+    print(f'mean over {a.seeds} seeds: success 1-20 {succ[:, :20].mean():.2f}, '
+          f'{n - 19}-{n} {succ[:, n - 20:].mean():.2f}; falls per seed '
+          f'{falls.sum(axis=1).tolist()}; first episode with 10 successes in a row per seed '
+          f'{[first_streak(row, 10) for row in succ]}')
+    print(f'mature false ({a.young_episodes} episodes x {a.seeds} seeds): success '
+          f'{ysucc.mean():.2f}, falls {int(yfell.sum())}, '
+          f'advance max |{np.abs(yadv).max():.4f}| m')
+    plot(succ, falls, adv, a.out, ysucc)
+    print(f'saved {a.out}; wall time {time.monotonic() - t0:.0f} s')
+    return 0
+
+
+def first_streak(row, k: int):
+    """1-based episode at which the first run of k successes ends (None if never)."""
+    run = 0
+    for i, v in enumerate(row):
+        run = run + 1 if v else 0
+        if run == k:
+            return i + 1
+    return None
+
+
+if __name__ == '__main__':
+    sys.exit(main())

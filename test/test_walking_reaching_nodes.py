@@ -148,3 +148,18 @@ def test_a_reach_touches_close_objects_and_not_far_ones(graphs, distance_m, touc
     arms = graph.sim.robot.targets()
     assert arms['left_shoulder_pitch'] == pytest.approx(0.0)
     assert not graph.sim.robot.fallen()
+
+
+def test_the_q_table_is_saved_after_an_episode_and_loaded_by_a_new_node(graphs, tmp_path):
+    path = tmp_path / 'walking_q.json'
+    graph = graphs(['-p', f'walking:q_table_file:={path}', '-p', 'walking:step_budget:=3',
+                    '-p', 'walking:initial_q:=5.0'])
+    graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert path.exists()
+    learned = graph.walking.learner.q.values.copy()
+    assert not np.array_equal(learned[~np.eye(6, dtype=bool)], np.full(30, 5.0))
+    reloaded = WalkingNode(context=graph.context)
+    try:
+        np.testing.assert_array_equal(reloaded.learner.q.values, learned)
+    finally:
+        reloaded.destroy_node()

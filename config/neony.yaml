@@ -26,7 +26,7 @@ decision:
     tau_gain: 20.0
     distance_bin_edges_m: [0.16, 0.20, 0.24, 0.28, 0.32]
     module_timeout_s: 30.0
-    affect_timeout_s: 5.0
+    input_timeout_s: 5.0
 
 sim:
   ros__parameters:

@@ -174,7 +174,10 @@ def test_a_trial_without_a_distance_is_refused(graph_factory):
     try:
         graph.add(AffectNode(context=graph.context))
         graph.add(DecisionNode(context=graph.context))
+        set_parameter(graph.nodes[-1], 'input_timeout_s', 0.2)
+        started = time.monotonic()
         response = run_trials(graph, 1)[0]
+        assert time.monotonic() - started < 5.0
         assert not response.success
         assert 'no /object/distance' in response.message
     finally:

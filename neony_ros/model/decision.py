@@ -50,8 +50,9 @@ class DecisionConfig:
     module_timeout_s: float = param(
         30.0, 'Wall-clock limit (s) for a module service (/reaching/reach, /walking/walk) to '
         'appear and answer; past it the trial fails.', low=0.001, high=3600.0)
-    affect_timeout_s: float = param(
-        5.0, "Wall-clock limit (s) to wait for the affect node's update from the previous trial.",
+    input_timeout_s: float = param(
+        5.0, 'Wall-clock limit (s) to wait for a first /object/distance and for the affect '
+        "node's update from the previous trial; past it the trial is refused.",
         low=0.001, high=3600.0)
 
 

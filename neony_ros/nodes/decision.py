@@ -5,7 +5,7 @@ pick ``reach``/``walk``/``none`` by softmax over Q at the temperature the curren
 gives, call the module services (``walk`` then, on success, ``reach``), learn from the outcome
 (ignoring negative errors while elated), and answer success = outcome, message = the option.
 
-Synchronisation: the trial that follows trial k waits (up to ``affect_timeout_s``) until
+Synchronisation: the trial that follows trial k waits (up to ``input_timeout_s``) until
 ``/affect/state`` reports the update caused by trial k, so a choice never uses a stale
 frustration or elation. A module service that is missing or does not answer within
 ``module_timeout_s`` aborts the trial: it fails, is logged, and is not learned from.
@@ -34,6 +34,7 @@ class DecisionNode(Node):
         self.distance_m = None
         self.affect = None  # (trial, frustration, elated) from the latest /affect/state
         self._affect_waiters = []
+        self._distance_waiters = []
         # Everything awaited inside the service callback lives in its own reentrant group: the
         # service's default (mutually exclusive) group stays held across its awaits.
         self._io = ReentrantCallbackGroup()
@@ -59,6 +60,18 @@ class DecisionNode(Node):
 
     def _on_distance(self, msg: Float64) -> None:
         self.distance_m = msg.data
+        for future in self._distance_waiters:
+            if not future.done():
+                future.set_result(True)
+        self._distance_waiters.clear()
+
+    async def _distance(self):
+        """Return the latest object distance, awaiting the first one; None on a timeout."""
+        if self.distance_m is None:
+            future = Future()
+            self._distance_waiters.append(future)
+            await wait_for(self, future, self.module.config.input_timeout_s, self._io)
+        return self.distance_m
 
     def _on_affect(self, msg) -> None:
         if len(msg.data) != len(ifc.AFFECT_STATE_FIELDS):
@@ -78,7 +91,7 @@ class DecisionNode(Node):
             return self.affect[1:]
         future = Future()
         self._affect_waiters.append((self.trial, future))
-        if not await wait_for(self, future, self.module.config.affect_timeout_s, self._io):
+        if not await wait_for(self, future, self.module.config.input_timeout_s, self._io):
             return None
         return self.affect[1:]
 
@@ -90,12 +103,15 @@ class DecisionNode(Node):
 
     async def _act(self, request, response):
         response.success = False
-        if self.distance_m is None:
-            response.message = f'no {ifc.OBJECT_DISTANCE.name} received yet: no trial was run.'
+        distance_m = await self._distance()
+        if distance_m is None:
+            response.message = (f'no {ifc.OBJECT_DISTANCE.name} within '
+                                f'{self.module.config.input_timeout_s:g} s (is sim_node '
+                                'running?): no trial was run.')
             self.get_logger().error(response.message)
             return response
         try:
-            state = self.module.state_of(self.distance_m)
+            state = self.module.state_of(distance_m)
         except ValueError as exc:
             response.message = str(exc)
             self.get_logger().error(response.message)
@@ -104,7 +120,7 @@ class DecisionNode(Node):
         if affect is None:
             response.message = (
                 f'no {ifc.AFFECT_STATE.name} update for trial {self.trial} within '
-                f'{self.module.config.affect_timeout_s:g} s (is affect_node running?): '
+                f'{self.module.config.input_timeout_s:g} s (is affect_node running?): '
                 'no trial was run.')
             self.get_logger().error(response.message)
             return response

@@ -31,7 +31,7 @@ decision:
 sim:
   ros__parameters:
     timestep_s: 0.005       # physics step (s), implicitfast
-    state_rate_hz: 20.0     # /joint_states and /neony/odom rate during a motion (sim time)
+    state_rate_hz: 10.0     # /joint_states and /neony/odom rate during a motion (sim time)
     seed: 0                 # reset-noise generator
     reset_noise_deg: 0.0    # joint noise on /sim/reset (deg); keep < 1
     mature: true            # false = young robot (maturity tie on); true = walking onset

@@ -137,7 +137,9 @@ def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
     assert ns(final.header.stamp) == end
     assert ns(sim.last(ifc.CLOCK).clock) == end
     stamps = [ns(m.header.stamp) for m in sim.log.messages[ifc.JOINT_STATES.name][count0:]]
-    assert stamps == [t0 + k * 50_000_000 for k in range(1, 11)]  # 20 Hz
+    period_ns = round(1e9 / sim.node.config.state_rate_hz)
+    samples = 500_000_000 // period_ns
+    assert stamps == [t0 + k * period_ns for k in range(1, samples + 1)]
     assert final.name == list(sim.node.robot.joint_names)
     assert len(final.position) == len(final.velocity) == len(final.effort) == 14
     assert np.allclose(final.position[:8], gait.posture_rad('P1'), atol=0.06)
@@ -145,7 +147,7 @@ def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
     state = sim.node.robot.state_bytes()
     sim.graph.spin_until(lambda: False, 0.3)
     assert sim.node.robot.state_bytes() == state
-    assert len(sim.log.messages[ifc.JOINT_STATES.name]) == count0 + 10
+    assert len(sim.log.messages[ifc.JOINT_STATES.name]) == count0 + samples
     assert sim.last(ifc.REAL_TIME_FACTOR).data > 1.0
 
 
@@ -312,12 +314,13 @@ def test_step_advances_exactly_one_control_period_holding_the_targets(sim):
     targets = sim.node.robot.targets()
     response = sim.graph.call(sim.step_client, Trigger.Request())
     assert response.success, response.message
-    assert sim.now_ns() == t0 + 50_000_000
-    assert sim.graph.spin_until(lambda: ns(sim.last(ifc.CLOCK).clock) == t0 + 50_000_000, 5.0)
-    assert ns(sim.last(ifc.JOINT_STATES).header.stamp) == t0 + 50_000_000
+    period_ns = round(1e9 / sim.node.config.state_rate_hz)
+    assert sim.now_ns() == t0 + period_ns
+    assert sim.graph.spin_until(lambda: ns(sim.last(ifc.CLOCK).clock) == t0 + period_ns, 5.0)
+    assert ns(sim.last(ifc.JOINT_STATES).header.stamp) == t0 + period_ns
     assert sim.node.robot.targets() == targets
     robot = Robot()
-    robot.step(10)
+    robot.step(sim.node.steps_per_state)
     assert sim.node.robot.state_bytes()[:-8] == robot.state_bytes()[:-8]
 
 

@@ -24,8 +24,9 @@ class SimConfig:
         0.005, 'Physics timestep (s); a whole number of nanoseconds (0.005 with implicitfast '
         'walks; 0.01 is borderline).', low=0.0005, high=0.01, read_only=True)
     state_rate_hz: float = param(
-        20.0, 'Rate of /joint_states and /neony/odom in sim time during a motion (Hz); '
-        '1/(rate*timestep) must be a whole number of physics steps.',
+        10.0, 'Rate of /joint_states and /neony/odom in sim time during a motion (Hz); '
+        '1/(rate*timestep) must be a whole number of physics steps. The final state of a '
+        'motion is always published; 10 Hz costs about 0.3 of raw physics speed, 20 Hz 0.4.',
         low=1.0, high=1000.0, read_only=True)
     seed: int = param(
         0, 'Seed of the reset-noise generator (numpy default_rng).', low=0, high=2**31 - 1,

@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run test lint bench setup clean
+.PHONY: run test lint bench experiments setup clean
 
 setup: $(STAMP)
 
@@ -29,7 +29,13 @@ lint: $(STAMP)
 	$(PY) -m ruff check neony_ros test setup.py
 
 bench: $(STAMP)
+	$(PY) -m neony_ros.bench.sim_throughput
 	$(PY) -m neony_ros.bench.decision_overhead
+
+# Long experiments (minutes): they print their figures and write the PNGs under docs/.
+experiments: $(STAMP)
+	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
+	$(PY) -m neony_ros.experiments.reaching_distances
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

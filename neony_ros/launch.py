@@ -165,8 +165,10 @@ def run_trials(n: int, timeout_s: float) -> int:
             seen = len(states)
             spin_until(lambda: len(states) > seen, 1.0)  # the affect update of this trial
             _, f, elated, _ = states[-1] if states else (0, float('nan'), 0, 0)
-            print(f'trial {k:3d}: {r.message:<6s} -> {"success" if r.success else "failure"}'
-                  f'   frustration {f:.3f}{"  elated" if elated else ""}', flush=True)
+            result = 'success' if r.success else 'no response' if r.message == 'none' \
+                else 'failure'
+            print(f'trial {k:3d}: {r.message:<6s} -> {result:<11s}  frustration {f:.3f}'
+                  f'{"  elated" if elated else ""}', flush=True)
         print(f'{n} trials: {successes} successes; choices {counts}')
         return 0
     finally:

@@ -1,9 +1,11 @@
 """config/neony.yaml mirrors the typed defaults; parameter specs refuse bad values clearly."""
 
+import os
+
 import pytest
 import yaml
 
-from harness import CONFIG
+from harness import CONFIG, REPO
 from neony_ros import params
 from neony_ros.model.affect import AffectConfig
 from neony_ros.model.decision import DecisionConfig
@@ -48,3 +50,11 @@ def test_bad_values_are_refused_with_one_sentence(values, fragment):
 def test_elation_mode_must_be_a_known_mode():
     with pytest.raises(ValueError, match="one of 'off', 'on', 'dynamic'"):
         params.build(AffectConfig, {'elation_mode': 'sometimes'})
+
+
+def test_the_readme_documents_every_parameter_of_every_node():
+    with open(os.path.join(REPO, 'README.md')) as f:
+        readme = f.read()
+    missing = [f'{node}.{name}' for node, cls in NODES.items() for name in params.specs(cls)
+               if f'`{name}`' not in readme]
+    assert not missing, missing

@@ -84,7 +84,8 @@ def main(argv=None) -> int:
     from rclpy.node import Node
 
     from neony_ros import interfaces as ifc
-    from neony_ros.nodes.sim import SimNode, trajectory_message
+    from neony_ros.nodes.common import trajectory_message
+    from neony_ros.nodes.sim import SimNode
     from neony_ros.physics import gait
 
     raw = _raw_steps_per_s(a.cycles)

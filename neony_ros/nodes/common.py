@@ -3,6 +3,7 @@
 import sys
 from typing import Callable, Optional, Sequence
 
+from builtin_interfaces.msg import Duration
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -16,6 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from neony_ros import params
 from neony_ros.rosenv import apply_ros_defaults
@@ -132,6 +134,57 @@ def labelled_array(values, labels: Sequence[str]) -> Float64MultiArray:
         stride //= max(size, 1)
     msg.data = a.ravel().tolist()
     return msg
+
+
+def stamp_ns(stamp) -> int:
+    """Return a builtin_interfaces Time (or Duration) as whole nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def duration_msg(seconds: float) -> Duration:
+    """Return ``seconds`` as a Duration of whole nanoseconds (what the sim reads back)."""
+    sec, nanosec = divmod(round(float(seconds) * 1e9), 1_000_000_000)
+    return Duration(sec=sec, nanosec=nanosec)
+
+
+def trajectory_message(names, times_s, positions) -> JointTrajectory:
+    """Build the JointTrajectory for (names, times, positions rows), times in whole ns."""
+    import numpy as np
+    msg = JointTrajectory(joint_names=list(names))
+    for t, row in zip(times_s, np.atleast_2d(positions), strict=True):
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
+                                               time_from_start=duration_msg(t)))
+    return msg
+
+
+class Waiters:
+    """Coroutines awaiting a condition on state that subscription callbacks update.
+
+    Callbacks call :meth:`check` after each update; :meth:`until` returns once the predicate
+    holds, or False after ``timeout_s`` of wall time. No polling, no sleeps.
+    """
+
+    def __init__(self, node: Node, group):
+        self._node, self._group = node, group
+        self._items = []
+
+    def check(self) -> None:
+        """Wake every waiter whose predicate now holds."""
+        for predicate, future in self._items:
+            if not future.done() and predicate():
+                future.set_result(True)
+        self._items = [(p, f) for p, f in self._items if not f.done()]
+
+    async def until(self, predicate, timeout_s: float) -> bool:
+        """Await ``predicate()``; return whether it held within ``timeout_s``."""
+        if predicate():
+            return True
+        future = Future()
+        self._items.append((predicate, future))
+        if await wait_for(self._node, future, timeout_s, self._group):
+            return True
+        self._items = [(p, f) for p, f in self._items if f is not future]
+        return False
 
 
 async def wait_for(node: Node, future: Future, timeout_s: float, group) -> bool:

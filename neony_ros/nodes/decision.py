@@ -13,13 +13,12 @@ frustration or elation. A module service that is missing or does not answer with
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.task import Future
 from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Outcome
 from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
-from neony_ros.nodes.common import call_service, declare_config, labelled_array, run_node, wait_for
+from neony_ros.nodes.common import call_service, declare_config, labelled_array, run_node, Waiters
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
 
@@ -33,11 +32,10 @@ class DecisionNode(Node):
         self.trial = 0
         self.distance_m = None
         self.affect = None  # (trial, frustration, elated) from the latest /affect/state
-        self._affect_waiters = []
-        self._distance_waiters = []
         # Everything awaited inside the service callback lives in its own reentrant group: the
         # service's default (mutually exclusive) group stays held across its awaits.
         self._io = ReentrantCallbackGroup()
+        self._waiters = Waiters(self, self._io)
         self.create_subscription(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
                                  self._on_distance, ifc.OBJECT_DISTANCE.qos,
                                  callback_group=self._io)
@@ -60,17 +58,12 @@ class DecisionNode(Node):
 
     def _on_distance(self, msg: Float64) -> None:
         self.distance_m = msg.data
-        for future in self._distance_waiters:
-            if not future.done():
-                future.set_result(True)
-        self._distance_waiters.clear()
+        self._waiters.check()
 
     async def _distance(self):
         """Return the latest object distance, awaiting the first one; None on a timeout."""
-        if self.distance_m is None:
-            future = Future()
-            self._distance_waiters.append(future)
-            await wait_for(self, future, self.module.config.input_timeout_s, self._io)
+        await self._waiters.until(lambda: self.distance_m is not None,
+                                  self.module.config.input_timeout_s)
         return self.distance_m
 
     def _on_affect(self, msg) -> None:
@@ -80,20 +73,15 @@ class DecisionNode(Node):
                 f'expected [{", ".join(ifc.AFFECT_STATE_FIELDS)}].')
             return
         self.affect = (int(msg.data[0]), float(msg.data[1]), bool(msg.data[2] > 0.5))
-        for trial, future in list(self._affect_waiters):
-            if self.affect[0] >= trial and not future.done():
-                future.set_result(True)
-        self._affect_waiters = [(t, f) for t, f in self._affect_waiters if not f.done()]
+        self._waiters.check()
 
     async def _fresh_affect(self):
         """Return (frustration, elated) in force after the last finished trial, or None."""
-        if self.affect is not None and self.affect[0] >= self.trial:
-            return self.affect[1:]
-        future = Future()
-        self._affect_waiters.append((self.trial, future))
-        if not await wait_for(self, future, self.module.config.input_timeout_s, self._io):
-            return None
-        return self.affect[1:]
+        trial = self.trial
+        fresh = await self._waiters.until(
+            lambda: self.affect is not None and self.affect[0] >= trial,
+            self.module.config.input_timeout_s)
+        return self.affect[1:] if fresh else None
 
     async def _call(self, service: ifc.Service) -> bool:
         client = self._module_clients[service.name]

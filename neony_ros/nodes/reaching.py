@@ -15,13 +15,18 @@ asks ``/sim/step`` for one control period first.
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.task import Future
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import HIP_JOINTS, reach_motion, ReachingConfig, return_motion
-from neony_ros.nodes.common import call_service, declare_config, run_node, wait_for
-from neony_ros.nodes.walking import _ns, _STAMP_TOLERANCE_NS, duration_msg
+from neony_ros.nodes.common import (
+    call_service,
+    declare_config,
+    run_node,
+    stamp_ns,
+    trajectory_message,
+    Waiters,
+)
+from neony_ros.nodes.walking import _STAMP_TOLERANCE_NS
 
 
 class ReachingNode(Node):
@@ -34,9 +39,9 @@ class ReachingNode(Node):
         self.hips = None
         self.touch = None
         self.touch_count = 0
-        self._waiters = []
         self._busy = False
         self._io = ReentrantCallbackGroup()
+        self._waiters = Waiters(self, self._io)
         self.create_subscription(ifc.JOINT_STATES.type, ifc.JOINT_STATES.name,
                                  self._on_joint_states, ifc.JOINT_STATES.qos,
                                  callback_group=self._io)
@@ -56,37 +61,23 @@ class ReachingNode(Node):
         index = {n: i for i, n in enumerate(msg.name)}
         if all(j in index for j in HIP_JOINTS):
             self.hips = [msg.position[index[j]] for j in HIP_JOINTS]
-        ns = _ns(msg.header.stamp)
+        ns = stamp_ns(msg.header.stamp)
         self.stamp_ns = ns if self.stamp_ns is None else max(self.stamp_ns, ns)
-        self._check_waiters()
+        self._waiters.check()
 
     def _on_touch(self, msg) -> None:
         self.touch = bool(msg.data)
         self.touch_count += 1
-        self._check_waiters()
-
-    def _check_waiters(self) -> None:
-        for predicate, future in self._waiters:
-            if not future.done() and predicate():
-                future.set_result(True)
-        self._waiters = [(p, f) for p, f in self._waiters if not f.done()]
+        self._waiters.check()
 
     async def _until(self, predicate, what: str) -> None:
-        if predicate():
-            return
-        future = Future()
-        self._waiters.append((predicate, future))
         timeout = self.config.motion_timeout_s
-        if not await wait_for(self, future, timeout, self._io):
-            self._waiters = [(p, f) for p, f in self._waiters if f is not future]
+        if not await self._waiters.until(predicate, timeout):
             raise TimeoutError(f'{what} within {timeout:g} s (is sim_node running?)')
 
     async def _move(self, names, times, positions, what: str) -> bool:
         """Send one motion, await its end; return the motion's /neony/touch."""
-        msg = JointTrajectory(joint_names=list(names))
-        msg.points = [JointTrajectoryPoint(positions=[float(v) for v in row],
-                                           time_from_start=duration_msg(t))
-                      for t, row in zip(times, positions)]
+        msg = trajectory_message(names, times, positions)
         end_ns = self.stamp_ns + round(float(times[-1]) * 1e9) - _STAMP_TOLERANCE_NS
         n = self.touch_count
         self._traj.publish(msg)

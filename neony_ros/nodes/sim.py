@@ -55,7 +55,7 @@ import dataclasses
 import math
 import time
 
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -65,10 +65,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from neony_ros import interfaces as ifc
-from neony_ros.nodes.common import ConfigError, declare_config, run_node
+from neony_ros.nodes.common import (
+    ConfigError,
+    declare_config,
+    run_node,
+)
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
 
@@ -105,19 +108,6 @@ def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
                       for p in msg.points])
     positions = np.array([list(p.positions) for p in msg.points], dtype=float)
     return names, times, positions.reshape(len(msg.points), len(names))
-
-
-def trajectory_message(names, times_s, positions) -> JointTrajectory:
-    """Build the JointTrajectory for (names, times, positions), e.g. from ``gait``'s helpers.
-
-    Times become whole nanoseconds; the node reads them back as ``ns / 1e9``.
-    """
-    msg = JointTrajectory(joint_names=list(names))
-    for t, row in zip(times_s, np.atleast_2d(positions), strict=True):
-        sec, nanosec = divmod(round(float(t) * 1e9), 1_000_000_000)
-        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
-                                               time_from_start=Duration(sec=sec, nanosec=nanosec)))
-    return msg
 
 
 class SimNode(Node):

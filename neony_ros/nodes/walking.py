@@ -40,9 +40,7 @@ from rcl_interfaces.msg import Parameter, ParameterDescriptor, ParameterType, Pa
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.task import Future
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.walking import (
@@ -59,7 +57,9 @@ from neony_ros.nodes.common import (
     declare_config,
     labelled_array,
     run_node,
-    wait_for,
+    stamp_ns,
+    trajectory_message,
+    Waiters,
 )
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
@@ -67,17 +67,6 @@ Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POS
 SIM_SET_PARAMETERS = '/sim/set_parameters'
 #: A final state may be stamped up to half a physics step before t0 + T (T rounded to steps).
 _STAMP_TOLERANCE_NS = 2_600_000
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def duration_msg(seconds: float):
-    """Return a builtin_interfaces Duration of whole nanoseconds."""
-    from builtin_interfaces.msg import Duration
-    sec, nanosec = divmod(round(seconds * 1e9), 1_000_000_000)
-    return Duration(sec=sec, nanosec=nanosec)
 
 
 class WalkingNode(Node):
@@ -104,8 +93,8 @@ class WalkingNode(Node):
         self.fallen = None
         self.fallen_count = 0
         self.joint_states_count = 0
-        self._waiters = []
         self._io = ReentrantCallbackGroup()
+        self._waiters = Waiters(self, self._io)
         for topic, callback in ((ifc.JOINT_STATES, self._on_joint_states),
                                 (ifc.ODOM, self._on_odom), (ifc.FALLEN, self._on_fallen),
                                 (ifc.OBJECT_POSE, self._on_object)):
@@ -141,40 +130,29 @@ class WalkingNode(Node):
         index = {n: i for i, n in enumerate(msg.name)}
         if all(j in index for j in LEG_JOINTS):
             self.legs = [msg.position[index[j]] for j in LEG_JOINTS]
-        ns = _ns(msg.header.stamp)
+        ns = stamp_ns(msg.header.stamp)
         self.stamp_ns = ns if self.stamp_ns is None else max(self.stamp_ns, ns)
         self.joint_states_count += 1
-        self._check_waiters()
+        self._waiters.check()
 
     def _on_odom(self, msg) -> None:
         p = msg.pose.pose.position
-        self.odom_ns, self.torso_xy = _ns(msg.header.stamp), (p.x, p.y)
-        self._check_waiters()
+        self.odom_ns, self.torso_xy = stamp_ns(msg.header.stamp), (p.x, p.y)
+        self._waiters.check()
 
     def _on_fallen(self, msg) -> None:
         self.fallen = bool(msg.data)
         self.fallen_count += 1
-        self._check_waiters()
+        self._waiters.check()
 
     def _on_object(self, msg) -> None:
         self.object_xy = (msg.point.x, msg.point.y)
-        self._check_waiters()
-
-    def _check_waiters(self) -> None:
-        for predicate, future in self._waiters:
-            if not future.done() and predicate():
-                future.set_result(True)
-        self._waiters = [(p, f) for p, f in self._waiters if not f.done()]
+        self._waiters.check()
 
     async def _until(self, predicate, what: str) -> None:
         """Await ``predicate()`` (re-checked on every sim message); raise TimeoutError."""
-        if predicate():
-            return
-        future = Future()
-        self._waiters.append((predicate, future))
         timeout = self.config.motion_timeout_s
-        if not await wait_for(self, future, timeout, self._io):
-            self._waiters = [(p, f) for p, f in self._waiters if f is not future]
+        if not await self._waiters.until(predicate, timeout):
             raise TimeoutError(f'{what} within {timeout:g} s (is sim_node running?)')
 
     def _distance(self) -> float:
@@ -212,10 +190,8 @@ class WalkingNode(Node):
         c = self.config
         duration = c.transition_s + c.hold_s
         target = [float(v) for v in c.postures_rad()[posture]]
-        msg = JointTrajectory(joint_names=list(LEG_JOINTS))
         times = [c.transition_s] + ([duration] if c.hold_s > 0 else [])
-        msg.points = [JointTrajectoryPoint(positions=target, time_from_start=duration_msg(t))
-                      for t in times]
+        msg = trajectory_message(LEG_JOINTS, times, [target] * len(times))
         end_ns = self.stamp_ns + round(duration * 1e9) - _STAMP_TOLERANCE_NS
         n = self.fallen_count
         self._traj.publish(msg)

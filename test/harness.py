@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import rclpy
@@ -20,6 +19,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from neony_ros import interfaces as ifc
+from neony_ros.inprocess import InProcessGraph
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(REPO, 'config', 'neony.yaml')
@@ -58,48 +58,12 @@ class ModuleServers(Node):
         return callback
 
 
-class Graph:
-    """Nodes on one SingleThreadedExecutor in one rclpy Context; every spin is bounded."""
+class Graph(InProcessGraph):
+    """The in-process graph loading the shipped params file (plus ``ros_args``)."""
 
     def __init__(self, params_file: str = CONFIG, ros_args=()):
-        self.context = rclpy.Context()
-        args = ['--ros-args', '--params-file', params_file, *ros_args]
-        rclpy.init(args=args, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-        self.probe = self.add(Node('test_probe', context=self.context))
-
-    def add(self, node):
-        """Put ``node`` on the executor; it is destroyed at close, in reverse order."""
-        self.executor.add_node(node)
-        self.nodes.append(node)
-        return node
-
-    def spin_until(self, predicate, timeout_s: float) -> bool:
-        """Spin until ``predicate()`` is true or ``timeout_s`` passes; return the predicate."""
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return bool(predicate())
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
-        return True
-
-    def call(self, client, request, timeout_s: float = 10.0):
-        """Call a service and spin until it answers; fail the test on a timeout."""
-        assert self.spin_until(client.service_is_ready, timeout_s), \
-            f'service {client.srv_name} never appeared'
-        future = client.call_async(request)
-        assert self.spin_until(future.done, timeout_s), f'{client.srv_name} did not answer'
-        return future.result()
-
-    def close(self):
-        """Destroy nodes in reverse order, then the executor and the context."""
-        for node in reversed(self.nodes):
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)
+        super().__init__(['--ros-args', '--params-file', params_file, *ros_args],
+                         probe_name='test_probe')
 
 
 class Recorder:

@@ -1,0 +1,69 @@
+"""Several nodes on one SingleThreadedExecutor in one process (tests, experiments, scripts).
+
+Every spin is bounded: :meth:`InProcessGraph.spin_until` and the service helpers take a
+timeout of wall time and never sleep.
+"""
+
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from neony_ros.rosenv import apply_ros_defaults
+
+
+class InProcessGraph:
+    """Nodes in one rclpy Context on one executor, plus a ``probe`` node for the caller."""
+
+    def __init__(self, args=None, probe_name: str = 'probe'):
+        apply_ros_defaults()
+        self.context = rclpy.Context()
+        rclpy.init(args=args, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+        self._clients = {}
+        self.probe = self.add(Node(probe_name, context=self.context))
+
+    def add(self, node):
+        """Put ``node`` on the executor; it is destroyed at close, in reverse order."""
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout_s`` passes; return the predicate."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return bool(predicate())
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+        return True
+
+    def call(self, client, request, timeout_s: float = 10.0):
+        """Call a service and spin until it answers; TimeoutError with a sentence if not."""
+        if not self.spin_until(client.service_is_ready, timeout_s):
+            raise TimeoutError(f'service {client.srv_name} did not appear within {timeout_s:g} s')
+        future = client.call_async(request)
+        if not self.spin_until(future.done, timeout_s):
+            client.remove_pending_request(future)
+            raise TimeoutError(f'service {client.srv_name} did not answer within '
+                               f'{timeout_s:g} s')
+        return future.result()
+
+    def trigger(self, name: str, timeout_s: float = 60.0):
+        """Call the std_srvs/Trigger service ``name`` from the probe node."""
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.probe.create_client(Trigger, name)
+        return self.call(client, Trigger.Request(), timeout_s)
+
+    def close(self) -> None:
+        """Destroy the nodes in reverse order, then the executor and the context."""
+        for node in reversed(self.nodes):
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,25 @@
+"""The experiment scripts run end to end through the real nodes with a tiny budget."""
+
+import subprocess
+import sys
+
+
+def run(module, *args):
+    result = subprocess.run([sys.executable, '-m', module, *args], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def test_reaching_distances_prints_a_row_per_infant_distance():
+    out = run('neony_ros.experiments.reaching_distances', '--presentations', '2')
+    rows = [line for line in out.splitlines() if '/2' in line]
+    assert [row.split('|')[0].strip() for row in rows] == ['30', '37', '47', '60', '70']
+
+
+def test_walking_curve_runs_and_saves_its_plot(tmp_path):
+    png = tmp_path / 'curve.png'
+    out = run('neony_ros.experiments.walking_curve', '--seeds', '1', '--episodes', '4',
+              '--young-episodes', '2', '--out', str(png))
+    assert 'mature false' in out
+    assert png.stat().st_size > 10_000

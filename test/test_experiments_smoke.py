@@ -19,7 +19,14 @@ def test_reaching_distances_prints_a_row_per_infant_distance():
 
 def test_walking_curve_runs_and_saves_its_plot(tmp_path):
     png = tmp_path / 'curve.png'
-    out = run('neony_ros.experiments.walking_curve', '--seeds', '1', '--episodes', '4',
+    out = run('neony_ros.experiments.walking_curve', '--seeds', '1', '--episodes', '20',
               '--young-episodes', '2', '--out', str(png))
-    assert 'mature false' in out
+    assert 'mature false (2 episodes x 1 seeds): success 0.00' in out
     assert png.stat().st_size > 10_000
+
+
+def test_walking_curve_refuses_too_few_episodes_with_one_sentence():
+    result = subprocess.run([sys.executable, '-m', 'neony_ros.experiments.walking_curve',
+                             '--episodes', '4'], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert '--episodes must be at least 20' in result.stderr

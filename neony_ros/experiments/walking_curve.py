@@ -109,6 +109,11 @@ def main(argv=None) -> int:
     p.add_argument('--reset-noise-deg', type=float, default=0.2)
     p.add_argument('--out', default='docs/walking_curve.png')
     a = p.parse_args(argv)
+    if a.episodes < 20:
+        p.error(f'--episodes must be at least 20 (the report compares the first and the last '
+                f'20 episodes), got {a.episodes}.')
+    if a.seeds < 1 or a.young_episodes < 1:
+        p.error('--seeds and --young-episodes must be at least 1.')
     ros_environment(57)
     t0 = time.monotonic()
     runs, young = [], []

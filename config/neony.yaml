@@ -42,6 +42,7 @@ sim:
     object_distance_m: 0.4  # initial ball distance in front of the torso (m)
     object_height_m: 0.375  # initial ball centre height (m)
     viewer: false           # MuJoCo passive viewer (realtime mode, needs a display)
+    odom_every_sample: false  # lockstep: odom with every state sample (else at motion ends)
 
 walking:
   ros__parameters:

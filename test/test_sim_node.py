@@ -308,6 +308,20 @@ def test_every_bad_trajectory_is_rejected_and_changes_nothing(sim):
     assert sim.node.motions_done == 2
 
 
+@pytest.mark.parametrize('dense', [False, True])
+def test_odometry_comes_with_each_final_state_or_with_every_sample(sim_factory, dense):
+    sim = sim_factory('-p', f'sim:odom_every_sample:={str(dense).lower()}')
+    odom0 = len(sim.log.messages[ifc.ODOM.name])
+    states0 = len(sim.log.messages[ifc.JOINT_STATES.name])
+    final = sim.move(*gait.posture_sequence(['P1']))  # 0.5 s: 5 samples at 10 Hz
+    assert sim.graph.spin_until(
+        lambda: ns(sim.last(ifc.ODOM).header.stamp) == ns(final.header.stamp), 5.0)
+    samples = len(sim.log.messages[ifc.JOINT_STATES.name]) - states0
+    odoms = sim.log.messages[ifc.ODOM.name][odom0:]
+    assert len(odoms) == (samples if dense else 1)
+    assert ns(odoms[-1].header.stamp) == ns(final.header.stamp)
+
+
 def test_step_advances_exactly_one_control_period_holding_the_targets(sim):
     """/sim/step runs 1/state_rate_hz of physics with the targets in force and publishes it."""
     t0 = sim.now_ns()

@@ -1,6 +1,7 @@
 """Benchmark: raw mj_step throughput versus the sim node's physics throughput.
 
-``python -m neony_ros.bench.sim_throughput [--cycles 20]`` measures, in one run:
+``python -m neony_ros.bench.sim_throughput [--cycles 20] [--rounds 5]`` measures, in one run
+and in interleaved rounds:
 
 1. raw ``mj_step`` on the model while it walks the gait (controls precomputed, nothing else
    in the loop): the physical limit;
@@ -16,6 +17,7 @@ unless ``ROS_DOMAIN_ID`` is set.
 import argparse
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -67,7 +69,9 @@ def _raw_steps_per_s(cycles: int) -> float:
 def main(argv=None) -> int:
     """Run the benchmark and print raw steps/s, node steps/s, their ratio and the RTF."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--cycles', type=int, default=20, help='gait cycles (3 s sim each)')
+    parser.add_argument('--cycles', type=int, default=20,
+                        help='gait cycles per round (3 s sim each)')
+    parser.add_argument('--rounds', type=int, default=5, help='interleaved raw/node rounds')
     parser.add_argument('--state-rate-hz', type=float, default=None,
                         help="override the sim node's state_rate_hz (default: its default)")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
@@ -88,7 +92,6 @@ def main(argv=None) -> int:
     from neony_ros.nodes.sim import SimNode
     from neony_ros.physics import gait
 
-    raw = _raw_steps_per_s(a.cycles)
     sub = subprocess.Popen([sys.executable, '-m', 'neony_ros.bench.sim_throughput',
                             '--subscriber'], stdout=subprocess.PIPE, text=True,
                            env=dict(os.environ, PYTHONUNBUFFERED='1'))
@@ -111,30 +114,42 @@ def main(argv=None) -> int:
         executor.spin_once(timeout_sec=0.05)
     cycle = gait.cycle(1)
     steps_per_cycle = int(round(cycle[1][-1] / sim.robot.timestep_s))
-    start = time.perf_counter()
-    for _ in range(a.cycles):
-        pub.publish(trajectory_message(*cycle))
-    while sim.motions_done < a.cycles:
-        executor.spin_once(timeout_sec=0.05)
-    wall = time.perf_counter() - start
+    steps = a.cycles * steps_per_cycle
+
+    def node_steps_per_s() -> float:
+        done = sim.motions_done
+        start = time.perf_counter()
+        for _ in range(a.cycles):
+            pub.publish(trajectory_message(*cycle))
+        while sim.motions_done < done + a.cycles:
+            executor.spin_once(timeout_sec=0.05)
+        return steps / (time.perf_counter() - start)
+
+    # Interleaved rounds: machine noise (this is a shared VM) hits both measurements alike;
+    # the figure is the median of the per-round ratios.
+    raws, nodes = [], []
+    for _ in range(a.rounds):
+        raws.append(_raw_steps_per_s(a.cycles))
+        nodes.append(node_steps_per_s())
+    ratios = sorted(n / r for n, r in zip(nodes, raws))
     x = sim.robot.forward_position_m()
     executor.shutdown()
     rate = sim.config.state_rate_hz
     sim.destroy_node()
     driver.destroy_node()
     rclpy.try_shutdown(context=context)
-    time.sleep(0.5)  # let the last samples arrive
     sub.send_signal(signal.SIGINT)
     out, _ = sub.communicate(timeout=10.0)
-    steps = a.cycles * steps_per_cycle
-    node = steps / wall
-    print(f'model timestep {sim.robot.timestep_s:g} s; {a.cycles} gait cycles = {steps} steps '
-          f'({steps * sim.robot.timestep_s:g} s sim); robot walked {x:.3f} m')
-    print(f'raw mj_step:        {raw:10.0f} steps/s  (RTF {raw * sim.robot.timestep_s:.0f})')
-    print(f'sim node lockstep:  {node:10.0f} steps/s  (RTF {node * sim.robot.timestep_s:.0f}), '
+    dt = sim.robot.timestep_s
+    raw, node = statistics.median(raws), statistics.median(nodes)
+    print(f'model timestep {dt:g} s; {a.rounds} rounds of {a.cycles} gait cycles = {steps} '
+          f"steps ({steps * dt:g} s sim) each; the node's robot walked {x:.3f} m")
+    print(f'raw mj_step:        {raw:10.0f} steps/s  (RTF {raw * dt:.0f}), median of rounds')
+    print(f'sim node lockstep:  {node:10.0f} steps/s  (RTF {node * dt:.0f}), '
           f'/joint_states at {rate:g} Hz to another process: {out.strip()} of '
-          f'{a.cycles * int(round(3.0 * rate))} expected')
-    print(f'ratio node / raw:   {node / raw:.3f}  (target >= 0.8)')
+          f'{a.rounds * a.cycles * int(round(3.0 * rate))} sent')
+    print(f'ratio node / raw:   {statistics.median(ratios):.3f} median of rounds '
+          f'(range {ratios[0]:.3f}-{ratios[-1]:.3f}; target >= 0.8)')
     return 0
 
 

@@ -16,8 +16,9 @@ replacement, so the result depends only on the sequence of commands, never on ti
 Publishing during a motion, all stamped with sim time = whole physics steps x timestep
 (exact in nanoseconds; sim time never rewinds, not even on reset):
 
-- every 1/``state_rate_hz`` of sim time from the motion's start: ``/clock``, ``/neony/odom``,
-  then ``/joint_states``;
+- every 1/``state_rate_hz`` of sim time from the motion's start: ``/clock`` then
+  ``/joint_states`` (and ``/neony/odom`` in between when ``odom_every_sample`` is set, and
+  always in realtime mode: dense odometry costs about 0.1 of the lockstep physics speed);
 - at the motion's end, in this order: ``/clock`` (end time), ``/neony/touch``,
   ``/neony/fallen``, ``/object/distance``, ``/neony/odom``, then ``/joint_states`` stamped
   start + duration, then ``/sim/real_time_factor`` (sim s / wall s of that motion).
@@ -349,6 +350,18 @@ class SimNode(Node):
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
             self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
+        if final or self.config.odom_every_sample or self.config.mode == 'realtime':
+            self._publish_odom(stamp)
+        js = self._joint_state
+        js.header.stamp = stamp
+        # array('d') skips rclpy's per-element checks of a list (same float64 values).
+        js.position = array('d', r.joint_positions().tobytes())
+        js.velocity = array('d', r.joint_velocities().tobytes())
+        js.effort = array('d', r.joint_efforts().tobytes())
+        self._pub[ifc.JOINT_STATES.name].publish(js)
+
+    def _publish_odom(self, stamp) -> None:
+        r = self.robot
         odom = self._odom  # reused: building an Odometry (two 36-float covariances) costs
         odom.header.stamp = stamp
         x, y, z = r.torso_position().tolist()
@@ -361,13 +374,6 @@ class SimNode(Node):
         tw.linear.x, tw.linear.y, tw.linear.z = r.torso_linear_velocity().tolist()
         tw.angular.x, tw.angular.y, tw.angular.z = r.torso_angular_velocity().tolist()
         self._pub[ifc.ODOM.name].publish(odom)
-        js = self._joint_state
-        js.header.stamp = stamp
-        # array('d') skips rclpy's per-element checks of a list (same float64 values).
-        js.position = array('d', r.joint_positions().tobytes())
-        js.velocity = array('d', r.joint_velocities().tobytes())
-        js.effort = array('d', r.joint_efforts().tobytes())
-        self._pub[ifc.JOINT_STATES.name].publish(js)
 
     def _publish_object(self) -> None:
         r = self.robot

@@ -58,3 +58,7 @@ class SimConfig:
     viewer: bool = param(
         False, 'Open the MuJoCo passive viewer (needs a display; realtime mode only).',
         read_only=True)
+    odom_every_sample: bool = param(
+        False, 'Lockstep: publish /neony/odom with every /joint_states sample too (costs about '
+        '0.1 of the physics speed); otherwise odom comes with the final state of every '
+        'motion, reset and step. Realtime mode always publishes it with every sample.')

@@ -17,6 +17,7 @@ NODES = {
 
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',
+    'neony_render': 'neony_ros.physics.render:main',
 }
 
 setup(

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -90,6 +91,8 @@ JOINT_TRAJECTORY = Topic('/neony/joint_trajectory', JointTrajectory, EVENTS)
 OBJECT_PLACE = Topic('/object/place', PointStamped, EVENTS)
 SIM_RESET = Service('/sim/reset', Trigger)
 SIM_STEP = Service('/sim/step', Trigger)
+# The sim node's own parameter service (node name ``sim``): the walking node forwards ``mature``.
+SIM_SET_PARAMETERS = Service('/sim/set_parameters', SetParameters)
 
 # walking node
 WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)

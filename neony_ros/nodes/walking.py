@@ -37,7 +37,6 @@ import math
 import os
 
 from rcl_interfaces.msg import Parameter, ParameterDescriptor, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from std_msgs.msg import Float64
@@ -63,8 +62,6 @@ from neony_ros.nodes.common import (
 )
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
-#: The sim node's parameter service (node name ``sim``), used to forward ``mature``.
-SIM_SET_PARAMETERS = '/sim/set_parameters'
 #: A final state may be stamped up to half a physics step before t0 + T (T rounded to steps).
 _STAMP_TOLERANCE_NS = 2_600_000
 
@@ -110,7 +107,8 @@ class WalkingNode(Node):
                                          callback_group=self._io)
         self._step = self.create_client(ifc.SIM_STEP.type, ifc.SIM_STEP.name,
                                         callback_group=self._io)
-        self._sim_params = self.create_client(SetParameters, SIM_SET_PARAMETERS,
+        self._sim_params = self.create_client(ifc.SIM_SET_PARAMETERS.type,
+                                              ifc.SIM_SET_PARAMETERS.name,
                                               callback_group=self._io)
         self.create_service(ifc.WALK.type, ifc.WALK.name, self._walk)
         self._publish_q()
@@ -166,7 +164,8 @@ class WalkingNode(Node):
     async def _forward_mature(self) -> None:
         """Set the sim's ``mature`` to this node's (the sim's maturity tie does the physics)."""
         value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=self.config.mature)
-        request = SetParameters.Request(parameters=[Parameter(name='mature', value=value)])
+        request = ifc.SIM_SET_PARAMETERS.type.Request(
+            parameters=[Parameter(name='mature', value=value)])
         response = await self._call(self._sim_params, request)
         result = response.results[0] if response.results else None
         if result is None or not result.successful:

@@ -14,11 +14,11 @@ import math
 
 import numpy as np
 
+from neony_ros.joints import ARM_JOINT_NAMES, HIP_PITCH_JOINT_NAMES
 from neony_ros.params import param
 
-ARM_JOINTS = ('left_shoulder_pitch', 'left_shoulder_roll', 'left_elbow',
-              'right_shoulder_pitch', 'right_shoulder_roll', 'right_elbow')
-HIP_JOINTS = ('left_hip_pitch', 'right_hip_pitch')
+ARM_JOINTS = ARM_JOINT_NAMES
+HIP_JOINTS = HIP_PITCH_JOINT_NAMES
 
 
 @dataclass(frozen=True)

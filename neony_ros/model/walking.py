@@ -38,6 +38,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
+from neony_ros.joints import LEG_JOINT_NAMES
 from neony_ros.model.learning import choose, QTable
 from neony_ros.params import param
 
@@ -46,8 +47,7 @@ N_POSTURES = len(POSTURE_NAMES)
 #: The posture the ``stand`` keyframe (and so every reset) is settled in.
 START_POSTURE = 'P6'
 #: Leg joints in the order of every posture's 8 angles (left leg first).
-LEG_JOINTS = ('left_hip_pitch', 'left_knee', 'left_ankle_pitch', 'left_ankle_roll',
-              'right_hip_pitch', 'right_knee', 'right_ankle_pitch', 'right_ankle_roll')
+LEG_JOINTS = LEG_JOINT_NAMES
 REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
 
 _POSTURE_HELP = (' (deg, 8 leg angles: left hip pitch, knee, ankle pitch, ankle roll, then the '

@@ -15,7 +15,7 @@ import numpy as np
 
 # The joint orders are the wrapper's (one fact, one place): postures list the 8 angles in
 # LEG_JOINT_NAMES order, the reach helpers move ARM_JOINT_NAMES together.
-from neony_ros.physics.robot import ARM_JOINT_NAMES, LEG_JOINT_NAMES
+from neony_ros.joints import ARM_JOINT_NAMES, HIP_PITCH_JOINT_NAMES, LEG_JOINT_NAMES
 
 #: The six postures in degrees (+ flexion, + toe up, + leans left), in LEG_JOINT_NAMES order.
 #: P1 shift onto left, P2 lift right, P3 place right ahead, P4 shift onto right,
@@ -157,7 +157,7 @@ def reach_sequence(
     if lean_deg:
         if current_targets is None:
             raise ValueError('Leaning needs the current targets to offset the hip pitch from.')
-        hips = ('left_hip_pitch', 'right_hip_pitch')
+        hips = HIP_PITCH_JOINT_NAMES
         names = names + hips
         lean = math.radians(lean_deg)
         point = np.concatenate([arm, [current_targets[h] + lean for h in hips]])

@@ -16,30 +16,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
+
 #: The model shipped with the package.
 DEFAULT_MODEL_PATH: Path = Path(__file__).parent / 'models' / 'neony.xml'
 
-#: Actuated leg joints, in the order used everywhere (gait postures, joint_names).
-LEG_JOINT_NAMES: tuple[str, ...] = (
-    'left_hip_pitch',
-    'left_knee',
-    'left_ankle_pitch',
-    'left_ankle_roll',
-    'right_hip_pitch',
-    'right_knee',
-    'right_ankle_pitch',
-    'right_ankle_roll',
-)
-
-#: Actuated arm joints, after the legs in joint_names.
-ARM_JOINT_NAMES: tuple[str, ...] = (
-    'left_shoulder_pitch',
-    'left_shoulder_roll',
-    'left_elbow',
-    'right_shoulder_pitch',
-    'right_shoulder_roll',
-    'right_elbow',
-)
+# Joint orders are defined once, in neony_ros.joints (re-exported here for the wrapper's users).
 
 #: Torso height (m) below which the robot counts as fallen; standing is about 0.35 m.
 DEFAULT_FALL_HEIGHT_M: float = 0.25

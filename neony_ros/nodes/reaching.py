@@ -39,7 +39,6 @@ class ReachingNode(Node):
         self.hips = None
         self.touch = None
         self.touch_count = 0
-        self._busy = False
         self._io = ReentrantCallbackGroup()
         self._waiters = Waiters(self, self._io)
         self.create_subscription(ifc.JOINT_STATES.type, ifc.JOINT_STATES.name,
@@ -87,10 +86,8 @@ class ReachingNode(Node):
 
     async def _reach(self, request, response):
         response.success = False
-        if self._busy:
-            response.message = 'a reach is already running: request refused.'
-            return response
-        self._busy = True
+        # One request at a time: the service's (mutually exclusive) callback group stays held
+        # across this coroutine's awaits, so a second request waits for this one.
         try:
             if self.stamp_ns is None or self.hips is None:
                 n = self.touch_count
@@ -106,8 +103,6 @@ class ReachingNode(Node):
         except TimeoutError as exc:
             response.message = f'reach aborted: {exc}'
             self.get_logger().error(response.message)
-        finally:
-            self._busy = False
         return response
 
 

@@ -80,7 +80,6 @@ class WalkingNode(Node):
         if self.q_file and os.path.exists(self.q_file):
             self._load(self.q_file)
         self.episodes = 0
-        self._busy = False
         # Latest sim state (None until seen).
         self.stamp_ns = None
         self.legs = None
@@ -211,10 +210,8 @@ class WalkingNode(Node):
     # ---------------------------------------------------------------- episode
     async def _walk(self, request, response):
         response.success = False
-        if self._busy:
-            response.message = 'a walking episode is already running: request refused.'
-            return response
-        self._busy = True
+        # One request at a time: the service's (mutually exclusive) callback group stays held
+        # across this coroutine's awaits, so a second request waits for this one.
         try:
             episode = await self._episode()
             response.success = episode.success
@@ -222,8 +219,6 @@ class WalkingNode(Node):
         except TimeoutError as exc:
             response.message = f'walking episode aborted: {exc}'
             self.get_logger().error(response.message)
-        finally:
-            self._busy = False
         return response
 
     async def _episode(self) -> Episode:

@@ -163,3 +163,22 @@ def test_the_q_table_is_saved_after_an_episode_and_loaded_by_a_new_node(graphs, 
         np.testing.assert_array_equal(reloaded.learner.q.values, learned)
     finally:
         reloaded.destroy_node()
+
+
+def walk_run(seed: int, episodes: int = 4):
+    """Run seeded walking episodes in a fresh graph; return (messages, final Q-table)."""
+    graph = make_graph(['-p', f'walking:seed:={seed}', '-p', 'walking:step_budget:=12'])
+    try:
+        messages = [graph.call(graph.walk, Trigger.Request(), 30.0).message
+                    for _ in range(episodes)]
+        assert graph.spin_until(lambda: len(tables(graph)) > 1, 5.0)
+        return messages, graph.walking.learner.q.values.copy()
+    finally:
+        graph.close()
+
+
+def test_equal_seeds_give_equal_walking_episodes_and_q_tables():
+    first, second, other = walk_run(3), walk_run(3), walk_run(4)
+    assert first[0] == second[0]
+    np.testing.assert_array_equal(first[1], second[1])
+    assert first[0] != other[0] or not np.array_equal(first[1], other[1])

@@ -21,12 +21,12 @@ from neony_ros.model.reaching import HIP_JOINTS, reach_motion, ReachingConfig, r
 from neony_ros.nodes.common import (
     call_service,
     declare_config,
+    MOTION_END_TOLERANCE_NS,
     run_node,
     stamp_ns,
     trajectory_message,
     Waiters,
 )
-from neony_ros.nodes.walking import _STAMP_TOLERANCE_NS
 
 
 class ReachingNode(Node):
@@ -77,7 +77,7 @@ class ReachingNode(Node):
     async def _move(self, names, times, positions, what: str) -> bool:
         """Send one motion, await its end; return the motion's /neony/touch."""
         msg = trajectory_message(names, times, positions)
-        end_ns = self.stamp_ns + round(float(times[-1]) * 1e9) - _STAMP_TOLERANCE_NS
+        end_ns = self.stamp_ns + round(float(times[-1]) * 1e9) - MOTION_END_TOLERANCE_NS
         n = self.touch_count
         self._traj.publish(msg)
         await self._until(lambda: self.touch_count > n and self.stamp_ns >= end_ns,

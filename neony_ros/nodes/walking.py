@@ -55,6 +55,7 @@ from neony_ros.nodes.common import (
     ConfigError,
     declare_config,
     labelled_array,
+    MOTION_END_TOLERANCE_NS,
     run_node,
     stamp_ns,
     trajectory_message,
@@ -62,8 +63,6 @@ from neony_ros.nodes.common import (
 )
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
-#: A final state may be stamped up to half a physics step before t0 + T (T rounded to steps).
-_STAMP_TOLERANCE_NS = 2_600_000
 
 
 class WalkingNode(Node):
@@ -190,7 +189,7 @@ class WalkingNode(Node):
         target = [float(v) for v in c.postures_rad()[posture]]
         times = [c.transition_s] + ([duration] if c.hold_s > 0 else [])
         msg = trajectory_message(LEG_JOINTS, times, [target] * len(times))
-        end_ns = self.stamp_ns + round(duration * 1e9) - _STAMP_TOLERANCE_NS
+        end_ns = self.stamp_ns + round(duration * 1e9) - MOTION_END_TOLERANCE_NS
         n = self.fallen_count
         self._traj.publish(msg)
         await self._until(lambda: self.fallen_count > n and self.stamp_ns >= end_ns

@@ -3,10 +3,11 @@
 import os
 import sys
 
+from neony_ros.rosenv import apply_ros_defaults
+
 # Set before any test imports rclpy: rcl reads these when a context is initialised.
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-# Two suite runs on one machine must never cross-talk: derive a domain from the pid unless
-# the caller chose one (0-101 are the domains Fast DDS maps to valid ports on Linux).
-os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
+# Two suite runs on one machine must never cross-talk: a domain of the run's own unless the
+# caller chose one; child processes inherit it.
+apply_ros_defaults(own_domain=True)
 os.environ.setdefault('MUJOCO_GL', 'egl')
 sys.path.insert(0, os.path.dirname(__file__))

@@ -115,8 +115,7 @@ def main(argv=None) -> int:
     parser.add_argument('--rounds', type=int, default=10)
     parser.add_argument('--serve', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    apply_ros_defaults()
-    os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
+    apply_ros_defaults(own_domain=True)
     if args.serve:
         serve()
         return 0

@@ -77,8 +77,7 @@ def main(argv=None) -> int:
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     a = parser.parse_args(argv)
     from neony_ros.rosenv import apply_ros_defaults
-    apply_ros_defaults()
-    os.environ.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 10))
+    apply_ros_defaults(own_domain=True)
     if a.subscriber:
         _subscriber()
         return 0

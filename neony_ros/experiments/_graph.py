@@ -1,19 +1,11 @@
 """A small in-process node graph for experiments: nodes on one SingleThreadedExecutor."""
 
-import os
 
 from geometry_msgs.msg import Point, PointStamped
 from rclpy.parameter import Parameter
 
 from neony_ros import interfaces as ifc
 from neony_ros.inprocess import InProcessGraph
-from neony_ros.rosenv import apply_ros_defaults
-
-
-def ros_environment(default_domain: int) -> None:
-    """DDS on loopback and a ROS domain of the experiment's own unless the user chose one."""
-    apply_ros_defaults()
-    os.environ.setdefault('ROS_DOMAIN_ID', str(default_domain))
 
 
 def overrides(values: dict) -> list:

@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from neony_ros.experiments._graph import Graph, overrides, ros_environment
+from neony_ros.experiments._graph import Graph, overrides
+from neony_ros.rosenv import apply_ros_defaults
 
 INFANT_CM = (30, 37, 47, 60, 70)
 ROBOT_ARM_M = 0.165
@@ -37,7 +38,7 @@ def main(argv=None) -> int:
     p.add_argument('--reset-noise-deg', type=float, default=0.3)
     p.add_argument('--lean-deg', type=float, default=None, help='override reaching lean_deg')
     a = p.parse_args(argv)
-    ros_environment(58)
+    apply_ros_defaults(own_domain=True)
     from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     t0 = time.monotonic()

@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from neony_ros.experiments._graph import Graph, overrides, ros_environment
+from neony_ros.experiments._graph import Graph, overrides
+from neony_ros.rosenv import apply_ros_defaults
 
 SUMMARY = re.compile(r'^(?P<end>[a-z ]+): (?P<steps>\d+) steps, advanced (?P<adv>[-+.\d]+) m')
 
@@ -114,7 +115,7 @@ def main(argv=None) -> int:
                 f'20 episodes), got {a.episodes}.')
     if a.seeds < 1 or a.young_episodes < 1:
         p.error('--seeds and --young-episodes must be at least 1.')
-    ros_environment(57)
+    apply_ros_defaults(own_domain=True)
     t0 = time.monotonic()
     runs, young = [], []
     for seed in range(a.seeds):

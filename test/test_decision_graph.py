@@ -15,8 +15,8 @@ from neony_ros import interfaces as ifc
 from neony_ros.model.decision import OPTIONS
 from neony_ros.model.learning import steady_state_q
 from neony_ros.nodes.affect import AffectNode
-from neony_ros.nodes.common import set_parameter
 from neony_ros.nodes.decision import DecisionNode
+from neony_ros.nodes.parameters import set_parameter
 
 REACH_P, WALK_P = 0.7, 0.5
 # With near-uniform choices (tau_min = 1e4) each option is tried about a third of the time.

@@ -15,7 +15,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
-from neony_ros.nodes.common import set_parameter
+from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.sim import SimNode
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot

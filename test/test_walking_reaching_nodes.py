@@ -14,7 +14,7 @@ from std_srvs.srv import Trigger
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
 from neony_ros.model.walking import POSTURE_NAMES, WalkingConfig
-from neony_ros.nodes.common import set_parameter
+from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
 from neony_ros.nodes.walking import WalkingNode

@@ -87,7 +87,7 @@ def main(argv=None) -> int:
     from rclpy.node import Node
 
     from neony_ros import interfaces as ifc
-    from neony_ros.nodes.common import trajectory_message
+    from neony_ros.nodes.messages import trajectory_message
     from neony_ros.nodes.sim import SimNode
     from neony_ros.physics import gait
 

@@ -12,7 +12,9 @@ from std_msgs.msg import Bool, Float64
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Affect, AffectConfig, Outcome
-from neony_ros.nodes.common import declare_config, labelled_array, run_node
+from neony_ros.nodes.messages import labelled_array
+from neony_ros.nodes.parameters import declare_config
+from neony_ros.nodes.process import run_node
 
 
 class AffectNode(Node):

@@ -18,7 +18,10 @@ from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Outcome
 from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
-from neony_ros.nodes.common import call_service, declare_config, labelled_array, run_node, Waiters
+from neony_ros.nodes.messages import labelled_array
+from neony_ros.nodes.parameters import declare_config
+from neony_ros.nodes.process import run_node
+from neony_ros.nodes.waiting import call_service, Waiters
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
 

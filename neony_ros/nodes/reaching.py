@@ -18,15 +18,10 @@ from rclpy.node import Node
 
 from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import HIP_JOINTS, reach_motion, ReachingConfig, return_motion
-from neony_ros.nodes.common import (
-    call_service,
-    declare_config,
-    MOTION_END_TOLERANCE_NS,
-    run_node,
-    stamp_ns,
-    trajectory_message,
-    Waiters,
-)
+from neony_ros.nodes.messages import MOTION_END_TOLERANCE_NS, stamp_ns, trajectory_message
+from neony_ros.nodes.parameters import declare_config
+from neony_ros.nodes.process import run_node
+from neony_ros.nodes.waiting import call_service, Waiters
 
 
 class ReachingNode(Node):

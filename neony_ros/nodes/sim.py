@@ -68,11 +68,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from neony_ros import interfaces as ifc
-from neony_ros.nodes.common import (
-    ConfigError,
-    declare_config,
-    run_node,
-)
+from neony_ros.nodes.parameters import ConfigError, declare_config
+from neony_ros.nodes.process import run_node
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
 

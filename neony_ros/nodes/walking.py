@@ -50,17 +50,15 @@ from neony_ros.model.walking import (
     WalkingConfig,
     WalkingLearner,
 )
-from neony_ros.nodes.common import (
-    call_service,
-    ConfigError,
-    declare_config,
+from neony_ros.nodes.messages import (
     labelled_array,
     MOTION_END_TOLERANCE_NS,
-    run_node,
     stamp_ns,
     trajectory_message,
-    Waiters,
 )
+from neony_ros.nodes.parameters import ConfigError, declare_config
+from neony_ros.nodes.process import run_node
+from neony_ros.nodes.waiting import call_service, Waiters
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
 

@@ -1,0 +1,46 @@
+"""A node's process: init rclpy, build the node, spin, stop cleanly; the exit code."""
+
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from neony_ros.nodes.parameters import ConfigError
+from neony_ros.rosenv import apply_ros_defaults
+
+
+def run_node(make_node: Callable[[], Node], args=None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
+
+    A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
+    The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
+    awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
+    node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
+    """
+    apply_ros_defaults()
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
+        print(f'error: could not start ROS: {exc}', file=sys.stderr)
+        return 2
+    node = executor = None
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any point: clean stop
+        pass
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+

@@ -1,0 +1,219 @@
+"""rosbag2's ``metadata.yaml`` (version 9, as Jazzy writes it), written and read without ROS.
+
+The writer emits the same keys, key order, nesting and block style as rosbag2's yaml-cpp
+emitter, so a diff against a bag from ``ros2 bag record`` shows only the values.
+"""
+
+from dataclasses import dataclass, field
+import json
+import re
+
+import yaml
+
+from neony_ros.bag.errors import BagError
+from neony_ros.bag.qos import QosRecord
+
+VERSION = 9
+STORAGE_ID = 'mcap'
+SERIALIZATION_FORMAT = 'cdr'
+# rosbag2 starts both times at the largest time point and leaves them there in a bag with no
+# messages; such a bag's metadata says exactly that.
+NO_TIME = 2**63 - 1
+
+
+@dataclass
+class FileInfo:
+    """One bag file's entry under ``files``."""
+
+    path: str
+    starting_time_ns: int = NO_TIME
+    duration_ns: int = 0
+    message_count: int = 0
+
+
+@dataclass
+class TopicRecord:
+    """One entry under ``topics_with_message_count``."""
+
+    name: str
+    type_name: str
+    offered_qos: list[QosRecord]
+    type_hash: str
+    message_count: int = 0
+    serialization_format: str = SERIALIZATION_FORMAT
+
+
+@dataclass
+class BagMetadata:
+    """The whole ``rosbag2_bagfile_information`` mapping."""
+
+    files: list[FileInfo] = field(default_factory=list)
+    topics: list[TopicRecord] = field(default_factory=list)
+    starting_time_ns: int = NO_TIME
+    duration_ns: int = 0
+    compression_format: str = ''
+    compression_mode: str = ''
+    custom_data: dict[str, str] = field(default_factory=dict)
+    ros_distro: str = ''
+    version: int = VERSION
+    storage_identifier: str = STORAGE_ID
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.message_count for t in self.topics)
+
+    def to_dict(self) -> dict:
+        """Return the mapping in rosbag2's key order."""
+        return {
+            'version': self.version,
+            'storage_identifier': self.storage_identifier,
+            'duration': {'nanoseconds': self.duration_ns},
+            'starting_time': {'nanoseconds_since_epoch': self.starting_time_ns},
+            'message_count': self.message_count,
+            'topics_with_message_count': [
+                {'topic_metadata': {
+                    'name': t.name,
+                    'type': t.type_name,
+                    'serialization_format': t.serialization_format,
+                    'offered_qos_profiles': [q.to_dict() for q in t.offered_qos],
+                    'type_description_hash': t.type_hash,
+                 },
+                 'message_count': t.message_count}
+                for t in self.topics],
+            'compression_format': self.compression_format,
+            'compression_mode': self.compression_mode,
+            'relative_file_paths': [f.path for f in self.files],
+            'files': [{'path': f.path,
+                       'starting_time': {'nanoseconds_since_epoch': f.starting_time_ns},
+                       'duration': {'nanoseconds': f.duration_ns},
+                       'message_count': f.message_count}
+                      for f in self.files],
+            # yaml-cpp writes an empty map as a null node
+            'custom_data': dict(self.custom_data) or None,
+            'ros_distro': self.ros_distro,
+        }
+
+    def to_yaml(self, wrapped: bool = True) -> str:
+        """Return metadata.yaml's text (``wrapped``) or the MCAP ``rosbag2`` record's text."""
+        body = self.to_dict()
+        return dump_yaml({'rosbag2_bagfile_information': body} if wrapped else body)
+
+    @classmethod
+    def from_yaml(cls, text: str, source: str) -> 'BagMetadata':
+        """Parse metadata.yaml text; ``source`` names the file in the error sentence."""
+        try:
+            info = yaml.safe_load(text)['rosbag2_bagfile_information']
+            version = int(info['version'])
+            topics = []
+            for entry in info['topics_with_message_count']:
+                meta = entry['topic_metadata']
+                qos = meta.get('offered_qos_profiles') or []
+                if isinstance(qos, str):  # versions before 9 stored a YAML string
+                    qos = yaml.safe_load(qos) or []
+                topics.append(TopicRecord(
+                    name=meta['name'], type_name=meta['type'],
+                    serialization_format=meta['serialization_format'],
+                    offered_qos=[QosRecord.from_dict(q) for q in qos],
+                    type_hash=meta.get('type_description_hash', ''),
+                    message_count=int(entry['message_count'])))
+            paths = list(info['relative_file_paths'])
+            files_by_path = {f['path']: f for f in info.get('files') or []}
+            files = []
+            for path in paths:
+                item = files_by_path.get(path)
+                files.append(FileInfo(path) if item is None else FileInfo(
+                    path, int(item['starting_time']['nanoseconds_since_epoch']),
+                    int(item['duration']['nanoseconds']), int(item['message_count'])))
+            return cls(
+                files=files, topics=topics,
+                starting_time_ns=int(info['starting_time']['nanoseconds_since_epoch']),
+                duration_ns=int(info['duration']['nanoseconds']),
+                compression_format=info.get('compression_format') or '',
+                compression_mode=info.get('compression_mode') or '',
+                custom_data={str(k): str(v) for k, v in (info.get('custom_data') or {}).items()},
+                ros_distro=info.get('ros_distro') or '',
+                version=version,
+                storage_identifier=info['storage_identifier'])
+        except BagError:
+            raise
+        except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+            raise BagError(f'{source} is not rosbag2 metadata ({type(exc).__name__}: '
+                           f'{exc}).') from None
+
+
+def qos_yaml(profiles: list[QosRecord]) -> str:
+    """Return the channel metadata ``offered_qos_profiles``: the profiles as a YAML string."""
+    return dump_yaml([q.to_dict() for q in profiles])
+
+
+def parse_qos_yaml(text: str) -> list[QosRecord]:
+    """Read a channel's ``offered_qos_profiles`` string (empty: no profiles)."""
+    if not text.strip():
+        return []
+    try:
+        items = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BagError(f"A channel's offered_qos_profiles is not YAML ({exc}).") from None
+    if not isinstance(items, list):
+        raise BagError(f"A channel's offered_qos_profiles is not a list: {text[:60]!r}.")
+    return [QosRecord.from_dict(q) for q in items]
+
+
+# ---------------------------------------------------------------------------------------------
+# A small block-style YAML emitter in yaml-cpp's layout (2-space indent, sequences indented
+# under their key, empty string as "", null as ~, empty list as []).
+
+_PLAIN = re.compile(r'[A-Za-z0-9_./][A-Za-z0-9_./\-]*')
+
+
+def _scalar(value) -> str:
+    if value is None:
+        return '~'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    text = str(value)
+    if _PLAIN.fullmatch(text) and yaml.safe_load(text) == text:
+        return text
+    return json.dumps(text)  # a double-quoted YAML scalar
+
+
+def _emit(value, indent: int, lines: list[str]) -> None:
+    pad = ' ' * indent
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if isinstance(item, dict) and item:
+                lines.append(f'{pad}{key}:')
+                _emit(item, indent + 2, lines)
+            elif isinstance(item, list) and item:
+                lines.append(f'{pad}{key}:')
+                _emit(item, indent + 2, lines)
+            else:
+                lines.append(f'{pad}{key}: {_empty_or_scalar(item)}')
+    elif isinstance(value, list):
+        for item in value:
+            if isinstance(item, (dict, list)) and item:
+                sub: list[str] = []
+                _emit(item, indent + 2, sub)
+                sub[0] = f'{pad}- {sub[0][indent + 2:]}'
+                lines.extend(sub)
+            else:
+                lines.append(f'{pad}- {_empty_or_scalar(item)}')
+    else:
+        lines.append(pad + _scalar(value))
+
+
+def _empty_or_scalar(item) -> str:
+    if isinstance(item, dict):
+        return '{}'
+    if isinstance(item, list):
+        return '[]'
+    return _scalar(item)
+
+
+def dump_yaml(value) -> str:
+    """Return ``value`` (dicts, lists, scalars) as block YAML in yaml-cpp's layout."""
+    lines: list[str] = []
+    _emit(value, 0, lines)
+    return '\n'.join(lines) + '\n'

@@ -1,0 +1,306 @@
+"""BagReader: read rosbag2 MCAP bags (a folder, one .mcap, or several) without rclpy.
+
+A finished file is read through its summary (seeking). A file without one (its writer was
+killed) is read by a forward scan of its complete chunks; what follows the last complete chunk
+is lost, and ``notice`` says so in one sentence. Only ``deserialized`` needs rclpy.
+"""
+
+from dataclasses import dataclass, field
+import heapq
+import importlib
+from pathlib import Path
+import re
+
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import breakup_chunk, StreamReader
+
+from neony_ros.bag.errors import BagError
+from neony_ros.bag.metadata import BagMetadata, parse_qos_yaml
+from neony_ros.bag.qos import QosRecord
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """What a bag holds about one topic."""
+
+    name: str
+    type_name: str
+    serialization_format: str
+    offered_qos: list[QosRecord]
+    type_hash: str
+    message_count: int
+    definition: str = field(default='', repr=False)  # the schema text (ros2msg)
+
+
+@dataclass
+class _File:
+    """One MCAP file's index: records needed to list topics and to iterate messages."""
+
+    path: Path
+    complete: bool
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    chunks: int = 0
+
+    def note(self, message: Message) -> None:
+        self.counts[message.channel_id] = self.counts.get(message.channel_id, 0) + 1
+        t = message.log_time
+        self.start_ns = t if self.start_ns is None else min(self.start_ns, t)
+        self.end_ns = t if self.end_ns is None else max(self.end_ns, t)
+
+
+def _check_magic(path: Path) -> None:
+    try:
+        with path.open('rb') as stream:
+            magic = stream.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        raise BagError(f'Cannot read {path}: {exc.strerror}.') from None
+    if magic != MCAP_MAGIC:
+        raise BagError(f'{path} is not an MCAP file (it does not start with the MCAP magic).')
+
+
+def _scan(path: Path, keep_messages: bool = False) -> tuple[_File, list[Message]]:
+    """Read ``path`` front to back, stopping at the first incomplete or unreadable record."""
+    index = _File(path, complete=False)
+    messages: list[Message] = []
+
+    def take(record) -> None:
+        if isinstance(record, Schema):
+            index.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            index.channels[record.id] = record
+        elif isinstance(record, Message):
+            index.note(record)
+            if keep_messages:
+                messages.append(record)
+
+    with path.open('rb') as stream:
+        try:
+            for record in StreamReader(stream, emit_chunks=True, validate_crcs=True).records:
+                if isinstance(record, Chunk):
+                    inner = breakup_chunk(record, validate_crc=True)
+                    index.chunks += 1
+                    for item in inner:
+                        take(item)
+                else:
+                    take(record)
+        except (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
+                IndexError, OverflowError, MemoryError):
+            pass  # the end of what the writer completed (or the start of garbage)
+    return index, messages
+
+
+def _summarised(path: Path) -> _File | None:
+    """Index ``path`` from its summary; None when it has none (an unfinished file)."""
+    try:
+        with path.open('rb') as stream:
+            reader = SeekingReader(stream, validate_crcs=True)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return None
+            stats = summary.statistics
+            index = _File(path, complete=True, schemas=dict(summary.schemas),
+                          channels=dict(summary.channels),
+                          counts={k: v for k, v in stats.channel_message_counts.items() if v},
+                          chunks=len(summary.chunk_indexes))
+            if stats.message_count:
+                index.start_ns, index.end_ns = stats.message_start_time, stats.message_end_time
+            return index
+    except (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
+            IndexError, OverflowError):
+        return None
+
+
+def _numbered(path: Path) -> tuple:
+    """Sort key: ``bag_10.mcap`` after ``bag_9.mcap``."""
+    match = re.search(r'_(\d+)\.mcap$', path.name)
+    return (path.name[:match.start()] if match else path.stem,
+            int(match.group(1)) if match else -1, path.name)
+
+
+class BagReader:
+    """Read one bag or several as one (topics merged, messages in log-time order).
+
+    ``path_or_paths``: a bag folder, a single ``.mcap`` file, or a list of either.
+    Attributes: ``topics`` (name -> TopicInfo), ``start_ns``, ``end_ns``, ``duration_ns``,
+    ``message_count``, ``files``, ``size_bytes``, ``complete``, ``notice``, ``metadata``
+    (the BagMetadata of each folder that has a metadata.yaml, by folder).
+    """
+
+    def __init__(self, path_or_paths):
+        paths = ([path_or_paths] if isinstance(path_or_paths, (str, Path))
+                 else list(path_or_paths))
+        if not paths:
+            raise BagError('No bag was given.')
+        self.metadata: dict[Path, BagMetadata] = {}
+        self.size_bytes = 0
+        files: list[Path] = []
+        problems: list[str] = []
+        for item in map(Path, paths):
+            files.extend(self._expand(item, problems))
+        self.files = files
+        self._index: list[_File] = []
+        unfinished = []
+        for path in files:
+            _check_magic(path)
+            index = _summarised(path)
+            if index is None:
+                index, _ = _scan(path)
+                unfinished.append(index)
+            self._index.append(index)
+        if not any(ix.complete or ix.chunks or ix.counts for ix in self._index):
+            names = ', '.join(str(p) for p in files)
+            raise BagError(f'{names} holds no complete MCAP chunk: it is truncated or not a '
+                           'bag.')
+        for index in unfinished:
+            problems.append(f'{index.path.name} has no summary, so its {index.chunks} '
+                            f'complete chunk{"s" if index.chunks != 1 else ""} were read by a '
+                            'scan and anything written after them is lost')
+        self.complete = not problems
+        self.notice = (f'This bag was not finished by its writer: {"; ".join(problems)}.'
+                       if problems else None)
+        self.topics = self._merge_topics()
+        starts = [ix.start_ns for ix in self._index if ix.start_ns is not None]
+        ends = [ix.end_ns for ix in self._index if ix.end_ns is not None]
+        self.start_ns = min(starts) if starts else 0
+        self.end_ns = max(ends) if ends else 0
+        self.duration_ns = self.end_ns - self.start_ns
+        self.message_count = sum(t.message_count for t in self.topics.values())
+
+    # -- opening ----------------------------------------------------------------------------
+
+    def _expand(self, path: Path, problems: list[str]) -> list[Path]:
+        if not path.exists():
+            raise BagError(f'{path} does not exist: give a bag folder or an .mcap file.')
+        if path.is_file():
+            self.size_bytes += path.stat().st_size
+            return [path]
+        self.size_bytes += sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
+        meta_path = path / 'metadata.yaml'
+        if meta_path.is_file():
+            meta = BagMetadata.from_yaml(meta_path.read_text(), str(meta_path))
+            if meta.storage_identifier != 'mcap':
+                raise BagError(f'{path} is a {meta.storage_identifier!r} bag; only MCAP bags '
+                               'can be read.')
+            self.metadata[path] = meta
+            listed = [path / Path(f.path).name for f in meta.files]
+            missing = [str(p) for p in listed if not p.is_file()]
+            if missing:
+                raise BagError(f'{path}/metadata.yaml lists files that are missing: '
+                               f'{", ".join(missing)}.')
+            return listed
+        found = sorted(path.glob('*.mcap'), key=_numbered)
+        if not found:
+            raise BagError(f'{path} is not a bag: it holds neither metadata.yaml nor .mcap '
+                           'files.')
+        problems.append(f'{path} has no metadata.yaml')
+        return found
+
+    def _merge_topics(self) -> dict[str, TopicInfo]:
+        from_metadata = {t.name: t for meta in self.metadata.values() for t in meta.topics}
+        merged: dict[str, dict] = {}
+        for index in self._index:
+            for channel_id, channel in index.channels.items():
+                schema = index.schemas.get(channel.schema_id)
+                entry = merged.get(channel.topic)
+                if entry is None:
+                    recorded = from_metadata.get(channel.topic)
+                    qos_text = channel.metadata.get('offered_qos_profiles')
+                    entry = merged[channel.topic] = {
+                        'name': channel.topic,
+                        'type_name': schema.name if schema else
+                        (recorded.type_name if recorded else ''),
+                        'serialization_format': channel.message_encoding,
+                        'offered_qos': (parse_qos_yaml(qos_text) if qos_text is not None else
+                                        (recorded.offered_qos if recorded else [])),
+                        'type_hash': channel.metadata.get('topic_type_hash') or
+                        (recorded.type_hash if recorded else ''),
+                        'message_count': 0,
+                        'definition': schema.data.decode() if schema else '',
+                    }
+                entry['message_count'] += index.counts.get(channel_id, 0)
+        return {name: TopicInfo(**entry) for name, entry in sorted(merged.items())}
+
+    # -- reading ----------------------------------------------------------------------------
+
+    def _check_topics(self, topics) -> set[str] | None:
+        if topics is None:
+            return None
+        wanted = {topics} if isinstance(topics, str) else set(topics)
+        unknown = sorted(wanted - set(self.topics))
+        if unknown:
+            raise BagError(f'Topic{"s" if len(unknown) > 1 else ""} {", ".join(unknown)} '
+                           f'not in the bag; it has {", ".join(self.topics) or "no topics"}.')
+        return wanted
+
+    def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
+        """(log_time, topic, data) of one file in log-time order."""
+        if index.complete:
+            with index.path.open('rb') as stream:
+                reader = SeekingReader(stream, validate_crcs=True)
+                for _schema, channel, message in reader.iter_messages(
+                        topics=wanted, log_time_order=True, starting_at=start_ns):
+                    yield message.log_time, channel.topic, message.data
+            return
+        scanned, messages = _scan(index.path, keep_messages=True)
+        messages.sort(key=lambda m: m.log_time)  # stable: file order among equal times
+        for message in messages:
+            channel = scanned.channels.get(message.channel_id)
+            if channel is None:
+                continue
+            if wanted is not None and channel.topic not in wanted:
+                continue
+            if start_ns is not None and message.log_time < start_ns:
+                continue
+            yield message.log_time, channel.topic, message.data
+
+    def messages(self, topics=None, start_ns: int | None = None):
+        """Yield ``(topic, data, log_time_ns)`` in log-time order across all files.
+
+        ``topics``: only these (an unknown topic is a BagError); ``start_ns``: skip messages
+        logged before this time.
+        """
+        wanted = self._check_topics(topics)
+        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
+        for log_time, topic, data in heapq.merge(*streams, key=lambda m: m[0]):
+            yield topic, data, log_time
+
+    def deserialized(self, topics=None, start_ns: int | None = None):
+        """Yield ``(topic, message, log_time_ns)`` with rclpy's ``deserialize_message``."""
+        try:
+            from rclpy.serialization import deserialize_message
+        except ImportError:
+            raise BagError('Deserialising needs rclpy; without it read raw bytes with '
+                           'messages().') from None
+        classes = {name: message_class(info.type_name) for name, info in self.topics.items()
+                   if topics is None or name in self._check_topics(topics)}
+        for topic, data, log_time in self.messages(topics, start_ns):
+            yield topic, deserialize_message(data, classes[topic]), log_time
+
+    def close(self) -> None:
+        """Nothing stays open between calls; present for ``with`` symmetry."""
+
+    def __enter__(self) -> 'BagReader':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def message_class(type_name: str):
+    """Import the Python class of ``pkg/msg/Type``."""
+    match = re.fullmatch(r'([a-zA-Z0-9_]+)/msg/([a-zA-Z0-9_]+)', type_name)
+    if not match:
+        raise BagError(f'Message type {type_name!r} is not of the form pkg/msg/Type.')
+    try:
+        return getattr(importlib.import_module(f'{match.group(1)}.msg'), match.group(2))
+    except (ImportError, AttributeError):
+        raise BagError(f'The message type {type_name} is not installed, so its messages can '
+                       'only be read as bytes.') from None

@@ -11,6 +11,7 @@ Chunks are written to the file as soon as they end (by size, or by age through
 complete chunk readable and loses at most the open chunk.
 """
 
+from functools import lru_cache
 from importlib import metadata as importlib_metadata
 import os
 from pathlib import Path
@@ -47,10 +48,14 @@ def _library() -> str:
 
 def ros_distro() -> str:
     """Return the ROS distribution: ``ROS_DISTRO``, else the one of the ros-<distro>- wheels."""
-    if os.environ.get('ROS_DISTRO'):
-        return os.environ['ROS_DISTRO']
+    return os.environ.get('ROS_DISTRO') or _wheel_distro()
+
+
+@lru_cache(maxsize=1)
+def _wheel_distro() -> str:
     for dist in importlib_metadata.distributions():
-        match = re.fullmatch(r'ros-([a-z]+)-builtin-interfaces', dist.metadata['Name'] or '')
+        name = dist.metadata['Name'] or ''
+        match = re.fullmatch(r'ros-([a-z]+)-(rclpy|common-interfaces)', name)
         if match:
             return match.group(1)
     return ''

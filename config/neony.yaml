@@ -79,3 +79,28 @@ reaching:
     hold_s: 0.4
     return_s: 0.6
     motion_timeout_s: 5.0
+
+recorder:
+  ros__parameters:
+    output: ""              # bag folder (must not exist or be empty); "" = runs/<date-time>/bag
+    topics: []              # absolute names; [] = every topic, including ones appearing later
+    exclude: []             # regular expressions (re.search) of topics not to record
+    compression: "none"     # none | zstd | lz4 (MCAP chunk compression)
+    chunk_size: 786432      # bytes per MCAP chunk (rosbag2's default, 768 KiB)
+    max_chunk_age_s: 1.0    # wall time after which an open chunk is written: what SIGKILL can lose
+    polling_interval_s: 0.1 # how often the graph is searched for new topics (wall time)
+    queue_depth: 10000      # history depth of each recording subscription
+
+player:
+  ros__parameters:
+    bag: ""                 # bag folder or .mcap file (required)
+    rate: 1.0               # replay speed factor (run time)
+    loop: false
+    topics: []              # [] = every topic of the bag
+    start_offset_s: 0.0     # start this long after the bag's first message
+    clock: false            # publish /clock from the bag's log times
+    clock_rate_hz: 40.0     # /clock rate between messages (wall time)
+    paused: false           # start paused (/player/resume, /player/step)
+    start_delay_s: 1.0      # wall time for discovery before the first message
+    queue_depth: 1000       # history depth of each replay publisher
+    wait_acked_s: 5.0       # at the end, wait this long at most for reliable acknowledgements

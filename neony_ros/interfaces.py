@@ -97,3 +97,15 @@ SIM_SET_PARAMETERS = Service('/sim/set_parameters', SetParameters)
 # walking node
 WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
 WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)
+
+# recorder node: the controls of rosbag2's recorder (its Pause, Resume and SplitBagfile have
+# empty requests and responses; Trigger has the same empty request and answers with a sentence)
+RECORDER_PAUSE = Service('/recorder/pause', Trigger)
+RECORDER_RESUME = Service('/recorder/resume', Trigger)
+RECORDER_SPLIT = Service('/recorder/split', Trigger)
+
+# player node: the controls of rosbag2's player (Pause, Resume, PlayNext; PlayNext answers a
+# bool success, as Trigger does)
+PLAYER_PAUSE = Service('/player/pause', Trigger)
+PLAYER_RESUME = Service('/player/resume', Trigger)
+PLAYER_STEP = Service('/player/step', Trigger)

@@ -23,10 +23,18 @@ class Spec:
     increasing: bool = False
     read_only: bool = False
     check: Optional[Callable[[Any], Optional[str]]] = None
+    # A list parameter whose elements are strings (topic names, patterns) instead of numbers.
+    strings: bool = False
+    # What ``check`` allows, in words (a path, a pattern): ranges and choices cannot say it.
+    words: Optional[str] = None
 
     def allowed(self) -> str:
         """Describe the allowed values in words, for error messages and descriptors."""
         parts = []
+        if self.strings:
+            parts.append('a list of strings')
+        if self.words is not None:
+            parts.append(self.words)
         if self.choices is not None:
             parts.append('one of ' + ', '.join(repr(c) for c in self.choices))
         if self.low is not None or self.high is not None:
@@ -89,6 +97,9 @@ def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str
     elif isinstance(default, str):
         if not isinstance(value, str):
             return refuse(f'must be a string, got {value!r}')
+    elif isinstance(default, tuple) and spec.strings:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            return refuse(f'must be a list of strings, got {value!r}')
     elif isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
             return refuse(f'must be a list of numbers, got {value!r}')
@@ -129,7 +140,9 @@ def build(cls, values: dict):
         why = check_value(name, value, default, spec)
         if why:
             raise ValueError(why)
-        if isinstance(default, tuple):
+        if isinstance(default, tuple) and spec.strings:
+            value = tuple(value)
+        elif isinstance(default, tuple):
             value = tuple(float(v) for v in value)
         elif isinstance(default, float):
             value = float(value)

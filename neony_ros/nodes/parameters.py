@@ -8,6 +8,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -40,6 +41,11 @@ def _coerce(value, default, spec: params.Spec):
     for a choice among ``'on'``/``'off'`` YAML's bools (``-p elation_mode:=off`` parses as
     false) are those words.
     """
+    if spec.strings:
+        if value is None:  # YAML's empty list `[]` reaches rclpy as a parameter not set
+            return ()
+        if isinstance(value, str):  # `-p topics:=/a`: a list of one
+            return (value,)
     if isinstance(value, bool) and spec.choices and {'on', 'off'} <= set(spec.choices):
         return 'on' if value else 'off'
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
@@ -76,6 +82,10 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
             if why:
                 raise ConfigError(why)
         values[name] = value
+        if spec.strings and not value:
+            # rclpy infers an empty list's type as a byte array: declare a string array, left
+            # unset (read back as the empty list).
+            value = Parameter.Type.STRING_ARRAY
         node.declare_parameter(name, list(value) if isinstance(value, tuple) else value,
                                _descriptor(name, default, spec), ignore_override=True)
 
@@ -100,8 +110,16 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
 def current_config(node: Node, cls):
     """Build config ``cls`` from the node's current parameter values."""
     table = params.specs(cls)
-    return params.build(cls, {name: _coerce(node.get_parameter(name).value, default, spec)
+    return params.build(cls, {name: _coerce(_value(node, name), default, spec)
                               for name, (default, spec) in table.items()})
+
+
+def _value(node: Node, name: str):
+    """Return a parameter's value; None for a string list declared empty (left unset)."""
+    try:
+        return node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return None
 
 
 def set_parameter(node: Node, name: str, value) -> SetParametersResult:

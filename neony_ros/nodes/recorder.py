@@ -1,0 +1,190 @@
+"""recorder_node (node name ``recorder``): the graph's topics into one rosbag2-compatible bag.
+
+Like ``ros2 bag record -a -s mcap``: every topic with a publisher is recorded, topics that
+appear later too (the graph is polled on a steady timer, so polling goes on while sim time
+stands still), hidden topics (a name part starting with ``_``) left out, ``/rosout`` and
+``/parameter_events`` recorded like the rest; or only the ``topics`` named. Subscriptions are
+raw (the CDR bytes go to the bag untouched) with a QoS adapted to what the publishers offer
+(:func:`neony_ros.nodes.bag_ros.request_for_offers`), and those offered profiles are stored.
+
+A message's log time is its receive time on the node's clock (sim time under
+``use_sim_time``), its publish time the publisher's source timestamp, as rosbag2 writes them.
+Chunks older than ``max_chunk_age_s`` of wall time are written out by a steady timer, so a
+SIGKILL loses at most that much. A normal stop, Ctrl-C or SIGTERM (rclpy's signal handlers
+shut the context down; :func:`neony_ros.nodes.process.run_node` then destroys the node) first
+takes what the subscriptions still hold, then finishes the bag (summary, metadata.yaml).
+"""
+
+from datetime import datetime
+from pathlib import Path
+import re
+
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from neony_ros import interfaces as ifc
+from neony_ros.bag import BagError, BagWriter, message_class
+from neony_ros.bag.config import RecorderConfig
+from neony_ros.nodes.bag_ros import is_hidden, qos_to_record, request_for_offers
+from neony_ros.nodes.parameters import ConfigError, declare_config
+from neony_ros.nodes.process import run_node
+from neony_ros.nodes.waiting import STEADY
+
+
+def default_output(now: datetime = None) -> Path:
+    """``runs/<date-time>/bag`` under the current directory: one folder per run."""
+    stamp = (now or datetime.now()).strftime('%Y-%m-%d_%H-%M-%S')
+    return Path('runs') / stamp / 'bag'
+
+
+class RecorderNode(Node):
+    """Holds the :class:`BagWriter` and one raw subscription per recorded topic."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('recorder', **node_kwargs)
+        self.config = declare_config(self, RecorderConfig)
+        self.folder = Path(self.config.output) if self.config.output else default_output()
+        try:
+            self.writer = BagWriter(self.folder, compression=self.config.compression,
+                                    chunk_size=self.config.chunk_size,
+                                    max_chunk_age_s=self.config.max_chunk_age_s)
+        except BagError as exc:
+            raise ConfigError(str(exc)) from None
+        self.paused = False
+        self.dropped_while_paused = 0
+        self._exclude = [re.compile(p) for p in self.config.exclude]
+        self._recorded = {}
+        self._refused = {}  # topic -> the sentence said once about why it is not recorded
+        self.create_service(Trigger, ifc.RECORDER_PAUSE.name, self._pause)
+        self.create_service(Trigger, ifc.RECORDER_RESUME.name, self._resume)
+        self.create_service(Trigger, ifc.RECORDER_SPLIT.name, self._split)
+        self.create_timer(self.config.polling_interval_s, self._poll, clock=STEADY)
+        self.create_timer(min(0.1, self.config.max_chunk_age_s / 2), self.writer.flush_due,
+                          clock=STEADY)
+        what = ', '.join(self.config.topics) if self.config.topics else 'every topic'
+        self.get_logger().info(f'recording {what} to {self.folder.resolve()}')
+        self._poll()
+
+    # -- topics -----------------------------------------------------------------------------
+
+    def selected(self, topic: str) -> bool:
+        """Whether ``topic`` is to be recorded (named, or not hidden; and not excluded)."""
+        if self.config.topics:
+            if topic not in self.config.topics:
+                return False
+        elif is_hidden(topic):
+            return False
+        return not any(p.search(topic) for p in self._exclude)
+
+    def _poll(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or topic in self._refused or \
+                    not self.selected(topic):
+                continue
+            offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offers:  # subscribers only: the first publisher's offer decides the QoS
+                continue
+            if len(types) != 1:
+                self._refuse(topic, f'topic {topic} has several types ({", ".join(types)}); '
+                             'it is not recorded.')
+                continue
+            try:
+                cls = message_class(types[0])
+                self.writer.add_topic(topic, types[0], [qos_to_record(q) for q in offers])
+            except BagError as exc:
+                self._refuse(topic, f'topic {topic} is not recorded: {exc}')
+                continue
+            qos = request_for_offers(offers, self.config.queue_depth)
+            self._recorded[topic] = self.create_subscription(
+                cls, topic, self._receiver(topic), qos, raw=True)
+            self.get_logger().info(
+                f'recording {topic} ({types[0]}, {qos.reliability.name.lower()}, '
+                f'{qos.durability.name.lower()})')
+
+    def _refuse(self, topic: str, sentence: str) -> None:
+        self._refused[topic] = sentence
+        self.get_logger().warning(sentence)
+
+    def _receiver(self, topic: str):
+        def receive(data: bytes, info) -> None:
+            self._write(topic, data, info)
+        return receive
+
+    def _write(self, topic: str, data: bytes, info) -> None:
+        if self.paused:
+            self.dropped_while_paused += 1
+            return
+        self.writer.write(topic, data, self.get_clock().now().nanoseconds,
+                          info.get('source_timestamp') or None)
+
+    # -- services ---------------------------------------------------------------------------
+
+    def _pause(self, request, response):
+        response.success = not self.paused
+        response.message = 'paused' if response.success else 'already paused'
+        self.paused = True
+        return response
+
+    def _resume(self, request, response):
+        response.success = self.paused
+        response.message = 'recording' if response.success else 'already recording'
+        self.paused = False
+        return response
+
+    def _split(self, request, response):
+        path = self.writer.split()
+        self.get_logger().info(f'split: now writing {path}')
+        response.success, response.message = True, str(path)
+        return response
+
+    # -- stop -------------------------------------------------------------------------------
+
+    def drain(self) -> int:
+        """Write what the subscriptions received but the executor has not yet delivered."""
+        taken = 0
+        for topic, sub in self._recorded.items():
+            while True:
+                with sub.handle:
+                    item = sub.handle.take_message(sub.msg_type, sub.raw)
+                if item is None:
+                    break
+                self._write(topic, *item)
+                taken += 1
+        return taken
+
+    def finish(self) -> None:
+        """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent."""
+        if self.writer.closed:
+            return
+        try:
+            self.drain()
+        except Exception as exc:  # a subscription already gone: what was written stays
+            self._say(f'warning: could not take the last messages: {exc}')
+        self.writer.close()
+        counts = self.writer.message_counts
+        missing = [t for t in self.config.topics if t not in counts]
+        if missing:
+            self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
+        self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
+                  f'{len(counts)} topics, {len(self.writer.files)} file(s))')
+
+    def _say(self, sentence: str) -> None:
+        """Log; after Ctrl-C or SIGTERM the context is gone, so print instead of /rosout."""
+        if self.context.ok():
+            self.get_logger().info(sentence)
+        else:
+            print(f'[recorder] {sentence}', flush=True)
+
+    def destroy_node(self):
+        """Finish the bag first: every way of stopping the process comes through here."""
+        self.finish()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Console script ``recorder_node``."""
+    raise SystemExit(run_node(RecorderNode, args))
+
+
+if __name__ == '__main__':
+    main()

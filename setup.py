@@ -13,13 +13,12 @@ NODES = {
     'sim_node': 'neony_ros.nodes.sim:main',
     'walking_node': 'neony_ros.nodes.walking:main',
     'reaching_node': 'neony_ros.nodes.reaching:main',
-    'recorder_node': 'neony_ros.nodes.recorder:main',
-    'player_node': 'neony_ros.nodes.player:main',
 }
 
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',
     'neony_render': 'neony_ros.physics.render:main',
+    'neony_bag': 'neony_ros.bag.cli:main',
 }
 
 setup(

@@ -107,7 +107,7 @@ def test_reader_filters_topics_and_start_time(bag, stream):
 
 
 def test_unknown_topic_is_refused_with_the_bag_topics_named(bag):
-    with pytest.raises(BagError, match=r'/nope not in the bag; it has .*/joint_states'):
+    with pytest.raises(BagError, match=r'Topic /nope is not in the bag; it has .*/joint_states'):
         list(BagReader(bag).messages(topics=['/nope']))
 
 

@@ -10,17 +10,22 @@ import heapq
 import importlib
 from pathlib import Path
 import re
+import struct
 
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
+import yaml
 
 from neony_ros.bag.errors import BagError
 from neony_ros.bag.metadata import BagMetadata, parse_qos_yaml
 from neony_ros.bag.qos import QosRecord
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+# What the mcap library raises on a cut or corrupt record: where a scan stops.
+_READ_ERRORS = (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
+                IndexError, OverflowError, MemoryError, struct.error)
 
 
 @dataclass(frozen=True)
@@ -48,6 +53,16 @@ class _File:
     start_ns: int | None = None
     end_ns: int | None = None
     chunks: int = 0
+    ros_distro: str = ''  # from the file's rosbag2 metadata record, if any
+
+    def take_metadata(self, record: Metadata) -> None:
+        if record.name != 'rosbag2' or 'serialized_metadata' not in record.metadata:
+            return
+        try:
+            info = yaml.safe_load(record.metadata['serialized_metadata'])
+            self.ros_distro = str(info.get('ros_distro') or '') or self.ros_distro
+        except (yaml.YAMLError, AttributeError):
+            pass  # a foreign record of that name: its distro stays unknown
 
     def note(self, message: Message) -> None:
         self.counts[message.channel_id] = self.counts.get(message.channel_id, 0) + 1
@@ -76,6 +91,8 @@ def _scan(path: Path, keep_messages: bool = False) -> tuple[_File, list[Message]
             index.schemas[record.id] = record
         elif isinstance(record, Channel):
             index.channels[record.id] = record
+        elif isinstance(record, Metadata):
+            index.take_metadata(record)
         elif isinstance(record, Message):
             index.note(record)
             if keep_messages:
@@ -91,8 +108,7 @@ def _scan(path: Path, keep_messages: bool = False) -> tuple[_File, list[Message]
                         take(item)
                 else:
                     take(record)
-        except (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
-                IndexError, OverflowError, MemoryError):
+        except _READ_ERRORS:
             pass  # the end of what the writer completed (or the start of garbage)
     return index, messages
 
@@ -112,9 +128,13 @@ def _summarised(path: Path) -> _File | None:
                           chunks=len(summary.chunk_indexes))
             if stats.message_count:
                 index.start_ns, index.end_ns = stats.message_start_time, stats.message_end_time
+            try:
+                for record in reader.iter_metadata():
+                    index.take_metadata(record)
+            except _READ_ERRORS:
+                pass  # an unreadable metadata record costs only the distro's name
             return index
-    except (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
-            IndexError, OverflowError):
+    except _READ_ERRORS:
         return None
 
 
@@ -130,8 +150,8 @@ class BagReader:
 
     ``path_or_paths``: a bag folder, a single ``.mcap`` file, or a list of either.
     Attributes: ``topics`` (name -> TopicInfo), ``start_ns``, ``end_ns``, ``duration_ns``,
-    ``message_count``, ``files``, ``size_bytes``, ``complete``, ``notice``, ``metadata``
-    (the BagMetadata of each folder that has a metadata.yaml, by folder).
+    ``message_count``, ``files``, ``size_bytes``, ``complete``, ``notice``, ``ros_distro``,
+    ``metadata`` (the BagMetadata of each folder that has a metadata.yaml, by folder).
     """
 
     def __init__(self, path_or_paths):
@@ -160,8 +180,9 @@ class BagReader:
             raise BagError(f'{names} holds no complete MCAP chunk: it is truncated or not a '
                            'bag.')
         for index in unfinished:
-            problems.append(f'{index.path.name} has no summary, so its {index.chunks} '
-                            f'complete chunk{"s" if index.chunks != 1 else ""} were read by a '
+            chunks = (f'{index.chunks} complete chunks were' if index.chunks != 1
+                      else 'one complete chunk was')
+            problems.append(f'{index.path.name} has no summary, so its {chunks} read by a '
                             'scan and anything written after them is lost')
         self.complete = not problems
         self.notice = (f'This bag was not finished by its writer: {"; ".join(problems)}.'
@@ -173,6 +194,9 @@ class BagReader:
         self.end_ns = max(ends) if ends else 0
         self.duration_ns = self.end_ns - self.start_ns
         self.message_count = sum(t.message_count for t in self.topics.values())
+        distros = {m.ros_distro for m in self.metadata.values()} | \
+            {ix.ros_distro for ix in self._index}
+        self.ros_distro = ', '.join(sorted(d for d in distros if d))  # '' when unknown
 
     # -- opening ----------------------------------------------------------------------------
 
@@ -236,8 +260,9 @@ class BagReader:
         wanted = {topics} if isinstance(topics, str) else set(topics)
         unknown = sorted(wanted - set(self.topics))
         if unknown:
-            raise BagError(f'Topic{"s" if len(unknown) > 1 else ""} {", ".join(unknown)} '
-                           f'not in the bag; it has {", ".join(self.topics) or "no topics"}.')
+            verb = 'Topics {} are' if len(unknown) > 1 else 'Topic {} is'
+            raise BagError(f'{verb.format(", ".join(unknown))} not in the bag; it has '
+                           f'{", ".join(self.topics) or "no topics"}.')
         return wanted
 
     def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
@@ -262,27 +287,28 @@ class BagReader:
             yield message.log_time, channel.topic, message.data
 
     def messages(self, topics=None, start_ns: int | None = None):
-        """Yield ``(topic, data, log_time_ns)`` in log-time order across all files.
+        """Return an iterator of ``(topic, data, log_time_ns)`` in log-time order, all files.
 
-        ``topics``: only these (an unknown topic is a BagError); ``start_ns``: skip messages
-        logged before this time.
+        ``topics``: only these (an unknown topic is a BagError, raised here at once);
+        ``start_ns``: skip messages logged before this time.
         """
         wanted = self._check_topics(topics)
         streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
-        for log_time, topic, data in heapq.merge(*streams, key=lambda m: m[0]):
-            yield topic, data, log_time
+        merged = heapq.merge(*streams, key=lambda m: m[0])
+        return ((topic, data, log_time) for log_time, topic, data in merged)
 
     def deserialized(self, topics=None, start_ns: int | None = None):
-        """Yield ``(topic, message, log_time_ns)`` with rclpy's ``deserialize_message``."""
+        """Return an iterator of ``(topic, message, log_time_ns)`` (rclpy deserialisation)."""
         try:
             from rclpy.serialization import deserialize_message
         except ImportError:
             raise BagError('Deserialising needs rclpy; without it read raw bytes with '
                            'messages().') from None
+        wanted = self._check_topics(topics)
         classes = {name: message_class(info.type_name) for name, info in self.topics.items()
-                   if topics is None or name in self._check_topics(topics)}
-        for topic, data, log_time in self.messages(topics, start_ns):
-            yield topic, deserialize_message(data, classes[topic]), log_time
+                   if wanted is None or name in wanted}
+        return ((topic, deserialize_message(data, classes[topic]), log_time)
+                for topic, data, log_time in self.messages(wanted, start_ns))
 
     def close(self) -> None:
         """Nothing stays open between calls; present for ``with`` symmetry."""

@@ -3,14 +3,18 @@
 import csv
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 
 from bag_samples import interleaved, samples, T0, wire_bytes
 import pytest
+from rclpy.node import Node
+from std_msgs.msg import String
 
-from neony_ros.bag import BagWriter, QosRecord
+from neony_ros.bag import BagError, BagReader, BagWriter, QosRecord
 from neony_ros.bag.cli import build_parser, flatten, main, play_ros_args, record_ros_args
+from neony_ros.inprocess import InProcessGraph
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -235,3 +239,55 @@ def test_play_refuses_a_non_bag_and_an_unknown_topic_before_starting_ros(capsys,
     code, _out, err = run(capsys, 'play', str(bag), '--topics', '/nope')
     assert code == 2
     assert err.startswith('neony_bag play: Topic /nope is not in the bag; it has ')
+
+
+
+def _count_in_bag(folder: Path, topic: str) -> int:
+    """Messages of ``topic`` already in the complete chunks of a bag being recorded."""
+    try:
+        info = BagReader(folder).topics.get(topic)
+    except BagError:  # nothing complete yet
+        return 0
+    return info.message_count if info else 0
+
+
+def test_record_then_play_through_the_console_script(tmp_path):
+    """neony_bag record captures a publisher's messages; neony_bag play publishes them again."""
+    exe = str(Path(sys.executable).with_name('neony_bag'))
+    out = tmp_path / 'rec'
+    graph = InProcessGraph(probe_name='bag_cli_probe')
+    try:
+        node = graph.add(Node('bag_cli_talker', context=graph.context))
+        pub = node.create_publisher(String, '/chatter', 10)
+        recorder = subprocess.Popen([exe, 'record', '-o', str(out), '/chatter',
+                                     '--compression-format', 'zstd'],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 20.0)
+            for i in range(10):
+                pub.publish(String(data=f'hello {i}'))
+            # the recorder writes a chunk within 1 s (max_chunk_age_s): wait for it in the file
+            assert graph.spin_until(lambda: _count_in_bag(out, '/chatter') == 10, 20.0)
+        finally:
+            recorder.send_signal(signal.SIGINT)
+            log, _ = recorder.communicate(timeout=20)
+        assert recorder.returncode == 0, log
+        reader = BagReader(out)
+        assert reader.complete and reader.topics['/chatter'].message_count == 10
+        assert [m.data for _t, m, _l in reader.deserialized()] == [f'hello {i}'
+                                                                 for i in range(10)]
+
+        got = []
+        graph.probe.create_subscription(String, '/chatter', lambda m: got.append(m.data), 10)
+        player = subprocess.Popen([exe, 'play', str(out), '--rate', '4'],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            graph.spin_until(lambda: player.poll() is not None and len(got) == 10, 30.0)
+        finally:
+            if player.poll() is None:
+                player.send_signal(signal.SIGINT)
+            log, _ = player.communicate(timeout=20)
+        assert player.returncode == 0, log
+        assert got == [f'hello {i}' for i in range(10)]
+    finally:
+        graph.close()

@@ -520,3 +520,21 @@ def test_bags_are_written_and_read_without_rclpy(bag, stream):
     assert lines[0].split() == [str(len(stream)), str(T0), str(len(stream)), '1']
     assert lines[1] == ('BagError Deserialising needs rclpy; without it read raw bytes with '
                         'messages().')
+
+
+# -- the benchmark's messages ------------------------------------------------------------------
+
+def test_benchmark_joint_states_are_the_cdr_rclpy_and_rosbags_read(capsys):
+    from sensor_msgs.msg import JointState
+
+    from neony_ros.bench.bag_throughput import joint_state_cdr, JOINTS, main as bench_main
+    raw = joint_state_cdr(0.5, T0 + 123)
+    msg = deserialize_message(raw, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (T0 // 10**9, 123)
+    assert list(msg.name) == list(JOINTS) and len(msg.velocity) == len(JOINTS)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    theirs = store.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
+    assert bytes(store.serialize_cdr(theirs, 'sensor_msgs/msg/JointState')) == raw
+    assert bench_main(['--messages', '50', '--rounds', '1']) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()[-3:]] == ['none', 'zstd', 'lz4']

@@ -31,6 +31,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m neony_ros.bench.sim_throughput
 	$(PY) -m neony_ros.bench.decision_overhead
+	$(PY) -m neony_ros.bench.recorder_throughput
 	$(PY) -m neony_ros.bench.bag_throughput
 
 # Long experiments (minutes): they print their figures and write the PNGs under docs/.

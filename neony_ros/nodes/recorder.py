@@ -18,6 +18,8 @@ takes what the subscriptions still hold, then finishes the bag (summary, metadat
 from datetime import datetime
 from pathlib import Path
 import re
+import signal
+import threading
 
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -153,9 +155,16 @@ class RecorderNode(Node):
         return taken
 
     def finish(self) -> None:
-        """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent."""
+        """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent.
+
+        When a signal stopped the node, a second Ctrl-C or SIGTERM while the bag is being
+        finished is ignored: it would otherwise interrupt the writing of the summary.
+        """
         if self.writer.closed:
             return
+        if not self.context.ok() and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
         try:
             self.drain()
         except Exception as exc:  # a subscription already gone: what was written stays

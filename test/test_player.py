@@ -1,0 +1,186 @@
+"""player_node: a subscriber cannot tell the replay from the recorded run.
+
+The player runs as its own process (the ``player_node`` executable) and the subscribers are
+in this one; the bags are written here with BagWriter from known messages.
+"""
+
+import subprocess
+import time
+
+import pytest
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from harness import executable, start_process, stop_process
+from neony_ros import interfaces as ifc
+from neony_ros.bag import BagWriter, QosRecord
+from neony_ros.inprocess import InProcessGraph
+from neony_ros.nodes.player import Timeline
+
+T0 = 1_765_000_000_000_000_000  # ns since the epoch
+STEP_NS = 50_000_000  # 20 Hz, as /affect/frustration might come in a fast run
+LATCHED = [QosRecord(history='unknown', depth=0, durability='transient_local')]
+
+
+def frustration_values(n):
+    return [round(1 - 0.9 ** k, 6) for k in range(n)]
+
+
+def write_bag(folder, n):
+    """Write a bag like a run's: latched /object/distance first, then n frustration values."""
+    with BagWriter(folder) as w:
+        w.add_topic(ifc.OBJECT_DISTANCE.name, 'std_msgs/msg/Float64', LATCHED)
+        w.add_topic(ifc.FRUSTRATION.name, 'std_msgs/msg/Float64', LATCHED)
+        w.write(ifc.OBJECT_DISTANCE.name, serialize_message(Float64(data=0.4)), T0)
+        for k, v in enumerate(frustration_values(n)):
+            w.write(ifc.FRUSTRATION.name, serialize_message(Float64(data=v)),
+                    T0 + (k + 1) * STEP_NS)
+    return folder
+
+
+def player(bag, *params):
+    argv = [executable('player_node'), '--ros-args', '-p', f'bag:={bag}']
+    for p in params:
+        argv += ['-p', p]
+    return start_process(argv)
+
+
+@pytest.fixture
+def graph():
+    g = InProcessGraph(probe_name='player_test_probe')
+    yield g
+    g.close()
+
+
+class Listener:
+    """Frustration values with their arrival times (monotonic), and /clock values, in order."""
+
+    def __init__(self, graph, clock=False):
+        self.values, self.arrivals, self.clock = [], [], []
+        graph.probe.create_subscription(Float64, ifc.FRUSTRATION.name, self._on,
+                                        ifc.FRUSTRATION.qos)
+        if clock:
+            graph.probe.create_subscription(
+                Clock, ifc.CLOCK.name,
+                lambda m: self.clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 1000)
+
+    def _on(self, msg):
+        self.values.append(msg.data)
+        self.arrivals.append(time.monotonic())
+
+
+def ended(graph, proc, timeout_s=30.0):
+    graph.spin_until(lambda: proc.poll() is not None, timeout_s)
+    graph.spin_until(lambda: False, 0.2)  # take what is still queued in this process
+    try:
+        out, _ = proc.communicate(timeout=5.0)
+    except subprocess.TimeoutExpired:
+        out = stop_process(proc)
+    return out
+
+
+def test_a_subscriber_in_another_process_sees_every_recorded_frustration_in_order(
+        graph, tmp_path):
+    n = 40
+    bag = write_bag(tmp_path / 'run', n)
+    listener = Listener(graph)  # started before the player: it must get every message
+    proc = player(bag)
+    out = ended(graph, proc)
+    assert proc.returncode == 0, out
+    assert listener.values == frustration_values(n)
+    span = listener.arrivals[-1] - listener.arrivals[0]
+    recorded = (n - 1) * STEP_NS * 1e-9
+    assert span == pytest.approx(recorded, abs=0.4), span
+    assert 'replay finished: 41 messages' in out
+
+
+def test_rate_10_takes_a_tenth_of_the_recorded_duration_and_clock_follows_the_bag(
+        graph, tmp_path):
+    n = 61  # 3 s recorded
+    bag = write_bag(tmp_path / 'run', n)
+    listener = Listener(graph, clock=True)
+    proc = player(bag, 'rate:=10.0', 'clock:=true')
+    out = ended(graph, proc)
+    assert proc.returncode == 0, out
+    assert listener.values == frustration_values(n)
+    span = listener.arrivals[-1] - listener.arrivals[0]
+    assert 0.15 < span < 0.3 + 0.25, span  # 3 s / 10, give or take the machine's load
+    clock = listener.clock
+    assert clock == sorted(clock)
+    assert clock[0] >= T0 and clock[-1] == T0 + n * STEP_NS
+    # every message's own log time went out on /clock before it
+    assert {T0 + (k + 1) * STEP_NS for k in range(n)} <= set(clock)
+
+
+def test_a_paused_player_steps_one_message_and_latched_topics_are_latched_again(
+        graph, tmp_path):
+    bag = write_bag(tmp_path / 'run', 5)
+    listener = Listener(graph)
+    proc = player(bag, 'paused:=true', 'start_delay_s:=0.0')
+    try:
+        step = graph.trigger(ifc.PLAYER_STEP.name, timeout_s=20.0)
+        assert step.success and step.message.startswith(ifc.OBJECT_DISTANCE.name)
+        # A subscriber that comes after the latched value was published still gets it.
+        late = []
+        graph.probe.create_subscription(Float64, ifc.OBJECT_DISTANCE.name,
+                                        lambda m: late.append(m.data), ifc.OBJECT_DISTANCE.qos)
+        assert graph.spin_until(lambda: late == [0.4], 10.0)
+        assert graph.trigger(ifc.PLAYER_STEP.name).success
+        assert graph.spin_until(lambda: listener.values == frustration_values(1), 10.0)
+        assert not graph.trigger(ifc.PLAYER_PAUSE.name).success  # already paused
+        assert graph.trigger(ifc.PLAYER_RESUME.name).success
+        out = ended(graph, proc)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, out
+    assert listener.values == frustration_values(5)
+
+
+@pytest.mark.parametrize('params, fragment', [
+    (['bag:=/nonexistent/run'], '/nonexistent/run does not exist'),
+    (['topics:=[/no/such/topic]'], '/no/such/topic not in the bag'),
+    (['rate:=0.0'], "parameter 'rate' is 0.0, below 0.001"),
+])
+def test_a_bad_bag_topic_or_rate_exits_2_with_one_sentence(tmp_path, params, fragment):
+    bag = write_bag(tmp_path / 'run', 3)
+    proc = player(bag, *params)
+    out, _ = proc.communicate(timeout=30.0)
+    assert proc.returncode == 2, out
+    assert fragment in out
+    assert 'Traceback' not in out
+    assert len([line for line in out.splitlines() if line.startswith('error:')]) == 1
+
+
+# -- the timeline (pure) ------------------------------------------------------------------------
+
+def test_each_message_is_due_against_the_start_so_delays_do_not_add_up():
+    line = Timeline(rate=2.0, bag_ns=1000, paused=False)
+    line.start(wall_ns=10**9)
+    assert [line.due(1000 + k * 10**9) for k in range(4)] == \
+        [10**9 + k * 5 * 10**8 for k in range(4)]
+
+
+def test_pause_holds_the_bag_time_and_resume_plays_on_from_it():
+    line = Timeline(rate=1.0, bag_ns=0, paused=False)
+    line.start(wall_ns=0)
+    line.pause(wall_ns=300, limit_ns=10**9)
+    assert line.now(wall_ns=900) == 300
+    line.resume(wall_ns=1000)
+    assert line.due(500) == 1200
+    line.pause(wall_ns=1100, limit_ns=350)  # never past the next unpublished message
+    assert line.now(wall_ns=5000) == 350
+
+
+def test_a_rate_change_reanchors_at_the_current_bag_time():
+    line = Timeline(rate=1.0, bag_ns=0, paused=False)
+    line.start(wall_ns=0)
+    line.set_rate(wall_ns=100, rate=10.0)
+    assert line.now(wall_ns=100) == 100
+    assert line.due(1100) == 200
+
+
+def test_a_player_started_paused_stands_at_its_start():
+    line = Timeline(rate=1.0, bag_ns=42, paused=True)
+    line.start(wall_ns=0)
+    assert not line.playing and line.now(wall_ns=10**9) == 42

@@ -531,7 +531,7 @@ def test_benchmark_joint_states_are_the_cdr_rclpy_and_rosbags_read(capsys):
     raw = joint_state_cdr(0.5, T0 + 123)
     msg = deserialize_message(raw, JointState)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (T0 // 10**9, 123)
-    assert list(msg.name) == list(JOINTS) and len(msg.velocity) == len(JOINTS)
+    assert list(msg.name) == list(JOINTS) and len(msg.effort) == len(JOINTS)
     store = get_typestore(Stores.ROS2_JAZZY)
     theirs = store.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
     assert bytes(store.serialize_cdr(theirs, 'sensor_msgs/msg/JointState')) == raw

@@ -1,8 +1,8 @@
 """Benchmark: BagWriter throughput for /joint_states-sized messages, per chunk compression.
 
 ``python -m neony_ros.bench.bag_throughput [--messages 20000] [--rounds 3]`` writes the same
-stream of sensor_msgs/JointState messages (the robot's 14 joints, positions and velocities
-changing every message as in a walk, CDR as a recorder receives it) into a fresh bag per
+stream of sensor_msgs/JointState messages (the robot's 14 joints, positions, velocities and
+efforts changing every message as in a walk, CDR as a recorder receives it) into a fresh bag per
 compression (none, zstd, lz4) and prints, per compression, the median over the rounds (taken
 interleaved, so machine noise hits all alike) of messages/s and MB/s of message data
 (add_topic to close, metadata.yaml written), and the file size against the data size.
@@ -32,7 +32,7 @@ def _cdr_string(text: str, offset: int) -> tuple[bytes, int]:
 
 
 def joint_state_cdr(t: float, stamp_ns: int) -> bytes:
-    """One JointState in little-endian CDR: header, names, positions, velocities, no effort.
+    """One JointState in little-endian CDR: header, names, positions, velocities, efforts.
 
     Written by hand so the benchmark needs no rclpy; the test suite checks it against rclpy.
     """
@@ -45,10 +45,10 @@ def joint_state_cdr(t: float, stamp_ns: int) -> bytes:
         part, offset = _cdr_string(name, offset)
         body += part
     for values in ([0.4 * math.sin(t + i) for i in range(len(JOINTS))],
-                   [0.4 * math.cos(t + i) for i in range(len(JOINTS))]):
+                   [0.4 * math.cos(t + i) for i in range(len(JOINTS))],
+                   [2.0 * math.sin(3 * t + i) for i in range(len(JOINTS))]):
         body += b'\0' * (-len(body) % 4) + struct.pack('<I', len(values))
         body += b'\0' * (-len(body) % 8) + struct.pack(f'<{len(values)}d', *values)
-    body += b'\0' * (-len(body) % 4) + struct.pack('<I', 0)  # effort: empty
     return b'\x00\x01\x00\x00' + body
 
 

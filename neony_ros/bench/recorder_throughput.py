@@ -21,7 +21,7 @@ import time
 
 from neony_ros.rosenv import apply_ros_defaults
 
-RATES_HZ = (1000, 2000, 5000, 10000, 20000)
+RATES_HZ = (1000, 2000, 5000, 10000, 20000, 40000)
 # CDR of UInt8MultiArray with no layout dims: encapsulation (4), dim count (4), data_offset
 # (4), data length (4), then the data; the index is the first 8 data bytes.
 _HEADER = b'\x00\x01\x00\x00'
@@ -41,19 +41,20 @@ def index_of(data: bytes) -> int:
 
 
 def publish_counting(node, spin, topics, rate_hz: float, count: int, size: int,
-                     timeout_s: float = 30.0) -> float:
+                     timeout_s: float = 30.0, qos=None) -> float:
     """Publish ``count`` counting messages on each of ``topics`` at ``rate_hz``; return seconds.
 
     Waits (spinning with ``spin(timeout)``) until every topic has a subscriber matched, and
     afterwards until every message is acknowledged; TimeoutError with a sentence if either
-    does not happen within ``timeout_s``.
+    does not happen within ``timeout_s``. ``qos``: the publishers' QoS, the project's event
+    QoS by default.
     """
     from rclpy.duration import Duration
     from std_msgs.msg import UInt8MultiArray
 
     from neony_ros import interfaces as ifc
 
-    pubs = [node.create_publisher(UInt8MultiArray, topic, ifc.EVENTS) for topic in topics]
+    pubs = [node.create_publisher(UInt8MultiArray, topic, qos or ifc.EVENTS) for topic in topics]
     try:
         deadline = time.monotonic() + timeout_s
         while not all(pub.get_subscription_count() for pub in pubs):

@@ -32,6 +32,10 @@ from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.waiting import STEADY
 
+# Messages one callback takes from its subscription beyond the one the executor delivered:
+# enough to keep up with a burst, few enough that other topics and timers get their turn.
+BATCH = 256
+
 
 def default_output(now: datetime = None) -> Path:
     """``runs/<date-time>/bag`` under the current directory: one folder per run."""
@@ -110,7 +114,24 @@ class RecorderNode(Node):
     def _receiver(self, topic: str):
         def receive(data: bytes, info) -> None:
             self._write(topic, data, info)
+            self._take(topic, self._recorded[topic], BATCH)
         return receive
+
+    def _take(self, topic: str, sub, limit: int) -> int:
+        """Write up to ``limit`` messages the subscription holds, taken without the executor.
+
+        The executor costs a wait-set rebuild per message; taking what has already arrived in
+        the same callback keeps a burst from outrunning the subscription's history.
+        """
+        taken = 0
+        while taken < limit:
+            with sub.handle:
+                item = sub.handle.take_message(sub.msg_type, sub.raw)
+            if item is None:
+                break
+            self._write(topic, *item)
+            taken += 1
+        return taken
 
     def _write(self, topic: str, data: bytes, info) -> None:
         if self.paused:
@@ -143,16 +164,7 @@ class RecorderNode(Node):
 
     def drain(self) -> int:
         """Write what the subscriptions received but the executor has not yet delivered."""
-        taken = 0
-        for topic, sub in self._recorded.items():
-            while True:
-                with sub.handle:
-                    item = sub.handle.take_message(sub.msg_type, sub.raw)
-                if item is None:
-                    break
-                self._write(topic, *item)
-                taken += 1
-        return taken
+        return sum(self._take(topic, sub, 2**62) for topic, sub in self._recorded.items())
 
     def finish(self) -> None:
         """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent.

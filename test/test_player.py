@@ -10,11 +10,11 @@ import time
 import pytest
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Int32MultiArray
 
-from harness import executable, start_process, stop_process
+from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
-from neony_ros.bag import BagWriter, QosRecord
+from neony_ros.bag import BagReader, BagWriter, QosRecord
 from neony_ros.inprocess import InProcessGraph
 from neony_ros.nodes.player import Timeline
 
@@ -93,6 +93,41 @@ def test_a_subscriber_in_another_process_sees_every_recorded_frustration_in_orde
     recorded = (n - 1) * STEP_NS * 1e-9
     assert span == pytest.approx(recorded, abs=0.4), span
     assert 'replay finished: 41 messages' in out
+
+
+def test_a_recorded_affect_node_run_replays_value_for_value_to_another_process(graph, tmp_path):
+    affect = start_process([executable('affect_node'), '--ros-args', '--params-file', CONFIG])
+    folder = tmp_path / 'run'
+    recorder = start_process([executable('recorder_node'), '--ros-args', '-p',
+                              f'output:={folder}', '-p', 'max_chunk_age_s:=0.1', '-p',
+                              f'topics:=[{ifc.FRUSTRATION.name},{ifc.OUTCOME.name}]'])
+    try:
+        live = Listener(graph)
+        outcome = graph.probe.create_publisher(Int32MultiArray, ifc.OUTCOME.name,
+                                               ifc.OUTCOME.qos)
+        assert graph.spin_until(lambda: outcome.get_subscription_count() == 2, 20.0)
+        for trial, o in enumerate([-1, -1, 1, 0, -1, 1, 1, -1], start=1):
+            outcome.publish(Int32MultiArray(data=[trial, o]))
+        assert graph.spin_until(lambda: len(live.values) == 9, 10.0)  # the first + 8
+
+        def recorded():  # chunks reach the file at 0.1 s of age
+            try:
+                return BagReader(folder).topics[ifc.FRUSTRATION.name].message_count == 9
+            except Exception:
+                return False
+        assert graph.spin_until(recorded, 10.0)
+    finally:
+        stop_process(affect)
+        out = stop_process(recorder)
+    assert recorder.returncode == 0, out
+    in_bag = [m.data for _t, m, _ in BagReader(folder).deserialized([ifc.FRUSTRATION.name])]
+    assert in_bag == live.values
+
+    replayed = Listener(graph)  # affect_node is gone: only the player can feed it
+    proc = player(folder, f'topics:=[{ifc.FRUSTRATION.name}]', 'rate:=5.0')
+    out = ended(graph, proc)
+    assert proc.returncode == 0, out
+    assert replayed.values == in_bag
 
 
 def test_rate_10_takes_a_tenth_of_the_recorded_duration_and_clock_follows_the_bag(

@@ -91,6 +91,7 @@ def test_a_subscriber_in_another_process_sees_every_recorded_frustration_in_orde
     assert listener.values == frustration_values(n)
     span = listener.arrivals[-1] - listener.arrivals[0]
     recorded = (n - 1) * STEP_NS * 1e-9
+    print(f'40 messages recorded over {recorded:.2f} s arrived over {span:.3f} s')
     assert span == pytest.approx(recorded, abs=0.4), span
     assert 'replay finished: 41 messages' in out
 
@@ -140,6 +141,7 @@ def test_rate_10_takes_a_tenth_of_the_recorded_duration_and_clock_follows_the_ba
     assert proc.returncode == 0, out
     assert listener.values == frustration_values(n)
     span = listener.arrivals[-1] - listener.arrivals[0]
+    print(f'3 s of messages at rate 10 arrived over {span:.3f} s')
     assert 0.15 < span < 0.3 + 0.25, span  # 3 s / 10, give or take the machine's load
     clock = listener.clock
     assert clock == sorted(clock)

@@ -15,6 +15,10 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
     A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
+    Ctrl-C and SIGTERM stop alike: ``rclpy.init`` installs handlers for both (rclpy 7.1's
+    default ``SignalHandlerOptions.ALL``) that shut the context down, spinning ends, and the
+    node is destroyed here, so work a node finishes in ``destroy_node`` (the recorder's bag)
+    is done on either signal (test_recorder checks SIGTERM, the other tests Ctrl-C).
     The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
     awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
     node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.

@@ -177,8 +177,9 @@ class RecorderNode(Node):
         if not self.context.ok() and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, signal.SIG_IGN)
+        drained = 0
         try:
-            self.drain()
+            drained = self.drain()
         except Exception as exc:  # a subscription already gone: what was written stays
             self._say(f'warning: could not take the last messages: {exc}')
         self.writer.close()
@@ -187,7 +188,8 @@ class RecorderNode(Node):
         if missing:
             self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
         self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
-                  f'{len(counts)} topics, {len(self.writer.files)} file(s))')
+                  f'{len(counts)} topics, {drained} of them taken at the stop; '
+                  f'{len(self.writer.files)} file(s))')
 
     def _say(self, sentence: str) -> None:
         """Log; after Ctrl-C or SIGTERM the context is gone, so print instead of /rosout."""

@@ -15,6 +15,7 @@ from std_msgs.msg import String
 from neony_ros.bag import BagError, BagReader, BagWriter, QosRecord
 from neony_ros.bag.cli import build_parser, flatten, main, play_ros_args, record_ros_args
 from neony_ros.inprocess import InProcessGraph
+from neony_ros.interfaces import PLAYER_RESUME
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -278,10 +279,15 @@ def test_record_then_play_through_the_console_script(tmp_path):
                                                                  for i in range(10)]
 
         got = []
-        graph.probe.create_subscription(String, '/chatter', lambda m: got.append(m.data), 10)
-        player = subprocess.Popen([exe, 'play', str(out), '--rate', '4'],
+        sub = graph.probe.create_subscription(String, '/chatter',
+                                              lambda m: got.append(m.data), 10)
+        player = subprocess.Popen([exe, 'play', str(out), '--rate', '4', '--paused'],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
+            # paused until this subscription is matched: a volatile topic's early messages
+            # would otherwise go to nobody on a slow machine
+            assert graph.spin_until(lambda: sub.get_publisher_count() > 0, 30.0)
+            assert graph.trigger(PLAYER_RESUME.name, timeout_s=30.0).success
             graph.spin_until(lambda: player.poll() is not None and len(got) == 10, 30.0)
         finally:
             if player.poll() is None:

@@ -234,6 +234,10 @@ def test_metadata_yaml_has_rosbag2s_fields_in_rosbag2s_order(bag, sample_list, s
     # chunk compression lives inside the MCAP file: rosbag2's file/message compression is off
     assert info['compression_format'] == '' and info['compression_mode'] == ''
     assert info['custom_data'] is None and info['ros_distro'] == 'jazzy'
+    # yaml-cpp's layout: sequences indented under their key, no newline after the last line
+    text = (bag / 'metadata.yaml').read_text()
+    assert '\n  topics_with_message_count:\n    - topic_metadata:\n        name: ' in text
+    assert text.endswith('\n  custom_data: ~\n  ros_distro: jazzy')
     entry = info['topics_with_message_count'][0]
     assert list(entry) == ['topic_metadata', 'message_count']
     assert list(entry['topic_metadata']) == ['name', 'type', 'serialization_format',

@@ -213,7 +213,11 @@ def _empty_or_scalar(item) -> str:
 
 
 def dump_yaml(value) -> str:
-    """Return ``value`` (dicts, lists, scalars) as block YAML in yaml-cpp's layout."""
+    """Return ``value`` (dicts, lists, scalars) as block YAML in yaml-cpp's layout.
+
+    Like yaml-cpp's emitter (and so rosbag2's metadata.yaml and MCAP strings), the text has
+    no newline after its last line.
+    """
     lines: list[str] = []
     _emit(value, 0, lines)
-    return '\n'.join(lines) + '\n'
+    return '\n'.join(lines)

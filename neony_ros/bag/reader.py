@@ -266,7 +266,11 @@ class BagReader:
         return wanted
 
     def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
-        """(log_time, topic, data) of one file in log-time order."""
+        """(log_time, topic, data) of one file in log-time order.
+
+        A finished file is read chunk by chunk through its index; an unfinished one has no
+        index, so its messages are scanned into memory and sorted (a recovery path only).
+        """
         if index.complete:
             with index.path.open('rb') as stream:
                 reader = SeekingReader(stream, validate_crcs=True)

@@ -172,6 +172,29 @@ def test_rosbags_deserialises_every_message_with_the_definitions_stored_in_the_b
     assert not any(sent.values())
 
 
+def _same_values(theirs, ours) -> bool:
+    """Compare a decoded message of any library with an rclpy message, field by field."""
+    if hasattr(ours, 'get_fields_and_field_types'):
+        return all(_same_values(getattr(theirs, f), getattr(ours, f))
+                   for f in ours.get_fields_and_field_types())
+    if isinstance(ours, str):
+        return theirs == ours
+    if hasattr(ours, '__len__'):
+        return len(theirs) == len(ours) and all(_same_values(a, b) for a, b in zip(theirs, ours))
+    return theirs == ours
+
+
+def test_foxgloves_decoder_reads_every_message_from_the_mcap_file_alone(bag, sample_list):
+    # mcap-ros2-support parses the ros2msg schema text the way Foxglove does, with no ROS
+    from mcap_ros2.decoder import DecoderFactory
+    sent = {s.topic: list(s.messages) for s in sample_list}
+    with open(bag / 'run_bag_0.mcap', 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+            assert _same_values(decoded, sent[channel.topic].pop(0))
+    assert not any(sent.values())
+
+
 def test_stored_definitions_hash_to_the_installed_rihs01(sample_list):
     for s in sample_list:
         store = get_typestore(Stores.EMPTY)

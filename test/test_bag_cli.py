@@ -193,6 +193,25 @@ def test_flatten_names_nested_fields_and_array_elements():
     assert flat['pose.covariance.0'] == '0.0'  # numpy scalars as plain numbers
 
 
+# -- recover ----------------------------------------------------------------------------------
+
+def test_recover_turns_a_killed_recorders_bag_into_a_finished_one(capsys, tmp_path, bag):
+    data = (bag / 'run_0.mcap').read_bytes()
+    (tmp_path / 'killed').mkdir()
+    (tmp_path / 'killed' / 'run_0.mcap').write_bytes(data[:len(data) - 100])  # no summary
+    code, out, _ = run(capsys, 'recover', str(tmp_path / 'killed'), '-o',
+                       str(tmp_path / 'fixed'))
+    assert code == 0
+    lines = out.splitlines()
+    assert lines[0].startswith('This bag was not finished by its writer: ')
+    assert lines[1] == f'{tmp_path / "fixed"}: 20 messages on 5 topics, a finished bag.'
+    code, out, _ = run(capsys, 'info', str(tmp_path / 'fixed'))
+    assert code == 0 and 'Messages:          20' in out and 'not finished' not in out
+    code, _out, err = run(capsys, 'recover', str(bag), '-o', str(bag))
+    assert code == 2 and err == (f'neony_bag recover: {bag} is the bag being copied: choose '
+                                 'a new folder for the copy.\n')
+
+
 # -- record and play --------------------------------------------------------------------------
 
 def parse(*argv):

@@ -386,6 +386,34 @@ def test_bag_copied_before_close_is_read_from_its_complete_chunks_with_a_notice(
     assert reader.topics['/neony/log'].offered_qos == sample_list[3].qos
 
 
+def test_recover_copies_an_unfinished_bag_into_one_rosbags_opens(tmp_path, sample_list,
+                                                                  stream):
+    from neony_ros.bag.recover import recover
+    folder = tmp_path / 'live'
+    writer = BagWriter(folder, chunk_size=1500)
+    for s in sample_list:
+        writer.add_topic(s.topic, s.type_name, s.qos)
+    for k, (topic, data, t) in enumerate(stream):
+        writer.write(topic, data, t, publish_time_ns=t - 1000 * k)
+    writer.flush_due(now_s=float('inf'))
+    shutil.copytree(folder, tmp_path / 'killed')
+    writer.close()
+    with pytest.raises(FileNotFoundError, match='Expected metadata file'):
+        RosbagsReader(tmp_path / 'killed')  # rosbags refuses it as it is
+    source = recover(tmp_path / 'killed', tmp_path / 'whole', compression='zstd')
+    assert not source.complete
+    whole = BagReader(tmp_path / 'whole')
+    assert whole.complete and whole.notice is None
+    assert list(whole.records()) == [(topic, data, t, t - 1000 * k)
+                                     for k, (topic, data, t) in enumerate(stream)]
+    assert {n: (t.offered_qos, t.type_hash, t.definition) for n, t in whole.topics.items()} == \
+        {n: (t.offered_qos, t.type_hash, t.definition) for n, t in source.topics.items()}
+    with RosbagsReader(tmp_path / 'whole') as theirs:
+        assert [(c.topic, bytes(raw), t) for c, t, raw in theirs.messages()] == stream
+    with pytest.raises(BagError, match='is the bag being copied'):
+        recover(tmp_path / 'whole', tmp_path / 'whole')
+
+
 def test_flush_due_ends_only_chunks_older_than_the_age_bound(tmp_path):
     writer = BagWriter(tmp_path / 'age', max_chunk_age_s=5.0)
     writer.add_topic('/x', 'std_msgs/msg/Float64', [QosRecord()])

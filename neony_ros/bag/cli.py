@@ -1,6 +1,7 @@
 """``neony_bag``: the verbs of ``ros2 bag`` for this project's bags (info, export, record, play).
 
-``info`` and ``export`` read bags here (``info`` needs no ROS at all); ``record`` and ``play``
+``info``, ``export`` and ``recover`` (copy a killed recorder's bag into a finished one) work on
+bags here (``info`` and ``recover`` need no ROS at all); ``record`` and ``play``
 run the recorder and player nodes' ``main`` with the matching ROS parameters, so
 ``neony_bag record -o out /a`` is ``recorder_node --ros-args -p output:=out -p topics:=['/a']``.
 Bad input (not a bag, a truncated file, an unknown topic) gets one sentence on stderr and
@@ -169,6 +170,21 @@ def cmd_export(args) -> int:
     return 0
 
 
+# -- recover -------------------------------------------------------------------------------------
+
+def cmd_recover(args) -> int:
+    from neony_ros.bag.recover import recover
+    reader = recover([Path(b) for b in args.bag], Path(args.output),
+                     compression=args.compression_format or 'none',
+                     progress=lambda n: print(f'  {n} messages copied', flush=True))
+    if reader.notice:
+        print(reader.notice)
+    topics = len(reader.topics)
+    print(f'{args.output}: {reader.message_count} messages on {topics} '
+          f'topic{"" if topics == 1 else "s"}, a finished bag.')
+    return 0
+
+
 # -- record and play ---------------------------------------------------------------------------
 
 def _yaml_strings(values) -> str:
@@ -283,6 +299,17 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument('--topics', nargs='+', required=True, metavar='TOPIC')
     export.add_argument('--csv', required=True, metavar='OUT', help='the CSV file to write')
     export.set_defaults(run=cmd_export)
+
+    recover = verbs.add_parser(
+        'recover', help='copy a bag (also one whose recorder was killed) into a finished one',
+        description='Copy every readable message, with its times, topics, definitions and '
+        'QoS, into a new bag folder with a summary in each file and metadata.yaml, so that '
+        'rosbags, ros2 bag and Foxglove open it. The original is not changed.')
+    recover.add_argument('bag', nargs='+', help='bag folder(s) or .mcap file(s)')
+    recover.add_argument('-o', '--output', required=True, help='the new bag folder')
+    recover.add_argument('--compression-format', choices=['none', 'zstd', 'lz4'],
+                         help='MCAP chunk compression of the copy')
+    recover.set_defaults(run=cmd_recover)
 
     record = verbs.add_parser('record', help='run recorder_node (every topic by default)')
     record.add_argument('topics', nargs='*', metavar='TOPIC',

@@ -266,7 +266,7 @@ class BagReader:
         return wanted
 
     def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
-        """(log_time, topic, data) of one file in log-time order.
+        """(log_time, topic, data, publish_time) of one file in log-time order.
 
         A finished file is read chunk by chunk through its index; an unfinished one has no
         index, so its messages are scanned into memory and sorted (a recovery path only).
@@ -276,7 +276,7 @@ class BagReader:
                 reader = SeekingReader(stream, validate_crcs=True)
                 for _schema, channel, message in reader.iter_messages(
                         topics=wanted, log_time_order=True, starting_at=start_ns):
-                    yield message.log_time, channel.topic, message.data
+                    yield message.log_time, channel.topic, message.data, message.publish_time
             return
         scanned, messages = _scan(index.path, keep_messages=True)
         messages.sort(key=lambda m: m.log_time)  # stable: file order among equal times
@@ -288,7 +288,12 @@ class BagReader:
                 continue
             if start_ns is not None and message.log_time < start_ns:
                 continue
-            yield message.log_time, channel.topic, message.data
+            yield message.log_time, channel.topic, message.data, message.publish_time
+
+    def _merged(self, topics, start_ns):
+        wanted = self._check_topics(topics)
+        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
+        return heapq.merge(*streams, key=lambda m: m[0])
 
     def messages(self, topics=None, start_ns: int | None = None):
         """Return an iterator of ``(topic, data, log_time_ns)`` in log-time order, all files.
@@ -296,10 +301,13 @@ class BagReader:
         ``topics``: only these (an unknown topic is a BagError, raised here at once);
         ``start_ns``: skip messages logged before this time.
         """
-        wanted = self._check_topics(topics)
-        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
-        merged = heapq.merge(*streams, key=lambda m: m[0])
-        return ((topic, data, log_time) for log_time, topic, data in merged)
+        merged = self._merged(topics, start_ns)
+        return ((topic, data, log_time) for log_time, topic, data, _pub in merged)
+
+    def records(self, topics=None, start_ns: int | None = None):
+        """Like :meth:`messages`, with the publish time: ``(topic, data, log_ns, publish_ns)``."""
+        merged = self._merged(topics, start_ns)
+        return ((topic, data, log_time, pub) for log_time, topic, data, pub in merged)
 
     def deserialized(self, topics=None, start_ns: int | None = None):
         """Return an iterator of ``(topic, message, log_time_ns)`` (rclpy deserialisation)."""

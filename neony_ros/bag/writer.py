@@ -138,11 +138,13 @@ class BagWriter:
 
     # -- topics and messages --------------------------------------------------------------
 
-    def add_topic(self, name: str, type_name: str, offered_qos: list[QosRecord]) -> None:
+    def add_topic(self, name: str, type_name: str, offered_qos: list[QosRecord],
+                  definition: str | None = None, type_hash: str | None = None) -> None:
         """Declare a topic before its first message (its schema and channel are written now).
 
-        The definition and RIHS01 hash come from the installed interface package. Declaring
-        a topic again with the same type is a no-op; with another type it is an error.
+        The definition and RIHS01 hash come from the installed interface package unless given
+        (copying a bag keeps the ones it holds). Declaring a topic again with the same type is
+        a no-op; with another type it is an error.
         """
         self._check_open()
         if name in self._topics:
@@ -159,9 +161,11 @@ class BagWriter:
         if not all(isinstance(q, QosRecord) for q in offered):
             raise BagError(f'offered_qos of {name} must be a list of QosRecord.')
         if type_name not in self._definitions:
-            self._definitions[type_name] = definitions.message_definition(type_name)
+            self._definitions[type_name] = (definitions.message_definition(type_name)
+                                            if definition is None else definition)
         record = TopicRecord(name=name, type_name=type_name, offered_qos=offered,
-                             type_hash=definitions.type_hash(type_name))
+                             type_hash=definitions.type_hash(type_name) if type_hash is None
+                             else type_hash)
         self._topics[name] = record
         self._metadata.topics.append(record)
         self._register(record)

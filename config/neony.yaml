@@ -102,5 +102,6 @@ player:
     clock_rate_hz: 40.0     # /clock rate between messages (wall time)
     paused: false           # start paused (/player/resume, /player/step)
     start_delay_s: 1.0      # wall time for discovery before the first message
+    wait_for_subscribers: 0 # also wait until this many subscriptions are matched (0 = no)
     queue_depth: 1000       # history depth of each replay publisher
     wait_acked_s: 5.0       # at the end, wait this long at most for reliable acknowledgements

@@ -5,7 +5,6 @@ in this one; the bags are written here with BagWriter from known messages.
 """
 
 import subprocess
-import time
 
 import pytest
 from rclpy.serialization import serialize_message
@@ -54,7 +53,11 @@ def graph():
 
 
 class Listener:
-    """Frustration values with their arrival times (monotonic), and /clock values, in order."""
+    """Frustration values with the time the player sent each, and /clock values, in order.
+
+    The sending time is the DDS source timestamp (s): on a loaded machine this process may
+    take its messages late and in a burst, which says nothing about the player's timing.
+    """
 
     def __init__(self, graph, clock=False):
         self.values, self.arrivals, self.clock = [], [], []
@@ -65,18 +68,18 @@ class Listener:
                 Clock, ifc.CLOCK.name,
                 lambda m: self.clock.append(m.clock.sec * 10**9 + m.clock.nanosec), 1000)
 
-    def _on(self, msg):
+    def _on(self, msg, info):
         self.values.append(msg.data)
-        self.arrivals.append(time.monotonic())
+        self.arrivals.append(info['source_timestamp'] * 1e-9)
 
 
 def ended(graph, proc, timeout_s=30.0):
     graph.spin_until(lambda: proc.poll() is not None, timeout_s)
     graph.spin_until(lambda: False, 0.2)  # take what is still queued in this process
     try:
-        out, _ = proc.communicate(timeout=5.0)
+        out, _ = proc.communicate(timeout=30.0)
     except subprocess.TimeoutExpired:
-        out = stop_process(proc)
+        out = stop_process(proc, timeout_s=30.0)
     return out
 
 
@@ -85,13 +88,14 @@ def test_a_subscriber_in_another_process_sees_every_recorded_frustration_in_orde
     n = 40
     bag = write_bag(tmp_path / 'run', n)
     listener = Listener(graph)  # started before the player: it must get every message
-    proc = player(bag)
+    # start_delay_s alone (1 s) was too short for discovery on this loaded VM now and then
+    proc = player(bag, 'wait_for_subscribers:=1')
     out = ended(graph, proc)
     assert proc.returncode == 0, out
     assert listener.values == frustration_values(n)
     span = listener.arrivals[-1] - listener.arrivals[0]
     recorded = (n - 1) * STEP_NS * 1e-9
-    print(f'40 messages recorded over {recorded:.2f} s arrived over {span:.3f} s')
+    print(f'40 messages recorded over {recorded:.2f} s went out over {span:.3f} s')
     assert span == pytest.approx(recorded, abs=0.4), span
     assert 'replay finished: 41 messages' in out
 
@@ -118,14 +122,15 @@ def test_a_recorded_affect_node_run_replays_value_for_value_to_another_process(g
                 return False
         assert graph.spin_until(recorded, 10.0)
     finally:
-        stop_process(affect)
-        out = stop_process(recorder)
+        stop_process(affect, timeout_s=30.0)
+        out = stop_process(recorder, timeout_s=30.0)
     assert recorder.returncode == 0, out
     in_bag = [m.data for _t, m, _ in BagReader(folder).deserialized([ifc.FRUSTRATION.name])]
     assert in_bag == live.values
 
     replayed = Listener(graph)  # affect_node is gone: only the player can feed it
-    proc = player(folder, f'topics:=[{ifc.FRUSTRATION.name}]', 'rate:=5.0')
+    proc = player(folder, f'topics:=[{ifc.FRUSTRATION.name}]', 'rate:=5.0',
+                  'wait_for_subscribers:=2')  # live and replayed
     out = ended(graph, proc)
     assert proc.returncode == 0, out
     assert replayed.values == in_bag
@@ -133,16 +138,16 @@ def test_a_recorded_affect_node_run_replays_value_for_value_to_another_process(g
 
 def test_rate_10_takes_a_tenth_of_the_recorded_duration_and_clock_follows_the_bag(
         graph, tmp_path):
-    n = 61  # 3 s recorded
+    n = 201  # 10 s recorded
     bag = write_bag(tmp_path / 'run', n)
     listener = Listener(graph, clock=True)
-    proc = player(bag, 'rate:=10.0', 'clock:=true')
+    proc = player(bag, 'rate:=10.0', 'clock:=true', 'wait_for_subscribers:=2')
     out = ended(graph, proc)
     assert proc.returncode == 0, out
     assert listener.values == frustration_values(n)
     span = listener.arrivals[-1] - listener.arrivals[0]
-    print(f'3 s of messages at rate 10 arrived over {span:.3f} s')
-    assert 0.15 < span < 0.3 + 0.25, span  # 3 s / 10, give or take the machine's load
+    print(f'10 s of messages at rate 10 went out over {span:.3f} s')
+    assert span == pytest.approx(1.0, abs=0.3), span  # give or take the machine's load
     clock = listener.clock
     assert clock == sorted(clock)
     assert clock[0] >= T0 and clock[-1] == T0 + n * STEP_NS

@@ -53,7 +53,7 @@ def finish(proc, sig=signal.SIGINT) -> str:
     if proc.poll() is None:
         proc.send_signal(sig)
     try:
-        out, _ = proc.communicate(timeout=20.0)
+        out, _ = proc.communicate(timeout=30.0)
     except subprocess.TimeoutExpired:
         proc.kill()
         out, _ = proc.communicate()

@@ -95,6 +95,11 @@ class PlayerConfig:
         1.0, 'Wall time (s) between creating the publishers and the first message, so '
         'subscribers already running are discovered and matched and get every message.',
         low=0.0, high=3600.0, read_only=True)
+    wait_for_subscribers: int = param(
+        0, 'Start only once this many subscriptions are matched, counted over all the '
+        "player's publishers (/clock included); with start_delay_s, a guarantee that "
+        'subscribers already running get every message. 0 = do not wait.',
+        low=0, high=100000, read_only=True)
     queue_depth: int = param(
         1000, 'History depth of each replay publisher: reliable messages a slow subscriber '
         'may fall behind by without losing one, and what a late subscriber gets of a '

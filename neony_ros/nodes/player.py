@@ -9,9 +9,11 @@ up; the anchor moves only on resume, step and a change of ``rate``.
 
 Start: the publishers are created at once and the first message goes out ``start_delay_s``
 later (1 s by default), so subscribers that are already running are discovered and matched
-and miss nothing. At the end the player waits (at most ``wait_acked_s``) until every
-reliable subscriber has acknowledged every message, then exits with code 0, or starts again
-with ``loop``. ``clock``: ``/clock`` carries the bag time, published before each message
+and miss nothing; on a loaded machine discovery can take longer, and
+``wait_for_subscribers`` also holds the start until that many subscriptions are matched.
+At the end the player waits (at most ``wait_acked_s``) until every reliable subscriber has
+acknowledged every message, then exits with code 0, or starts again with ``loop``.
+``clock``: ``/clock`` carries the bag time, published before each message
 with that message's log time and at ``clock_rate_hz`` in between, never passing a message
 not yet published.
 """
@@ -131,6 +133,7 @@ class PlayerNode(Node):
         self._timer = self.create_timer(max(self.config.start_delay_s, 1e-6), self._start,
                                         clock=STEADY)
         self._started_wall = None
+        self._waiting = False
         count = sum(self.reader.topics[t].message_count for t in self.topics)
         self.get_logger().info(
             f'playing {self.config.bag}: {count} messages on {len(self.topics)} topics, '
@@ -181,6 +184,10 @@ class PlayerNode(Node):
     def _first_ns_beyond_end(self, playable) -> bool:
         return round(self.config.start_offset_s * 1e9) > self.reader.duration_ns
 
+    def _all_publishers(self) -> list:
+        pubs = list(self._replaying.values())
+        return pubs + [self._clock_pub] if self._clock_pub is not None else pubs
+
     def _rewind(self) -> None:
         self._messages = iter(self.reader.messages(self.topics, start_ns=self._first_ns))
         self._next = next(self._messages, None)
@@ -193,6 +200,16 @@ class PlayerNode(Node):
     # -- playing ----------------------------------------------------------------------------
 
     def _start(self) -> None:
+        matched = sum(pub.get_subscription_count() for pub in self._all_publishers())
+        if matched < self.config.wait_for_subscribers:
+            if not self._waiting:
+                self._waiting = True
+                self.get_logger().info(
+                    f'waiting for {self.config.wait_for_subscribers} matched subscriptions '
+                    f'({matched} so far)')
+            self._timer.timer_period_ns = 10_000_000  # poll: matching raises no event
+            self._timer.reset()
+            return
         self._timer.cancel()
         self._timer.callback = self._play
         self._started_wall = time.monotonic()

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32MultiArray
 
-from harness import executable, start_process, stop_process
+from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, QosRecord
 from neony_ros.bench.recorder_throughput import index_of, publish_counting
@@ -35,7 +35,7 @@ from neony_ros.nodes.bag_ros import (
     record_to_qos,
     request_for_offers,
 )
-from neony_ros.nodes.parameters import ConfigError
+from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.recorder import RecorderNode
 
 ACKED = Duration(seconds=10)
@@ -283,6 +283,23 @@ def test_hidden_and_excluded_topics_are_left_out_unless_named(graph, tmp_path):
     assert named.selected('/sim/_service_event')
     assert not named.selected('/affect/frustration')
     named.finish()
+
+
+def test_the_shipped_params_file_gives_empty_topic_lists_that_stay_read_only(tmp_path):
+    # YAML's [] reaches rclpy as a parameter not set; the recorder reads it as "every topic"
+    g = InProcessGraph(['--ros-args', '--params-file', CONFIG, '-p',
+                        f'recorder:output:={tmp_path / "bag"}'])
+    try:
+        rec = g.add(RecorderNode(context=g.context))
+        assert rec.folder == tmp_path / "bag"
+        assert rec.config.topics == () and rec.config.exclude == ()
+        assert rec.selected('/affect/frustration')
+        refused = set_parameter(rec, 'topics', ['/only/this'])
+        assert not refused.successful
+        assert rec.config.topics == ()
+        rec.finish()
+    finally:
+        g.close()
 
 
 def test_a_bad_exclude_pattern_is_refused_with_one_sentence(graph, tmp_path):

@@ -7,6 +7,7 @@ in this one; the bags are written here with BagWriter from known messages.
 import subprocess
 
 import pytest
+from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Int32MultiArray
@@ -15,7 +16,7 @@ from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, BagWriter, QosRecord
 from neony_ros.inprocess import InProcessGraph
-from neony_ros.nodes.player import Timeline
+from neony_ros.nodes.player import PlayerNode, Timeline
 
 T0 = 1_765_000_000_000_000_000  # ns since the epoch
 STEP_NS = 50_000_000  # 20 Hz, as /affect/frustration might come in a fast run
@@ -192,6 +193,35 @@ def test_a_bad_bag_topic_or_rate_exits_2_with_one_sentence(tmp_path, params, fra
     assert fragment in out
     assert 'Traceback' not in out
     assert len([line for line in out.splitlines() if line.startswith('error:')]) == 1
+
+
+# -- in one process -----------------------------------------------------------------------------
+
+def player_node(graph, bag, **params):
+    overrides = [Parameter('bag', value=str(bag)), Parameter('start_delay_s', value=0.0),
+                 Parameter('wait_for_subscribers', value=1)]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return graph.add(PlayerNode(exit_at_end=False, context=graph.context,
+                                parameter_overrides=overrides))
+
+
+def test_start_offset_skips_the_first_seconds_of_the_bag(graph, tmp_path):
+    bag = write_bag(tmp_path / 'run', 10)
+    listener = Listener(graph)
+    # message k is logged at T0 + (k+1) * 50 ms: an offset of 0.26 s starts at k = 5
+    node = player_node(graph, bag, start_offset_s=0.26, rate=10.0,
+                       topics=[ifc.FRUSTRATION.name])
+    assert graph.spin_until(lambda: node.finished and len(listener.values) == 5, 20.0)
+    assert listener.values == frustration_values(10)[5:]
+
+
+def test_loop_plays_the_bag_again_until_stopped(graph, tmp_path):
+    bag = write_bag(tmp_path / 'run', 4)
+    listener = Listener(graph)
+    node = player_node(graph, bag, loop=True, rate=20.0, topics=[ifc.FRUSTRATION.name])
+    assert graph.spin_until(lambda: len(listener.values) >= 12, 20.0)
+    assert listener.values[:12] == frustration_values(4) * 3
+    assert not node.finished
 
 
 # -- the timeline (pure) ------------------------------------------------------------------------

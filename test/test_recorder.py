@@ -291,7 +291,7 @@ def test_the_shipped_params_file_gives_empty_topic_lists_that_stay_read_only(tmp
                         f'recorder:output:={tmp_path / "bag"}'])
     try:
         rec = g.add(RecorderNode(context=g.context))
-        assert rec.folder == tmp_path / "bag"
+        assert rec.folder == tmp_path / 'bag'
         assert rec.config.topics == () and rec.config.exclude == ()
         assert rec.selected('/affect/frustration')
         refused = set_parameter(rec, 'topics', ['/only/this'])

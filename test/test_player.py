@@ -5,6 +5,7 @@ in this one; the bags are written here with BagWriter from known messages.
 """
 
 import subprocess
+import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -16,6 +17,7 @@ from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, BagWriter, QosRecord
 from neony_ros.inprocess import InProcessGraph
+from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.player import PlayerNode, Timeline
 
 T0 = 1_765_000_000_000_000_000  # ns since the epoch
@@ -222,6 +224,20 @@ def test_loop_plays_the_bag_again_until_stopped(graph, tmp_path):
     assert graph.spin_until(lambda: len(listener.values) >= 12, 20.0)
     assert listener.values[:12] == frustration_values(4) * 3
     assert not node.finished
+
+
+def test_rate_can_change_while_playing_and_a_bad_rate_is_refused(graph, tmp_path):
+    bag = write_bag(tmp_path / 'run', 400)  # 20 s at rate 1
+    listener = Listener(graph)
+    node = player_node(graph, bag, topics=[ifc.FRUSTRATION.name])
+    assert graph.spin_until(lambda: listener.values, 20.0)
+    refused = set_parameter(node, 'rate', -1.0)
+    assert not refused.successful and 'rate' in refused.reason and node.config.rate == 1.0
+    assert set_parameter(node, 'rate', 100.0).successful
+    changed = time.monotonic()
+    assert graph.spin_until(lambda: node.finished, 10.0)
+    assert time.monotonic() - changed < 5.0  # the rest of 20 s at rate 100: 0.2 s
+    assert listener.values == frustration_values(400)
 
 
 # -- the timeline (pure) ------------------------------------------------------------------------

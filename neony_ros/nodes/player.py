@@ -127,6 +127,12 @@ class PlayerNode(Node):
         self._last_clock_ns = None
         self.timeline = Timeline(self.config.rate, self._first_ns, self.config.paused)
         self._rewind()
+        if self._next is None:
+            raise ConfigError(
+                f"parameter 'start_offset_s' is {self.config.start_offset_s:g}: no message of "
+                f'{", ".join(self.topics)} is left after it (the bag lasts '
+                f'{self.reader.duration_ns * 1e-9:g} s).')
+        self._started = False  # the first message's start delay has passed
         self.create_service(Trigger, ifc.PLAYER_PAUSE.name, self._pause)
         self.create_service(Trigger, ifc.PLAYER_RESUME.name, self._resume)
         self.create_service(Trigger, ifc.PLAYER_STEP.name, self._step)
@@ -176,13 +182,7 @@ class PlayerNode(Node):
         if not any(available[t].message_count for t in playable):
             raise ConfigError(f'the bag {self.config.bag} has no messages on '
                               f'{", ".join(playable) or "any replayable topic"}.')
-        if self._first_ns_beyond_end(playable):
-            raise ConfigError(f"parameter 'start_offset_s' is {self.config.start_offset_s:g}, "
-                              f'beyond the bag duration of {self.reader.duration_ns * 1e-9:g} s.')
         return playable
-
-    def _first_ns_beyond_end(self, playable) -> bool:
-        return round(self.config.start_offset_s * 1e9) > self.reader.duration_ns
 
     def _all_publishers(self) -> list:
         pubs = list(self._replaying.values())
@@ -195,7 +195,8 @@ class PlayerNode(Node):
     def _reconfigure(self, config: PlayerConfig) -> None:
         self.timeline.set_rate(_steady_ns(), config.rate)
         self.config = config
-        self._arm()
+        if self._started:  # before, the timer waits out the start delay: leave it be
+            self._arm()
 
     # -- playing ----------------------------------------------------------------------------
 
@@ -212,6 +213,7 @@ class PlayerNode(Node):
             return
         self._timer.cancel()
         self._timer.callback = self._play
+        self._started = True
         self._started_wall = time.monotonic()
         self.timeline.start(_steady_ns())
         self._play()
@@ -301,6 +303,7 @@ class PlayerNode(Node):
         self.timeline.resume(_steady_ns())
         if self._started_wall is None:
             self._started_wall = time.monotonic()
+        self._started = True
         self._timer.callback = self._play
         self._play()
         response.success, response.message = True, 'playing'

@@ -237,6 +237,7 @@ def test_rate_can_change_while_playing_and_a_bad_rate_is_refused(graph, tmp_path
     changed = time.monotonic()
     assert graph.spin_until(lambda: node.finished, 10.0)
     assert time.monotonic() - changed < 5.0  # the rest of 20 s at rate 100: 0.2 s
+    assert graph.spin_until(lambda: len(listener.values) == 400, 10.0)
     assert listener.values == frustration_values(400)
 
 

@@ -38,10 +38,13 @@ def split_type_name(type_name: str) -> tuple[str, str]:
 def _prefixes(package: str) -> list[Path]:
     """Install prefixes that may hold ``share/<package>``, most specific first."""
     prefixes = [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    spec = importlib.util.find_spec(package)  # where pip put the package's Python module
-    if spec is not None and spec.origin:
-        # <prefix>/lib/pythonX.Y/site-packages/<package>/__init__.py
-        prefixes.append(Path(spec.origin).resolve().parents[4])
+    try:
+        spec = importlib.util.find_spec(package)  # where pip put the package's Python module
+    except (ImportError, ValueError):
+        spec = None
+    parents = Path(spec.origin).resolve().parents if spec is not None and spec.origin else []
+    if len(parents) > 4:  # <prefix>/lib/pythonX.Y/site-packages/<package>/__init__.py
+        prefixes.append(parents[4])
     prefixes.append(Path(sys.prefix))
     return prefixes
 

@@ -46,7 +46,7 @@ def _prefixes(package: str) -> list[Path]:
     if len(parents) > 4:  # <prefix>/lib/pythonX.Y/site-packages/<package>/__init__.py
         prefixes.append(parents[4])
     prefixes.append(Path(sys.prefix))
-    return prefixes
+    return list(dict.fromkeys(prefixes))  # each once, in order
 
 
 @lru_cache(maxsize=None)

@@ -122,8 +122,8 @@ def test_info_on_a_truncated_file_without_chunks_exits_2(capsys, tmp_path, bag):
     cut.write_bytes((bag / 'run_0.mcap').read_bytes()[:60])
     code, _out, err = run(capsys, 'info', str(cut))
     assert code == 2
-    assert err == (f'neony_bag info: {cut} holds no complete MCAP chunk: it is truncated or '
-                   'not a bag.\n')
+    assert err == (f'neony_bag info: {cut} holds no complete MCAP chunk: truncated, or not a '
+                   'bag.\n')
 
 
 def test_console_script_neony_bag_runs_info(bag):

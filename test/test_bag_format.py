@@ -472,6 +472,29 @@ def test_file_with_no_complete_chunk_is_a_bag_error(tmp_path, bag):
         BagReader(garbage)
 
 
+def test_writer_killed_as_it_split_leaves_the_earlier_files_readable(tmp_path):
+    folder = tmp_path / 'split_killed'
+    writer = BagWriter(folder)
+    writer.add_topic('/x', 'std_msgs/msg/Float64', [QosRecord()])
+    writer.write('/x', bytes(12), T0)
+    writer.split()
+    writer.close()
+    (folder / 'metadata.yaml').unlink()
+    (folder / 'split_killed_1.mcap').write_bytes(b'\x89MC')  # killed while creating it
+    reader = BagReader(folder)
+    assert list(reader.messages()) == [('/x', bytes(12), T0)]
+    assert 'split_killed_1.mcap has no summary, so its 0 complete chunks were' in reader.notice
+
+
+def test_bags_that_disagree_on_a_topics_type_are_not_read_as_one(tmp_path):
+    for name, type_name in (('a', 'std_msgs/msg/Float64'), ('b', 'std_msgs/msg/String')):
+        with BagWriter(tmp_path / name) as writer:
+            writer.add_topic('/x', type_name, [QosRecord()])
+    with pytest.raises(BagError, match='Topic /x has type std_msgs/msg/Float64 in one file '
+                       'and std_msgs/msg/String in .*: these are not one bag'):
+        BagReader([tmp_path / 'a', tmp_path / 'b'])
+
+
 def test_paths_that_are_not_bags_get_one_sentence(tmp_path):
     (tmp_path / 'notes.txt').write_text('hello')
     with pytest.raises(BagError, match=r'notes.txt is not an MCAP file \(it does not start '):

@@ -77,7 +77,9 @@ def _check_magic(path: Path) -> None:
             magic = stream.read(len(MCAP_MAGIC))
     except OSError as exc:
         raise BagError(f'Cannot read {path}: {exc.strerror}.') from None
-    if magic != MCAP_MAGIC:
+    # A file cut before the end of its magic (a writer killed as it created it) is a
+    # truncated MCAP file, not a foreign one.
+    if not MCAP_MAGIC.startswith(magic):
         raise BagError(f'{path} is not an MCAP file (it does not start with the MCAP magic).')
 
 
@@ -177,8 +179,8 @@ class BagReader:
             self._index.append(index)
         if not any(ix.complete or ix.chunks or ix.counts for ix in self._index):
             names = ', '.join(str(p) for p in files)
-            raise BagError(f'{names} holds no complete MCAP chunk: it is truncated or not a '
-                           'bag.')
+            raise BagError(f'{names} hold{"s" if len(files) == 1 else ""} no complete MCAP '
+                           'chunk: truncated, or not a bag.')
         for index in unfinished:
             chunks = (f'{index.chunks} complete chunks were' if index.chunks != 1
                       else 'one complete chunk was')
@@ -234,6 +236,11 @@ class BagReader:
             for channel_id, channel in index.channels.items():
                 schema = index.schemas.get(channel.schema_id)
                 entry = merged.get(channel.topic)
+                if entry is not None and schema is not None and \
+                        entry['type_name'] != schema.name:
+                    raise BagError(f'Topic {channel.topic} has type {entry["type_name"]} in one '
+                                   f'file and {schema.name} in {index.path}: these are not one '
+                                   'bag.')
                 if entry is None:
                     recorded = from_metadata.get(channel.topic)
                     qos_text = channel.metadata.get('offered_qos_profiles')

@@ -219,8 +219,8 @@ def parse(*argv):
 
 
 def test_record_options_become_recorder_node_parameters():
-    args = parse('record', '-o', 'runs/x', '/a', '/b', '--exclude', '/rosout.*', "it's",
-                 '--compression-format', 'zstd', '--chunk-size', '4096')
+    args = parse('record', '-o', 'runs/x', '/a', '/b', '--exclude', '/rosout.*',
+                 '--exclude', "it's", '--compression-format', 'zstd', '--chunk-size', '4096')
     assert record_ros_args(args) == [
         '--ros-args', '-p', 'output:=runs/x', '-p', "topics:=['/a', '/b']",
         '-p', "exclude:=['/rosout.*', 'it''s']", '-p', 'compression:=zstd',

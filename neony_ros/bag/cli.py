@@ -315,8 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument('topics', nargs='*', metavar='TOPIC',
                         help='topics to record; none = every topic, also ones appearing later')
     record.add_argument('-o', '--output', help='bag folder to create (default runs/<date>/bag)')
-    record.add_argument('--exclude', nargs='+', action='extend', metavar='PATTERN',
-                        help='regular expressions of topics not to record')
+    record.add_argument('--exclude', action='append', metavar='PATTERN',
+                        help='a regular expression of topics not to record (repeatable)')
     record.add_argument('--compression-format', choices=['none', 'zstd', 'lz4'],
                         help='MCAP chunk compression')
     record.add_argument('--chunk-size', type=_positive_int, metavar='BYTES',

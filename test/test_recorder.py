@@ -155,11 +155,11 @@ def test_round_trip_records_latched_best_effort_and_late_topics_byte_for_byte(gr
                   if c.topic in published]
     ours = [(topic, bytes(data), t) for topic, data, t in bag.messages(topics=list(published))]
     assert theirs == ours
-    with AnyReader([folder]) as reader:
-        conns = [c for c in reader.connections if c.topic == ifc.FRUSTRATION.name]
-        got = [reader.deserialize(raw, c.msgtype).data for c, _t, raw in
-               reader.messages(connections=conns)]
-    assert got == values
+    with AnyReader([folder]) as reader:  # from the definitions stored in the bag
+        every = [(c.topic, reader.deserialize(raw, c.msgtype)) for c, _t, raw in
+                 reader.messages()]
+    assert len(every) == bag.message_count  # /rosout and /parameter_events too
+    assert [m.data for topic, m in every if topic == ifc.FRUSTRATION.name] == values
 
 
 def test_nothing_published_at_a_high_rate_is_lost_and_sigterm_finalises_the_bag(graph, tmp_path):

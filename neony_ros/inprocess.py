@@ -11,6 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from neony_ros.nodes.parameters import remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
 
@@ -21,6 +22,7 @@ class InProcessGraph:
         apply_ros_defaults()
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context)
+        remember_args(self.context, args)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes = []
         self._clients = {}

@@ -5,9 +5,22 @@ State-like topics (the object's distance) are *latched*: reliable, transient-loc
 so a late subscriber gets the current value at once. Traces (frustration, elation, Q-values)
 are transient-local too, with a deep history so that no value of the trace is lost. Event
 streams (outcomes, choices, rewards) are reliable with a deep queue.
+
+Subscriptions use ``Topic.sub_qos``, derived once from the publisher's profile, so that a
+plain client is heard: a publisher with rclpy's default QoS (``create_publisher(T, name, 10)``:
+reliable, volatile, keep-last 10, what most user code and ``ros2 topic pub`` use) matches every
+subscription, and a latched value is still received where one is offered. A transient-local
+reader does not match a volatile writer and a volatile reader gets no latched value, so a
+latched topic is read by two readers (transient-local and volatile) whose copies of one sample
+are delivered once (:func:`subscribe`). rclpy's ``BEST_AVAILABLE`` policies cannot do this:
+they are resolved once, from the publishers discovered when the subscription is created, and a
+node usually starts before its publishers (then the reader is transient-local and a default-QoS
+publisher that comes later is ignored; measured with Fast DDS and rclpy 7.1).
 """
 
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Optional
 
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
@@ -40,11 +53,84 @@ EVENTS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
 
 @dataclass(frozen=True)
 class Topic:
-    """A topic's name, message type and QoS profile."""
+    """A topic's name, message type, publisher QoS and the subscription QoS derived from it."""
 
     name: str
     type: type
     qos: QoSProfile
+    sub_qos: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, 'sub_qos', reader_profiles(self.qos))
+
+
+def reader_profiles(qos: QoSProfile, depth: Optional[int] = None) -> tuple:
+    """Return the reader profiles that hear a default-QoS writer and a writer of ``qos``.
+
+    Always a reliable volatile reader (it matches any reliable writer); for a transient-local
+    ``qos`` a transient-local reader too, which alone receives the latched value.
+    """
+    depth = qos.depth if depth is None else depth
+    volatile = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    if qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        return (volatile,)
+    latched = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return (latched, volatile)
+
+
+class Subscriptions:
+    """The readers of one topic (see :func:`subscribe`); each sample reaches the callback once."""
+
+    # Copies of one sample reach the two readers within a queue's length of each other: keys
+    # of this many recent samples suffice to drop the second copy.
+    SEEN = 4096
+
+    def __init__(self, node, topic: Topic, callback, callback_group=None,
+                 depth: Optional[int] = None):
+        self.topic = topic
+        self._callback = callback
+        profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
+        self._seen, self._order = set(), deque()
+        handler = callback if len(profiles) == 1 else self._once
+        self.readers = [node.create_subscription(topic.type, topic.name, handler, profile,
+                                                 callback_group=callback_group)
+                        for profile in profiles]
+
+    def _once(self, msg, info) -> None:
+        # A sample's identity: its writer's sequence number and source timestamp (rclpy 7.1
+        # gives no writer GID per message; two writers stamping the same nanosecond with the
+        # same sequence number is not a case that happens).
+        key = (info.get('source_timestamp'), info.get('publication_sequence_number'))
+        if key in self._seen:
+            return
+        self._seen.add(key)
+        self._order.append(key)
+        if len(self._order) > self.SEEN:
+            self._seen.discard(self._order.popleft())
+        self._callback(msg)
+
+    def get_publisher_count(self) -> int:
+        """Return how many publishers a reader matched (as ``Subscription``'s own)."""
+        return max(r.get_publisher_count() for r in self.readers)
+
+    def destroy(self, node) -> None:
+        """Destroy every reader."""
+        for reader in self.readers:
+            node.destroy_subscription(reader)
+
+
+def subscribe(node, topic: Topic, callback, callback_group=None,
+              depth: Optional[int] = None):
+    """Subscribe ``callback`` to ``topic`` with its ``sub_qos``; return the Subscriptions.
+
+    Every node's subscriptions go through here, so a plain default-QoS publisher is heard and a
+    latched value arrives. ``depth`` overrides the queue depth (a recorder that loses nothing).
+    """
+    return Subscriptions(node, topic, callback, callback_group, depth)
 
 
 @dataclass(frozen=True)
@@ -59,20 +145,24 @@ class Service:
 FRUSTRATION = Topic('/affect/frustration', Float64, TRACE)
 ELATION = Topic('/affect/elation', Bool, TRACE)
 SENSE_OF_CONTROL = Topic('/affect/sense_of_control', Float64, TRACE)
-# [trial, frustration, elation (0/1), sense_of_control]: the same values as the three topics
-# above, bundled with the index of the outcome they follow, so the decision node can tell a
-# fresh update from a stale one (plain Float64 carries no stamp).
+# [trial, frustration, elation (0/1), sense_of_control, run]: the same values as the three
+# topics above, bundled with the (run, trial) of the outcome they follow (0, 0 before any), so
+# the decision node can tell the update caused by its own last trial from a stale one or from
+# a restarted affect node's (plain Float64 carries no stamp).
 AFFECT_STATE = Topic('/affect/state', Float64MultiArray, TRACE)
-AFFECT_STATE_FIELDS = ('trial', 'frustration', 'elation', 'sense_of_control')
+AFFECT_STATE_FIELDS = ('trial', 'frustration', 'elation', 'sense_of_control', 'run')
 
 # decision node
 DECISION_ACT = Service('/decision/act', Trigger)
 CHOICE = Topic('/decision/choice', String, EVENTS)
 REWARD = Topic('/decision/reward', Float64, EVENTS)
 Q_VALUES = Topic('/decision/q_values', Float64MultiArray, TRACE)
-# [trial, outcome]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none, 1 success).
+# [trial, outcome, run]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none,
+# 1 success); run is a positive id the decision node draws at start-up, so a restarted
+# decision node's trial 1 is not taken for the previous run's. The decision node sends its
+# last outcome again until the affect node echoes (run, trial): see nodes/decision.py.
 OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
-OUTCOME_FIELDS = ('trial', 'outcome')
+OUTCOME_FIELDS = ('trial', 'outcome', 'run')
 
 # modules the decision node calls
 REACH = Service('/reaching/reach', Trigger)

@@ -136,9 +136,9 @@ def run_trials(n: int, timeout_s: float) -> int:
     node = rclpy.create_node('neony_launch')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    states = []  # /affect/state: [trial, frustration, elation, sense_of_control]
-    node.create_subscription(ifc.AFFECT_STATE.type, ifc.AFFECT_STATE.name,
-                             lambda m: states.append(list(m.data)), ifc.AFFECT_STATE.qos)
+    states = []  # /affect/state, as {field: value}
+    ifc.subscribe(node, ifc.AFFECT_STATE,
+                  lambda m: states.append(dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))))
     client = node.create_client(Trigger, ifc.DECISION_ACT.name)
 
     def spin_until(done, limit_s):
@@ -164,7 +164,8 @@ def run_trials(n: int, timeout_s: float) -> int:
             successes += r.success
             seen = len(states)
             spin_until(lambda: len(states) > seen, 1.0)  # the affect update of this trial
-            _, f, elated, _ = states[-1] if states else (0, float('nan'), 0, 0)
+            last = states[-1] if states else {'frustration': float('nan'), 'elation': 0}
+            f, elated = last['frustration'], last['elation'] > 0.5
             result = 'success' if r.success else 'no response' if r.message == 'none' \
                 else 'failure'
             print(f'trial {k:3d}: {r.message:<6s} -> {result:<11s}  frustration {f:.3f}'

@@ -8,7 +8,7 @@ bad value is refused with one sentence naming the parameter and the allowed valu
 
 from dataclasses import dataclass, field, fields, MISSING
 import math
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,6 @@ class Spec:
     length: Optional[int] = None
     increasing: bool = False
     read_only: bool = False
-    check: Optional[Callable[[Any], Optional[str]]] = None
 
     def allowed(self) -> str:
         """Describe the allowed values in words, for error messages and descriptors."""
@@ -106,10 +105,6 @@ def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str
         return refuse(f'has {len(items)} elements')
     if spec.increasing and any(b <= a for a, b in zip(items, items[1:])):
         return refuse(f'is {list(items)!r}, not strictly increasing')
-    if spec.check is not None:
-        why = spec.check(value)
-        if why:
-            return refuse(why)
     return None
 
 

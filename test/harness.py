@@ -71,19 +71,13 @@ class Recorder:
 
     def __init__(self, node: Node, *topics):
         self.messages = {t.name: [] for t in topics}
-        self._subs = [node.create_subscription(t.type, t.name, self.messages[t.name].append,
-                                               _deep(t.qos)) for t in topics]
-
+        # The nodes' own subscription QoS (ifc.subscribe), deep enough to lose no message.
+        self._subs = [ifc.subscribe(node, t, self.messages[t.name].append, depth=10000)
+                      for t in topics]
 
     def connected(self) -> bool:
         """Whether every recorded topic has a publisher matched (discovery is done)."""
         return all(sub.get_publisher_count() > 0 for sub in self._subs)
-
-
-def _deep(qos):
-    """Return the topic's QoS with a queue deep enough that a test loses no message."""
-    from rclpy.qos import QoSProfile
-    return QoSProfile(depth=10000, reliability=qos.reliability, durability=qos.durability)
 
 
 def replay_choices(n: int, reach_p: float, walk_p: float, seed: int = 1,
@@ -158,11 +152,17 @@ def main():
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--distance', type=float, default=None,
                         help='also publish a latched /object/distance (m)')
+    parser.add_argument('--plain-distance', type=float, default=None,
+                        help="also publish /object/distance (m) at 10 Hz with rclpy's default "
+                             'QoS, as a plain client (ros2 topic pub) does')
     a = parser.parse_args()
     rclpy.init()
     node = ModuleServers(a.reach_p, a.walk_p, a.seed)
     if a.distance is not None:
         publish_distance(node, a.distance)
+    if a.plain_distance is not None:
+        plain = node.create_publisher(Float64, ifc.OBJECT_DISTANCE.name, 10)
+        node.create_timer(0.1, lambda: plain.publish(Float64(data=a.plain_distance)))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print('module servers ready', flush=True)

@@ -5,7 +5,9 @@ import time
 
 import numpy as np
 import pytest
+from rcl_interfaces.srv import GetParameters
 from std_srvs.srv import Trigger
+import yaml
 
 from harness import (
     CONFIG,
@@ -18,6 +20,8 @@ from harness import (
     stop_process,
 )
 from neony_ros import interfaces as ifc
+from neony_ros.launch import GRAPH, installed_executables
+from neony_ros.model.affect import Affect, AffectConfig, Outcome
 from neony_ros.model.learning import steady_state_q
 
 REACH_P, WALK_P = 0.7, 0.5
@@ -131,3 +135,131 @@ def test_a_node_exits_cleanly_on_ctrl_c():
     assert 'ready' in line
     out = stop_process(proc)
     assert proc.returncode == 0, out
+
+
+def harness_argv(*extra):
+    return [sys.executable, f'{REPO}/test/harness.py', '--reach-p', str(REACH_P),
+            '--walk-p', str(WALK_P), *extra]
+
+
+def test_a_restarted_affect_node_is_recovered_and_trials_go_on(processes):
+    first_affect = start_process(node_argv('affect_node'))
+    processes(node_argv('decision_node', 'input_timeout_s:=20.0'))
+    processes(harness_argv('--distance', '0.1'))
+    graph = Graph()
+    try:
+        log = Recorder(graph.probe, ifc.AFFECT_STATE, ifc.OUTCOME)
+        client = graph.probe.create_client(Trigger, ifc.DECISION_ACT.name)
+        before = [graph.call(client, Trigger.Request(), 30.0).message for _ in range(20)]
+        first_affect.kill()  # a crash: no clean shutdown
+        first_affect.communicate(timeout=10.0)
+        n_before = len(log.messages[ifc.AFFECT_STATE.name])
+        processes(node_argv('affect_node'))
+        # The first trial after the restart waits for the new node: within one input timeout.
+        after = [graph.call(client, Trigger.Request(), 30.0).message for _ in range(20)]
+        assert graph.spin_until(lambda: any(
+            m.data[0] == 40 for m in log.messages[ifc.AFFECT_STATE.name]), 10.0)
+    finally:
+        stop_process(first_affect)
+        graph.close()
+    assert set(before + after) <= {'reach', 'walk', 'none'}, before + after
+    # The restarted node starts afresh (frustration 0) and integrates every outcome from its
+    # first on: trial 21's, or trial 20's when the decision saw the fresh node before trial 21
+    # and sent it again. Its frustration is exactly the model's sequence from 0.
+    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
+              for m in log.messages[ifc.AFFECT_STATE.name][n_before:]]
+    fresh = [s for s in states if s['run'] == 0]
+    assert fresh and fresh[0]['frustration'] == 0.0, states[:3]
+    outcomes = {}
+    for m in log.messages[ifc.OUTCOME.name]:
+        outcomes[m.data[0]] = Outcome(m.data[1])  # copies sent again have the same trial
+    assert sorted(outcomes) == list(range(1, 41))
+    echoes = {}
+    for s in states:
+        if s['run'] != 0:
+            echoes.setdefault(int(s['trial']), s['frustration'])
+    first = min(echoes)
+    assert first in (20, 21), sorted(echoes)
+    model = Affect(AffectConfig())
+    for trial in range(first, 41):
+        model.update(outcomes[trial])
+        assert echoes[trial] == pytest.approx(model.frustration, abs=1e-12), trial
+
+
+def test_a_default_qos_distance_publisher_started_after_the_decision_node_is_heard(processes):
+    processes(node_argv('affect_node'))
+    processes(node_argv('decision_node'))
+    graph = Graph()
+    try:
+        client = graph.probe.create_client(Trigger, ifc.DECISION_ACT.name)
+        assert graph.spin_until(client.service_is_ready, 20.0), 'the decision node never came up'
+        processes(harness_argv('--plain-distance', '0.1'))  # a plain client, default QoS
+        response = graph.call(client, Trigger.Request(), 30.0)
+    finally:
+        graph.close()
+    assert response.message in ('reach', 'walk', 'none'), response.message
+
+
+def shared_params_file(tmp_path, section_extra=None):
+    """Write the shipped params file plus a ``/**`` section (use_sim_time, seed); return it.
+
+    Each node's own ``seed`` is taken out, so the shared one applies where a node has one.
+    """
+    with open(CONFIG) as f:
+        data = yaml.safe_load(f)
+    for section in data.values():
+        section['ros__parameters'].pop('seed', None)
+    node, key = section_extra or (None, None)
+    if node:
+        data[node]['ros__parameters'][key] = 1.0
+    data = {'/**': {'ros__parameters': {'use_sim_time': True, 'seed': 3}}, **data}
+    path = tmp_path / 'shared.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+NODE_NAMES = [node for exe, node, *_ in GRAPH if exe in installed_executables()]
+
+
+def test_a_shared_params_file_with_wildcard_keys_starts_every_node(tmp_path, processes):
+    params_file = shared_params_file(tmp_path)
+    procs = {node: processes([executable(f'{node}_node'), '--ros-args', '--params-file',
+                              params_file]) for node in NODE_NAMES}
+    graph = Graph()
+    try:
+        clients = {node: graph.probe.create_client(GetParameters, f'/{node}/get_parameters')
+                   for node in NODE_NAMES}
+        values = {}
+        for node, client in clients.items():
+            names = ['use_sim_time'] + (['seed'] if node in SEEDED else [])
+            response = graph.call(client, GetParameters.Request(names=names), 60.0)
+            values[node] = [v.bool_value if v.type == 1 else v.integer_value
+                            for v in response.values]
+    finally:
+        graph.close()
+    for node, proc in procs.items():
+        assert proc.poll() is None, f'{node} exited'
+    for node, got in values.items():
+        assert got == [True] + ([3] if node in SEEDED else []), node
+
+
+SEEDED = {node for _, node, seeded, _ in GRAPH if seeded}
+
+
+@pytest.mark.parametrize('node', NODE_NAMES)
+def test_a_misspelt_key_in_a_node_s_own_section_still_exits_2(tmp_path, node):
+    params_file = shared_params_file(tmp_path, (node, 'learning_rat'))
+    proc = start_process([executable(f'{node}_node'), '--ros-args', '--params-file',
+                          params_file])
+    out, _ = proc.communicate(timeout=60.0)
+    assert proc.returncode == 2, out
+    errors = [line for line in out.splitlines() if line.startswith('error:')]
+    assert len(errors) == 1 and f"node '{node}' has no parameter(s) learning_rat" in errors[0], \
+        out
+
+
+def test_a_misspelt_p_argument_still_exits_2():
+    proc = start_process([executable('affect_node'), '--ros-args', '-p', 'leak_rat:=1.0'])
+    out, _ = proc.communicate(timeout=30.0)
+    assert proc.returncode == 2, out
+    assert "node 'affect' has no parameter(s) leak_rat" in out, out

@@ -1,10 +1,16 @@
 """affect_node (node name ``affect``): frustration, elation and sense of control.
 
-Consumes ``/decision/outcome`` ([trial, outcome]) and, once per outcome, publishes
+Consumes ``/decision/outcome`` ([trial, outcome, run]) and, once per outcome, publishes
 ``/affect/frustration``, ``/affect/elation``, ``/affect/sense_of_control`` and the bundled
-``/affect/state`` ([trial, frustration, elation, sense_of_control]) that lets the decision node
-wait for the update caused by its previous trial. Parameter ``elation_mode`` may be changed at
-run time; the change is published at once (same trial index).
+``/affect/state`` ([trial, frustration, elation, sense_of_control, run]) that echoes the
+(run, trial) of the outcome it integrated, so the decision node can wait for the update caused
+by its previous trial. An outcome with the (run, trial) just integrated is a copy the decision
+node sent again because it had not seen the echo: it is not integrated twice, the state is
+published again. Parameter ``elation_mode`` may be changed at run time; the change is
+published at once (same trial index).
+
+A restarted affect node starts afresh: frustration 0, no elation spell, index (0, 0); it
+integrates the decision node's last outcome (sent again until echoed) and goes on from there.
 """
 
 from rclpy.node import Node
@@ -23,12 +29,12 @@ class AffectNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__('affect', **node_kwargs)
         self.affect = Affect(declare_config(self, AffectConfig, self._reconfigure))
+        self.run = 0
         self.trial = 0
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
                      for t in (ifc.FRUSTRATION, ifc.ELATION, ifc.SENSE_OF_CONTROL,
                                ifc.AFFECT_STATE)}
-        self.create_subscription(ifc.OUTCOME.type, ifc.OUTCOME.name, self._on_outcome,
-                                 ifc.OUTCOME.qos)
+        ifc.subscribe(self, ifc.OUTCOME, self._on_outcome)
         self._publish()
         self.get_logger().info(f'ready: elation_mode={self.affect.config.elation_mode}')
 
@@ -42,7 +48,7 @@ class AffectNode(Node):
                 f'ignored a {ifc.OUTCOME.name} message with {len(msg.data)} values; expected '
                 f'[{", ".join(ifc.OUTCOME_FIELDS)}].')
             return
-        trial, code = int(msg.data[0]), int(msg.data[1])
+        trial, code, run = (int(v) for v in msg.data)
         try:
             outcome = Outcome(code)
         except ValueError:
@@ -50,8 +56,9 @@ class AffectNode(Node):
                 f'ignored outcome {code} for trial {trial}; allowed: -1 failure, 0 none, '
                 f'1 success.')
             return
-        self.affect.update(outcome)
-        self.trial = trial
+        if (run, trial) != (self.run, self.trial):
+            self.affect.update(outcome)
+            self.run, self.trial = run, trial
         self._publish()
 
     def _publish(self) -> None:
@@ -61,7 +68,7 @@ class AffectNode(Node):
         self._pub[ifc.ELATION.name].publish(Bool(data=elated))
         self._pub[ifc.SENSE_OF_CONTROL.name].publish(Float64(data=soc))
         self._pub[ifc.AFFECT_STATE.name].publish(labelled_array(
-            [self.trial, f, float(elated), soc], [','.join(ifc.AFFECT_STATE_FIELDS)]))
+            [self.trial, f, float(elated), soc, self.run], [','.join(ifc.AFFECT_STATE_FIELDS)]))
 
 
 def main(args=None):

@@ -6,10 +6,17 @@ gives, call the module services (``walk`` then, on success, ``reach``), learn fr
 (ignoring negative errors while elated), and answer success = outcome, message = the option.
 
 Synchronisation: the trial that follows trial k waits (up to ``input_timeout_s``) until
-``/affect/state`` reports the update caused by trial k, so a choice never uses a stale
-frustration or elation. A module service that is missing or does not answer within
-``module_timeout_s`` aborts the trial: it fails, is logged, and is not learned from.
+``/affect/state`` echoes (run, k), the outcome of trial k of this node's run, so a choice
+never uses a stale frustration or elation. Until the echo arrives the outcome of trial k is
+sent again every ``RESEND_S`` (at once when the affect state shows another run or an older
+trial than k-1): an affect node that was restarted, or started after the outcome was sent,
+integrates it and trials go on; one that has it already ignores the copy and echoes again.
+The run id, drawn at start-up, tells a restarted decision node's trials from the previous
+run's. A module service that is missing or does not answer within ``module_timeout_s`` aborts
+the trial: it fails, is logged, and is not learned from.
 """
+
+import secrets
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -21,9 +28,11 @@ from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
 from neony_ros.nodes.process import run_node
-from neony_ros.nodes.waiting import call_service, Waiters
+from neony_ros.nodes.waiting import call_service, STEADY, Waiters
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
+# Wall-clock period (s) of sending the last outcome again while its affect echo is missing.
+RESEND_S = 0.25
 
 
 class DecisionNode(Node):
@@ -33,17 +42,17 @@ class DecisionNode(Node):
         super().__init__('decision', **node_kwargs)
         self.module = DecisionModule(declare_config(self, DecisionConfig, self._reconfigure))
         self.trial = 0
+        # Identifies this run's outcomes (not seeded: two starts must differ; no result uses it).
+        self.run = secrets.randbelow(2**31 - 2) + 1
         self.distance_m = None
-        self.affect = None  # (trial, frustration, elated) from the latest /affect/state
+        self.affect = None  # (run, trial, frustration, elated) from the latest /affect/state
+        self._last_outcome = None  # the /decision/outcome of the last finished trial
         # Everything awaited inside the service callback lives in its own reentrant group: the
         # service's default (mutually exclusive) group stays held across its awaits.
         self._io = ReentrantCallbackGroup()
         self._waiters = Waiters(self, self._io)
-        self.create_subscription(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
-                                 self._on_distance, ifc.OBJECT_DISTANCE.qos,
-                                 callback_group=self._io)
-        self.create_subscription(ifc.AFFECT_STATE.type, ifc.AFFECT_STATE.name,
-                                 self._on_affect, ifc.AFFECT_STATE.qos, callback_group=self._io)
+        ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, self._io)
+        ifc.subscribe(self, ifc.AFFECT_STATE, self._on_affect, self._io)
         self._choice = self.create_publisher(ifc.CHOICE.type, ifc.CHOICE.name, ifc.CHOICE.qos)
         self._reward = self.create_publisher(ifc.REWARD.type, ifc.REWARD.name, ifc.REWARD.qos)
         self._q = self.create_publisher(ifc.Q_VALUES.type, ifc.Q_VALUES.name, ifc.Q_VALUES.qos)
@@ -75,16 +84,36 @@ class DecisionNode(Node):
                 f'ignored a {ifc.AFFECT_STATE.name} message with {len(msg.data)} values; '
                 f'expected [{", ".join(ifc.AFFECT_STATE_FIELDS)}].')
             return
-        self.affect = (int(msg.data[0]), float(msg.data[1]), bool(msg.data[2] > 0.5))
+        state = dict(zip(ifc.AFFECT_STATE_FIELDS, msg.data))
+        self.affect = (int(state['run']), int(state['trial']), float(state['frustration']),
+                       bool(state['elation'] > 0.5))
         self._waiters.check()
 
     async def _fresh_affect(self):
-        """Return (frustration, elated) in force after the last finished trial, or None."""
-        trial = self.trial
-        fresh = await self._waiters.until(
-            lambda: self.affect is not None and self.affect[0] >= trial,
-            self.module.config.input_timeout_s)
-        return self.affect[1:] if fresh else None
+        """Return (frustration, elated) in force after the last finished trial, or None.
+
+        Before the first trial any affect state will do; after trial k only the echo of
+        (run, k). The outcome of trial k is sent again until that echo arrives (see above).
+        """
+        run, trial = self.run, self.trial
+        timeout_s = self.module.config.input_timeout_s
+        if trial == 0:
+            fresh = await self._waiters.until(lambda: self.affect is not None, timeout_s)
+            return self.affect[2:] if fresh else None
+
+        def echoed():
+            return self.affect is not None and self.affect[:2] == (run, trial)
+
+        deadline = STEADY.now().nanoseconds + int(timeout_s * 1e9)
+        if not echoed() and self.affect is not None and self.affect[:2] != (run, trial - 1):
+            self._outcome.publish(self._last_outcome)  # a restarted or a late affect node
+        while True:
+            left = (deadline - STEADY.now().nanoseconds) * 1e-9
+            if left <= 0.0:
+                return None
+            if await self._waiters.until(echoed, min(left, RESEND_S)):
+                return self.affect[2:]
+            self._outcome.publish(self._last_outcome)
 
     async def _call(self, service: ifc.Service) -> bool:
         client = self._module_clients[service.name]
@@ -132,8 +161,9 @@ class DecisionNode(Node):
         outcome = self.module.outcome_of(option, success)
         reward = self.module.learn(state, option, outcome, elated)
         self.trial += 1
-        self._outcome.publish(Int32MultiArray(
-            layout=_vector_layout(ifc.OUTCOME_FIELDS), data=[self.trial, int(outcome)]))
+        self._last_outcome = Int32MultiArray(layout=_vector_layout(ifc.OUTCOME_FIELDS),
+                                             data=[self.trial, int(outcome), self.run])
+        self._outcome.publish(self._last_outcome)
         self._choice.publish(String(data=option))
         self._reward.publish(Float64(data=reward))
         self._publish_q()

@@ -1,6 +1,18 @@
-"""The bridge between typed config dataclasses and ROS parameters (descriptors, checks)."""
+"""The bridge between typed config dataclasses and ROS parameters (descriptors, checks).
 
-from typing import Callable, Optional, Sequence
+Where a value comes from: rcl merges ``--params-file`` files and ``-p`` arguments (and a
+node's ``parameter_overrides``) into the overrides a node sees; the bridge reads each of its
+parameters' merged value through rclpy's public ``declare_parameter``. Which names the user
+*meant for this node* it reads from the command line itself (PyYAML on the params files), so a
+key under a wildcard section such as ``/**`` that the node does not have is ignored (a shared
+params file carries ``use_sim_time`` or a common ``seed`` for every node), while an unknown
+key in the node's own section or a ``-p`` is refused with one sentence.
+"""
+
+import re
+import sys
+from typing import Callable, Iterable, Optional, Sequence
+import weakref
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -8,10 +20,20 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.utilities import get_default_context
+import yaml
 
 from neony_ros import params
+
+# The ROS arguments each context was initialised with (rclpy keeps them private): recorded by
+# run_node and InProcessGraph; a context nobody recorded is taken to use sys.argv, as
+# rclpy.init() does without args.
+_CONTEXT_ARGS = weakref.WeakKeyDictionary()
+# Declared by rclpy itself on every node.
+_ROS_OWN = {'use_sim_time'}
 
 
 class ConfigError(ValueError):
@@ -49,29 +71,119 @@ def _coerce(value, default, spec: params.Spec):
     return value
 
 
+def remember_args(context: Context, args: Optional[Sequence[str]]) -> None:
+    """Record the arguments ``context`` was initialised with (None: ``sys.argv``)."""
+    _CONTEXT_ARGS[context] = list(sys.argv if args is None else args)
+
+
+def _ros_args(args: Sequence[str]) -> list:
+    """Return the arguments inside ``--ros-args ... [--]`` blocks."""
+    out, inside = [], False
+    for arg in args:
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--':
+            inside = False
+        elif inside:
+            out.append(arg)
+    return out
+
+
+def _node_pattern(key: str):
+    """Compile a params-file node key (``decision``, ``/ns/decision``, ``/**``) to a regex."""
+    parts = []
+    for segment in key.strip('/').split('/'):
+        if segment == '**':
+            parts.append('(/[^/]+)*')
+        else:
+            parts.append('/' + '[^/]*'.join(re.escape(p) for p in segment.split('*')))
+    return re.compile('^' + ''.join(parts) + '$')
+
+
+def _flatten(values: dict, prefix: str = '') -> Iterable[str]:
+    for name, value in values.items():
+        if isinstance(value, dict):
+            yield from _flatten(value, f'{prefix}{name}.')
+        else:
+            yield f'{prefix}{name}'
+
+
+def addressed_names(node_fqn: str, args: Sequence[str]) -> tuple:
+    """Return (own, shared): the parameter names the command line gives node ``node_fqn``.
+
+    ``own`` are the names in a params-file section naming this node exactly and in ``-p``
+    arguments (``-p name:=v`` or ``-p node:name:=v``); ``shared`` are those only in wildcard
+    sections (``/**``, ``/*/decision``) that match the node.
+    """
+    own, shared = set(), set()
+    ros = _ros_args(args)
+    for flag, value in zip(ros, ros[1:]):
+        if flag == '--params-file':
+            try:
+                with open(value) as f:
+                    data = yaml.safe_load(f) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise ConfigError(f'could not read params file {value}: {exc}') from exc
+            for key, section in data.items() if isinstance(data, dict) else ():
+                if not isinstance(section, dict) or not isinstance(
+                        section.get('ros__parameters'), dict):
+                    continue
+                if not _node_pattern(str(key)).match(node_fqn):
+                    continue
+                names = set(_flatten(section['ros__parameters']))
+                (shared if '*' in str(key) else own).update(names)
+        elif flag in ('-p', '--param') and ':=' in value:
+            target = value.split(':=', 1)[0]
+            node, _, name = target.rpartition(':')
+            if not node or _node_pattern(node).match(node_fqn):
+                own.add(name)
+    return own, shared - own
+
+
+def _command_line(node: Node) -> list:
+    context = node.context
+    if context in _CONTEXT_ARGS:
+        return _CONTEXT_ARGS[context]
+    return list(sys.argv) if context is get_default_context() else []
+
+
+def _override(node: Node, name: str):
+    """Return the value rcl's merged overrides give ``name`` for ``node``, or None.
+
+    Declaring with dynamic typing and no default yields the override (or NOT_SET); the probe is
+    undeclared at once so that the real declaration carries the typed descriptor.
+    """
+    probe = node.declare_parameter(name, None, ParameterDescriptor(dynamic_typing=True))
+    node.undeclare_parameter(name)
+    return None if probe.type_ == Parameter.Type.NOT_SET else probe.value
+
+
 def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
                    extra: Sequence[str] = ()):
     """Declare every parameter of config dataclass ``cls`` on ``node``; return the config.
 
     Values from ``--params-file``/``-p`` are checked here with the project's own sentences
-    (raising :class:`ConfigError`), an override naming no declared parameter is refused rather
-    than ignored, and later ``set_parameters`` calls are validated before they apply; after a
-    successful change ``on_change(new_config)`` runs. ``extra`` names parameters the node
-    declares itself.
+    (raising :class:`ConfigError`); a name in the node's own params-file section or in a
+    ``-p`` that the node does not have is refused rather than ignored, a wildcard-section name
+    it does not have is ignored; later ``set_parameters`` calls are validated before they
+    apply; after a successful change ``on_change(new_config)`` runs. ``extra`` names
+    parameters the node declares itself.
     """
     table = params.specs(cls)
-    overrides = dict(getattr(node, '_parameter_overrides', {}))
-    known = set(table) | set(extra) | {'use_sim_time'}
-    unknown = sorted(set(overrides) - known)
+    own, _shared = addressed_names(node.get_fully_qualified_name(), _command_line(node))
+    known = set(table) | set(extra) | _ROS_OWN
+    unknown = sorted(own - known)
     if unknown:
         raise ConfigError(
             f"node '{node.get_name()}' has no parameter(s) {', '.join(unknown)}; "
             f"its parameters are {', '.join(sorted(known))}.")
     values = {}
     for name, (default, spec) in table.items():
-        value = default
-        if name in overrides:
-            value = _coerce(overrides[name].value, default, spec)
+        value = _override(node, name)
+        if value is None:
+            value = default
+        else:
+            value = _coerce(value, default, spec)
             why = params.check_value(name, value, default, spec)
             if why:
                 raise ConfigError(why)

@@ -7,7 +7,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from neony_ros.nodes.parameters import ConfigError
+from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
 
@@ -22,6 +22,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     apply_ros_defaults()
     try:
         rclpy.init(args=args)
+        remember_args(rclpy.get_default_context(), args)
     except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
         print(f'error: could not start ROS: {exc}', file=sys.stderr)
         return 2

@@ -33,8 +33,7 @@ def _subscriber() -> None:
     rclpy.init()
     node = Node('sim_throughput_subscriber')
     count = [0]
-    node.create_subscription(ifc.JOINT_STATES.type, ifc.JOINT_STATES.name,
-                             lambda _m: count.__setitem__(0, count[0] + 1), ifc.JOINT_STATES.qos)
+    ifc.subscribe(node, ifc.JOINT_STATES, lambda _m: count.__setitem__(0, count[0] + 1))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print('subscriber ready', flush=True)

@@ -21,8 +21,7 @@ class Graph(InProcessGraph):
         self._place = self.probe.create_publisher(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name,
                                                   ifc.OBJECT_PLACE.qos)
         self.distance_m = None
-        self.probe.create_subscription(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
-                                       self._on_distance, ifc.OBJECT_DISTANCE.qos)
+        ifc.subscribe(self.probe, ifc.OBJECT_DISTANCE, self._on_distance)
 
     def _on_distance(self, msg) -> None:
         self.distance_m = msg.data

@@ -149,10 +149,8 @@ class SimNode(Node):
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
         self._odom.child_frame_id = rb.TORSO_BODY
-        self.create_subscription(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
-                                 self._on_trajectory, ifc.JOINT_TRAJECTORY.qos)
-        self.create_subscription(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name, self._on_place,
-                                 ifc.OBJECT_PLACE.qos)
+        ifc.subscribe(self, ifc.JOINT_TRAJECTORY, self._on_trajectory)
+        ifc.subscribe(self, ifc.OBJECT_PLACE, self._on_place)
         self.create_service(ifc.SIM_RESET.type, ifc.SIM_RESET.name, self._on_reset)
         self.create_service(ifc.SIM_STEP.type, ifc.SIM_STEP.name, self._on_step)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)

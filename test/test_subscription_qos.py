@@ -1,0 +1,88 @@
+"""Every subscription hears a plain default-QoS publisher and still gets a latched value.
+
+The nodes subscribe through ``interfaces.subscribe`` (``Topic.sub_qos``); these tests check
+that mechanism for every topic, and that the running nodes' subscriptions are exactly it.
+The decision node hearing a default-QoS ``/object/distance`` from another process is in
+test_node_processes.py.
+"""
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+import pytest
+
+from harness import Graph
+from neony_ros import interfaces as ifc
+
+TOPICS = [t for t in vars(ifc).values() if isinstance(t, ifc.Topic)]
+LATCHED = [t for t in TOPICS if t.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL]
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    g.publisher_node = g.add(Node('plain_client', context=g.context))
+    yield g
+    g.close()
+
+
+@pytest.mark.parametrize('topic', TOPICS, ids=lambda t: t.name)
+def test_a_default_qos_publisher_that_comes_later_is_heard(graph, topic):
+    got = []
+    ifc.subscribe(graph.probe, topic, got.append)
+    graph.spin_until(lambda: False, 0.2)  # the subscription exists before any publisher
+    pub = graph.publisher_node.create_publisher(topic.type, topic.name, 10)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0), \
+        f'a default-QoS publisher of {topic.name} matched no subscription'
+    pub.publish(topic.type())
+    assert graph.spin_until(lambda: got, 5.0), topic.name
+
+
+@pytest.mark.parametrize('topic', LATCHED, ids=lambda t: t.name)
+def test_a_latched_value_reaches_a_late_subscriber_once(graph, topic):
+    pub = graph.publisher_node.create_publisher(topic.type, topic.name, topic.qos)
+    pub.publish(topic.type())
+    graph.spin_until(lambda: False, 0.2)
+    got = []
+    ifc.subscribe(graph.probe, topic, got.append)
+    assert graph.spin_until(lambda: got, 5.0), f'no latched {topic.name} for a late subscriber'
+    for n in range(2, 5):  # a live sample reaches both readers and is delivered once
+        pub.publish(topic.type())
+        assert graph.spin_until(lambda: len(got) >= n, 5.0), (n, len(got))
+    graph.spin_until(lambda: False, 0.3)
+    assert len(got) == 4, len(got)
+
+
+def test_every_node_subscribes_with_the_topic_s_sub_qos():
+    from neony_ros.nodes.affect import AffectNode
+    from neony_ros.nodes.decision import DecisionNode
+    from neony_ros.nodes.reaching import ReachingNode
+    from neony_ros.nodes.sim import SimNode
+    from neony_ros.nodes.walking import WalkingNode
+
+    g = Graph()
+    try:
+        nodes = [g.add(cls(context=g.context))
+                 for cls in (SimNode, ReachingNode, WalkingNode, AffectNode, DecisionNode)]
+        names = {n.get_name() for n in nodes}
+        seen = {}
+
+        def discovered():
+            for topic in TOPICS:
+                for info in g.probe.get_subscriptions_info_by_topic(topic.name):
+                    if info.node_name in names:
+                        seen.setdefault((info.node_name, topic.name), set()).add(
+                            (info.qos_profile.reliability, info.qos_profile.durability))
+            return ('decision', ifc.OBJECT_DISTANCE.name) in seen
+        assert g.spin_until(discovered, 10.0), seen
+        g.spin_until(lambda: False, 0.5)
+        discovered()
+    finally:
+        g.close()
+    by_name = {t.name: t for t in TOPICS}
+    for (node, name), profiles in seen.items():
+        wanted = {(q.reliability, q.durability) for q in by_name[name].sub_qos}
+        assert profiles == wanted, (node, name, profiles)
+        assert (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE) in profiles, (node, name)
+    subscribed = {name for _, name in seen}
+    assert {ifc.OBJECT_DISTANCE.name, ifc.AFFECT_STATE.name, ifc.OUTCOME.name,
+            ifc.JOINT_TRAJECTORY.name} <= subscribed, subscribed

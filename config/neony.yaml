@@ -43,6 +43,7 @@ sim:
     object_height_m: 0.375  # initial ball centre height (m)
     viewer: false           # MuJoCo passive viewer (realtime mode, needs a display)
     odom_every_sample: false  # lockstep: odom with every state sample (else at motion ends)
+    idle_rate_hz: 2.0       # lockstep: republish the held state while idle (wall Hz; 0 = off)
 
 walking:
   ros__parameters:

@@ -22,6 +22,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Optional
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
@@ -179,6 +180,17 @@ OBJECT_DISTANCE = Topic('/object/distance', Float64, LATCHED)
 REAL_TIME_FACTOR = Topic('/sim/real_time_factor', Float64, STREAM)
 JOINT_TRAJECTORY = Topic('/neony/joint_trajectory', JointTrajectory, EVENTS)
 OBJECT_PLACE = Topic('/object/place', PointStamped, EVENTS)
+# The joint targets in force (the commanded posture every motion starts from), latched:
+# published at start-up, after every motion and on reset. Motions are built from these, never
+# from the measured /joint_states (a settling trunk would shift every motion a little).
+JOINT_TARGETS = Topic('/neony/joint_targets', JointState, LATCHED)
+# One result per /neony/joint_trajectory message: name = the trajectory's header.frame_id
+# (the command id its sender chose), level OK (done) / WARN (cancelled) / ERROR (rejected),
+# message = one sentence, values = MOTION_RESULT_KEYS as strings.
+MOTION_RESULT = Topic('/neony/motion_result', DiagnosticStatus, EVENTS)
+MOTION_RESULT_KEYS = ('status', 'touched', 'fell', 'advance_m', 'start_x_m', 'start_y_m',
+                      'end_x_m', 'end_y_m', 'end_yaw_rad', 'object_x_m', 'object_y_m',
+                      'start_stamp_ns', 'end_stamp_ns')
 SIM_RESET = Service('/sim/reset', Trigger)
 SIM_STEP = Service('/sim/step', Trigger)
 # The sim node's own parameter service (node name ``sim``): the walking node forwards ``mature``.
@@ -187,3 +199,12 @@ SIM_SET_PARAMETERS = Service('/sim/set_parameters', SetParameters)
 # walking node
 WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
 WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)
+# One per transition and one per episode, as data: a labelled Float64MultiArray (one
+# dimension, label = the fields joined by commas) with the values in this order.
+WALKING_REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
+WALKING_TRANSITION = Topic('/walking/transition', Float64MultiArray, EVENTS)
+WALKING_TRANSITION_FIELDS = ('episode', 'step', 'posture', 'next_posture', *WALKING_REWARD_TERMS,
+                             'reward', 'advance_m', 'distance_m')
+WALKING_EPISODE = Topic('/walking/episode', Float64MultiArray, EVENTS)
+WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
+                          'start_distance_m', 'end_distance_m', 'return')

@@ -8,9 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from neony_ros.joints import HIP_PITCH_JOINT_NAMES
+from neony_ros.model.reaching import reach_motion, ReachingConfig
 from neony_ros.physics import gait
 from neony_ros.physics.robot import ARM_JOINT_NAMES, LEG_JOINT_NAMES, Robot
 
+ARMS_ONLY = ReachingConfig(lean_deg=0.0)  # the predefined reach without the lean
 CHEST_HEIGHT_M = 0.375
 
 
@@ -243,11 +246,11 @@ def test_reach_touches_a_close_ball_and_not_a_far_one(fresh):
         fresh.reset()
         _place_ahead(fresh, distance)
         assert not fresh.hand_touches_object()
-        result = fresh.execute(*gait.reach_sequence())
+        result = fresh.execute(*reach_motion(ARMS_ONLY))
         assert result.touched and not result.fell, distance
     fresh.reset()
     _place_ahead(fresh, 0.35)
-    result = fresh.execute(*gait.reach_sequence())
+    result = fresh.execute(*reach_motion(ARMS_ONLY))
     assert not result.touched and not result.fell
 
 
@@ -255,20 +258,21 @@ def test_reach_limit_is_where_the_arm_ends(fresh):
     """The documented reach limit is measured: at the limit it touches, 2 cm beyond it does not."""
     lo, hi = gait.REACH_RANGE_M
     _place_ahead(fresh, hi)
-    assert fresh.execute(*gait.reach_sequence()).touched
+    assert fresh.execute(*reach_motion(ARMS_ONLY)).touched
     fresh.reset()
     _place_ahead(fresh, hi + 0.02)
-    assert not fresh.execute(*gait.reach_sequence()).touched
+    assert not fresh.execute(*reach_motion(ARMS_ONLY)).touched
 
 
 def test_trunk_lean_extends_the_reach_without_falling(fresh):
     """Leaning the trunk with the hips reaches further than the arms alone."""
     far = gait.REACH_RANGE_LEAN_M[1]
     _place_ahead(fresh, far)
-    assert not fresh.execute(*gait.reach_sequence()).touched
+    assert not fresh.execute(*reach_motion(ARMS_ONLY)).touched
     fresh.reset()
     _place_ahead(fresh, far)
-    result = fresh.execute(*gait.reach_sequence(fresh.targets(), lean_deg=gait.REACH_LEAN_DEG))
+    hips = [fresh.targets()[h] for h in HIP_PITCH_JOINT_NAMES]
+    result = fresh.execute(*reach_motion(ReachingConfig(lean_deg=gait.REACH_LEAN_DEG), hips))
     assert result.touched and not result.fell
 
 
@@ -276,7 +280,7 @@ def test_young_robot_can_still_reach(fresh):
     """The maturity tie stops locomotion only; the arms still reach."""
     fresh.mature = False
     _place_ahead(fresh, 0.17)
-    result = fresh.execute(*gait.reach_sequence())
+    result = fresh.execute(*reach_motion(ARMS_ONLY))
     assert result.touched and not result.fell
 
 

@@ -4,9 +4,11 @@ Every check runs the real MuJoCo physics through the node's topics and services,
 walking and reaching modules will use it.
 """
 
+from dataclasses import replace
 import math
 
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
@@ -15,14 +17,18 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
+from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.sim import SimNode
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
 
+ARMS_ONLY = ReachingConfig(lean_deg=0.0)  # the predefined reach without the lean
 STATE_TOPICS = (ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN,
-                ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR)
-LATCHED_TOPICS = (ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE)
+                ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS,
+                ifc.MOTION_RESULT)
+LATCHED_TOPICS = (ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE, ifc.OBJECT_DISTANCE,
+                  ifc.JOINT_TARGETS)
 
 
 def ns(stamp) -> int:
@@ -136,24 +142,28 @@ def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
     end = t0 + 500_000_000
     assert ns(final.header.stamp) == end
     assert ns(sim.last(ifc.CLOCK).clock) == end
-    stamps = [ns(m.header.stamp) for m in sim.log.messages[ifc.JOINT_STATES.name][count0:]]
+    # Distinct stamps: an idle sim republishes its held state (same stamp) on a steady timer.
+    stamps = sorted({ns(m.header.stamp)
+                     for m in sim.log.messages[ifc.JOINT_STATES.name][count0:]})
     period_ns = round(1e9 / sim.node.config.state_rate_hz)
     samples = 500_000_000 // period_ns
     assert stamps == [t0 + k * period_ns for k in range(1, samples + 1)]
     assert final.name == list(sim.node.robot.joint_names)
     assert len(final.position) == len(final.velocity) == len(final.effort) == 14
     assert np.allclose(final.position[:8], gait.posture_rad('P1'), atol=0.06)
-    # Holding: nothing more is published and physics does not run while idle.
+    # Holding: nothing new is published (only the held state again, same stamp) and physics
+    # does not run while idle.
     state = sim.node.robot.state_bytes()
     sim.graph.spin_until(lambda: False, 0.3)
     assert sim.node.robot.state_bytes() == state
-    assert len(sim.log.messages[ifc.JOINT_STATES.name]) == count0 + samples
+    later = sim.log.messages[ifc.JOINT_STATES.name][count0 + samples:]
+    assert all(ns(m.header.stamp) == end and m.position == final.position for m in later)
     assert sim.last(ifc.REAL_TIME_FACTOR).data > 1.0
 
 
 def test_the_node_reproduces_robot_execute_bit_for_bit(sim):
     """The node's own vectorised stepping is the Robot's: same commands, identical state."""
-    sequence = [gait.cycle(2), gait.reach_sequence(), gait.rest_arms_sequence()]
+    sequence = [gait.cycle(2), reach_motion(ARMS_ONLY), return_motion(ARMS_ONLY)]
     robot = Robot()
     robot.place_object(0.4, 0.0, 0.375)
     for command in sequence:
@@ -230,12 +240,12 @@ def test_object_placement_publishes_pose_and_horizontal_distance(sim):
 def test_an_arm_driven_into_the_ball_touches_it(sim):
     """The predefined reach touches a ball in range (/neony/touch true); out of range, no."""
     sim.place(sim.node.robot.torso_position()[0] + 0.30, 0.0, 0.375)
-    sim.move(*gait.reach_sequence())
+    sim.move(*reach_motion(ARMS_ONLY))
     assert sim.last(ifc.TOUCH).data is False
-    sim.move(*gait.rest_arms_sequence())
+    sim.move(*return_motion(ARMS_ONLY))
     sim.place(sim.node.robot.torso_position()[0] + 0.14, 0.0, 0.375)
     assert sim.graph.spin_until(lambda: sim.last(ifc.OBJECT_DISTANCE).data < 0.15, 5.0)
-    sim.move(*gait.reach_sequence())
+    sim.move(*reach_motion(ARMS_ONLY))
     assert sim.last(ifc.TOUCH).data is True
     assert sim.last(ifc.FALLEN).data is False
 
@@ -243,7 +253,7 @@ def test_an_arm_driven_into_the_ball_touches_it(sim):
 def test_touch_reports_a_contact_at_any_step_of_the_motion(sim):
     """Touch during the motion counts even if the hand has left the ball by its end."""
     sim.place(sim.node.robot.torso_position()[0] + 0.14, 0.0, 0.375)
-    names, times, positions = gait.reach_sequence(hold_s=0.0)
+    names, times, positions = reach_motion(replace(ARMS_ONLY, hold_s=0.0))
     rest = np.radians(gait.REST_ARM_DEG * 2)
     final = sim.move(names, [0.8, 1.6], np.vstack([positions[0], rest]))
     assert sim.last(ifc.TOUCH).data is True
@@ -290,6 +300,7 @@ def test_every_bad_trajectory_is_rejected_and_changes_nothing(sim):
     sim.move(*arms(gait.REACH_ARM_DEG))
     state, targets = sim.node.robot.state_bytes(), sim.node.robot.targets()
     clock, count = sim.now_ns(), len(sim.log.messages[ifc.CLOCK.name])
+    held = sim.last(ifc.CLOCK).clock
     for case, (msg, fragment) in bad_trajectories().items():
         sentence = sim.reject(msg)
         assert fragment in sentence, (case, sentence)
@@ -298,7 +309,8 @@ def test_every_bad_trajectory_is_rejected_and_changes_nothing(sim):
     assert sim.node.robot.state_bytes() == state
     assert sim.node.robot.targets() == targets
     assert sim.now_ns() == clock
-    assert len(sim.log.messages[ifc.CLOCK.name]) == count
+    # No clock message but the held one, republished while idle.
+    assert all(m.clock == held for m in sim.log.messages[ifc.CLOCK.name][count:])
     # A rejected command while a motion runs leaves the running motion alone.
     names, times, positions = gait.posture_sequence(['P1'])
     sim.traj.publish(trajectory(names, times, positions))
@@ -379,3 +391,56 @@ def test_the_gait_walks_through_the_node(sim):
         sim.move(*gait.posture_sequence([posture]))
         fell = fell or sim.last(ifc.FALLEN).data
     assert fell or abs(sim.last(ifc.ODOM).pose.pose.position.x) < 0.05
+
+
+def results(sim, command_id):
+    return [m for m in sim.log.messages[ifc.MOTION_RESULT.name] if m.name == command_id]
+
+
+def test_every_motion_gets_one_result_named_by_its_command_id(sim):
+    """The result echoes the trajectory's header.frame_id with touched, fell, advance, stamps.
+
+    The targets in force are published (latched) before it; a resent id runs only once.
+    """
+    t0 = sim.now_ns()
+    msg = trajectory(*gait.posture_sequence(['P1']))
+    msg.header.frame_id = 'test/1'
+    sim.traj.publish(msg)
+    assert sim.graph.spin_until(lambda: results(sim, 'test/1'), 10.0)
+    (result,) = results(sim, 'test/1')
+    values = {kv.key: kv.value for kv in result.values}
+    assert list(values) == list(ifc.MOTION_RESULT_KEYS)
+    assert result.level == DiagnosticStatus.OK and values['status'] == 'done'
+    assert (values['touched'], values['fell']) == ('false', 'false')
+    assert int(values['start_stamp_ns']) == t0 and int(values['end_stamp_ns']) == t0 + 500_000_000
+    assert float(values['advance_m']) == pytest.approx(
+        float(values['end_x_m']) - float(values['start_x_m']))
+    targets = sim.last(ifc.JOINT_TARGETS)
+    assert ns(targets.header.stamp) == t0 + 500_000_000
+    assert dict(zip(targets.name, targets.position)) == sim.node.robot.targets()
+    assert np.allclose(targets.position[:8], gait.posture_rad('P1'))
+    done = sim.node.motions_done
+    sim.traj.publish(msg)  # the same id again: answered with the stored result, not run
+    assert sim.graph.spin_until(lambda: len(results(sim, 'test/1')) == 2, 5.0)
+    assert sim.node.motions_done == done and sim.now_ns() == t0 + 500_000_000
+
+
+def test_rejected_and_cancelled_motions_get_a_result_too(sim):
+    bad = trajectory(['left_elbow'], [0.5], [[3.0]])
+    bad.header.frame_id = 'test/bad'
+    sim.traj.publish(bad)
+    assert sim.graph.spin_until(lambda: results(sim, 'test/bad'), 5.0)
+    (rejected,) = results(sim, 'test/bad')
+    assert rejected.level == DiagnosticStatus.ERROR and 'outside its range' in rejected.message
+    for i in (1, 2):
+        msg = trajectory(*gait.cycle(20))  # 60 s of sim time: still running at the reset
+        msg.header.frame_id = f'test/long{i}'
+        sim.traj.publish(msg)
+    assert sim.graph.spin_until(lambda: sim.node.run is not None and sim.node.queue, 5.0)
+    sim.graph.call(sim.reset_client, Trigger.Request())
+    assert sim.graph.spin_until(
+        lambda: results(sim, 'test/long1') and results(sim, 'test/long2'), 5.0)
+    for i in (1, 2):
+        (cancelled,) = results(sim, f'test/long{i}')
+        assert cancelled.level == DiagnosticStatus.WARN
+        assert {kv.key: kv.value for kv in cancelled.values}['status'] == 'cancelled'

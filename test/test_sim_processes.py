@@ -5,10 +5,12 @@ from test_sim_node import as_sent, ns, trajectory
 
 from harness import CONFIG, executable, Graph, Recorder, start_process, stop_process
 from neony_ros import interfaces as ifc
+from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
 
-COMMANDS = [gait.cycle(2), gait.reach_sequence(), gait.rest_arms_sequence(),
+ARMS_ONLY = ReachingConfig(lean_deg=0.0)  # the predefined reach without the lean
+COMMANDS = [gait.cycle(2), reach_motion(ARMS_ONLY), return_motion(ARMS_ONLY),
             gait.posture_sequence(['P1', 'P2', 'P3'])]
 STEP_NS = 5_000_000
 

@@ -121,7 +121,7 @@ def test_without_a_sim_node_the_episode_fails_clearly_and_quickly(graphs):
     assert not response.success
     assert 'service /sim/set_parameters is not available' in response.message
     reach = graph.call(graph.reach, Trigger.Request(), 5.0)
-    assert not reach.success and 'not available' in reach.message, reach.message
+    assert not reach.success and 'is sim_node running?' in reach.message, reach.message
     assert time.monotonic() - start < 3.0
     assert rewards(graph) == []
 

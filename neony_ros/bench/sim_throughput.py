@@ -54,9 +54,8 @@ def _raw_steps_per_s(cycles: int) -> float:
     robot = Robot()
     names, times, positions = gait.cycle(cycles)
     robot.start_motion(names, times, positions)
-    motion = robot._motion  # the same target rows the node's motions step through
-    n = motion.n_steps
-    rows = motion.rows(1, n, robot.timestep_s, robot._targets)
+    rows = robot.motion_table()  # the same target rows the node's motions step through
+    n = len(rows)
     m, d = robot.model, robot.data
     start = time.perf_counter()
     for row in rows:
@@ -105,10 +104,9 @@ def main(argv=None) -> int:
         executor.add_node(node)
     pub = driver.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
                                   ifc.JOINT_TRAJECTORY.qos)
-    states = sim._pub[ifc.JOINT_STATES.name]
     deadline = time.monotonic() + 30.0
-    while (states.get_subscription_count() < 1 or pub.get_subscription_count() < 1) \
-            and time.monotonic() < deadline:
+    while (driver.count_subscribers(ifc.JOINT_STATES.name) < 1
+           or pub.get_subscription_count() < 1) and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     cycle = gait.cycle(1)
     steps_per_cycle = int(round(cycle[1][-1] / sim.robot.timestep_s))

@@ -2,9 +2,10 @@
 
 The infant study (paper Sec. II) showed a ball at 30, 37, 47, 60 and 70 cm. Scaling: by arm
 length, robot distance = infant distance x (robot arm / infant arm) = d x 0.165 / 0.32 (the
-robot's shoulder-to-hand-tip length 0.165 m; a 12-month-old's shoulder-to-fingertip about
-0.32 m), measured for the robot as ``/object/distance`` does (horizontal, from the torso
-centre). So 30, 37, 47, 60, 70 cm become 0.155, 0.191, 0.242, 0.309, 0.361 m.
+robot's shoulder-to-hand-tip length, 0.165 m, read from the MJCF by ``Robot.arm_length_m``; a
+12-month-old's shoulder-to-fingertip about 0.32 m), measured for the robot as
+``/object/distance`` does (horizontal, from the torso centre). So 30, 37, 47, 60, 70 cm
+become 0.155, 0.191, 0.242, 0.309, 0.361 m.
 
 A sim node and a reaching node on one in-process executor; ``--presentations`` times per
 distance, in a seeded shuffled order: ``/sim/reset`` (reset noise ``--reset-noise-deg``), place
@@ -24,9 +25,7 @@ from neony_ros.experiments._graph import Graph, overrides
 from neony_ros.rosenv import apply_ros_defaults
 
 INFANT_CM = (30, 37, 47, 60, 70)
-ROBOT_ARM_M = 0.165
 INFANT_ARM_M = 0.32
-SCALE = ROBOT_ARM_M / INFANT_ARM_M
 
 
 def main(argv=None) -> int:
@@ -42,6 +41,9 @@ def main(argv=None) -> int:
     from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     t0 = time.monotonic()
+    from neony_ros.physics.robot import Robot
+    robot_arm_m = Robot().arm_length_m()
+    scale = robot_arm_m / INFANT_ARM_M
     graph = Graph()
     rng = np.random.default_rng(a.seed)
     touched = {cm: [] for cm in INFANT_CM}
@@ -56,7 +58,7 @@ def main(argv=None) -> int:
         for cm in order:
             graph.trigger('/sim/reset')
             torso = sim.robot.torso_position()
-            dx = cm / 100.0 * SCALE + rng.uniform(-a.jitter, a.jitter)
+            dx = cm / 100.0 * scale + rng.uniform(-a.jitter, a.jitter)
             dy = rng.uniform(-a.jitter, a.jitter)
             graph.place_object(torso[0] + dx, torso[1] + dy, 0.375, float(np.hypot(dx, dy)))
             response = graph.trigger('/reaching/reach')
@@ -67,12 +69,12 @@ def main(argv=None) -> int:
                 print(f'fell reaching at {cm} cm', flush=True)
     finally:
         graph.close()
-    print(f'scale {SCALE:.3f} (robot arm {ROBOT_ARM_M} m / infant arm {INFANT_ARM_M} m), '
+    print(f'scale {scale:.3f} (robot arm {robot_arm_m:.3f} m / infant arm {INFANT_ARM_M} m), '
           f'jitter +-{a.jitter} m, reset noise {a.reset_noise_deg} deg')
     print('infant distance (cm) | robot distance (m) | touched | success rate')
     for cm in INFANT_CM:
         hits = touched[cm]
-        print(f'{cm:>20} | {cm / 100 * SCALE:>18.3f} | {sum(hits):>3}/{len(hits):<3} | '
+        print(f'{cm:>20} | {cm / 100 * scale:>18.3f} | {sum(hits):>3}/{len(hits):<3} | '
               f'{np.mean(hits):.2f}')
     print(f'wall time {time.monotonic() - t0:.0f} s')
     return 0

@@ -4,14 +4,15 @@ For each seed: a sim node and a walking node (fresh Q-table) on one in-process e
 ``--episodes`` times: ``/sim/reset``, place the ball ``--distance`` m ahead of the torso (with
 a seeded jitter of +-``--jitter`` m), call ``/walking/walk`` and read its summary (success,
 fell, steps, advance). The sim's reset noise (``--reset-noise-deg``) makes every start a little
-different. Then the same with ``mature`` false (the young robot). Prints the figures and saves
-the plot (success rate, falls and advance per episode, mean over seeds)::
+different. Each episode's figures are read from the walking node's ``/walking/episode`` data
+(labelled Float64MultiArray), never parsed from the service's message. Then the same with
+``mature`` false (the young robot). Prints the figures and saves the plot (success rate, falls
+and advance per episode, mean over seeds)::
 
     python -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
 """
 
 import argparse
-import re
 import sys
 import time
 
@@ -20,24 +21,27 @@ import numpy as np
 from neony_ros.experiments._graph import Graph, overrides
 from neony_ros.rosenv import apply_ros_defaults
 
-SUMMARY = re.compile(r'^(?P<end>[a-z ]+): (?P<steps>\d+) steps, advanced (?P<adv>[-+.\d]+) m')
 
-
-def parse(response) -> dict:
-    """Turn a /walking/walk response into numbers."""
-    m = SUMMARY.match(response.message)
-    if m is None:
-        raise RuntimeError(f'unexpected /walking/walk answer: {response.message!r}')
-    return {'success': bool(response.success), 'fell': m['end'] == 'fell',
-            'steps': int(m['steps']), 'advance_m': float(m['adv'])}
+def episode_record(msg) -> dict:
+    """Turn one /walking/episode message into a dict of its labelled fields."""
+    from neony_ros import interfaces as ifc
+    fields = msg.layout.dim[0].label.split(',')
+    if tuple(fields) != ifc.WALKING_EPISODE_FIELDS:
+        raise RuntimeError(f'unexpected /walking/episode layout {fields}')
+    values = dict(zip(fields, msg.data))
+    return {'success': bool(values['success']), 'fell': bool(values['fell']),
+            'steps': int(values['steps']), 'advance_m': float(values['advance_m'])}
 
 
 def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg: float,
              mature: bool, walking_params: dict) -> list:
     """Run one seed's episodes; return one dict per episode."""
+    from neony_ros import interfaces as ifc
     from neony_ros.nodes.sim import SimNode
     from neony_ros.nodes.walking import WalkingNode
     graph = Graph()
+    summaries = []
+    ifc.subscribe(graph.probe, ifc.WALKING_EPISODE, summaries.append)
     try:
         ctx = graph.context
         sim = graph.add(SimNode(context=ctx, parameter_overrides=overrides(
@@ -51,7 +55,12 @@ def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg
             torso = sim.robot.torso_position()
             d = distance + rng.uniform(-jitter, jitter)
             graph.place_object(torso[0] + d, torso[1], 0.375, d)
-            out.append(parse(graph.trigger('/walking/walk')))
+            response = graph.trigger(ifc.WALK.name)
+            if 'aborted' in response.message:
+                raise RuntimeError(response.message)
+            if not graph.spin_until(lambda: len(summaries) > len(out), 10.0):
+                raise RuntimeError(f'no {ifc.WALKING_EPISODE.name} after an episode')
+            out.append(episode_record(summaries[len(out)]))
         return out
     finally:
         graph.close()

@@ -2,11 +2,14 @@
 
 Both arms go forward and in (shoulder pitch, shoulder adduction, elbow) while the hips flex by
 ``lean_deg`` to bring the trunk forward, hold, then the arms and hips return to where they
-were. Success is a hand touching the ball during the reach (the sim's ``/neony/touch``).
-Measured on the model (ball at chest height, straight ahead, horizontal distance from the
-torso centre): arms only touch 0.10-0.18 m, with a 10 deg lean 0.13-0.22 m, with 20 deg
-0.17-0.23 m. The default 10 deg lean covers the walking module's goal distance (0.20 m) and
-the scaled infant-study close distances (docs/walking_reaching.md).
+were. Success is a hand touching the ball during the reach (the sim's motion result).
+The hips are offset from the COMMANDED hip targets (the sim's ``/neony/joint_targets``) and
+return to exactly those, so reaches in a row never drift. The arm postures are the physics
+layer's measured ones (``neony_ros.physics.gait``). Measured on the model (ball at chest
+height, horizontal distance from the torso centre, forward x lateral): arms only touch
+0.10-0.18 m straight ahead; with the default 10 deg lean 0.13-0.22 m ahead and up to 0.04 m
+to the side (0.06 m at 0.13-0.19 m ahead); with 20 deg 0.17-0.23 m. The walking module's goal
+region lies inside the 10 deg range (docs/physics.md).
 """
 
 from dataclasses import dataclass
@@ -16,9 +19,7 @@ import numpy as np
 
 from neony_ros.joints import ARM_JOINT_NAMES, HIP_PITCH_JOINT_NAMES
 from neony_ros.params import param
-
-ARM_JOINTS = ARM_JOINT_NAMES
-HIP_JOINTS = HIP_PITCH_JOINT_NAMES
+from neony_ros.physics.gait import REACH_ARM_DEG, REST_ARM_DEG
 
 
 @dataclass(frozen=True)
@@ -26,11 +27,11 @@ class ReachingConfig:
     """Parameters of the reaching module; ``config/neony.yaml`` mirrors these defaults."""
 
     arm_reach_deg: tuple = param(
-        [90.0, 22.0, 0.0], 'Arm posture of the reach, the same for both arms (deg: shoulder '
+        list(REACH_ARM_DEG), 'Arm posture of the reach, the same for both arms (deg: shoulder '
         'pitch, shoulder roll (+ adduction), elbow); about 22 deg adduction brings the hands '
         'onto the midline.', low=-90.0, high=170.0, length=3)
     arm_rest_deg: tuple = param(
-        [0.0, -8.0, 10.0], 'Arm posture the arms return to after the reach (deg: shoulder '
+        list(REST_ARM_DEG), 'Arm posture the arms return to after the reach (deg: shoulder '
         'pitch, shoulder roll, elbow; the stand pose).', low=-90.0, high=170.0, length=3)
     lean_deg: float = param(10.0, 'Extra hip flexion (deg) that leans the trunk forward during '
                             'the reach (0 = arms only).', low=0.0, high=30.0)
@@ -44,24 +45,33 @@ class ReachingConfig:
         low=0.001, high=3600.0)
 
 
-def reach_motion(config: ReachingConfig, hip_targets_rad):
-    """Return (joint names, times, positions) of the reach from the given hip targets."""
+def _hips(config: ReachingConfig, hip_targets_rad, offset_rad: float) -> np.ndarray:
+    if hip_targets_rad is None:
+        raise ValueError('Leaning needs the commanded hip targets to offset the hip pitch from.')
+    return np.asarray(hip_targets_rad, dtype=float) + offset_rad
+
+
+def reach_motion(config: ReachingConfig, hip_targets_rad=None):
+    """Return (joint names, times, positions) of the reach from the commanded hip targets.
+
+    ``hip_targets_rad`` (HIP_PITCH_JOINT_NAMES order) is needed only when ``lean_deg`` > 0.
+    """
     arm = np.radians(np.asarray(config.arm_reach_deg * 2, dtype=float))
-    names, point = ARM_JOINTS, arm
+    names, point = ARM_JOINT_NAMES, arm
     if config.lean_deg > 0.0:
-        names = ARM_JOINTS + HIP_JOINTS
-        hips = np.asarray(hip_targets_rad, dtype=float) + math.radians(config.lean_deg)
-        point = np.concatenate([arm, hips])
+        names = ARM_JOINT_NAMES + HIP_PITCH_JOINT_NAMES
+        point = np.concatenate([arm, _hips(config, hip_targets_rad,
+                                           math.radians(config.lean_deg))])
     times = [config.reach_s] if config.hold_s == 0 else [config.reach_s,
                                                           config.reach_s + config.hold_s]
     return names, np.asarray(times), np.vstack([point] * len(times))
 
 
-def return_motion(config: ReachingConfig, hip_targets_rad):
+def return_motion(config: ReachingConfig, hip_targets_rad=None):
     """Return (joint names, times, positions) back to the rest arms and the original hips."""
     rest = np.radians(np.asarray(config.arm_rest_deg * 2, dtype=float))
-    names, point = ARM_JOINTS, rest
+    names, point = ARM_JOINT_NAMES, rest
     if config.lean_deg > 0.0:
-        names = ARM_JOINTS + HIP_JOINTS
-        point = np.concatenate([rest, np.asarray(hip_targets_rad, dtype=float)])
+        names = ARM_JOINT_NAMES + HIP_PITCH_JOINT_NAMES
+        point = np.concatenate([rest, _hips(config, hip_targets_rad, 0.0)])
     return names, np.asarray([config.return_s]), point.reshape(1, -1)

@@ -38,24 +38,24 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from neony_ros.joints import LEG_JOINT_NAMES
 from neony_ros.model.learning import choose, QTable
 from neony_ros.params import param
+from neony_ros.physics.gait import POSTURES_DEG
 
-POSTURE_NAMES = ('P1', 'P2', 'P3', 'P4', 'P5', 'P6')
+#: The postures, in the order of the Q-table's rows and columns; their 8 angles follow
+#: neony_ros.joints.LEG_JOINT_NAMES (left leg first).
+POSTURE_NAMES = tuple(POSTURES_DEG)
 N_POSTURES = len(POSTURE_NAMES)
-#: The posture the ``stand`` keyframe (and so every reset) is settled in.
-START_POSTURE = 'P6'
-#: Leg joints in the order of every posture's 8 angles (left leg first).
-LEG_JOINTS = LEG_JOINT_NAMES
 REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
 
 _POSTURE_HELP = (' (deg, 8 leg angles: left hip pitch, knee, ankle pitch, ankle roll, then the '
                  'right leg; + flexion, + toe up, + leans left).')
 
 
-def _posture(default, what):
-    return param(default, f'Posture {what}' + _POSTURE_HELP, low=-90.0, high=140.0, length=8)
+def _posture(name, what):
+    """Declare one posture parameter; its default is the physics layer's measured posture."""
+    return param(list(POSTURES_DEG[name]), f'Posture {name}, {what}' + _POSTURE_HELP,
+                 low=-90.0, high=140.0, length=8)
 
 
 @dataclass(frozen=True)
@@ -64,18 +64,12 @@ class WalkingConfig:
 
     seed: int = param(0, 'Seed of the random generator that draws the softmax choices.',
                       low=0, high=2**31 - 1, read_only=True)
-    posture_p1_deg: tuple = _posture([26.5, 61.8, 35.3, 3.7, 8.7, 48.9, 40.2, 3.7],
-                                     'P1, weight shifted onto the left leg')
-    posture_p2_deg: tuple = _posture([29.5, 63.6, 34.1, 9.0, 37.5, 80.2, 42.7, 8.9],
-                                     'P2, right leg lifted')
-    posture_p3_deg: tuple = _posture([30.2, 63.3, 33.1, 8.5, 34.3, 48.4, 14.1, 8.5],
-                                     'P3, right foot placed ahead')
-    posture_p4_deg: tuple = _posture([8.7, 48.9, 40.2, -3.7, 26.5, 61.8, 35.3, -3.7],
-                                     'P4, weight shifted onto the right leg')
-    posture_p5_deg: tuple = _posture([37.5, 80.2, 42.7, -8.9, 29.5, 63.6, 34.1, -9.0],
-                                     'P5, left leg lifted')
-    posture_p6_deg: tuple = _posture([34.3, 48.4, 14.1, -8.5, 30.2, 63.3, 33.1, -8.5],
-                                     'P6, left foot placed ahead (the start posture)')
+    posture_p1_deg: tuple = _posture('P1', 'weight shifted onto the left leg')
+    posture_p2_deg: tuple = _posture('P2', 'right leg lifted')
+    posture_p3_deg: tuple = _posture('P3', 'right foot placed ahead')
+    posture_p4_deg: tuple = _posture('P4', 'weight shifted onto the right leg')
+    posture_p5_deg: tuple = _posture('P5', 'left leg lifted')
+    posture_p6_deg: tuple = _posture('P6', 'left foot placed ahead (the start posture)')
     reward_progress: float = param(10.0, 'Reward for a transition that gets closer to the '
                                    'object by more than the deadband (paper: 10).',
                                    low=-1000.0, high=1000.0)
@@ -228,10 +222,6 @@ class WalkingLearner:
     def choose(self, state: int) -> int:
         """Draw the next posture (not ``state`` itself) by softmax over Q(state, .)."""
         return choose(self.q.values[state], self.config.temperature, self.rng)
-
-    def reward(self, progress_m: float, fell: bool, reached_goal: bool) -> Dict[str, float]:
-        """Reward terms of one transition under the current config."""
-        return reward_terms(self.config, progress_m, fell, reached_goal)
 
     def learn(self, state: int, action: int, reward: float,
               next_state: Optional[int]) -> float:

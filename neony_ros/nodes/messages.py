@@ -22,13 +22,6 @@ def labelled_array(values, labels: Sequence[str]) -> Float64MultiArray:
     return msg
 
 
-#: How much earlier than start + T a motion's final state may be stamped: the sim runs
-#: round(T / timestep) steps, so the end moves by at most half a step, and the largest timestep
-#: the sim accepts is 0.01 s. Modules also wait for that motion's own /neony/fallen or
-#: /neony/touch, which the sim publishes only at a motion's end, so no earlier sample can pass.
-MOTION_END_TOLERANCE_NS = 5_000_000
-
-
 def stamp_ns(stamp) -> int:
     """Return a builtin_interfaces Time (or Duration) as whole nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec

@@ -1,6 +1,6 @@
 """sim_node (node name ``sim``): the MuJoCo infant humanoid, the object and sim time.
 
-Lockstep (``mode: lockstep``, the default; DESIGN.md section 3). Physics advances only while
+Lockstep (``mode: lockstep``, the default). Physics advances only while
 a commanded motion runs. A ``/neony/joint_trajectory`` message is validated on arrival (unknown
 or repeated joint names, no points, a point whose number of positions differs from the number
 of names, NaN/inf, times not strictly increasing or not positive, targets outside the joint
@@ -21,15 +21,23 @@ Publishing during a motion, all stamped with sim time = whole physics steps x ti
   always in realtime mode: dense odometry costs about 0.1 of the lockstep physics speed);
 - at the motion's end, in this order: ``/clock`` (end time), ``/neony/touch``,
   ``/neony/fallen``, ``/object/distance``, ``/neony/odom``, then ``/joint_states`` stamped
-  start + duration, then ``/sim/real_time_factor`` (sim s / wall s of that motion).
+  start + duration, ``/neony/joint_targets`` (latched: the targets now in force), the motion's
+  ``/neony/motion_result``, then ``/sim/real_time_factor`` (sim s / wall s of that motion).
 
 ``/neony/touch`` and ``/neony/fallen`` (latched) published at a motion's end report the
 motion as a whole: true if a hand touched the ball / the robot was fallen at ANY physics step
-of it (the semantics of ``Robot.execute``'s ``MotionResult``), not just at its last step. They
-are written by the same writer thread before the final ``/joint_states``; DDS orders messages
-per topic only, so a module that waits for the final ``/joint_states`` stamp and then reads the
-latched touch/fallen values should still confirm their freshness (both are latched, so the
-motion's value is there by the time it looks, unless a later command replaced it).
+of it (the semantics of ``Robot.execute``'s ``MotionResult``), not just at its last step.
+
+Every trajectory message gets exactly one ``/neony/motion_result`` (diagnostic_msgs/
+DiagnosticStatus, see ``interfaces.MOTION_RESULT``) named by the trajectory's
+``header.frame_id``, the command id its sender chose: ``done`` (with touched, fell, advance,
+torso and object positions, start and end stamps), ``rejected`` (the sentence) or
+``cancelled`` (by ``/sim/reset``). A non-empty id seen before is not run again: its stored
+result is republished (the last ``KNOWN_IDS`` ids are kept), so senders may resend.
+
+Idle in lockstep, the node republishes the held ``/clock``, ``/joint_states`` and
+``/neony/odom`` every 1/``idle_rate_hz`` s of wall time (steady timer), same stamps: a late
+subscriber sees the state, and time does not move.
 
 Other commands: ``/object/place`` (PointStamped, frame ``world`` or empty; NaN/inf or a height
 outside (0, 0.6] m rejected) moves the ball at once, even mid-motion, and republishes
@@ -51,12 +59,13 @@ holding the targets when no motion runs; the sim itself never uses sim time for 
 """
 
 from array import array
-from collections import deque
+from collections import deque, OrderedDict
 import dataclasses
 import math
 import time
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -75,6 +84,8 @@ from neony_ros.physics.config import SimConfig
 
 #: Trajectories waiting behind the running one; more are rejected.
 QUEUE_LIMIT = 100
+#: Command ids remembered (with their results) so that a resent trajectory runs only once.
+KNOWN_IDS = 1000
 #: Physics steps run per executor callback before other callbacks get a turn.
 SLICE_STEPS = 1000
 #: Highest ball centre the dowel supports (m).
@@ -88,6 +99,9 @@ class _Run:
 
     n_steps: int
     start_wall: float
+    command_id: str
+    start_ns: int
+    start_xy: tuple
     done: int = 0
 
 
@@ -142,9 +156,10 @@ class SimNode(Node):
         self.queue: deque = deque()
         self.rejected: list[str] = []  # every rejection sentence, for tests and diagnostics
         self.motions_done = 0
+        self._known: OrderedDict = OrderedDict()  # command id -> its result (None: pending)
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
-            ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR)}
+            ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS, ifc.MOTION_RESULT)}
         self._joint_state = JointState(name=list(self.robot.joint_names))
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
@@ -155,8 +170,12 @@ class SimNode(Node):
         self.create_service(ifc.SIM_STEP.type, ifc.SIM_STEP.name, self._on_step)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._viewer = None
+        self._clock_msg = ClockMsg()
         if c.mode == 'lockstep':
             self._pump = self.create_guard_condition(self._on_pump)
+            if c.idle_rate_hz > 0:
+                self._idle_timer = self.create_timer(1.0 / c.idle_rate_hz, self._on_idle,
+                                                     clock=self._steady)
         else:
             self._rt_last = (time.monotonic(), self.steps)
             self._timer = self.create_timer(self._tick_period(), self._on_tick,
@@ -166,6 +185,7 @@ class SimNode(Node):
         self._publish_object()
         self._publish_state(final=True, touched=self.robot.hand_touches_object(),
                             fell=self.robot.fallen())
+        self._publish_targets()
         self.get_logger().info(
             f'ready: mode={c.mode} timestep={c.timestep_s:g} s state_rate={c.state_rate_hz:g} '
             f'Hz mature={c.mature} object at {c.object_distance_m:g} m')
@@ -196,34 +216,47 @@ class SimNode(Node):
                                             clock=self._steady)
 
     # -------------------------------------------------------------- commands
-    def _reject(self, what: str, why: str) -> None:
+    def _reject(self, what: str, why: str) -> str:
         sentence = f'rejected {what}: {why}'
         self.rejected.append(sentence)
         self.get_logger().error(sentence)
+        return sentence
 
     def _on_trajectory(self, msg) -> None:
-        what = f'a {ifc.JOINT_TRAJECTORY.name} message'
+        command_id = msg.header.frame_id
+        if command_id and command_id in self._known:  # a resend: run each id once
+            if self._known[command_id] is not None:
+                self._pub[ifc.MOTION_RESULT.name].publish(self._known[command_id])
+            return
+        what = f'a {ifc.JOINT_TRAJECTORY.name} message' + (f' ({command_id})' if command_id
+                                                          else '')
+        why = None
         try:
             names, times, positions = trajectory_arrays(msg)
             # The Robot's validator (its sentences); arming waits until the motion's turn.
             self.robot.check_trajectory(names, times, positions)
         except ValueError as exc:
-            self._reject(what, str(exc))
+            why = str(exc)
+        if why is None and len(self.queue) >= QUEUE_LIMIT:
+            why = f'{QUEUE_LIMIT} trajectories are already queued.'
+        if why is not None:
+            self._publish_result(command_id, 'rejected', self._reject(what, why))
             return
-        if len(self.queue) >= QUEUE_LIMIT:
-            self._reject(what, f'{QUEUE_LIMIT} trajectories are already queued.')
-            return
-        self.queue.append((names, times, positions))
+        self.queue.append((names, times, positions, command_id))
+        if command_id:
+            self._known[command_id] = None
         if self.run is None:
             self._start_next()
             if self.config.mode == 'lockstep':
                 self._pump.trigger()
 
     def _start_next(self) -> None:
-        names, times, positions = self.queue.popleft()
+        names, times, positions, command_id = self.queue.popleft()
         duration = self.robot.start_motion(names, times, positions)
+        x, y, _ = self.robot.torso_position().tolist()
         self.run = _Run(n_steps=max(1, int(round(duration / self.robot.timestep_s))),
-                        start_wall=time.perf_counter())
+                        start_wall=time.perf_counter(), command_id=command_id,
+                        start_ns=self.steps * self.dt_ns, start_xy=(x, y))
 
     def _on_place(self, msg: PointStamped) -> None:
         p = msg.point
@@ -242,13 +275,19 @@ class SimNode(Node):
         self._publish_object()
 
     def _on_reset(self, request, response):
-        cancelled = (self.run is not None) + len(self.queue)
+        ids = ([self.run.command_id] if self.run is not None else []) + [
+            q[3] for q in self.queue]
+        cancelled = len(ids)
         self.run = None
         self.queue.clear()
         noise = math.radians(self.config.reset_noise_deg)
         self.robot.reset(noise_rad=noise, rng=self.rng if noise > 0 else None)
         self._publish_state(final=True, touched=self.robot.hand_touches_object(),
                             fell=self.robot.fallen())
+        self._publish_targets()
+        for command_id in ids:
+            self._publish_result(command_id, 'cancelled',
+                                 f'cancelled by {ifc.SIM_RESET.name} at t={self._now_s():.3f} s.')
         response.success = True
         response.message = (f'robot reset to the stand pose at t={self._now_s():.3f} s'
                             + (f'; {cancelled} motion(s) cancelled.' if cancelled else '.'))
@@ -322,6 +361,8 @@ class SimNode(Node):
         self.run = None
         self.motions_done += 1
         self._publish_state(final=True, touched=result.touched, fell=result.fell)
+        self._publish_targets()
+        self._publish_result(run.command_id, 'done', 'motion done.', run=run, result=result)
         wall = time.perf_counter() - run.start_wall
         sim = run.n_steps * self.config.timestep_s
         self._pub[ifc.REAL_TIME_FACTOR.name].publish(Float64(data=sim / max(wall, 1e-9)))
@@ -336,11 +377,58 @@ class SimNode(Node):
         ns = self.steps * self.dt_ns
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
+    def _on_idle(self) -> None:
+        """Lockstep, idle: republish the held clock, joint state and odometry (same stamps)."""
+        if self.run is not None or self.queue:
+            return
+        self._pub[ifc.CLOCK.name].publish(self._clock_msg)
+        self._pub[ifc.ODOM.name].publish(self._odom)
+        self._pub[ifc.JOINT_STATES.name].publish(self._joint_state)
+
+    def _publish_targets(self) -> None:
+        """Publish the joint targets in force (latched), stamped with the sim time now."""
+        msg = JointState(name=list(self.robot.joint_names))
+        msg.header.stamp = self._stamp()
+        msg.position = [float(v) for v in self.robot.targets().values()]
+        self._pub[ifc.JOINT_TARGETS.name].publish(msg)
+
+    def _publish_result(self, command_id: str, status: str, sentence: str, run=None,
+                        result=None) -> None:
+        """Publish the result of one trajectory message (see ``interfaces.MOTION_RESULT``)."""
+        level = {'done': DiagnosticStatus.OK, 'cancelled': DiagnosticStatus.WARN,
+                 'rejected': DiagnosticStatus.ERROR}[status]
+        r = self.robot
+        values = {'status': status}
+        if run is not None:
+            end_x, end_y, _ = r.torso_position().tolist()
+            qw, qx, qy, qz = r.torso_quaternion().tolist()
+            obj = r.object_position().tolist()
+            values.update({
+                'touched': str(bool(result.touched)).lower(),
+                'fell': str(bool(result.fell)).lower(),
+                'advance_m': repr(float(result.moved_m)),
+                'start_x_m': repr(run.start_xy[0]), 'start_y_m': repr(run.start_xy[1]),
+                'end_x_m': repr(end_x), 'end_y_m': repr(end_y),
+                'end_yaw_rad': repr(math.atan2(2.0 * (qw * qz + qx * qy),
+                                               1.0 - 2.0 * (qy * qy + qz * qz))),
+                'object_x_m': repr(obj[0]), 'object_y_m': repr(obj[1]),
+                'start_stamp_ns': str(run.start_ns),
+                'end_stamp_ns': str(self.steps * self.dt_ns)})
+        msg = DiagnosticStatus(level=level, name=command_id, message=sentence,
+                               hardware_id='sim',
+                               values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        if command_id:
+            self._known[command_id] = msg
+            while len(self._known) > KNOWN_IDS:
+                self._known.popitem(last=False)
+        self._pub[ifc.MOTION_RESULT.name].publish(msg)
+
     def _publish_state(self, final: bool, touched: bool = False, fell: bool = False) -> None:
         """Publish one state sample; a final one adds touch, fallen and distance first."""
         stamp = self._stamp()
         r = self.robot
-        self._pub[ifc.CLOCK.name].publish(ClockMsg(clock=stamp))
+        self._clock_msg = ClockMsg(clock=stamp)
+        self._pub[ifc.CLOCK.name].publish(self._clock_msg)
         if final:
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))

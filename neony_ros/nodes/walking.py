@@ -1,28 +1,28 @@
 """walking_node (node name ``walking``): the walking Q-module, learning through the physics.
 
 Service ``/walking/walk`` (std_srvs/Trigger) runs one episode towards the object: from the
-posture the legs are in (the nearest of the 6 to the measured ``/joint_states``), choose the
-next posture by softmax over Q, send it on ``/neony/joint_trajectory`` (the 8 leg joints, a
-move of ``transition_s`` then a hold of ``hold_s``), wait for the sim's end of that motion,
-reward it (``neony_ros.model.walking``) and learn; until the goal distance, a fall or the step
-budget. After a fall the robot is reset with ``/sim/reset``. success = goal reached without
-falling; message = a one-line summary. Every transition publishes ``/walking/reward`` and the
-6x6 ``/walking/q_table`` (rows: posture, columns: next posture; latched).
+posture the legs are commanded to (the nearest of the 6 to the sim's latched
+``/neony/joint_targets``; never the measured angles), choose the next posture by softmax over Q,
+send it (the 8 leg joints, a move of ``transition_s`` then a hold of ``hold_s``) through the
+shared :class:`~neony_ros.nodes.sim_client.SimClient`, await THAT motion's result
+(``/neony/motion_result``: fell, the torso and object positions at its end), reward it
+(``neony_ros.model.walking``) and learn; until the episode ends (``Episode.done``). After a fall
+the robot is reset with ``/sim/reset``. success = ``Episode.success``; message = a one-line
+summary.
 
-End of a motion (lockstep): the node keeps the latest sim stamp seen on ``/joint_states``; a
-motion sent at stamp t0 lasting T is over when ``/joint_states`` and ``/neony/odom`` stamped
-t0 + T (within half a physics step) have arrived and ``/neony/fallen`` has been published once
-more (the sim publishes it only at a motion's end or a reset, so its count tells a final state
-from a periodic sample and the value is this motion's). Progress comes from ``/neony/odom``
-(torso position) and ``/object/pose``; the goal distance is their horizontal distance, as the
-sim's ``/object/distance`` computes it. A node that has not yet seen the sim's state (it started
-after the sim) asks ``/sim/step`` for one control period first.
+Published as data (std_msgs/Float64MultiArray, one labelled dimension whose label lists the
+fields): every transition on ``/walking/transition`` (``interfaces.WALKING_TRANSITION_FIELDS``:
+its reward terms progress, backwards, goal, fall, the reward, advance and distance) and every
+episode on ``/walking/episode`` (``interfaces.WALKING_EPISODE_FIELDS``). Every transition
+also publishes ``/walking/reward`` and the 6x6 ``/walking/q_table`` (rows: posture, columns:
+next posture; latched).
 
-Maturity: parameter ``mature`` (run-time settable). Before every episode the node sets the sim
-node's ``mature`` parameter to its own value (``/sim/set_parameters``, awaited), so the one
-switch the experimenter flips at walking onset is the walking node's, and the sim's maturity
-tie does the physics: an immature robot makes no progress and never falls, and the episode runs
-out of its step budget. Learning goes on regardless (all rewards are then 0).
+Maturity: parameter ``mature`` (run-time settable). The node sets the sim node's ``mature``
+parameter (``/sim/set_parameters``, acknowledgement awaited) at start-up, whenever its own
+``mature`` changes (so the walking onset the experimenter sets reaches the physics at once,
+``sim_mature`` holds the value the sim acknowledged) and again before every episode (a
+restarted sim is brought in line). The sim's maturity tie does the physics: an immature robot
+makes no progress and never falls. Learning goes on regardless.
 
 Parameter ``q_table_file`` (string, empty = none): a JSON Q-table loaded at start-up when the
 file exists and saved after every episode, so a trained walker can be reused.
@@ -36,29 +36,23 @@ import json
 import math
 import os
 
-from rcl_interfaces.msg import Parameter, ParameterDescriptor, ParameterType, ParameterValue
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from neony_ros import interfaces as ifc
+from neony_ros.joints import LEG_JOINT_NAMES
 from neony_ros.model.walking import (
     Episode,
-    LEG_JOINTS,
     nearest_posture,
     POSTURE_NAMES,
     WalkingConfig,
     WalkingLearner,
 )
-from neony_ros.nodes.messages import (
-    labelled_array,
-    MOTION_END_TOLERANCE_NS,
-    stamp_ns,
-    trajectory_message,
-)
+from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
-from neony_ros.nodes.waiting import call_service, Waiters
+from neony_ros.nodes.sim_client import SimClient, SimError
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
 
@@ -77,37 +71,22 @@ class WalkingNode(Node):
         if self.q_file and os.path.exists(self.q_file):
             self._load(self.q_file)
         self.episodes = 0
-        # Latest sim state (None until seen).
-        self.stamp_ns = None
-        self.legs = None
-        self.odom_ns = None
-        self.torso_xy = None
-        self.object_xy = None
-        self.fallen = None
-        self.fallen_count = 0
-        self.joint_states_count = 0
-        self._io = ReentrantCallbackGroup()
-        self._waiters = Waiters(self, self._io)
-        for topic, callback in ((ifc.JOINT_STATES, self._on_joint_states),
-                                (ifc.ODOM, self._on_odom), (ifc.FALLEN, self._on_fallen),
-                                (ifc.OBJECT_POSE, self._on_object)):
-            self.create_subscription(topic.type, topic.name, callback, topic.qos,
-                                     callback_group=self._io)
-        self._traj = self.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
-                                           ifc.JOINT_TRAJECTORY.qos)
+        #: The ``mature`` value the sim last acknowledged (None: not yet).
+        self.sim_mature = None
+        self.sim = SimClient(self)
         self._reward = self.create_publisher(ifc.WALKING_REWARD.type, ifc.WALKING_REWARD.name,
                                              ifc.WALKING_REWARD.qos)
         self._q = self.create_publisher(ifc.WALKING_Q_TABLE.type, ifc.WALKING_Q_TABLE.name,
                                         ifc.WALKING_Q_TABLE.qos)
-        self._reset = self.create_client(ifc.SIM_RESET.type, ifc.SIM_RESET.name,
-                                         callback_group=self._io)
-        self._step = self.create_client(ifc.SIM_STEP.type, ifc.SIM_STEP.name,
-                                        callback_group=self._io)
-        self._sim_params = self.create_client(ifc.SIM_SET_PARAMETERS.type,
-                                              ifc.SIM_SET_PARAMETERS.name,
-                                              callback_group=self._io)
+        self._transition = self.create_publisher(
+            ifc.WALKING_TRANSITION.type, ifc.WALKING_TRANSITION.name, ifc.WALKING_TRANSITION.qos)
+        self._episode_pub = self.create_publisher(
+            ifc.WALKING_EPISODE.type, ifc.WALKING_EPISODE.name, ifc.WALKING_EPISODE.qos)
+        self._mature_gc = self.create_guard_condition(self._on_mature_changed,
+                                                      callback_group=self.sim.group)
         self.create_service(ifc.WALK.type, ifc.WALK.name, self._walk)
         self._publish_q()
+        self._mature_gc.trigger()  # start-up: bring the sim in line as soon as it answers
         self.get_logger().info(f'ready: seed={config.seed} mature={config.mature}'
                                + (f' q_table_file={self.q_file}' if self.q_file else ''))
 
@@ -117,92 +96,35 @@ class WalkingNode(Node):
         return self.learner.config
 
     def _reconfigure(self, config: WalkingConfig) -> None:
+        changed = config.mature != self.learner.config.mature
         self.learner.reconfigure(config)
+        if changed:
+            self._mature_gc.trigger()
 
-    # ------------------------------------------------------------- sim state
-    def _on_joint_states(self, msg) -> None:
-        index = {n: i for i, n in enumerate(msg.name)}
-        if all(j in index for j in LEG_JOINTS):
-            self.legs = [msg.position[index[j]] for j in LEG_JOINTS]
-        ns = stamp_ns(msg.header.stamp)
-        self.stamp_ns = ns if self.stamp_ns is None else max(self.stamp_ns, ns)
-        self.joint_states_count += 1
-        self._waiters.check()
-
-    def _on_odom(self, msg) -> None:
-        p = msg.pose.pose.position
-        self.odom_ns, self.torso_xy = stamp_ns(msg.header.stamp), (p.x, p.y)
-        self._waiters.check()
-
-    def _on_fallen(self, msg) -> None:
-        self.fallen = bool(msg.data)
-        self.fallen_count += 1
-        self._waiters.check()
-
-    def _on_object(self, msg) -> None:
-        self.object_xy = (msg.point.x, msg.point.y)
-        self._waiters.check()
-
-    async def _until(self, predicate, what: str) -> None:
-        """Await ``predicate()`` (re-checked on every sim message); raise TimeoutError."""
-        timeout = self.config.motion_timeout_s
-        if not await self._waiters.until(predicate, timeout):
-            raise TimeoutError(f'{what} within {timeout:g} s (is sim_node running?)')
-
-    def _distance(self) -> float:
-        return math.hypot(self.object_xy[0] - self.torso_xy[0],
-                          self.object_xy[1] - self.torso_xy[1])
-
-    # -------------------------------------------------------------- commands
-    async def _call(self, client, request):
-        return await call_service(self, client, request, self.config.motion_timeout_s, self._io)
-
+    # -------------------------------------------------------------- maturity
     async def _forward_mature(self) -> None:
-        """Set the sim's ``mature`` to this node's (the sim's maturity tie does the physics)."""
-        value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=self.config.mature)
-        request = ifc.SIM_SET_PARAMETERS.type.Request(
-            parameters=[Parameter(name='mature', value=value)])
-        response = await self._call(self._sim_params, request)
-        result = response.results[0] if response.results else None
-        if result is None or not result.successful:
-            reason = result.reason if result is not None else 'no result'
-            raise TimeoutError(f'the sim refused mature={self.config.mature}: {reason}')
+        """Set the sim's ``mature`` to this node's and await the acknowledgement."""
+        value = self.config.mature
+        await self.sim.set_mature(value, self.config.motion_timeout_s)
+        self.sim_mature = value
 
-    async def _sync(self) -> None:
-        """Make sure the sim's state (stamp, legs, torso, object) is known."""
-        if self.stamp_ns is None or self.torso_xy is None:
-            n = self.fallen_count
-            response = await self._call(self._step, ifc.SIM_STEP.type.Request())
-            if not response.success:
-                raise TimeoutError(f'/sim/step refused: {response.message}')
-            await self._until(lambda: self.fallen_count > n and self.legs is not None
-                              and self.odom_ns is not None and self.odom_ns >= self.stamp_ns,
-                              'no sim state after /sim/step')
-        await self._until(lambda: self.object_xy is not None, f'no {ifc.OBJECT_POSE.name}')
+    async def _on_mature_changed(self) -> None:
+        try:
+            await self._forward_mature()
+            self.get_logger().info(f'the sim acknowledged mature={self.sim_mature}')
+        except SimError as exc:
+            self.get_logger().warning(f'{exc} (tried again before the next episode)')
 
-    async def _move(self, posture: int) -> bool:
-        """Send one posture transition, await its end; return whether the robot fell."""
+    # ---------------------------------------------------------------- motions
+    async def _move(self, posture: int):
+        """Send one posture transition; return its motion outcome."""
         c = self.config
         duration = c.transition_s + c.hold_s
         target = [float(v) for v in c.postures_rad()[posture]]
         times = [c.transition_s] + ([duration] if c.hold_s > 0 else [])
-        msg = trajectory_message(LEG_JOINTS, times, [target] * len(times))
-        end_ns = self.stamp_ns + round(duration * 1e9) - MOTION_END_TOLERANCE_NS
-        n = self.fallen_count
-        self._traj.publish(msg)
-        await self._until(lambda: self.fallen_count > n and self.stamp_ns >= end_ns
-                          and self.odom_ns >= end_ns,
-                          f'the sim did not finish a {duration:g} s motion to '
-                          f'{POSTURE_NAMES[posture]}')
-        return self.fallen
-
-    async def _reset_robot(self) -> None:
-        n, m = self.fallen_count, self.joint_states_count
-        response = await self._call(self._reset, ifc.SIM_RESET.type.Request())
-        if not response.success:
-            raise TimeoutError(f'/sim/reset failed: {response.message}')
-        await self._until(lambda: self.fallen_count > n and self.joint_states_count > m,
-                          'no state after /sim/reset')
+        return await self.sim.move(LEG_JOINT_NAMES, times, [target] * len(times),
+                                   f'{duration:g} s motion to {POSTURE_NAMES[posture]}',
+                                   c.motion_timeout_s)
 
     # ---------------------------------------------------------------- episode
     async def _walk(self, request, response):
@@ -213,32 +135,44 @@ class WalkingNode(Node):
             episode = await self._episode()
             response.success = episode.success
             response.message = episode.summary()
-        except TimeoutError as exc:
+        except SimError as exc:
             response.message = f'walking episode aborted: {exc}'
             self.get_logger().error(response.message)
         return response
 
     async def _episode(self) -> Episode:
         await self._forward_mature()
-        await self._sync()
         c = self.config
-        state = nearest_posture(c, self.legs)
-        episode = Episode(c, self.torso_xy, self.object_xy, self._distance())
-        while not episode.done:
+        targets = await self.sim.targets(c.motion_timeout_s)
+        state = nearest_posture(c, [targets[j] for j in LEG_JOINT_NAMES])
+        episode = None
+        while episode is None or not episode.done:
             action = self.learner.choose(state)
-            fell = await self._move(action)
-            terms = episode.transition(self.torso_xy, self._distance(), fell)
+            outcome = await self._move(action)
+            if episode is None:  # the episode starts where its first motion started
+                episode = Episode(c, outcome.start_xy, outcome.object_xy,
+                                  math.dist(outcome.start_xy, outcome.object_xy))
+            distance = math.dist(outcome.end_xy, outcome.object_xy)
+            terms = episode.transition(outcome.end_xy, distance, outcome.fell)
             reward = float(sum(terms.values()))
             self.learner.learn(state, action, reward,
                                None if episode.terminal else action)
             self._reward.publish(Float64(data=reward))
+            self._transition.publish(labelled_array(
+                [self.episodes + 1, episode.steps, state, action,
+                 *(terms[k] for k in ifc.WALKING_REWARD_TERMS), reward, episode.advance_m,
+                 distance], [','.join(ifc.WALKING_TRANSITION_FIELDS)]))
             self._publish_q()
             state = action
         if episode.fell:
-            await self._reset_robot()
+            await self.sim.reset(c.motion_timeout_s)
         self.episodes += 1
         if self.q_file:
             self._save(self.q_file)
+        self._episode_pub.publish(labelled_array(
+            [self.episodes, float(episode.success), float(episode.fell), episode.steps,
+             episode.advance_m, episode.start_distance_m, episode.distance_m,
+             episode.total_reward], [','.join(ifc.WALKING_EPISODE_FIELDS)]))
         self.get_logger().debug(f'episode {self.episodes}: {episode.summary()}')
         return episode
 

@@ -58,6 +58,11 @@ class SimConfig:
     viewer: bool = param(
         False, 'Open the MuJoCo passive viewer (needs a display; realtime mode only).',
         read_only=True)
+    idle_rate_hz: float = param(
+        2.0, 'Lockstep: wall-clock rate (Hz, steady clock) at which an idle sim republishes '
+        'the held /clock, /joint_states and /neony/odom (same stamp: time does not move), so a '
+        'late subscriber sees the state like a paused Gazebo; 0 = never.', low=0.0, high=100.0,
+        read_only=True)
     odom_every_sample: bool = param(
         False, 'Lockstep: publish /neony/odom with every /joint_states sample too (costs about '
         '0.1 of the physics speed); otherwise odom comes with the final state of every '

@@ -1,9 +1,10 @@
 """The six reference leg postures of the walking module and helpers to sequence them.
 
 The paper's walking module chooses among 6 predefined postures of 8 leg angles
-(4 per leg). These numbers come from the feasibility study in DESIGN.md section 6
-and were re-checked on ``models/neony.xml`` (docs/physics.md gives the measurements).
-They are data, not code, so the walking learner and ``config/`` can copy them.
+(4 per leg). These numbers come from the project's feasibility study and were re-checked on
+``models/neony.xml`` (docs/physics.md gives the measurements).
+They are data, not code: the walking module's defaults (``model/walking.py``) and the reaching
+module's arm postures (``model/reaching.py``) are read from here.
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ import math
 
 import numpy as np
 
-# The joint orders are the wrapper's (one fact, one place): postures list the 8 angles in
-# LEG_JOINT_NAMES order, the reach helpers move ARM_JOINT_NAMES together.
-from neony_ros.joints import ARM_JOINT_NAMES, HIP_PITCH_JOINT_NAMES, LEG_JOINT_NAMES
+# The joint orders are neony_ros.joints' (one fact, one place): postures list the 8 angles in
+# LEG_JOINT_NAMES order. The reach motion itself is built in neony_ros.model.reaching.
+from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES  # noqa: F401 (re-exported)
 
 #: The six postures in degrees (+ flexion, + toe up, + leans left), in LEG_JOINT_NAMES order.
 #: P1 shift onto left, P2 lift right, P3 place right ahead, P4 shift onto right,
@@ -31,9 +32,6 @@ POSTURES_DEG: dict[str, tuple[float, ...]] = {
 
 #: The walking order; the robot starts settled in the last posture (P6, the ``stand`` keyframe).
 CORRECT_CYCLE: tuple[str, ...] = ('P1', 'P2', 'P3', 'P4', 'P5', 'P6')
-
-#: Posture the ``stand`` keyframe was settled in.
-START_POSTURE: str = 'P6'
 
 #: Ordered posture pairs (from, to) whose single transition makes the robot fall, measured on
 #: models/neony.xml from settled postures (reached along the correct cycle, held 0.5 s; the
@@ -118,7 +116,7 @@ def cycle(
 
 
 #: Arm posture of the predefined reach, degrees, per arm (shoulder pitch, shoulder roll, elbow).
-#: Shoulder adduction of about 22 deg brings both hands onto the midline (DESIGN.md section 6):
+#: Shoulder adduction of about 22 deg brings both hands onto the midline (docs/physics.md):
 #: with pitch and elbow alone the hand path misses a ball on the midline.
 REACH_ARM_DEG: tuple[float, float, float] = (90.0, 22.0, 0.0)
 
@@ -133,41 +131,3 @@ REACH_LEAN_DEG: float = 20.0
 #: horizontal torso-centre-to-ball distances that the reach touches (docs/physics.md).
 REACH_RANGE_M: tuple[float, float] = (0.10, 0.18)
 REACH_RANGE_LEAN_M: tuple[float, float] = (0.17, 0.235)
-
-
-
-def reach_sequence(
-    current_targets: dict[str, float] | None = None,
-    lean_deg: float = 0.0,
-    reach_s: float = 0.8,
-    hold_s: float = 0.4,
-) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """Build the predefined (not learned) reach: both arms forward and in, optionally leaning.
-
-    The reaching module reuses this so its success test is the physics one
-    (``MotionResult.touched``). ``lean_deg`` adds hip flexion to the hip targets
-    in ``current_targets`` (required when leaning) to bring the trunk forward.
-    Returns ``(joint_names, times_s, positions_rad)`` for ``Robot.execute``.
-    """
-    if not (reach_s > 0 and hold_s >= 0):
-        raise ValueError('Reach time must be positive and hold time non-negative.')
-    arm = np.radians(np.asarray(REACH_ARM_DEG * 2, dtype=float))
-    names: tuple[str, ...] = ARM_JOINT_NAMES
-    point = arm
-    if lean_deg:
-        if current_targets is None:
-            raise ValueError('Leaning needs the current targets to offset the hip pitch from.')
-        hips = HIP_PITCH_JOINT_NAMES
-        names = names + hips
-        lean = math.radians(lean_deg)
-        point = np.concatenate([arm, [current_targets[h] + lean for h in hips]])
-    times = [reach_s] if hold_s == 0 else [reach_s, reach_s + hold_s]
-    return names, np.asarray(times), np.vstack([point] * len(times))
-
-
-def rest_arms_sequence(move_s: float = 0.6) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """Build the motion that brings both arms back to the rest posture after a reach."""
-    if not move_s > 0:
-        raise ValueError('The move time must be positive.')
-    rest = np.radians(np.asarray(REST_ARM_DEG * 2, dtype=float))
-    return ARM_JOINT_NAMES, np.asarray([move_s]), rest.reshape(1, -1)

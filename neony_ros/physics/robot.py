@@ -3,7 +3,7 @@
 The sim node owns one :class:`Robot`. Everything it needs is behind named
 accessors so the node never touches raw ``qpos`` indices, and every motion is
 executed in lockstep: physics advances only while a commanded trajectory runs,
-so sim time depends on the commands alone (DESIGN.md section 3).
+so sim time depends on the commands alone.
 """
 
 from __future__ import annotations
@@ -111,7 +111,6 @@ class Robot:
             [self._id(mujoco.mjtObj.mjOBJ_GEOM, n, 'geom') for n in HAND_GEOMS]
         )
         self._tie = self._id(mujoco.mjtObj.mjOBJ_EQUALITY, MATURITY_TIE, 'equality')
-        self._stand = self._id(mujoco.mjtObj.mjOBJ_KEY, STAND_KEYFRAME, 'keyframe')
         root_joint = int(self.model.body_jntadr[self._torso])
         self._root_qpos = int(self.model.jnt_qposadr[root_joint])
         self._root_qvel = int(self.model.jnt_dofadr[root_joint])
@@ -141,7 +140,7 @@ class Robot:
         sim clock published on /clock must be monotonic). Targets become the
         keyframe's ``ctrl``. ``noise_rad`` adds a seeded uniform offset in
         [-noise, noise] to every actuated joint angle (not to the targets);
-        keep it well under 1 deg (DESIGN.md section 6: 2 deg noise makes the
+        keep it well under 1 deg (docs/physics.md: 2 deg noise makes the
         gait fall).
         """
         key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
@@ -484,6 +483,34 @@ class Robot:
         """Return the horizontal torso-to-ball distance: the decision module's state input."""
         d = self.data.mocap_pos[self._mocap][:2] - self.data.xpos[self._torso][:2]
         return float(np.hypot(d[0], d[1]))
+
+    def arm_length_m(self) -> float:
+        """Return the shoulder-to-hand-tip length of the left arm, read from the model.
+
+        The links from the shoulder (the arm's body below the torso) to the hand, plus the
+        hand's radius: what the infant study's distances are scaled by.
+        """
+        m = self.model
+        hand = int(self._hands[0])
+        length = float(np.linalg.norm(m.geom_pos[hand])) + float(m.geom_size[hand][0])
+        body = int(m.geom_bodyid[hand])
+        while int(m.body_parentid[body]) != self._torso:
+            length += float(np.linalg.norm(m.body_pos[body]))
+            body = int(m.body_parentid[body])
+        return length
+
+    def motion_table(self) -> np.ndarray:
+        """Return the armed motion's target rows, one per physics step (all joints, rad).
+
+        These are exactly the targets :meth:`advance_steps` applies, so a benchmark can step
+        the bare physics through the same commands.
+        """
+        motion = self._motion
+        if motion is None:
+            raise ValueError('No motion is armed: call start_motion first.')
+        if motion.table is None:
+            motion.table = motion.rows(1, motion.n_steps, self.timestep_s, self._targets)
+        return motion.table.copy()
 
     def robot_mass_kg(self) -> float:
         """Return the robot's total mass (the object excluded)."""

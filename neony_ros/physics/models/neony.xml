@@ -1,8 +1,8 @@
 <!--
   neony.xml: a 3.5 kg newborn-sized humanoid ("M3-neony"-like) for the neony_ros reproduction.
 
-  Proportions and control settings follow the feasibility study recorded in
-  shared DESIGN.md section 6; docs/physics.md is the fact sheet for every number here.
+  Proportions and control settings follow the project's feasibility study;
+  docs/physics.md is the fact sheet for every number here.
 
   Frames: x forward, y left, z up.  Sign convention of every joint:
     hip/knee/shoulder/elbow: + is flexion (thigh/arm forward, shank back, forearm up);

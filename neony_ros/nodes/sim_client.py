@@ -1,0 +1,206 @@
+"""The one client of the sim node that the walking and reaching nodes share.
+
+A motion is a ``/neony/joint_trajectory`` message whose ``header.frame_id`` is a command id
+this client chooses (``<node>/<nonce>/<n>``: unique per client instance, so two commanders
+never take each other's results). The sim answers every trajectory with one
+``/neony/motion_result`` (diagnostic_msgs/DiagnosticStatus, ``name`` = that id): done,
+rejected or cancelled, with touched, fell, advance, the torso and object positions and the end
+stamp. A motion is over when ITS result arrives: no counting of other topics, no comparison of
+cached stamps, so a sim that restarts (its clock back at 0) or a second commander changes
+nothing.
+
+Motions are built from the COMMANDED joint targets (the sim's latched ``/neony/joint_targets``),
+never from measured angles: a trunk still settling when a lockstep motion ends would otherwise
+shift every motion a little, and reaches in a row drift until the robot falls.
+
+A trajectory the sim has not received (a sim that was restarted and whose subscription is not
+matched yet: DDS delivers a volatile message only to readers matched when it is written) is
+resent every ``RESEND_S`` of wall time with the same id until its result arrives; the sim runs
+each id once and answers a repeated id with the stored result. Every wait is bounded by a
+wall-clock timeout; failures raise :class:`SimError` with one sentence.
+"""
+
+from dataclasses import dataclass
+import uuid
+
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+
+from neony_ros import interfaces as ifc
+from neony_ros.nodes.messages import stamp_ns, trajectory_message
+from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
+
+#: Wall time (s) after which a trajectory without a result is sent again (same id).
+RESEND_S = 0.5
+
+
+class SimError(RuntimeError):
+    """The sim did not do what was asked; the message is one sentence for the user."""
+
+
+@dataclass(frozen=True)
+class MotionOutcome:
+    """What one motion did, from its ``/neony/motion_result``."""
+
+    command_id: str
+    touched: bool
+    fell: bool
+    #: Forward (world x) displacement of the torso over the motion (m).
+    advance_m: float
+    start_xy: tuple
+    end_xy: tuple
+    #: Torso heading (yaw about world z, rad) at the motion's end.
+    end_yaw_rad: float
+    object_xy: tuple
+    start_ns: int
+    end_ns: int
+
+    @classmethod
+    def from_values(cls, command_id: str, values: dict) -> 'MotionOutcome':
+        """Read a ``done`` result's key/values (see ``interfaces.MOTION_RESULT_KEYS``)."""
+        def xy(prefix):
+            return (float(values[f'{prefix}_x_m']), float(values[f'{prefix}_y_m']))
+        return cls(command_id=command_id, touched=values['touched'] == 'true',
+                   fell=values['fell'] == 'true', advance_m=float(values['advance_m']),
+                   start_xy=xy('start'), end_xy=xy('end'),
+                   end_yaw_rad=float(values['end_yaw_rad']), object_xy=xy('object'),
+                   start_ns=int(values['start_stamp_ns']), end_ns=int(values['end_stamp_ns']))
+
+
+class SimClient:
+    """Send motions and await their own results; reset the robot, place the ball, set maturity.
+
+    Create it in the node's constructor; its subscriptions and clients share one reentrant
+    callback group, so coroutine service callbacks of the node can await it.
+    """
+
+    def __init__(self, node: Node):
+        self._node = node
+        self.group = ReentrantCallbackGroup()
+        self._waiters = Waiters(node, self.group)
+        self._prefix = f'{node.get_fully_qualified_name()}/{uuid.uuid4().hex[:8]}'
+        self._count = 0
+        self._results = {}  # command id -> DiagnosticStatus (None while awaited)
+        self._targets = None  # joint name -> commanded angle (rad)
+        self._targets_ns = None
+        self._object = None  # latest /object/pose point
+        ifc.subscribe(node, ifc.JOINT_TARGETS, self._on_targets, self.group)
+        ifc.subscribe(node, ifc.MOTION_RESULT, self._on_result, self.group)
+        ifc.subscribe(node, ifc.OBJECT_POSE, self._on_object, self.group)
+        self._traj = node.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
+                                           ifc.JOINT_TRAJECTORY.qos)
+        self._place = node.create_publisher(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name,
+                                            ifc.OBJECT_PLACE.qos)
+        self._reset = node.create_client(ifc.SIM_RESET.type, ifc.SIM_RESET.name,
+                                         callback_group=self.group)
+        self._params = node.create_client(ifc.SIM_SET_PARAMETERS.type,
+                                          ifc.SIM_SET_PARAMETERS.name, callback_group=self.group)
+
+    # ------------------------------------------------------------- callbacks
+    def _on_targets(self, msg) -> None:
+        self._targets = dict(zip(msg.name, msg.position))
+        self._targets_ns = stamp_ns(msg.header.stamp)
+        self._waiters.check()
+
+    def _on_result(self, msg) -> None:
+        if msg.name in self._results:
+            self._results[msg.name] = msg
+            self._waiters.check()
+
+    def _on_object(self, msg) -> None:
+        self._object = msg.point
+        self._waiters.check()
+
+    # ---------------------------------------------------------------- state
+    async def targets(self, timeout_s: float) -> dict:
+        """Return the joint targets in force (joint name -> rad), awaiting the first ones."""
+        if not await self._waiters.until(lambda: self._targets is not None, timeout_s):
+            raise SimError(f'no {ifc.JOINT_TARGETS.name} within {timeout_s:g} s '
+                           '(is sim_node running?)')
+        return dict(self._targets)
+
+    async def _until_subscribed(self, publisher, timeout_s: float) -> None:
+        start = STEADY.now().nanoseconds
+        while publisher.get_subscription_count() == 0:
+            if (STEADY.now().nanoseconds - start) * 1e-9 >= timeout_s:
+                raise SimError(f'no sim subscribes to {publisher.topic_name} within '
+                               f'{timeout_s:g} s (is sim_node running?)')
+            await sleep(self._node, 0.005, self.group)
+
+    # --------------------------------------------------------------- motions
+    def next_id(self) -> str:
+        """Return a command id no other commander uses."""
+        self._count += 1
+        return f'{self._prefix}/{self._count}'
+
+    async def move(self, names, times, positions, what: str, timeout_s: float) -> MotionOutcome:
+        """Send one trajectory and await ITS result (and the targets it left in force)."""
+        await self._until_subscribed(self._traj, timeout_s)
+        msg = trajectory_message(names, times, positions)
+        msg.header.frame_id = command_id = self.next_id()
+        self._results[command_id] = None
+        start = STEADY.now().nanoseconds
+        try:
+            while True:
+                self._traj.publish(msg)
+                left = timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
+                if await self._waiters.until(lambda: self._results[command_id] is not None,
+                                             max(min(RESEND_S, left), 1e-3)):
+                    break
+                if left <= RESEND_S:
+                    raise SimError(f'the sim did not finish the {what} within {timeout_s:g} s '
+                                   '(is sim_node running?)')
+            result = self._results[command_id]
+        finally:
+            del self._results[command_id]
+        values = {kv.key: kv.value for kv in result.values}
+        if values.get('status') != 'done':
+            raise SimError(f'the {what} was {values.get("status")}: {result.message}')
+        outcome = MotionOutcome.from_values(command_id, values)
+        # The sim publishes the targets before the result; await them so that the next motion
+        # is built from the targets this one left in force.
+        await self._waiters.until(lambda: self._targets_ns is not None
+                                  and self._targets_ns >= outcome.end_ns, timeout_s)
+        return outcome
+
+    # ------------------------------------------------------------- commands
+    async def reset(self, timeout_s: float) -> str:
+        """Call ``/sim/reset``; return its message."""
+        response = await self._call(self._reset, ifc.SIM_RESET.type.Request(), timeout_s)
+        if not response.success:
+            raise SimError(f'{ifc.SIM_RESET.name} failed: {response.message}')
+        return response.message
+
+    async def place(self, x: float, y: float, z: float, timeout_s: float) -> None:
+        """Move the ball (world frame) and await the sim's ``/object/pose`` showing it there."""
+        from geometry_msgs.msg import Point, PointStamped
+        await self._until_subscribed(self._place, timeout_s)
+        msg = PointStamped(point=Point(x=float(x), y=float(y), z=float(z)))
+        msg.header.frame_id = 'world'
+        self._place.publish(msg)
+        if not await self._waiters.until(
+                lambda: self._object is not None and (self._object.x, self._object.y,
+                                                      self._object.z) == (msg.point.x,
+                                                                          msg.point.y,
+                                                                          msg.point.z),
+                timeout_s):
+            raise SimError(f'the sim did not show the ball at ({x:g}, {y:g}, {z:g}) within '
+                           f'{timeout_s:g} s')
+
+    async def set_mature(self, mature: bool, timeout_s: float) -> None:
+        """Set the sim's ``mature`` parameter and await its acknowledgement."""
+        value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=bool(mature))
+        request = ifc.SIM_SET_PARAMETERS.type.Request(
+            parameters=[Parameter(name='mature', value=value)])
+        response = await self._call(self._params, request, timeout_s)
+        result = response.results[0] if response.results else None
+        if result is None or not result.successful:
+            reason = result.reason if result is not None else 'no result'
+            raise SimError(f'the sim refused mature={bool(mature)}: {reason}')
+
+    async def _call(self, client, request, timeout_s: float):
+        try:
+            return await call_service(self._node, client, request, timeout_s, self.group)
+        except TimeoutError as exc:
+            raise SimError(str(exc)) from exc

@@ -1,6 +1,7 @@
 """config/neony.yaml mirrors the typed defaults; parameter specs refuse bad values clearly."""
 
 import os
+import re
 
 import pytest
 import yaml
@@ -52,9 +53,84 @@ def test_elation_mode_must_be_a_known_mode():
         params.build(AffectConfig, {'elation_mode': 'sometimes'})
 
 
-def test_the_readme_documents_every_parameter_of_every_node():
+def readme_parameter_tables() -> dict:
+    """Return ``{node: {parameter: documented default (text)}}`` from the README's tables.
+
+    A node's section starts at its heading (``### sim_node (node `sim`)``); a row of its
+    ``| parameter | default | ...`` table names one parameter or several (then the default
+    cell lists as many values, comma-separated, or points at ``config/neony.yaml``).
+    """
     with open(os.path.join(REPO, 'README.md')) as f:
-        readme = f.read()
-    missing = [f'{node}.{name}' for node, cls in NODES.items() for name in params.specs(cls)
-               if f'`{name}`' not in readme]
+        lines = f.read().splitlines()
+    tables, node, in_table = {}, None, False
+    for line in lines:
+        heading = re.match(r'^###\s+\S+\s+\(node `(\w+)`\)', line)
+        if heading or line.startswith('## '):
+            node, in_table = (heading.group(1) if heading else None), False
+            continue
+        cells = [c.strip() for c in line.strip().strip('|').split('|')] if line.startswith(
+            '|') else None
+        if not cells:
+            in_table = False
+        elif cells[:2] == ['parameter', 'default']:
+            in_table = True
+        elif in_table and node and not set(cells[0]) <= set('-'):
+            names = re.findall(r'`(\w+)`', cells[0])
+            values = [cells[1]] if len(names) == 1 else (
+                [cells[1]] * len(names) if 'config/neony.yaml' in cells[1]
+                else _split_top_level(cells[1]))
+            assert len(values) == len(names), line
+            tables.setdefault(node, {}).update(zip(names, values))
+    return tables
+
+
+def _split_top_level(text: str) -> list:
+    """Split ``a, [b, c], d`` at the commas outside brackets."""
+    parts, depth, current = [], 0, ''
+    for ch in text:
+        depth += ch == '['
+        depth -= ch == ']'
+        if ch == ',' and depth == 0:
+            parts.append(current.strip())
+            current = ''
+        else:
+            current += ch
+    return parts + [current.strip()]
+
+
+def _documented(text: str):
+    text = text.strip().strip('`')
+    if text in ('true', 'false'):
+        return text == 'true'
+    if text == "''":
+        return ''
+    if text.startswith('['):
+        return tuple(float(v) for v in _split_top_level(text[1:-1]))
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def test_the_readme_documents_every_parameter_of_every_node_with_its_default():
+    tables = readme_parameter_tables()
+    missing, wrong = [], []
+    for node, cls in NODES.items():
+        documented = tables.get(node, {})
+        for name, (default, _) in params.specs(cls).items():
+            if name not in documented:
+                missing.append(f'{node}.{name}')
+                continue
+            text = documented[name]
+            if 'config/neony.yaml' in text:  # a vector shown in the mirrored YAML file
+                continue
+            value = _documented(text)
+            same = (value == pytest.approx(tuple(float(d) for d in default))
+                    if isinstance(default, tuple) else
+                    value is default if isinstance(default, bool) else
+                    value == pytest.approx(float(default))
+                    if isinstance(default, (int, float)) else value == default)
+            if not same:
+                wrong.append(f'{node}.{name}: README {text}, code {default!r}')
     assert not missing, missing
+    assert not wrong, wrong

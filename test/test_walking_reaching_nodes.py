@@ -13,7 +13,7 @@ from std_srvs.srv import Trigger
 
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
-from neony_ros.model.walking import POSTURE_NAMES, WalkingConfig
+from neony_ros.model.walking import POSTURE_NAMES, REWARD_TERMS, WalkingConfig
 from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
@@ -29,7 +29,7 @@ def make_graph(ros_args=(), sim=True):
     graph.walking = graph.add(WalkingNode(context=ctx))
     graph.reaching = graph.add(ReachingNode(context=ctx))
     graph.log = Recorder(graph.probe, ifc.WALKING_REWARD, ifc.WALKING_Q_TABLE,
-                         ifc.OBJECT_DISTANCE)
+                         ifc.OBJECT_DISTANCE, ifc.WALKING_TRANSITION, ifc.WALKING_EPISODE)
     graph.walk = graph.probe.create_client(Trigger, ifc.WALK.name)
     graph.reach = graph.probe.create_client(Trigger, ifc.REACH.name)
     # The Q-table is latched: the first message is the initial table.
@@ -182,3 +182,31 @@ def test_equal_seeds_give_equal_walking_episodes_and_q_tables():
     assert first[0] == second[0]
     np.testing.assert_array_equal(first[1], second[1])
     assert first[0] != other[0] or not np.array_equal(first[1], other[1])
+
+
+def fields(msg, names):
+    """Read a labelled Float64MultiArray into a dict, checking its label."""
+    assert msg.layout.dim[0].label == ','.join(names)
+    return dict(zip(names, msg.data))
+
+
+def test_each_transition_and_episode_is_published_as_labelled_data(graphs):
+    """Reward terms per transition and the episode summary are data, not a sentence to parse."""
+    graph = graphs(['-p', 'walking:step_budget:=6', '-p', 'walking:seed:=2'])
+    response = graph.call(graph.walk, Trigger.Request(), 20.0)
+    episodes = graph.log.messages[ifc.WALKING_EPISODE.name]
+    assert graph.spin_until(lambda: episodes, 5.0)
+    summary = fields(episodes[-1], ifc.WALKING_EPISODE_FIELDS)
+    steps = int(summary['steps'])
+    assert f'{steps} steps' in response.message
+    assert bool(summary['success']) is response.success
+    transitions = graph.log.messages[ifc.WALKING_TRANSITION.name]
+    assert graph.spin_until(lambda: len(transitions) == steps, 5.0)
+    rows = [fields(m, ifc.WALKING_TRANSITION_FIELDS) for m in transitions]
+    assert [r['step'] for r in rows] == list(range(1, steps + 1))
+    assert [r['reward'] for r in rows] == rewards(graph)
+    for r in rows:
+        assert r['reward'] == sum(r[k] for k in ifc.WALKING_REWARD_TERMS)
+    assert sum(r['reward'] for r in rows) == summary['return']
+    assert rows[-1]['advance_m'] == summary['advance_m']
+    assert ifc.WALKING_REWARD_TERMS == REWARD_TERMS  # the model's terms, in the same order

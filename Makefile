@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run test lint bench experiments setup clean
+.PHONY: run test lint bench experiments facts setup clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,10 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m neony_ros.bench.sim_throughput
 	$(PY) -m neony_ros.bench.decision_overhead
+
+# The physical facts the README states, measured on the model (about a minute).
+facts: $(STAMP)
+	$(PY) -m neony_ros.experiments.physics_facts
 
 # Long experiments (minutes): they print their figures and write the PNGs under docs/.
 experiments: $(STAMP)

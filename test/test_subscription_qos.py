@@ -6,9 +6,9 @@ The decision node hearing a default-QoS ``/object/distance`` from another proces
 test_node_processes.py.
 """
 
+import pytest
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-import pytest
 
 from harness import Graph
 from neony_ros import interfaces as ifc

@@ -134,3 +134,23 @@ def test_the_readme_documents_every_parameter_of_every_node_with_its_default():
                 wrong.append(f'{node}.{name}: README {text}, code {default!r}')
     assert not missing, missing
     assert not wrong, wrong
+
+
+def test_the_names_a_node_is_given_are_told_apart_by_section(tmp_path):
+    from neony_ros.nodes.parameters import addressed_names
+    f = tmp_path / 'p.yaml'
+    f.write_text(yaml.safe_dump({
+        '/**': {'ros__parameters': {'use_sim_time': True, 'seed': 3}},
+        '/*/decision': {'ros__parameters': {'shared_deep': 1}},
+        '/**/decision': {'ros__parameters': {'shared_any_ns': 1}},
+        'decision': {'ros__parameters': {'tau_min': 2.0, 'nested': {'a': 1}}},
+        '/affect': {'ros__parameters': {'leak_rate': 1.0}},
+    }))
+    args = ['prog', '--ros-args', '--params-file', str(f), '-p', 'decision:tau_gain:=3.0',
+            '-p', 'affect:drop:=0.1', '-p', 'everyone:=1', '--', '-p', 'not_ros:=1']
+    own, shared = addressed_names('/decision', args)
+    assert own == {'tau_min', 'nested.a', 'tau_gain', 'everyone'}
+    assert shared == {'use_sim_time', 'seed', 'shared_any_ns'}  # /*/decision needs a namespace
+    own, shared = addressed_names('/lab/decision', args)  # 'decision' means '/decision'
+    assert own == {'everyone'}
+    assert shared == {'use_sim_time', 'seed', 'shared_deep', 'shared_any_ns'}

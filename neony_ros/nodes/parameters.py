@@ -170,7 +170,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     parameters the node declares itself.
     """
     table = params.specs(cls)
-    own, _shared = addressed_names(node.get_fully_qualified_name(), _command_line(node))
+    own, _ = addressed_names(node.get_fully_qualified_name(), _command_line(node))
     known = set(table) | set(extra) | _ROS_OWN
     unknown = sorted(own - known)
     if unknown:

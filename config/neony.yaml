@@ -65,7 +65,10 @@ walking:
     temperature: 2.0        # softmax tau
     initial_q: 0.0
     step_budget: 60         # transitions per episode
-    goal_distance_m: 0.2    # torso-object distance that ends the walk (within reach)
+    goal_distance_m: 0.2    # goal: torso-object distance at most this (within reach) ...
+    goal_near_m: 0.13       # ... the ball at least this far ahead in the torso's frame ...
+    goal_lateral_m: 0.04    # ... and at most this far to its side (the reach's tolerance)
+    stall_transitions: 12   # an episode ends after this many transitions without new ground
     transition_s: 0.4
     hold_s: 0.8             # long enough that a falling transition falls within itself
     mature: true            # forwarded to the sim before every episode (walking onset)

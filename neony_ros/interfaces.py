@@ -204,7 +204,8 @@ WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)
 WALKING_REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
 WALKING_TRANSITION = Topic('/walking/transition', Float64MultiArray, EVENTS)
 WALKING_TRANSITION_FIELDS = ('episode', 'step', 'posture', 'next_posture', *WALKING_REWARD_TERMS,
-                             'reward', 'advance_m', 'distance_m')
+                             'reward', 'advance_m', 'distance_m', 'lateral_m')
 WALKING_EPISODE = Topic('/walking/episode', Float64MultiArray, EVENTS)
 WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
-                          'start_distance_m', 'end_distance_m', 'return')
+                          'start_distance_m', 'end_distance_m', 'end_lateral_m', 'stalled',
+                          'return')

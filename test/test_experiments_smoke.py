@@ -30,3 +30,11 @@ def test_walking_curve_refuses_too_few_episodes_with_one_sentence():
                              '--episodes', '4'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert '--episodes must be at least 20' in result.stderr
+
+
+def test_walk_then_reach_prints_the_reach_rate_after_successful_walks():
+    out = run('neony_ros.experiments.walk_then_reach', '--seeds', '1', '--episodes', '2',
+              '--young-episodes', '1')
+    assert 'mature, 1 seeds x 2 episodes at 0.4 m:' in out
+    assert 'young (mature false), 1 episodes at 0.17 m: 0 successes, 0 falls, episode lengths ' \
+        '[12] transitions' in out

@@ -406,3 +406,15 @@ def test_render_png_writes_a_picture_of_the_scene(tmp_path):
     assert out.read_bytes().startswith(b'\x89PNG')
     with pytest.raises(ValueError, match='no camera'):
         render.render_png(r, tmp_path / 'x.png', camera='nowhere')
+
+
+@pytest.mark.parametrize('ahead, aside', [(0.13, 0.0), (0.13, 0.04), (0.13, -0.04),
+                                          (0.165, 0.04), (0.196, 0.04), (0.20, 0.0)])
+def test_the_walking_goal_region_lies_inside_what_the_reach_touches(ahead, aside):
+    """The corners of the goal a successful walk ends in: the reach touches at every one."""
+    from neony_ros.experiments.reach_region import touches
+    from neony_ros.model.walking import WalkingConfig
+    goal = WalkingConfig()
+    assert goal.goal_near_m <= ahead and abs(aside) <= goal.goal_lateral_m
+    assert math.hypot(ahead, aside) <= goal.goal_distance_m + 1e-3
+    assert touches(Robot(), ReachingConfig(), ahead, aside)

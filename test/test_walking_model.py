@@ -51,39 +51,82 @@ def test_goal_is_paid_on_top_and_a_fall_replaces_everything():
 
 def test_an_episode_pays_the_correct_cycles_shifts_and_not_a_shuffle():
     """Measured advances of the correct cycle earn +10 on the shifts, 0 on the -0.6 cm moves."""
-    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
+    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0))
     x = 0.0
     rewards = []
     for dx in (0.049, -0.006, -0.006, 0.049, -0.006, -0.006):
         x += dx
-        rewards.append(total(episode.transition((x, 0.02), 0.40 - x, fell=False)))
+        rewards.append(total(episode.transition((x, 0.02), fell=False)))
     assert rewards == [10.0, 0.0, 0.0, 10.0, 0.0, 0.0]
     # Rocking back and forth over the same ground earns -3 and nothing, not +10 -3 +10 ...
-    shuffle = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
-    rewards = [total(shuffle.transition((x, 0.0), 0.40 - x, False))
+    shuffle = Episode(CFG, (0.0, 0.0), (0.40, 0.0))
+    rewards = [total(shuffle.transition((x, 0.0), False))
                for x in (0.03, 0.0, 0.03, 0.0, 0.03)]
     assert rewards == [10.0, -3.0, 0.0, -3.0, 0.0]
 
 
 def test_sideways_sway_is_not_progress():
-    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0), 0.40)
-    assert total(episode.transition((0.0, 0.03), 0.401, False)) == 0.0
+    episode = Episode(CFG, (0.0, 0.0), (0.40, 0.0))
+    assert total(episode.transition((0.0, 0.03), False)) == 0.0
     assert episode.advance_m == pytest.approx(0.0)
 
 
 def test_an_episode_ends_on_goal_fall_or_budget():
     cfg = replace(CFG, step_budget=3)
-    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
-    e.transition((0.24, 0.0), 0.16, False)
+    e = Episode(cfg, (0, 0), (0.4, 0))
+    e.transition((0.24, 0.0), False)
     assert e.done and e.terminal and e.success and 'goal reached' in e.summary()
-    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
-    e.transition((0.0, 0.0), 0.4, True)
+    e = Episode(cfg, (0, 0), (0.4, 0))
+    e.transition((0.0, 0.0), True)
     assert e.done and e.terminal and not e.success and 'fell' in e.summary()
-    e = Episode(cfg, (0, 0), (0.4, 0), 0.4)
+    e = Episode(cfg, (0, 0), (0.4, 0))
     for _ in range(3):
-        e.transition((0.0, 0.0), 0.4, False)
+        e.transition((0.0, 0.0), False)
     assert e.done and not e.terminal and not e.success
-    assert Episode(cfg, (0, 0), (0.1, 0), 0.1).success  # already within reach: nothing to do
+    # Already within reach is no success of walking: only walking there is (see below).
+    e = Episode(cfg, (0, 0), (0.17, 0))
+    assert not e.success and not e.done
+    e.transition((0.0, 0.0), False)
+    assert not e.success and not e.done
+
+
+def test_a_ball_within_reach_at_the_start_gives_walking_no_success_at_any_distance():
+    """A torso that does not travel (the young robot) never reaches the goal, near or far."""
+    for distance in (0.10, 0.14, 0.17, 0.20, 0.40):
+        e = Episode(CFG, (0, 0), (distance, 0))
+        while not e.done:
+            e.transition((0.002, 0.001), False)
+        assert not e.success and not e.fell, (distance, e.summary())
+
+
+def test_the_goal_is_where_the_reach_touches_ahead_and_aside_in_the_torso_frame():
+    def walk_to(end_xy, yaw=0.0, ball=(0.40, 0.0)):
+        e = Episode(CFG, (0, 0), ball)
+        e.transition(end_xy, False, yaw)
+        return e
+    assert walk_to((0.22, 0.0)).success  # 0.18 ahead, on the midline
+    assert walk_to((0.22, -0.035)).success  # 3.5 cm to the side
+    assert not walk_to((0.22, -0.06)).success  # 6 cm aside: the reach misses (measured)
+    assert not walk_to((0.22, 0.0), yaw=0.5).success  # the trunk faces 29 deg away
+    assert walk_to((0.22, 0.0), yaw=0.5, ball=(0.22 + 0.18 * 0.8776, 0.18 * 0.4794)).success
+    passed = walk_to((0.29, 0.0))  # 0.11 ahead: too close for the reach
+    assert passed.done and passed.terminal and not passed.success
+    assert passed.end == 'passed the reach'
+
+
+def test_an_episode_without_progress_ends_after_the_stall_limit():
+    """The same rule young and mature: stall_transitions moves without new ground end it."""
+    e = Episode(CFG, (0, 0), (0.40, 0))
+    for i in range(CFG.stall_transitions - 1):
+        e.transition((0.0, 0.0), False)
+    assert not e.done
+    e.transition((0.049, 0.0), False)  # new ground: the count starts again
+    for i in range(CFG.stall_transitions - 1):
+        e.transition((0.045, 0.0), False)
+        assert not e.done
+    e.transition((0.045, 0.0), False)
+    assert e.done and e.stalled and not e.terminal and e.end == 'no progress'
+    assert e.steps == 2 * CFG.stall_transitions < CFG.step_budget
 
 
 def test_the_td_update_of_one_transition_is_q_learning():

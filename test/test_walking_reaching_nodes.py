@@ -104,7 +104,7 @@ def test_an_immature_robot_tries_but_makes_no_progress(graphs):
     response = graph.call(graph.walk, Trigger.Request(), 20.0)
     assert not response.success
     assert graph.sim.get_parameter('mature').value is False  # forwarded to the sim
-    assert response.message.startswith('goal not reached: 12 steps, advanced +0.00'), \
+    assert response.message.startswith('no progress: 12 steps, advanced +0.00'), \
         response.message
     assert graph.spin_until(lambda: len(rewards(graph)) == 12, 5.0)
     assert rewards(graph) == [0.0] * 12  # no progress, no fall (random postures, tied torso)
@@ -210,3 +210,34 @@ def test_each_transition_and_episode_is_published_as_labelled_data(graphs):
     assert sum(r['reward'] for r in rows) == summary['return']
     assert rows[-1]['advance_m'] == summary['advance_m']
     assert ifc.WALKING_REWARD_TERMS == REWARD_TERMS  # the model's terms, in the same order
+
+
+def test_setting_walking_mature_reaches_the_sim_at_once_without_a_walk(graphs):
+    """The onset (and its reverse) is forwarded when the parameter changes, acknowledged."""
+    graph = graphs(['-p', 'walking:mature:=false'])
+    # Start-up: the walking node's value reaches the sim without any walk.
+    assert graph.spin_until(lambda: graph.sim.get_parameter('mature').value is False, 5.0)
+    assert graph.spin_until(lambda: graph.walking.sim_mature is False, 5.0)
+    assert graph.sim.robot.mature is False
+    assert set_parameter(graph.walking, 'mature', True).successful
+    assert graph.spin_until(lambda: graph.sim.get_parameter('mature').value is True, 5.0)
+    assert graph.sim.robot.mature is True
+    assert graph.spin_until(lambda: graph.walking.sim_mature is True, 5.0)
+    assert rewards(graph) == []  # no walk happened
+
+
+@pytest.mark.parametrize('distance_m', [0.17, 0.40])
+def test_a_young_robot_gets_no_result_from_walking_and_stops_after_the_stall_limit(
+        graphs, distance_m):
+    """Close or far, an immature walk fails, in stall_transitions moves, not the budget."""
+    graph = graphs(['-p', 'walking:mature:=false', '-p', 'sim:mature:=false'])
+    place(graph, distance_m)
+    response = graph.call(graph.walk, Trigger.Request(), 30.0)
+    c = WalkingConfig()
+    assert not response.success, response.message
+    assert response.message.startswith(f'no progress: {c.stall_transitions} steps'), \
+        response.message
+    assert c.stall_transitions < c.step_budget
+    # The reach after it would touch at 0.17 m: walking itself is what gives no result.
+    if distance_m < 0.2:
+        assert graph.call(graph.reach, Trigger.Request(), 20.0).success

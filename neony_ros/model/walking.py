@@ -8,8 +8,9 @@ earns 0, so with falls costing -30 a learner that may hold learns to stand still
 first tuning run did). One transition moves for ``transition_s`` and holds for ``hold_s``.
 The update is :class:`~neony_ros.model.learning.QTable`'s one-step Q-learning,
 ``Q(s,a) <- Q(s,a) + alpha*(r + gamma*max_b Q(s',b) - Q(s,a))``, with the ``gamma`` term
-dropped when the transition ends the episode (goal or fall). Running out of the step budget
-is a time limit, not a terminal state: that last transition still bootstraps.
+dropped when the transition ends the episode (goal, fall, passed). Running out of the step
+budget or of progress is a time limit, not a terminal state: that last transition still
+bootstraps.
 
 Rewards (paper: +10 closer, -3 backwards, +60 goal, -30 losing balance) per transition.
 Progress is the torso's *advance*: its horizontal displacement since the episode began,
@@ -27,8 +28,10 @@ projected on the direction to the object at the start (metres), so the trunk's s
   +4.9 cm on the weight shifts (into P1 and P4) and -0.6 cm on each of the other four
   transitions (lift and place), so without the deadband (1 cm) a sign test would punish two
   thirds of the right moves.
-- ``goal`` (``reward_goal``, in addition): the transition brought the torso within
-  ``goal_distance_m`` (horizontal) of the object; the episode ends, success.
+- ``goal`` (``reward_goal``, in addition): after walking (some transition gained new ground)
+  the transition left the ball where the reach touches it (within ``goal_distance_m``, at
+  least ``goal_near_m`` ahead, at most ``goal_lateral_m`` aside; see :class:`Episode`); the
+  episode ends, success.
 - ``fall`` (``reward_fall``, alone: no progress terms): the robot fell during the transition;
   the episode ends, failure.
 """
@@ -97,9 +100,21 @@ class WalkingConfig:
     step_budget: int = param(60, 'Most posture transitions in one walking episode.',
                              low=1, high=100000)
     goal_distance_m: float = param(
-        0.20, 'Horizontal torso-to-object distance (m) at or below which the goal is reached: '
-        'the last step ends 0.15-0.20 m from the ball, inside the reach with its 10 deg lean '
-        '(0.13-0.22 m).', low=0.0, high=100.0)
+        0.20, 'Goal (with goal_near_m and goal_lateral_m, after some progress): horizontal '
+        'torso-to-object distance (m) at or below this; the reach with its 10 deg lean touches '
+        '0.13-0.22 m ahead.', low=0.0, high=100.0)
+    goal_near_m: float = param(
+        0.13, 'Goal: the object at least this far (m) ahead of the torso, in its heading frame '
+        '(closer, the reach misses: measured 0.10-0.12 m miss); closer than this ends the '
+        'episode as passed.', low=0.0, high=100.0)
+    goal_lateral_m: float = param(
+        0.04, 'Goal: the object at most this far (m) to the side of the torso, in its heading '
+        'frame: the measured reach touches up to 0.04 m to the side over 0.13-0.22 m ahead '
+        '(0.06 m at 0.13-0.19 m).', low=0.0, high=100.0)
+    stall_transitions: int = param(
+        12, 'An episode ends (no progress) after this many transitions in a row that gain no '
+        'new ground (two gait cycles; the correct cycle gains ground every 3rd transition), '
+        'before and after the onset alike.', low=1, high=100000)
     transition_s: float = param(0.4, 'Sim time (s) of the move to the next posture.',
                                 low=0.005, high=60.0)
     hold_s: float = param(
@@ -141,63 +156,130 @@ def reward_terms(config: WalkingConfig, step_m: float, new_ground_m: float, fell
 
 
 class Episode:
-    """Book-keeping of one walking episode: advance, record, steps, end (no physics here)."""
+    """Book-keeping of one walking episode: advance, record, steps, end (no physics here).
 
-    def __init__(self, config: WalkingConfig, start_xy, object_xy, start_distance_m: float):
+    The same rules hold before and after the walking onset (an immature robot is simply one
+    whose torso does not travel):
+
+    - success (the goal) = the robot WALKED (at least one transition gained new ground, i.e.
+      was paid ``progress``) and ends with the ball where the reach touches it: horizontal
+      distance at most ``goal_distance_m``, ahead of the torso by at least ``goal_near_m`` and
+      at most ``goal_lateral_m`` to the side, both in the torso's own heading frame (the
+      reach goes where the trunk faces). A ball already within reach at the start is no
+      success of walking; a young robot that cannot travel never succeeds, at any distance.
+    - it ends (failure) when the torso has come closer than ``goal_near_m`` ahead of the ball
+      (it passed the reach), after a fall, after ``stall_transitions`` transitions in a row
+      without new ground (no progress: a young robot's episode costs that many transitions,
+      not the whole budget), or when ``step_budget`` transitions are spent.
+    """
+
+    def __init__(self, config: WalkingConfig, start_xy, object_xy):
         self.config = config
         self.start = np.asarray(start_xy, dtype=float)[:2]
-        heading = np.asarray(object_xy, dtype=float)[:2] - self.start
+        self.object = np.asarray(object_xy, dtype=float)[:2]
+        heading = self.object - self.start
         norm = float(np.hypot(*heading))
         self.heading = heading / norm if norm > 0.0 else np.array([1.0, 0.0])
-        self.start_distance_m = float(start_distance_m)
-        self.distance_m = float(start_distance_m)
+        self.start_distance_m = norm
+        self.distance_m = norm
+        self.lateral_m = 0.0
         self.advance_m = 0.0
         self.record_m = 0.0
         self.steps = 0
+        self.since_progress = 0
         self.fell = False
-        self.reached_goal = self.distance_m <= config.goal_distance_m
+        self.reached_goal = False
+        self.passed = False
         self.total_reward = 0.0
 
     @property
+    def stalled(self) -> bool:
+        """Whether ``stall_transitions`` transitions in a row gained no new ground."""
+        return self.since_progress >= self.config.stall_transitions
+
+    @property
     def done(self) -> bool:
-        """Whether the episode is over: goal, fall or step budget spent."""
-        return self.reached_goal or self.fell or self.steps >= self.config.step_budget
+        """Whether the episode is over: goal, fall, passed, no progress or budget spent."""
+        return (self.terminal or self.stalled or self.steps >= self.config.step_budget)
 
     @property
     def success(self) -> bool:
-        """Goal reached without falling."""
+        """Walked to where the reach works, without falling."""
         return self.reached_goal and not self.fell
+
+    @property
+    def walked(self) -> bool:
+        """Whether some transition of this episode gained new ground (was paid progress)."""
+        return self.record_m > 0.0
 
     def advance_of(self, xy) -> float:
         """Displacement of the torso since the start along the start direction to the object."""
         return float(np.dot(np.asarray(xy, dtype=float)[:2] - self.start, self.heading))
 
-    def transition(self, end_xy, distance_m: float, fell: bool) -> Dict[str, float]:
-        """Account one finished transition; return its reward terms."""
-        advance = self.advance_of(end_xy)
+    def transition(self, end_xy, fell: bool, yaw_rad: float = 0.0,
+                   object_xy=None) -> Dict[str, float]:
+        """Account one finished transition; return its reward terms.
+
+        ``end_xy`` and ``yaw_rad`` are the torso's position and heading after it; the object
+        is where it was at the start unless ``object_xy`` says otherwise.
+        """
+        if object_xy is not None:
+            self.object = np.asarray(object_xy, dtype=float)[:2]
+        c = self.config
+        end = np.asarray(end_xy, dtype=float)[:2]
+        advance = self.advance_of(end)
         step, new_ground = advance - self.advance_m, advance - self.record_m
         self.steps += 1
         self.fell = bool(fell)
-        self.distance_m = float(distance_m)
-        self.reached_goal = not self.fell and self.distance_m <= self.config.goal_distance_m
-        terms = reward_terms(self.config, step, new_ground, self.fell, self.reached_goal)
+        dx, dy = (self.object - end).tolist()
+        self.distance_m = float(np.hypot(dx, dy))
+        ahead = dx * np.cos(yaw_rad) + dy * np.sin(yaw_rad)
+        self.lateral_m = float(-dx * np.sin(yaw_rad) + dy * np.cos(yaw_rad))
+        gains = not self.fell and new_ground > c.progress_deadband_m
+        walked = self.walked or gains
+        in_reach = (self.distance_m <= c.goal_distance_m and ahead >= c.goal_near_m
+                    and abs(self.lateral_m) <= c.goal_lateral_m)
+        self.reached_goal = not self.fell and walked and in_reach
+        self.passed = not self.fell and not self.reached_goal and ahead < c.goal_near_m
+        terms = reward_terms(c, step, new_ground, self.fell, self.reached_goal)
         if terms['progress']:
             self.record_m = advance
+            self.since_progress = 0
+        else:
+            self.since_progress += 1
         self.advance_m = advance
         self.total_reward += sum(terms.values())
         return terms
 
     @property
     def terminal(self) -> bool:
-        """Whether the last transition ended the episode by itself (goal or fall, not budget)."""
-        return self.reached_goal or self.fell
+        """Whether the last transition ended the episode by its state (goal, fall, passed).
+
+        Running out of progress or of the step budget is a time limit: it still bootstraps.
+        """
+        return self.reached_goal or self.fell or self.passed
+
+    @property
+    def end(self) -> str:
+        """Why the episode ended (or 'running')."""
+        if self.success:
+            return 'goal reached'
+        if self.fell:
+            return 'fell'
+        if self.passed:
+            return 'passed the reach'
+        if self.stalled:
+            return 'no progress'
+        if self.steps >= self.config.step_budget:
+            return 'goal not reached'
+        return 'running'
 
     def summary(self) -> str:
         """One line for the service's message."""
-        end = 'goal reached' if self.success else ('fell' if self.fell else 'goal not reached')
-        return (f'{end}: {self.steps} steps, advanced {self.advance_m:+.3f} m, distance '
-                f'{self.start_distance_m:.3f} -> {self.distance_m:.3f} m, '
-                f'{"fell" if self.fell else "no fall"}, return {self.total_reward:g}')
+        return (f'{self.end}: {self.steps} steps, advanced {self.advance_m:+.3f} m, distance '
+                f'{self.start_distance_m:.3f} -> {self.distance_m:.3f} m (lateral '
+                f'{self.lateral_m:+.3f} m), {"fell" if self.fell else "no fall"}, '
+                f'return {self.total_reward:g}')
 
 
 def nearest_posture(config: WalkingConfig, leg_angles_rad) -> int:

@@ -33,7 +33,6 @@ from the unfinished transition.
 """
 
 import json
-import math
 import os
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -150,10 +149,9 @@ class WalkingNode(Node):
             action = self.learner.choose(state)
             outcome = await self._move(action)
             if episode is None:  # the episode starts where its first motion started
-                episode = Episode(c, outcome.start_xy, outcome.object_xy,
-                                  math.dist(outcome.start_xy, outcome.object_xy))
-            distance = math.dist(outcome.end_xy, outcome.object_xy)
-            terms = episode.transition(outcome.end_xy, distance, outcome.fell)
+                episode = Episode(c, outcome.start_xy, outcome.object_xy)
+            terms = episode.transition(outcome.end_xy, outcome.fell, outcome.end_yaw_rad,
+                                       outcome.object_xy)
             reward = float(sum(terms.values()))
             self.learner.learn(state, action, reward,
                                None if episode.terminal else action)
@@ -161,7 +159,8 @@ class WalkingNode(Node):
             self._transition.publish(labelled_array(
                 [self.episodes + 1, episode.steps, state, action,
                  *(terms[k] for k in ifc.WALKING_REWARD_TERMS), reward, episode.advance_m,
-                 distance], [','.join(ifc.WALKING_TRANSITION_FIELDS)]))
+                 episode.distance_m, episode.lateral_m],
+                [','.join(ifc.WALKING_TRANSITION_FIELDS)]))
             self._publish_q()
             state = action
         if episode.fell:
@@ -172,7 +171,8 @@ class WalkingNode(Node):
         self._episode_pub.publish(labelled_array(
             [self.episodes, float(episode.success), float(episode.fell), episode.steps,
              episode.advance_m, episode.start_distance_m, episode.distance_m,
-             episode.total_reward], [','.join(ifc.WALKING_EPISODE_FIELDS)]))
+             episode.lateral_m, float(episode.stalled), episode.total_reward],
+            [','.join(ifc.WALKING_EPISODE_FIELDS)]))
         self.get_logger().debug(f'episode {self.episodes}: {episode.summary()}')
         return episode
 

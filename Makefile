@@ -40,6 +40,8 @@ facts: $(STAMP)
 experiments: $(STAMP)
 	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
 	$(PY) -m neony_ros.experiments.reaching_distances
+	$(PY) -m neony_ros.experiments.walk_then_reach
+	$(PY) -m neony_ros.experiments.reach_region
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

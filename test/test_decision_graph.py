@@ -8,10 +8,12 @@ import time
 
 import numpy as np
 import pytest
+from std_msgs.msg import Int32MultiArray
 from std_srvs.srv import Trigger
 
 from harness import Graph, ModuleServers, publish_distance, Recorder, replay_choices
 from neony_ros import interfaces as ifc
+from neony_ros.model.affect import Affect, AffectConfig, Outcome
 from neony_ros.model.decision import OPTIONS
 from neony_ros.model.learning import steady_state_q
 from neony_ros.nodes.affect import AffectNode
@@ -195,3 +197,43 @@ def test_elation_mode_changes_at_run_time_and_bad_values_are_refused(graph_facto
     assert "parameter 'elation_mode'" in refused.reason and "'dynamic'" in refused.reason
     refused = set_parameter(graph.decision, 'tau_min', -1.0)
     assert not refused.successful and 'tau_min' in refused.reason
+
+
+def test_a_restarted_decision_node_s_first_trial_is_integrated_not_taken_for_a_copy(
+        graph_factory):
+    # Every outcome raises frustration ('none' too), so a skipped update would show.
+    graph = graph_factory(['-p', 'affect:input_none:=1.0'], reach_p=0.0, walk_p=0.0)
+    log = Recorder(graph.probe, ifc.AFFECT_STATE)
+    run_trials(graph, 1)
+    graph.executor.remove_node(graph.decision)
+    graph.decision.destroy_node()
+    graph.nodes.remove(graph.decision)
+    graph.decision = graph.add(DecisionNode(context=graph.context))
+    assert graph.spin_until(lambda: graph.decision.distance_m is not None, 5.0)
+    run_trials(graph, 1)  # trial 1 again, of a new run
+    run = graph.decision.run
+    assert graph.spin_until(lambda: any(
+        m.data[4] == run for m in log.messages[ifc.AFFECT_STATE.name]), 5.0)
+    last = dict(zip(ifc.AFFECT_STATE_FIELDS, log.messages[ifc.AFFECT_STATE.name][-1].data))
+    assert last['trial'] == 1 and last['run'] == run
+    model = Affect(AffectConfig(input_none=1.0))
+    model.update(Outcome.FAILURE)
+    model.update(Outcome.FAILURE)
+    assert last['frustration'] == pytest.approx(model.frustration, abs=1e-12)
+
+
+def test_an_outcome_sent_again_is_integrated_once_and_echoed_again(graph_factory):
+    graph = graph_factory()
+    log = Recorder(graph.probe, ifc.AFFECT_STATE)
+    assert graph.spin_until(lambda: log.messages[ifc.AFFECT_STATE.name], 5.0)
+    pub = graph.probe.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name, 10)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
+    for _ in range(2):
+        pub.publish(Int32MultiArray(data=[1, int(Outcome.FAILURE), 42]))
+    assert graph.spin_until(lambda: len(log.messages[ifc.AFFECT_STATE.name]) >= 3, 5.0)
+    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
+              for m in log.messages[ifc.AFFECT_STATE.name][1:]]
+    model = Affect(AffectConfig())
+    model.update(Outcome.FAILURE)
+    assert [(s['run'], s['trial']) for s in states] == [(42, 1), (42, 1)]
+    assert [s['frustration'] for s in states] == [model.frustration] * 2

@@ -8,7 +8,8 @@ test_node_processes.py.
 
 import pytest
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
 
 from harness import Graph
 from neony_ros import interfaces as ifc
@@ -86,3 +87,22 @@ def test_every_node_subscribes_with_the_topic_s_sub_qos():
     subscribed = {name for _, name in seen}
     assert {ifc.OBJECT_DISTANCE.name, ifc.AFFECT_STATE.name, ifc.OUTCOME.name,
             ifc.JOINT_TRAJECTORY.name} <= subscribed, subscribed
+
+
+def test_best_available_qos_does_not_hear_a_default_publisher_that_comes_later(graph):
+    """Why ``sub_qos`` is two readers, not rclpy's BEST_AVAILABLE (Fast DDS, rclpy 7.1).
+
+    BEST_AVAILABLE is resolved once, from the publishers discovered when the subscription is
+    created: with none yet it becomes transient-local, and a later default-QoS publisher is
+    refused as incompatible. Should this test ever fail, BEST_AVAILABLE could replace it.
+    """
+    best = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_AVAILABLE,
+                      durability=DurabilityPolicy.BEST_AVAILABLE)
+    got = []
+    graph.probe.create_subscription(Float64, '/best_available_probe', got.append, best)
+    graph.spin_until(lambda: False, 0.2)
+    pub = graph.publisher_node.create_publisher(Float64, '/best_available_probe', 10)
+    for _ in range(10):
+        pub.publish(Float64(data=1.0))
+        graph.spin_until(lambda: got, 0.1)
+    assert not got and pub.get_subscription_count() == 0

@@ -163,3 +163,17 @@ def test_a_sim_killed_and_restarted_between_two_walks_does_not_stop_walking(grap
         assert 'steps' in response.message
     assert 'aborted' not in second.message or _one_sentence(second.message), second.message
 
+
+
+def test_the_client_places_the_ball_resets_the_robot_and_reads_the_targets(graph):
+    sim = graph.add(SimNode(context=graph.context))
+    client = SimClient(graph.probe)
+    run(graph, client.place(0.3, 0.05, 0.3, 10.0))
+    assert list(sim.robot.object_position()) == [0.3, 0.05, 0.3]
+    legs = [float(v) for v in gait.posture_rad('P1')]
+    run(graph, client.move(LEG_JOINT_NAMES, [0.5], [legs], 'step', 10.0))
+    assert [run(graph, client.targets(5.0))[j] for j in LEG_JOINT_NAMES] == legs
+    assert 'reset' in run(graph, client.reset(10.0))
+    targets = run(graph, client.targets(5.0))
+    assert graph.spin_until(lambda: run(graph, client.targets(5.0)) == sim.robot.targets(), 5.0)
+    assert targets.keys() == sim.robot.targets().keys()

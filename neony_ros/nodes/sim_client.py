@@ -189,11 +189,25 @@ class SimClient:
                            f'{timeout_s:g} s')
 
     async def set_mature(self, mature: bool, timeout_s: float) -> None:
-        """Set the sim's ``mature`` parameter and await its acknowledgement."""
+        """Set the sim's ``mature`` parameter and await its acknowledgement.
+
+        Setting a value is idempotent, so a request that gets no answer (a restarted sim whose
+        service has not matched this client yet) is sent again every ``2 * RESEND_S`` within
+        ``timeout_s``.
+        """
         value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=bool(mature))
         request = ifc.SIM_SET_PARAMETERS.type.Request(
             parameters=[Parameter(name='mature', value=value)])
-        response = await self._call(self._params, request, timeout_s)
+        start = STEADY.now().nanoseconds
+        while True:
+            left = timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
+            try:
+                response = await self._call(self._params, request, min(2 * RESEND_S, left))
+                break
+            except SimError as exc:
+                if left <= 2 * RESEND_S:
+                    raise SimError(f'{ifc.SIM_SET_PARAMETERS.name} gave no answer within '
+                                   f"{timeout_s:g} s ({str(exc).rstrip('.')})") from exc
         result = response.results[0] if response.results else None
         if result is None or not result.successful:
             reason = result.reason if result is not None else 'no result'

@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run test lint bench experiments setup clean
+.PHONY: run test lint bench experiments facts setup clean
 
 setup: $(STAMP)
 
@@ -34,10 +34,16 @@ bench: $(STAMP)
 	$(PY) -m neony_ros.bench.recorder_throughput
 	$(PY) -m neony_ros.bench.bag_throughput
 
+# The physical facts the README states, measured on the model (about a minute).
+facts: $(STAMP)
+	$(PY) -m neony_ros.experiments.physics_facts
+
 # Long experiments (minutes): they print their figures and write the PNGs under docs/.
 experiments: $(STAMP)
 	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
 	$(PY) -m neony_ros.experiments.reaching_distances
+	$(PY) -m neony_ros.experiments.walk_then_reach
+	$(PY) -m neony_ros.experiments.reach_region
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .ruff_cache

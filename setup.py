@@ -18,6 +18,7 @@ NODES = {
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',
     'neony_render': 'neony_ros.physics.render:main',
+    'neony_report': 'neony_ros.report:main',
 }
 
 setup(

@@ -1,0 +1,626 @@
+"""neony_report: the paper's figures from the bags of experiment runs.
+
+``neony_report RUN_OR_BAG... --out DIR`` reads each run's bag with the project's reader
+(:class:`neony_ros.bag.BagReader`), rebuilds the trials from the recorded topics and writes:
+
+- ``choices_<condition>.png``: the share of each choice per epoch for one condition, mean over
+  seeds with 95 % bands, walking onset marked (no_elation is the paper's Fig. 6, elation its
+  Fig. 7), and ``conditions.png`` with every condition side by side;
+- ``affect.png``: frustration and the share of elated trials over trials;
+- ``walking_success.png``: per epoch, the share of ``walk`` trials that succeeded (the walk
+  reached its goal and the reach after it touched the ball);
+- ``q_values.png``: the decision Q-values at the end of the runs;
+- ``fig2_infant.png``: the infant protocol's reach rates per distance and time (Fig. 2);
+- ``summary.csv`` (one row per run) and ``summary.json`` (runs and per-condition figures).
+
+The figure logic is pure (numpy, matplotlib; no rclpy): :class:`RunData` takes messages as
+``(topic, msg, t_ns)`` from a bag or a live subscription alike, and the plots take RunData.
+"""
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+import sys
+from typing import Dict, Iterable, List, Optional, Sequence
+import warnings
+
+import numpy as np
+
+OPTIONS = ('reach', 'walk', 'none')
+OUTCOME_SUCCESS, OUTCOME_NONE, OUTCOME_FAILURE = 1, 0, -1
+DEFAULT_ONSET_EPOCH = 40
+# The topics a run's trials are rebuilt from (read from a bag, or subscribed to live).
+TOPICS = ('/experiment/protocol', '/experiment/condition', '/experiment/epoch',
+          '/experiment/trial', '/experiment/done', '/decision/choice', '/decision/outcome',
+          '/affect/state', '/decision/q_values', '/experiment/reach_rates')
+# Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (beyond: normal).
+_T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+
+
+class RunData:
+    """One run's trials, rebuilt from its messages in the order each topic was published.
+
+    Topics are matched by their own indices, never by arrival order across topics (a bag
+    orders messages by log time, and many share one sim-time instant): the k-th
+    ``/decision/choice`` is the choice of the trial ``[k, outcome]`` on ``/decision/outcome``
+    (the decision node publishes both per trial, in that order), ``/affect/state`` carries the
+    trial it follows, and the k-th ``/experiment/trial`` is the k-th trial the experimenter ran.
+    """
+
+    def __init__(self, name: str = '', seed: Optional[int] = None):
+        self.name, self.seed = name, seed
+        self.protocol: Optional[str] = None
+        self.condition: Optional[str] = None
+        self.epoch = 0
+        self.epochs_started: List[int] = []
+        self.trial_tags: List[list] = []   # /experiment/trial data: [epoch, trial]
+        self.choices: List[str] = []
+        self.outcomes: Dict[int, int] = {}
+        self.affect: Dict[int, tuple] = {}  # trial -> (frustration, elated)
+        self.q_values: Optional[np.ndarray] = None
+        self.q_labels: List[str] = []
+        self.reach_rates: Optional[np.ndarray] = None  # infant: percent, distance x time
+        self.reach_distances_cm: List[int] = []
+        self.done_value: Optional[bool] = None  # /experiment/done: True done, False aborted
+        self.end_ns = 0
+
+    def add(self, topic: str, msg, t_ns: int = 0) -> None:
+        """Take one message of a run (any topic; those not used are ignored)."""
+        self.end_ns = max(self.end_ns, int(t_ns))
+        if topic == '/experiment/protocol':
+            self.protocol = msg.data
+        elif topic == '/experiment/condition':
+            self.condition = msg.data
+        elif topic == '/experiment/epoch':
+            self.epoch = int(msg.data)
+            self.epochs_started.append(self.epoch)
+        elif topic == '/experiment/trial':
+            self.trial_tags.append([int(v) for v in msg.data])
+            self.epoch = max(self.epoch, int(msg.data[0]))
+        elif topic == '/experiment/done':
+            self.done_value = bool(msg.data)
+        elif topic == '/decision/choice':
+            self.choices.append(msg.data)
+        elif topic == '/decision/outcome':
+            self.outcomes[int(msg.data[0])] = int(msg.data[1])
+        elif topic == '/affect/state':
+            self.affect[int(msg.data[0])] = (float(msg.data[1]), bool(msg.data[2]))
+        elif topic == '/decision/q_values':
+            dims = [d.size for d in msg.layout.dim] or [len(msg.data)]
+            self.q_values = np.asarray(msg.data, dtype=float).reshape(dims)
+            if len(msg.layout.dim) > 1:
+                self.q_labels = [d.label for d in msg.layout.dim]
+        elif topic == '/experiment/reach_rates':
+            dims = [d.size for d in msg.layout.dim]
+            self.reach_rates = np.asarray(msg.data, dtype=float).reshape(dims)
+            label = msg.layout.dim[0].label if msg.layout.dim else ''
+            if ':' in label:
+                self.reach_distances_cm = [int(v) for v in label.split(':', 1)[1].split(',')]
+
+    @property
+    def done(self) -> bool:
+        """Whether the experimenter said the run is complete."""
+        return self.done_value is True
+
+    # -- the trials ---------------------------------------------------------------------------
+
+    @property
+    def n_trials(self) -> int:
+        """Trials with a choice (the decision node answered)."""
+        return len(self.choices)
+
+    def trial_epochs(self) -> np.ndarray:
+        """Return the epoch of each decided trial (from the experimenter's tags, in order)."""
+        n = min(self.n_trials, len(self.trial_tags))
+        return np.array([self.trial_tags[k][0] for k in range(n)], dtype=int)
+
+    def trial_outcomes(self) -> np.ndarray:
+        """Outcome of trial 1..n (-1 failure, 0 none, 1 success); a missing one is 0."""
+        return np.array([self.outcomes.get(k + 1, 0) for k in range(self.n_trials)], dtype=int)
+
+    def frustration(self) -> np.ndarray:
+        """Frustration after each trial (NaN where the affect update was not seen)."""
+        return np.array([self.affect.get(k + 1, (math.nan, False))[0]
+                         for k in range(self.n_trials)])
+
+    def elated(self) -> np.ndarray:
+        """Whether the robot was elated after each trial."""
+        return np.array([self.affect.get(k + 1, (0.0, False))[1] for k in range(self.n_trials)],
+                        dtype=float)
+
+    def choice_shares(self, epochs: int) -> np.ndarray:
+        """[epochs, 3] share of reach, walk, none among each epoch's trials (NaN: no trial)."""
+        shares = np.full((epochs, len(OPTIONS)), math.nan)
+        tags = self.trial_epochs()
+        for e in range(1, epochs + 1):
+            picked = [self.choices[k] for k in np.flatnonzero(tags == e)]
+            if picked:
+                shares[e - 1] = [picked.count(o) / len(picked) for o in OPTIONS]
+        return shares
+
+    def walking_success(self, epochs: int) -> np.ndarray:
+        """Per epoch: the share of walk trials that succeeded (NaN: no walk that epoch)."""
+        rate = np.full(epochs, math.nan)
+        tags, outcomes = self.trial_epochs(), self.trial_outcomes()
+        for e in range(1, epochs + 1):
+            walks = [k for k in np.flatnonzero(tags == e) if self.choices[k] == 'walk']
+            if walks:
+                rate[e - 1] = float(np.mean([outcomes[k] == OUTCOME_SUCCESS for k in walks]))
+        return rate
+
+    def summary(self) -> dict:
+        """Choices per epoch, outcomes and walking success: the run's summary.json body."""
+        epochs = max([0, *self.epochs_started, *self.trial_epochs().tolist()])
+        tags, outcomes = self.trial_epochs(), self.trial_outcomes()
+        per_epoch = []
+        for e in range(1, epochs + 1):
+            idx = np.flatnonzero(tags == e)
+            picked = [self.choices[k] for k in idx]
+            walks = [k for k in idx if self.choices[k] == 'walk']
+            per_epoch.append({
+                'epoch': e,
+                'choices': {o: picked.count(o) for o in OPTIONS},
+                'successes': int(sum(outcomes[k] == OUTCOME_SUCCESS for k in idx)),
+                'failures': int(sum(outcomes[k] == OUTCOME_FAILURE for k in idx)),
+                'walks': len(walks),
+                'walk_successes': int(sum(outcomes[k] == OUTCOME_SUCCESS for k in walks)),
+            })
+        return {
+            'protocol_seen': self.protocol, 'condition_seen': self.condition,
+            'done': self.done, 'epochs_run': epochs, 'trials': self.n_trials,
+            'choices': {o: self.choices.count(o) for o in OPTIONS},
+            'outcomes': {'success': int(np.sum(outcomes == OUTCOME_SUCCESS)),
+                         'failure': int(np.sum(outcomes == OUTCOME_FAILURE)),
+                         'none': int(np.sum(outcomes == OUTCOME_NONE))},
+            'per_epoch': per_epoch,
+            'q_values_end': None if self.q_values is None else self.q_values.tolist(),
+        }
+
+
+# ------------------------------------------------------------------------------- statistics
+
+def t95(n: int) -> float:
+    """Return the 95 % two-sided Student t quantile for a mean of n values."""
+    if n < 2:
+        return math.nan
+    return _T95[n - 2] if n - 1 <= len(_T95) else 1.96
+
+
+def _nanmean(values) -> float:
+    """Mean ignoring NaN; NaN (quietly) when nothing is left."""
+    values = np.asarray(values, dtype=float)
+    values = values[~np.isnan(values)]
+    return float(values.mean()) if values.size else math.nan
+
+
+def mean_band(rows: Sequence[np.ndarray]):
+    """Mean over runs and its 95 % confidence band (t interval), ignoring NaN entries.
+
+    Returns (mean, low, high, n) arrays; with one run the band is the mean itself.
+    """
+    stack = np.asarray(rows, dtype=float)
+    n = np.sum(~np.isnan(stack), axis=0)
+    with warnings.catch_warnings(), np.errstate(invalid='ignore', divide='ignore'):
+        warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN columns: no seed had it
+        mean = np.nanmean(stack, axis=0) if stack.size else stack
+        sd = np.nanstd(stack, axis=0, ddof=1) if stack.shape[0] > 1 else np.zeros_like(mean)
+        half = np.vectorize(t95)(np.maximum(n, 1)) * sd / np.sqrt(np.maximum(n, 1))
+    half = np.where(n > 1, half, 0.0)
+    return mean, mean - half, mean + half, n
+
+
+# ------------------------------------------------------------------------------- runs
+
+class Run:
+    """One run of the report: its data plus what the run folder says (seed, params)."""
+
+    def __init__(self, data: RunData, protocol: str, condition: str, seed, params: dict,
+                 complete: bool = True, notice: str = '', source: str = '', extra=None):
+        self.data, self.protocol, self.condition, self.seed = data, protocol, condition, seed
+        self.params, self.complete, self.notice, self.source = params, complete, notice, source
+        self.extra = extra or {}
+
+    def experimenter(self, name: str, default=None):
+        """Return a parameter of the run's experimenter (from its effective params file)."""
+        return self.params.get('experimenter', {}).get('ros__parameters', {}).get(name, default)
+
+    @property
+    def group(self) -> str:
+        """How runs are pooled: protocol, condition (or infant group), elation start."""
+        if self.protocol == 'infant':
+            return f'infant {self.experimenter("group", self.condition)}'
+        start = self.experimenter('elation_from_epoch', 0) or 0
+        if self.condition == 'elation' and start:
+            return f'elation from epoch {start}'
+        return self.condition
+
+    @property
+    def onset_epoch(self) -> int:
+        """The walking onset epoch of the run."""
+        return int(self.experimenter('onset_epoch', DEFAULT_ONSET_EPOCH))
+
+    @property
+    def epochs(self) -> int:
+        """Epochs the run was meant to have (those it ran, if not said)."""
+        return int(self.experimenter('epochs', 0) or self.data.summary()['epochs_run'])
+
+
+def group_runs(runs: Iterable[Run]) -> Dict[str, List[Run]]:
+    """Return the runs pooled by :attr:`Run.group`, in first-seen order."""
+    groups: Dict[str, List[Run]] = {}
+    for run in runs:
+        groups.setdefault(run.group, []).append(run)
+    return groups
+
+
+def after_onset_shares(run: Run) -> Dict[str, float]:
+    """Share of each choice over the epochs after onset (the paper's epochs 41-100)."""
+    shares = run.data.choice_shares(run.epochs)[run.onset_epoch:]
+    mean = mean_band(shares)[0] if len(shares) else np.full(3, math.nan)
+    return {o: float(v) for o, v in zip(OPTIONS, mean)}
+
+
+# ------------------------------------------------------------------------------- figures
+
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+COLOURS = {'reach': '#1f77b4', 'walk': '#2ca02c', 'none': '#d62728'}
+
+
+def _choices_axes(ax, runs: List[Run], title: str) -> None:
+    epochs = max(r.epochs for r in runs)
+    mean, lo, hi, _ = mean_band([r.data.choice_shares(epochs) for r in runs])
+    x = np.arange(1, epochs + 1)
+    for j, option in enumerate(OPTIONS):
+        ax.plot(x, 100 * mean[:, j], color=COLOURS[option], label=option)
+        ax.fill_between(x, 100 * lo[:, j], 100 * hi[:, j], color=COLOURS[option], alpha=0.2,
+                        linewidth=0)
+    onset = runs[0].onset_epoch
+    if onset < epochs:
+        ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
+        ax.text(onset + 1, 102, 'walking onset', fontsize=8, va='bottom')
+    ax.set_ylim(0, 110)
+    ax.set_xlim(1, max(epochs, 2))
+    ax.set_xlabel('epoch')
+    ax.set_ylabel('% of trials')
+    ax.set_title(f'{title} ({len(runs)} seed{"s" if len(runs) != 1 else ""}, 95% band)')
+    ax.legend(loc='center right', fontsize=8)
+
+
+def plot_choices(runs: List[Run], title: str, path: Path) -> Path:
+    """Fig. 6/7: % of each choice per epoch, mean over seeds with 95 % bands, onset marked."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _choices_axes(ax, runs, title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_conditions(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Every condition's choice figure side by side, same axes."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.5 * len(groups), 4), squeeze=False)
+    for ax, (name, runs) in zip(axes[0], groups.items()):
+        _choices_axes(ax, runs, name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_affect(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Frustration (mean, 95 % band) and the share of elated seeds over trials."""
+    plt = _plt()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for name, runs in groups.items():
+        n = min(r.data.n_trials for r in runs)
+        if n == 0:
+            continue
+        x = np.arange(1, n + 1)
+        mean, lo, hi, _ = mean_band([r.data.frustration()[:n] for r in runs])
+        line, = top.plot(x, mean, label=name, linewidth=0.8)
+        top.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        elated, _, _, _ = mean_band([r.data.elated()[:n] for r in runs])
+        bottom.plot(x, 100 * elated, color=line.get_color(), label=name, linewidth=0.8)
+    top.set_ylabel('frustration')
+    top.legend(fontsize=8)
+    bottom.set_ylabel('% of seeds elated')
+    bottom.set_xlabel('trial')
+    bottom.set_ylim(-5, 105)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_walking_success(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Per epoch, the share of walk trials that succeeded; mean over seeds that walked."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    onset = None
+    for name, runs in groups.items():
+        epochs = max(r.epochs for r in runs)
+        mean, lo, hi, _ = mean_band([r.data.walking_success(epochs) for r in runs])
+        x = np.arange(1, epochs + 1)
+        line, = ax.plot(x, 100 * mean, marker='.', label=name)
+        ax.fill_between(x, 100 * lo, 100 * hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        onset = runs[0].onset_epoch
+    if onset is not None:
+        ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
+    ax.set_ylim(-5, 105)
+    ax.set_xlabel('epoch')
+    ax.set_ylabel('% of walk trials that succeeded')
+    ax.set_title('walking module success (epochs without a walk are gaps)')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_q_values(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Plot the decision Q-values at the end: per condition, each state's three options."""
+    plt = _plt()
+    with_q = {k: [r for r in v if r.data.q_values is not None] for k, v in groups.items()}
+    with_q = {k: v for k, v in with_q.items() if v}
+    fig, axes = plt.subplots(1, max(len(with_q), 1), figsize=(5 * max(len(with_q), 1), 3.6),
+                             squeeze=False)
+    for ax, (name, runs) in zip(axes[0], with_q.items()):
+        mean, lo, hi, _ = mean_band([r.data.q_values for r in runs])
+        states = np.arange(mean.shape[0])
+        width = 0.8 / mean.shape[1]
+        for j in range(mean.shape[1]):
+            option = OPTIONS[j] if j < len(OPTIONS) else str(j)
+            ax.bar(states + (j - 1) * width, mean[:, j], width, color=COLOURS.get(option),
+                   yerr=[mean[:, j] - lo[:, j], hi[:, j] - mean[:, j]], capsize=2,
+                   label=option)
+        ax.axhline(0, color='k', linewidth=0.5)
+        ax.set_xticks(states)
+        ax.set_xticklabels([f's{i}' for i in states])
+        ax.set_xlabel('distance state (near to far)')
+        ax.set_ylabel('Q at the end')
+        ax.set_title(f'{name} ({len(runs)} seeds)')
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def infant_reach_rates(run: Run) -> Dict[tuple, float]:
+    """{(distance cm, time): share of presentations with a reach} of one infant run.
+
+    From the experimenter's ``/experiment/reach_rates`` (percent, distance x time): it knows
+    each presentation's nominal distance; a distance not shown at a time is NaN and left out.
+    """
+    rates = run.data.reach_rates
+    if rates is None:
+        return {}
+    distances = run.data.reach_distances_cm or list(range(rates.shape[0]))
+    return {(d, t + 1): float(rates[i, t]) / 100.0 for i, d in enumerate(distances)
+            for t in range(rates.shape[1]) if not math.isnan(rates[i, t])}
+
+
+def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Fig. 2: % of presentations with a reach per distance, one line per time (1-3)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.6), squeeze=False,
+                             sharey=True)
+    for ax, (name, runs) in zip(axes[0], groups.items()):
+        rates = [infant_reach_rates(r) for r in runs]
+        distances = sorted({d for rate in rates for d, _ in rate})
+        times = sorted({t for rate in rates for _, t in rate})
+        for t in times:
+            rows = [[rate.get((d, t), math.nan) for d in distances] for rate in rates]
+            mean, lo, hi, _ = mean_band(rows)
+            ax.errorbar(distances, 100 * mean, yerr=[100 * (mean - lo), 100 * (hi - mean)],
+                        marker='o', capsize=3, label=f'time {t}')
+        ax.set_title(f'{name} ({len(runs)} seeds)')
+        ax.set_xlabel('ball distance (cm)')
+        ax.set_ylim(-5, 105)
+        ax.legend(fontsize=8)
+    axes[0][0].set_ylabel('% of presentations with a reach')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------- tables
+
+def summary_rows(runs: Sequence[Run]) -> List[dict]:
+    """One row per run: who it was, what it chose before and after onset, the bag's state."""
+    rows = []
+    for r in runs:
+        epochs = r.epochs
+        shares = r.data.choice_shares(epochs)
+        before = shares[:min(r.onset_epoch, epochs)]
+        after = after_onset_shares(r) if r.protocol == 'robot' else {}
+        walk = r.data.walking_success(epochs)[r.onset_epoch:]
+        with np.errstate(invalid='ignore'):
+            row = {
+                'run': r.data.name or r.source, 'protocol': r.protocol, 'group': r.group,
+                'condition': r.condition, 'seed': r.seed, 'epochs': epochs,
+                'trials': r.data.n_trials, 'bag_complete': r.complete,
+                'before_onset_reach': _num(_nanmean(before[:, 0])) if len(before) else None,
+                'before_onset_walk': _num(_nanmean(before[:, 1])) if len(before) else None,
+                'before_onset_none': _num(_nanmean(before[:, 2])) if len(before) else None,
+                'after_onset_reach': _num(after.get('reach')),
+                'after_onset_walk': _num(after.get('walk')),
+                'after_onset_none': _num(after.get('none')),
+                'after_onset_walk_success': _num(_nanmean(walk)) if len(walk) and
+                np.any(~np.isnan(walk)) else None,
+                'wall_time_s': r.extra.get('wall_time_s'),
+                'real_time_factor': r.extra.get('real_time_factor'),
+            }
+        rows.append(row)
+    return rows
+
+
+def _num(value):
+    if value is None:
+        return None
+    value = float(value)
+    return None if math.isnan(value) else round(value, 4)
+
+
+def group_summary(groups: Dict[str, List[Run]]) -> dict:
+    """Per pooled condition: after-onset shares (mean and 95 % interval over seeds)."""
+    out = {}
+    for name, runs in groups.items():
+        if runs[0].protocol == 'infant':
+            rates = [infant_reach_rates(r) for r in runs]
+            keys = sorted({k for rate in rates for k in rate})
+            out[name] = {'seeds': len(runs), 'reach_rate': {
+                f'{d}cm time {t}': _num(_nanmean([rate.get((d, t), math.nan)
+                                                    for rate in rates]))
+                for d, t in keys}}
+            continue
+        entry = {'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
+        for option in OPTIONS:
+            values = [after_onset_shares(r)[option] for r in runs]
+            m = _nanmean(values)
+            s = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+            half = t95(len(values)) * s / math.sqrt(len(values)) if len(values) > 1 else 0.0
+            entry[f'after_onset_{option}'] = {'mean': _num(m), 'ci95': [_num(m - half),
+                                                                         _num(m + half)]}
+        out[name] = entry
+    return out
+
+
+# ------------------------------------------------------------------------------- bags
+
+def find_bag(path: Path) -> Path:
+    """Return a run folder's ``bag/`` or the bag folder itself."""
+    path = Path(path)
+    if (path / 'bag').is_dir():
+        return path / 'bag'
+    return path
+
+
+def read_run(path: Path) -> Run:
+    """Read one run (a run folder or a bag folder) with the project's bag reader."""
+    import yaml
+
+    from neony_ros.bag import BagReader
+
+    path = Path(path)
+    bag = find_bag(path)
+    folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
+    params, extra = {}, {}
+    if (folder / 'params.yaml').exists():
+        params = yaml.safe_load((folder / 'params.yaml').read_text()) or {}
+    if (folder / 'summary.json').exists():
+        extra = json.loads((folder / 'summary.json').read_text())
+    with BagReader(bag) as reader:
+        data = RunData(name=extra.get('run', folder.name), seed=extra.get('seed'))
+        wanted = [t for t in TOPICS if t in reader.topics]
+        for topic, msg, t_ns in reader.deserialized(topics=wanted):
+            data.add(topic, msg, t_ns)
+        complete, notice = reader.complete, reader.notice
+    exp = params.get('experimenter', {}).get('ros__parameters', {})
+    protocol = data.protocol or exp.get('protocol') or extra.get('protocol') or 'robot'
+    condition = data.condition or exp.get('condition') or extra.get('condition') or '?'
+    seed = extra.get('seed', exp.get('seed'))
+    return Run(data, protocol, condition, seed, params, complete=complete, notice=notice,
+               source=str(path), extra=extra)
+
+
+def read_bag_facts(bag_dir: Path) -> dict:
+    """Sim time covered by a bag and whether it is finalised (for a run's summary.json).
+
+    Log times are the recorder's receive times in sim time (``use_sim_time``), so the bag's
+    duration is the run's sim time.
+    """
+    from neony_ros.bag import BagReader
+
+    with BagReader(bag_dir) as reader:
+        facts = {'bag_complete': bool(reader.complete),
+                 'bag_messages': int(reader.message_count),
+                 'sim_time_s': round(reader.duration_ns / 1e9, 3)}
+        if reader.notice:
+            facts['bag_notice'] = reader.notice
+    return facts
+
+
+def write_report(paths: Sequence[Path], out: Path, log=print) -> List[Path]:
+    """Read the runs, write the figures and tables into ``out``; return the files written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = []
+    for path in paths:
+        run = read_run(path)
+        if not run.complete:
+            log(f'neony_report: {path}: the bag is unfinished (not finalised'
+                f'{": " + run.notice if run.notice else ""}); read what it holds.')
+        runs.append(run)
+    return write_figures(runs, out)
+
+
+def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
+    """Write the figures and tables of runs already read (the pure part)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
+    infant = group_runs(r for r in runs if r.protocol == 'infant' and r.data.n_trials)
+    for name, group in robot.items():
+        slug = name.replace(' ', '_')
+        figure = {'no_elation': 'Fig. 6: without elation', 'elation': 'Fig. 7: with elation'}
+        written.append(plot_choices(group, figure.get(name, name), out / f'choices_{slug}.png'))
+    if robot:
+        written.append(plot_conditions(robot, out / 'conditions.png'))
+        written.append(plot_affect(robot, out / 'affect.png'))
+        written.append(plot_walking_success(robot, out / 'walking_success.png'))
+        written.append(plot_q_values(robot, out / 'q_values.png'))
+    if infant:
+        written.append(plot_infant(infant, out / 'fig2_infant.png'))
+    rows = summary_rows(runs)
+    with open(out / 'summary.csv', 'w', newline='') as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ['run'])
+        writer.writeheader()
+        writer.writerows(rows)
+    written.append(out / 'summary.csv')
+    (out / 'summary.json').write_text(json.dumps(
+        {'runs': rows, 'groups': group_summary({**robot, **infant})}, indent=1) + '\n')
+    written.append(out / 'summary.json')
+    return written
+
+
+def main(argv=None) -> int:
+    """Console script ``neony_report``."""
+    parser = argparse.ArgumentParser(prog='neony_report', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('runs', nargs='+', type=Path, metavar='RUN_OR_BAG',
+                        help='run folders (with bag/) or bag folders')
+    parser.add_argument('--out', type=Path, required=True, help='folder for PNGs and tables')
+    args = parser.parse_args(argv)
+    missing = [str(p) for p in args.runs if not p.exists()]
+    if missing:
+        parser.error(f'{", ".join(missing)} does not exist.')
+    try:
+        written = write_report(args.runs, args.out)
+    except Exception as exc:
+        from neony_ros.bag import BagError
+        if isinstance(exc, BagError):
+            print(f'neony_report: {exc}', file=sys.stderr)
+            return 2
+        raise
+    for path in written:
+        print(f'neony_report: wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,129 @@
+"""neony_report's figure logic on synthetic runs: the shares, bands and tables a reader sees."""
+
+from types import SimpleNamespace as Msg
+
+import numpy as np
+import pytest
+
+from neony_ros.report import (
+    after_onset_shares,
+    group_runs,
+    infant_reach_rates,
+    mean_band,
+    OPTIONS,
+    Run,
+    RunData,
+    summary_rows,
+    write_figures,
+)
+
+
+def _dims(*sizes):
+    return Msg(dim=[Msg(size=s, label=f'd{i}') for i, s in enumerate(sizes)])
+
+
+def synthetic_run(condition, seed, epochs=6, trials=4, onset=3, walk_after=True,
+                  shuffle_topics=False, protocol='robot'):
+    """Build a run's messages as a bag holds them; after onset the choice follows walk_after."""
+    rng = np.random.default_rng(seed)
+    data = RunData(name=f'{protocol}-{condition}-seed{seed}', seed=seed)
+    msgs = [('/experiment/protocol', Msg(data=protocol)),
+            ('/experiment/condition', Msg(data=condition))]
+    k = 0
+    for e in range(1, epochs + 1):
+        msgs.append(('/experiment/epoch', Msg(data=e)))
+        for t in range(1, trials + 1):
+            k += 1
+            if e > onset:
+                choice = 'walk' if walk_after else 'none'
+            else:
+                choice = OPTIONS[rng.integers(3)]
+            outcome = 0 if choice == 'none' else (1 if e > onset + 1 else -1)
+            msgs.append(('/experiment/trial', Msg(data=[e, t])))
+            msgs.append(('/decision/outcome', Msg(data=[k, outcome])))
+            msgs.append(('/decision/choice', Msg(data=choice)))
+            msgs.append(('/affect/state', Msg(data=[k, 0.5 if outcome < 0 else 0.1,
+                                                    float(condition == 'elation'), 0.8])))
+    msgs.append(('/decision/q_values', Msg(data=list(np.arange(18.0) + seed),
+                                           layout=_dims(6, 3))))
+    msgs.append(('/experiment/done', Msg(data=True)))
+    if shuffle_topics:  # a bag interleaves topics by log time: only each topic's order holds
+        by_topic = {}
+        for topic, m in msgs:
+            by_topic.setdefault(topic, []).append(m)
+        msgs = [(topic, m) for topic, ms in reversed(list(by_topic.items())) for m in ms]
+    for topic, m in msgs:
+        data.add(topic, m, 0)
+    params = {'experimenter': {'ros__parameters': {'epochs': epochs, 'onset_epoch': onset,
+                                                   'condition': condition}}}
+    return Run(data, protocol, condition, seed, params)
+
+
+def test_choice_shares_per_epoch_follow_each_topics_own_order_not_the_interleaving():
+    plain = synthetic_run('elation', 1)
+    shuffled = synthetic_run('elation', 1, shuffle_topics=True)
+    assert np.array_equal(plain.data.choice_shares(6), shuffled.data.choice_shares(6))
+    shares = plain.data.choice_shares(6)
+    assert np.allclose(shares.sum(axis=1), 1.0)
+    assert np.allclose(shares[3:], [[0, 1, 0]] * 3)  # walk only after onset
+
+
+def test_after_onset_shares_separate_the_conditions():
+    assert after_onset_shares(synthetic_run('elation', 0))['walk'] == 1.0
+    assert after_onset_shares(synthetic_run('no_elation', 0, walk_after=False))['none'] == 1.0
+
+
+def test_walking_success_is_the_share_of_walk_trials_that_succeeded():
+    run = synthetic_run('elation', 2)
+    rate = run.data.walking_success(6)
+    assert rate[3] == 0.0 and rate[4] == 1.0 and rate[5] == 1.0
+
+
+def test_mean_band_is_a_t_interval_and_collapses_for_one_seed():
+    mean, lo, hi, n = mean_band([np.array([0.0]), np.array([1.0]), np.array([2.0])])
+    assert mean[0] == 1.0 and n[0] == 3
+    assert hi[0] - mean[0] == pytest.approx(4.303 * 1.0 / np.sqrt(3))
+    mean, lo, hi, n = mean_band([np.array([0.4])])
+    assert lo[0] == hi[0] == 0.4
+
+
+def test_mean_band_ignores_epochs_a_seed_did_not_have():
+    mean, lo, hi, n = mean_band([np.array([1.0, np.nan]), np.array([0.0, 0.5])])
+    assert mean[1] == 0.5 and n[1] == 1 and lo[1] == hi[1] == 0.5
+
+
+def test_runs_pool_by_condition_and_elation_start():
+    late = synthetic_run('elation', 0)
+    late.params['experimenter']['ros__parameters']['elation_from_epoch'] = 40
+    groups = group_runs([synthetic_run('elation', 0), synthetic_run('elation', 1), late,
+                         synthetic_run('no_elation', 0)])
+    assert {k: len(v) for k, v in groups.items()} == {
+        'elation': 2, 'elation from epoch 40': 1, 'no_elation': 1}
+
+
+def test_infant_reach_rates_per_distance_and_time_come_from_the_experimenter():
+    data = RunData(name='infant')
+    rates = [[100.0, 100.0], [50.0, float('nan')]]  # 30 cm: time 1, 2; 60 cm: time 1 only
+    data.add('/experiment/reach_rates', Msg(data=[v for row in rates for v in row], layout=Msg(
+        dim=[Msg(size=2, label='distance_cm:30,60'), Msg(size=2, label='time:1,2')])))
+    run = Run(data, 'infant', 'non_walker', 0, {})
+    assert infant_reach_rates(run) == {(30, 1): 1.0, (30, 2): 1.0, (60, 1): 0.5}
+
+
+def test_the_report_writes_every_figure_and_a_row_per_run(tmp_path):
+    runs = [synthetic_run('no_elation', s, walk_after=False) for s in range(3)] + \
+        [synthetic_run('elation', s) for s in range(3)]
+    written = write_figures(runs, tmp_path)
+    names = {p.name for p in written}
+    assert {'choices_no_elation.png', 'choices_elation.png', 'conditions.png', 'affect.png',
+            'walking_success.png', 'q_values.png', 'summary.csv', 'summary.json'} <= names
+    for path in written:
+        assert path.stat().st_size > 0
+    rows = summary_rows(runs)
+    assert [r['after_onset_none'] for r in rows[:3]] == [1.0, 1.0, 1.0]
+    assert [r['after_onset_walk'] for r in rows[3:]] == [1.0, 1.0, 1.0]
+    import json
+    groups = json.loads((tmp_path / 'summary.json').read_text())['groups']
+    assert groups['elation']['after_onset_walk']['mean'] == 1.0
+    assert groups['no_elation']['seeds'] == 3
+    assert len((tmp_path / 'summary.csv').read_text().splitlines()) == 1 + len(runs)

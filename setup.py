@@ -13,6 +13,8 @@ NODES = {
     'sim_node': 'neony_ros.nodes.sim:main',
     'walking_node': 'neony_ros.nodes.walking:main',
     'reaching_node': 'neony_ros.nodes.reaching:main',
+    'experimenter_node': 'neony_ros.nodes.experimenter:main',
+    'experimenter_node': 'neony_ros.nodes.experimenter:main',
 }
 
 TOOLS = {

@@ -79,3 +79,25 @@ reaching:
     hold_s: 0.4
     return_s: 0.6
     motion_timeout_s: 5.0
+
+experimenter:
+  ros__parameters:
+    protocol: "robot"       # robot (paper Sec. V) | infant (paper Sec. II)
+    condition: "elation"    # robot: no_elation | elation | dynamic
+    group: "non_walker"     # infant: nine_month | non_walker | walker_with_help | walker_without_help
+    seed: 0                 # schedule and placement jitter
+    epochs: 100
+    trials_per_epoch: 10
+    onset_epoch: 40         # walking onset once 40 epochs are done (paper: 40)
+    switch_probability: 0.4 # close <-> far before a trial, until the onset (paper: 0.4)
+    elation_from_epoch: 0   # condition elation: on once this many epochs are done (0 = all run)
+    close_distance_m: 0.17  # inside the reach
+    far_distance_m: 0.4     # out of reach, reachable by walking
+    jitter_m: 0.005         # +- placement jitter ahead and sideways
+    object_height_m: 0.375  # chest height
+    infant_arm_m: 0.32      # infant shoulder-to-fingertip; scale = robot arm (MJCF) / this
+    infant_repetitions: 3   # "time" 1..3
+    infant_prior_trials: 30 # prior experience before the infant test
+    service_timeout_s: 600.0
+    exit_when_done: false   # true: exit 0 when the run is done
+    start_timeout_s: 60.0

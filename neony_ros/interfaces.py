@@ -15,7 +15,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32MultiArray, String
+from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32, Int32MultiArray, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -73,6 +73,11 @@ Q_VALUES = Topic('/decision/q_values', Float64MultiArray, TRACE)
 # [trial, outcome]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none, 1 success).
 OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
 OUTCOME_FIELDS = ('trial', 'outcome')
+# The inputs the decision node holds, republished whenever one changes: [distance_m,
+# affect_trial, frustration, elation (0/1)]. An acknowledgement: the experimenter waits until
+# the decision holds a new placement's distance (and the elation it set) before /decision/act.
+DECISION_INPUTS = Topic('/decision/inputs', Float64MultiArray, LATCHED)
+DECISION_INPUTS_FIELDS = ('distance_m', 'affect_trial', 'frustration', 'elation')
 
 # modules the decision node calls
 REACH = Service('/reaching/reach', Trigger)
@@ -97,3 +102,18 @@ SIM_SET_PARAMETERS = Service('/sim/set_parameters', SetParameters)
 # walking node
 WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
 WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)
+
+# parameter services the experimenter sets (walking onset, elation condition)
+WALKING_SET_PARAMETERS = Service('/walking/set_parameters', SetParameters)
+AFFECT_SET_PARAMETERS = Service('/affect/set_parameters', SetParameters)
+
+# experimenter node
+EXPERIMENT_EPOCH = Topic('/experiment/epoch', Int32, EVENTS)
+# [epoch, trial]: published before the trial's /decision/act.
+EXPERIMENT_TRIAL = Topic('/experiment/trial', Int32MultiArray, EVENTS)
+EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
+EXPERIMENT_CONDITION = Topic('/experiment/condition', String, LATCHED)
+EXPERIMENT_PROTOCOL = Topic('/experiment/protocol', String, LATCHED)
+EXPERIMENT_DONE = Topic('/experiment/done', Bool, LATCHED)
+# Infant protocol result: percentage of presentations with a reach, dims distance_cm x time.
+EXPERIMENT_REACH_RATES = Topic('/experiment/reach_rates', Float64MultiArray, LATCHED)

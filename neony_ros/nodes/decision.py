@@ -49,6 +49,8 @@ class DecisionNode(Node):
         self._q = self.create_publisher(ifc.Q_VALUES.type, ifc.Q_VALUES.name, ifc.Q_VALUES.qos)
         self._outcome = self.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name,
                                               ifc.OUTCOME.qos)
+        self._inputs = self.create_publisher(ifc.DECISION_INPUTS.type, ifc.DECISION_INPUTS.name,
+                                             ifc.DECISION_INPUTS.qos)
         self._module_clients = {
             s.name: self.create_client(s.type, s.name, callback_group=self._io)
             for s in (ifc.REACH, ifc.WALK)}
@@ -61,6 +63,7 @@ class DecisionNode(Node):
 
     def _on_distance(self, msg: Float64) -> None:
         self.distance_m = msg.data
+        self._publish_inputs()
         self._waiters.check()
 
     async def _distance(self):
@@ -76,6 +79,7 @@ class DecisionNode(Node):
                 f'expected [{", ".join(ifc.AFFECT_STATE_FIELDS)}].')
             return
         self.affect = (int(msg.data[0]), float(msg.data[1]), bool(msg.data[2] > 0.5))
+        self._publish_inputs()
         self._waiters.check()
 
     async def _fresh_affect(self):
@@ -139,6 +143,13 @@ class DecisionNode(Node):
         self._publish_q()
         response.success = outcome == Outcome.SUCCESS
         return response
+
+    def _publish_inputs(self) -> None:
+        """Acknowledge the inputs now held, so a caller can wait for a placement to arrive."""
+        trial, f, elated = self.affect if self.affect is not None else (-1, float('nan'), False)
+        d = self.distance_m if self.distance_m is not None else float('nan')
+        self._inputs.publish(labelled_array([d, trial, f, float(elated)],
+                                            [','.join(ifc.DECISION_INPUTS_FIELDS)]))
 
     def _publish_q(self) -> None:
         self._q.publish(labelled_array(self.module.q.values, Q_LABELS))

@@ -1,0 +1,275 @@
+"""The paper's two protocols as schedules: which object distance each trial shows, and when.
+
+Pure: no rclpy, no physics. The experimenter node turns a schedule into placements and
+``/decision/act`` calls; tests check the schedules on their own.
+
+**Robot protocol** (paper Sec. V). ``epochs`` epochs of ``trials_per_epoch`` trials. Until the
+walking onset the object is *close* or *far*; the first trial's distance is drawn with equal
+odds and before every later trial it switches with probability ``switch_probability`` (paper:
+0.4). The onset happens once ``onset_epoch`` epochs are complete (paper: 40), so epochs
+1..``onset_epoch`` are the young robot's and every later epoch shows only the far object.
+Conditions: ``no_elation`` (the affect node's ``elation_mode`` off throughout), ``elation``
+(off until ``elation_from_epoch`` epochs are complete, then on; default 0 = on for the whole
+run, the paper's simulation), ``dynamic`` (the affect node's detector decides throughout).
+Epochs are counted the same way for the onset and for elation: "from epoch 40" means once 40
+epochs are done, so ``elation_from_epoch = onset_epoch`` switches both together.
+
+**Infant protocol** (paper Sec. II). A ball at 30, 37, 47, 60 and 70 cm, scaled to the robot by
+arm length (robot arm / infant arm). One sequence is 9 presentations: the first two and the
+last two are the close distances 30 and 37 cm (each pair in a random order), the five in the
+middle are the five distances in a pseudo-random order (a permutation that never shows the
+same distance twice in a row). The sequence is repeated ``infant_repetitions`` times (paper: up
+to 3), so the far distances are met once per repetition: "time" 1, 2, 3 of the paper's Fig. 2.
+Before the test a group's prior experience (``infant_prior_trials`` presentations at the
+distances of :data:`GROUPS`) runs through the same nodes as epoch 0. docs/experiment.md says
+how each group maps onto the model and why.
+"""
+
+from dataclasses import dataclass
+from typing import Dict, List, Sequence, Tuple
+
+import numpy as np
+
+from neony_ros.params import param
+
+PROTOCOLS = ('robot', 'infant')
+CONDITIONS = ('no_elation', 'elation', 'dynamic')
+#: The infant study's distances (cm) and which of them the infants could reach.
+INFANT_DISTANCES_CM = (30, 37, 47, 60, 70)
+INFANT_CLOSE_CM = (30, 37)
+INFANT_SEQUENCE_LENGTH = 9
+OPTIONS = ('reach', 'walk', 'none')
+
+
+@dataclass(frozen=True)
+class Group:
+    """How one infant group of the study is modelled (docs/experiment.md says why)."""
+
+    elation_mode: str          # the affect node's elation_mode during prior and test
+    prior_distances_cm: Tuple[int, ...]  # where the prior presentations are drawn from
+    description: str
+
+
+GROUPS: Dict[str, Group] = {
+    'nine_month': Group(
+        'off', INFANT_DISTANCES_CM,
+        '9-month-old: seated experience at every distance, failures learned from'),
+    'non_walker': Group(
+        'off', INFANT_CLOSE_CM,
+        '12-month-old non-walker: far objects newly interesting (no prior at far '
+        'distances), failures learned from'),
+    'walker_with_help': Group(
+        'dynamic', INFANT_CLOSE_CM,
+        '12-month-old walking with help: as the non-walker, elation when the detector '
+        'finds a frustrated spell overcome'),
+    'walker_without_help': Group(
+        'on', INFANT_CLOSE_CM,
+        '12-month-old walking alone: as the non-walker, elated (failures ignored) '
+        'throughout'),
+}
+GROUP_NAMES = tuple(GROUPS)
+
+
+@dataclass(frozen=True)
+class ExperimenterConfig:
+    """Parameters of the experimenter node; ``config/neony.yaml`` mirrors these defaults."""
+
+    protocol: str = param('robot', "Which protocol: 'robot' (paper Sec. V, epochs until and "
+                          "after the walking onset) or 'infant' (paper Sec. II, the reaching "
+                          'study).', choices=PROTOCOLS, read_only=True)
+    condition: str = param(
+        'elation', "Robot protocol: 'no_elation' (affect elation_mode off), 'elation' (on "
+        "from elation_from_epoch), 'dynamic' (the affect node's detector decides).",
+        choices=CONDITIONS, read_only=True)
+    group: str = param(
+        'non_walker', 'Infant protocol: the simulated group (see docs/experiment.md).',
+        choices=GROUP_NAMES, read_only=True)
+    seed: int = param(0, 'Seed of the schedule (close/far switches, infant orders) and of '
+                      'the placement jitter.', low=0, high=2**31 - 1, read_only=True)
+    epochs: int = param(100, 'Robot protocol: number of epochs.', low=1, high=100000,
+                        read_only=True)
+    trials_per_epoch: int = param(10, 'Robot protocol: trials (one /decision/act each) per '
+                                  'epoch.', low=1, high=10000, read_only=True)
+    onset_epoch: int = param(
+        40, 'Robot protocol: walking onset once this many epochs are complete (paper: 40); '
+        "the walking node's 'mature' is set true then and only the far object is shown.",
+        low=0, high=100000, read_only=True)
+    switch_probability: float = param(
+        0.4, 'Robot protocol: probability that the object switches between close and far '
+        'before a trial, until the onset (paper: 0.4).', low=0.0, high=1.0, read_only=True)
+    elation_from_epoch: int = param(
+        0, "Condition 'elation': elation_mode is on once this many epochs are complete "
+        "(0 = the whole run, the paper's simulation).", low=0, high=100000, read_only=True)
+    close_distance_m: float = param(
+        0.17, 'Robot protocol: close object distance (m, horizontal from the torso centre); '
+        'inside the reach (0.13-0.22 m).', low=0.0, high=5.0, read_only=True)
+    far_distance_m: float = param(
+        0.40, 'Robot protocol: far object distance (m); out of reach, reachable by walking.',
+        low=0.0, high=5.0, read_only=True)
+    jitter_m: float = param(
+        0.005, 'Placement jitter (m): seeded uniform offsets in [-jitter, jitter] ahead and '
+        'sideways.', low=0.0, high=0.1, read_only=True)
+    object_height_m: float = param(
+        0.375, 'Ball centre height (m): chest height of the standing robot.', low=0.05,
+        high=0.6, read_only=True)
+    infant_arm_m: float = param(
+        0.32, "Infant protocol: a 12-month-old's shoulder-to-fingertip length (m), our "
+        "anthropometric assumption; distances scale by the robot's arm (from the MJCF) over "
+        'this.', low=0.05, high=2.0, read_only=True)
+    infant_repetitions: int = param(
+        3, 'Infant protocol: how often the 9-presentation sequence is repeated (paper: up to '
+        '3).', low=1, high=100, read_only=True)
+    infant_prior_trials: int = param(
+        30, "Infant protocol: presentations of prior experience before the test, at the "
+        "group's prior distances (0 = a naive decision layer).", low=0, high=100000,
+        read_only=True)
+    service_timeout_s: float = param(
+        600.0, 'Wall-clock limit (s) for one /decision/act (a walk plus a reach) or a sim '
+        'service to answer; past it the run stops with one sentence.', low=0.001,
+        high=86400.0, read_only=True)
+    exit_when_done: bool = param(
+        False, 'Whether the node exits (code 0) once the run is done; otherwise it keeps '
+        'serving its latched results until stopped. A run stopped on an error always exits '
+        '(code 1).', read_only=True)
+    start_timeout_s: float = param(
+        60.0, 'Wall-clock limit (s) for the other nodes (sim, decision, affect, walking) to '
+        'appear and for an acknowledgement of a placement.', low=0.001, high=3600.0,
+        read_only=True)
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One presentation: where the object goes and in what state the robot meets it."""
+
+    epoch: int            # robot: 1..epochs; infant: 0 = prior, 1..repetitions = "time"
+    index: int            # 1-based within the epoch
+    label: str            # 'close'/'far' (robot) or the infant distance in cm, e.g. '60'
+    distance_m: float     # nominal distance ahead of the torso centre (m), before jitter
+    dx_m: float           # jittered offset ahead of the torso centre (m)
+    dy_m: float           # jittered offset to the left (m)
+    mature: bool          # the walking node's 'mature' during this trial
+    elation_mode: str     # the affect node's 'elation_mode' during this trial
+
+    @property
+    def placed_distance_m(self) -> float:
+        """Horizontal distance of the placement from the torso centre (what the sim reports)."""
+        return float(np.hypot(self.dx_m, self.dy_m))
+
+
+def elation_mode_for(condition: str, epochs_done: int, elation_from_epoch: int) -> str:
+    """Return the affect node's ``elation_mode`` once ``epochs_done`` epochs are complete."""
+    if condition not in CONDITIONS:
+        raise ValueError(f'condition {condition!r} is not one of {", ".join(CONDITIONS)}.')
+    if condition == 'no_elation':
+        return 'off'
+    if condition == 'dynamic':
+        return 'dynamic'
+    return 'on' if epochs_done >= elation_from_epoch else 'off'
+
+
+def _jitter(rng: np.random.Generator, jitter_m: float) -> Tuple[float, float]:
+    # Always two draws, so the schedule's random stream does not depend on jitter_m.
+    a, b = rng.uniform(-1.0, 1.0, size=2)
+    return float(a * jitter_m), float(b * jitter_m)
+
+
+def robot_schedule(config: ExperimenterConfig) -> List[Trial]:
+    """Every trial of the robot protocol, in order (deterministic in ``config.seed``)."""
+    c = config
+    rng = np.random.default_rng([c.seed, 1])
+    far = bool(rng.random() < 0.5)
+    trials = []
+    for epoch in range(1, c.epochs + 1):
+        mature = epoch > c.onset_epoch
+        mode = elation_mode_for(c.condition, epoch - 1, c.elation_from_epoch)
+        for index in range(1, c.trials_per_epoch + 1):
+            first = epoch == 1 and index == 1
+            switch = bool(rng.random() < c.switch_probability)  # drawn every trial: one stream
+            if mature:
+                far = True
+            elif not first and switch:
+                far = not far
+            nominal = c.far_distance_m if far else c.close_distance_m
+            jx, jy = _jitter(rng, c.jitter_m)
+            trials.append(Trial(epoch, index, 'far' if far else 'close', nominal,
+                                nominal + jx, jy, mature, mode))
+    return trials
+
+
+def infant_scale(robot_arm_m: float, infant_arm_m: float) -> float:
+    """Robot distance per infant distance: the ratio of arm lengths."""
+    if not (robot_arm_m > 0 and infant_arm_m > 0):
+        raise ValueError('arm lengths must be positive numbers of metres.')
+    return robot_arm_m / infant_arm_m
+
+
+def infant_sequence(rng: np.random.Generator) -> List[int]:
+    """One sequence of 9 distances (cm): 2 close, the 5 in a pseudo-random order, 2 close."""
+    head = list(rng.permutation(INFANT_CLOSE_CM))
+    tail = list(rng.permutation(INFANT_CLOSE_CM))
+    while True:
+        middle = list(rng.permutation(INFANT_DISTANCES_CM))
+        order = head + middle + tail
+        if all(a != b for a, b in zip(order, order[1:])):
+            return [int(cm) for cm in order]
+
+
+def infant_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Trial]:
+    """Return the prior presentations (epoch 0), then the test sequences (epochs 1..n)."""
+    c = config
+    group = GROUPS[c.group]
+    scale = infant_scale(robot_arm_m, c.infant_arm_m)
+    rng = np.random.default_rng([c.seed, 2])
+    trials = []
+
+    def add(epoch, index, cm):
+        nominal = cm / 100.0 * scale
+        jx, jy = _jitter(rng, c.jitter_m)
+        trials.append(Trial(epoch, index, str(cm), nominal, nominal + jx, jy, False,
+                            group.elation_mode))
+
+    prior = rng.choice(group.prior_distances_cm, size=c.infant_prior_trials)
+    for i, cm in enumerate(prior, start=1):
+        add(0, i, int(cm))
+    for time in range(1, c.infant_repetitions + 1):
+        for i, cm in enumerate(infant_sequence(rng), start=1):
+            add(time, i, cm)
+    return trials
+
+
+def schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Trial]:
+    """Return the schedule of the configured protocol."""
+    if config.protocol == 'robot':
+        return robot_schedule(config)
+    if config.protocol == 'infant':
+        return infant_schedule(config, robot_arm_m)
+    raise ValueError(f'protocol {config.protocol!r} is not one of {", ".join(PROTOCOLS)}.')
+
+
+def reach_rates(trials: Sequence[Trial], choices: Sequence[str],
+                repetitions: int) -> np.ndarray:
+    """Percentage of test presentations with a reach, per distance (rows) and time (columns).
+
+    A reach is the decision choosing ``reach`` (an arm extension towards the ball, whatever
+    its outcome: the study scored reaching movements, not contacts). NaN where a distance was
+    not shown at that time.
+    """
+    if len(trials) != len(choices):
+        raise ValueError(f'{len(trials)} trials but {len(choices)} choices.')
+    hits = np.zeros((len(INFANT_DISTANCES_CM), repetitions))
+    shown = np.zeros_like(hits)
+    for trial, choice in zip(trials, choices):
+        if trial.epoch < 1:
+            continue
+        row = INFANT_DISTANCES_CM.index(int(trial.label))
+        shown[row, trial.epoch - 1] += 1
+        hits[row, trial.epoch - 1] += choice == 'reach'
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(shown > 0, 100.0 * hits / np.maximum(shown, 1), np.nan)
+
+
+def choice_shares(choices: Sequence[str]) -> Dict[str, float]:
+    """Fraction of each option among ``choices`` (0 for every option when there are none)."""
+    n = len(choices)
+    return {o: (sum(c == o for c in choices) / n if n else 0.0) for o in OPTIONS}
+

@@ -1,0 +1,307 @@
+"""experimenter_node (node name ``experimenter``): runs the paper's protocols through the graph.
+
+The schedule comes from :mod:`neony_ros.model.protocol` (robot protocol, paper Sec. V; infant
+protocol, paper Sec. II). Per trial: ``/sim/reset`` (the start pose), place the ball on
+``/object/place`` at the trial's jittered offset from where the torso stands after a reset,
+wait until the decision node acknowledges that placement, publish ``/experiment/trial``
+``[epoch, trial]``, call ``/decision/act`` once.
+
+Synchronisation (explicit, never by sleeping): in another process the decision node may see a
+new ``/object/distance`` later than this node does. The decision node republishes the inputs it
+holds on ``/decision/inputs`` ``[distance_m, affect_trial, frustration, elation]`` whenever one
+changes; after a placement this node waits for a message that arrived after the placement was
+sent and carries the placement's distance (to 1e-9 m) and, when the condition fixes it, the
+elation it set. Only then is ``/decision/act`` called, so a choice is always made for this
+trial's placement and elation, never the previous one's.
+
+Onset and conditions are parameters of other nodes, set through their parameter services:
+``mature`` of the walking node (and the sim's, so the maturity tie changes at once even before
+the next walk) and ``elation_mode`` of the affect node. Publishes ``/experiment/epoch`` at
+every epoch start, ``/experiment/condition`` and ``/experiment/protocol`` (latched),
+``/experiment/done`` (latched; true at the end, false when a run stopped on an error) and, for
+the infant protocol, ``/experiment/reach_rates`` (latched, percent, dims ``distance_cm`` x
+``time``). One log line per epoch gives its choice shares and those so far.
+"""
+
+import math
+import time
+
+from geometry_msgs.msg import Point, PointStamped
+import mujoco
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool, Int32, Int32MultiArray, MultiArrayDimension, String
+
+from neony_ros import interfaces as ifc
+from neony_ros.model import protocol as proto
+from neony_ros.model.decision import OPTIONS
+from neony_ros.nodes.messages import labelled_array
+from neony_ros.nodes.parameters import declare_config
+from neony_ros.nodes.process import run_node
+from neony_ros.nodes.waiting import call_service, STEADY, Waiters
+from neony_ros.physics.robot import Robot
+
+#: A placement is acknowledged when the decision holds its distance to within this (m).
+DISTANCE_MATCH_M = 1e-9
+WORLD_FRAME = 'world'
+
+
+def robot_arm_length_m(model: mujoco.MjModel, side: str = 'left') -> float:
+    """Shoulder to hand tip (m), from the MJCF: upper arm + forearm to the hand + its radius.
+
+    The arm is a chain ``<side>_upper_arm`` (shoulder) -> ``<side>_forearm`` (elbow) -> the
+    ``<side>_hand`` sphere; with the arm straight the tip is the elbow offset plus the hand
+    centre's offset plus the sphere's radius (0.08 + 0.07 + 0.015 = 0.165 m in neony.xml).
+    """
+    def body(name):
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if i < 0:
+            raise ValueError(f'the model has no body {name!r}.')
+        return i
+    hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f'{side}_hand')
+    if hand < 0:
+        raise ValueError(f"the model has no geom '{side}_hand'.")
+    elbow = float(np.linalg.norm(model.body_pos[body(f'{side}_forearm')]))
+    return elbow + float(np.linalg.norm(model.geom_pos[hand])) + float(model.geom_size[hand][0])
+
+
+def _param_message(name: str, value):
+    return Parameter(name, value=value).to_parameter_msg()
+
+
+class ExperimentAborted(RuntimeError):
+    """A peer refused or did not answer: the run stops with this sentence."""
+
+
+class ExperimenterNode(Node):
+    """Runs one protocol run (a schedule of trials) once its peers are up."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__('experimenter', **node_kwargs)
+        self.config = c = declare_config(self, proto.ExperimenterConfig)
+        robot = Robot()  # the package's model, in its stand pose: where a reset puts the torso
+        self.robot_arm_m = robot_arm_length_m(robot.model)
+        self.torso_xy = tuple(float(v) for v in robot.torso_position()[:2])
+        self.scale = proto.infant_scale(self.robot_arm_m, c.infant_arm_m)
+        self.trials = proto.schedule(c, self.robot_arm_m)
+        self.condition_name = c.condition if c.protocol == 'robot' else c.group
+        self.records = []  # (Trial, choice, success) per finished trial
+        self.reach_rates = None
+        self.done = None  # True when finished, False when aborted
+        self.failure = None
+        self.wall_s = {}  # epoch -> wall seconds
+        # Latest acknowledgement from the decision node, and how many have arrived.
+        self.inputs = None
+        self.inputs_count = 0
+        self.sim_distance_m = None
+        self._io = ReentrantCallbackGroup()
+        self._waiters = Waiters(self, self._io)
+        self.create_subscription(ifc.DECISION_INPUTS.type, ifc.DECISION_INPUTS.name,
+                                 self._on_inputs, ifc.DECISION_INPUTS.qos,
+                                 callback_group=self._io)
+        self.create_subscription(ifc.OBJECT_DISTANCE.type, ifc.OBJECT_DISTANCE.name,
+                                 self._on_distance, ifc.OBJECT_DISTANCE.qos,
+                                 callback_group=self._io)
+        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
+            ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
+            ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES,
+            ifc.OBJECT_PLACE)}
+        self._peers = {s.name: self.create_client(s.type, s.name, callback_group=self._io)
+                         for s in (ifc.SIM_RESET, ifc.DECISION_ACT, ifc.SIM_SET_PARAMETERS,
+                                   ifc.WALKING_SET_PARAMETERS, ifc.AFFECT_SET_PARAMETERS)}
+        self._pub[ifc.EXPERIMENT_PROTOCOL.name].publish(String(data=c.protocol))
+        self._pub[ifc.EXPERIMENT_CONDITION.name].publish(String(data=self.condition_name))
+        self._start = self.create_timer(0.0, self._run, clock=STEADY,
+                                        callback_group=MutuallyExclusiveCallbackGroup())
+        epochs = sorted({t.epoch for t in self.trials})
+        what = f'condition={c.condition}' if c.protocol == 'robot' else f'group={c.group}'
+        self.get_logger().info(
+            f'ready: protocol={c.protocol} {what} seed={c.seed}: {len(self.trials)} trials in '
+            f'{len(epochs)} epochs'
+            + (f', scale {self.scale:.3f} (robot arm {self.robot_arm_m:.3f} m / infant arm '
+               f'{c.infant_arm_m:g} m)' if c.protocol == 'infant' else ''))
+
+    # ------------------------------------------------------------- inputs
+    def _on_inputs(self, msg) -> None:
+        if len(msg.data) != len(ifc.DECISION_INPUTS_FIELDS):
+            return
+        self.inputs = tuple(msg.data)
+        self.inputs_count += 1
+        self._waiters.check()
+
+    def _on_distance(self, msg) -> None:
+        self.sim_distance_m = msg.data
+        self._waiters.check()
+
+    # ----------------------------------------------------------- services
+    async def _call(self, service: ifc.Service, request, timeout_s=None):
+        try:
+            return await call_service(self, self._peers[service.name], request,
+                                      timeout_s or self.config.service_timeout_s, self._io)
+        except TimeoutError as exc:
+            raise ExperimentAborted(str(exc)) from exc
+
+    async def _set(self, service: ifc.Service, name: str, value) -> None:
+        request = service.type.Request(parameters=[_param_message(name, value)])
+        response = await self._call(service, request, self.config.start_timeout_s)
+        result = response.results[0] if response.results else None
+        if result is None or not result.successful:
+            reason = result.reason if result is not None else 'no result'
+            raise ExperimentAborted(f'{service.name} refused {name}={value!r}: {reason}')
+
+    async def _set_maturity(self, mature: bool) -> None:
+        # The walking node's 'mature' is the switch; the sim's is set too so the maturity tie
+        # (the young robot's, and the infant's seat belt) changes now, not at the next walk.
+        await self._set(ifc.WALKING_SET_PARAMETERS, 'mature', mature)
+        await self._set(ifc.SIM_SET_PARAMETERS, 'mature', mature)
+
+    async def _place(self, trial: proto.Trial, expected_elated) -> None:
+        """Reset the robot, place the ball, await the decision's acknowledgement."""
+        response = await self._call(ifc.SIM_RESET, ifc.SIM_RESET.type.Request())
+        if not response.success:
+            raise ExperimentAborted(f'/sim/reset failed: {response.message}')
+        x0, y0 = self.torso_xy
+        target = trial.placed_distance_m
+        n = self.inputs_count
+        place = PointStamped(point=Point(x=x0 + trial.dx_m, y=y0 + trial.dy_m,
+                                         z=self.config.object_height_m))
+        place.header.frame_id = WORLD_FRAME
+
+        def acknowledged():
+            if self.inputs_count <= n or self.inputs is None:
+                return False
+            d, _trial, _f, elated = self.inputs
+            if not abs(d - target) <= DISTANCE_MATCH_M:
+                return False
+            return expected_elated is None or (elated > 0.5) == expected_elated
+
+        timeout = self.config.start_timeout_s
+        publisher = self._pub[ifc.OBJECT_PLACE.name]
+        deadline = time.monotonic() + timeout
+        ok = False
+        # A placement sent before the sim has matched this publisher would be lost: send it
+        # once the sim subscribes, and again each second until acknowledged (placing the ball
+        # where it already is changes nothing).
+        while not ok and time.monotonic() < deadline:
+            if publisher.get_subscription_count() > 0:
+                publisher.publish(place)
+            ok = await self._waiters.until(acknowledged, min(1.0, deadline - time.monotonic()))
+        if not ok:
+            sim = 'none' if self.sim_distance_m is None else f'{self.sim_distance_m:.6f} m'
+            held = 'nothing' if self.inputs is None else \
+                f'distance {self.inputs[0]:.6f} m, elation {self.inputs[3]:g}'
+            raise ExperimentAborted(
+                f'the decision node did not acknowledge trial {trial.epoch}.{trial.index} '
+                f'(ball at {target:.6f} m, elation {expected_elated}) within {timeout:g} s: '
+                f'it holds {held}; the sim last reported {sim} (is decision_node running, and '
+                'does the sim use the package model?).')
+
+    # ---------------------------------------------------------------- run
+    async def _run(self) -> None:
+        self._start.cancel()
+        try:
+            await self._protocol()
+            self.done = True
+        except ExperimentAborted as exc:
+            self.failure = str(exc)
+            self.done = False
+            self.get_logger().error(f'run stopped: {exc}')
+        self._pub[ifc.EXPERIMENT_DONE.name].publish(Bool(data=bool(self.done)))
+        if self.config.exit_when_done or not self.done:
+            self.context.try_shutdown()
+
+    async def _protocol(self) -> None:
+        c = self.config
+        mature = elation = None
+        epoch = None
+        n_epochs = len({t.epoch for t in self.trials})
+        epoch_start = time.monotonic()
+        for trial in self.trials:
+            if trial.epoch != epoch:
+                if epoch is not None:
+                    self._progress(epoch, n_epochs, time.monotonic() - epoch_start)
+                epoch, epoch_start = trial.epoch, time.monotonic()
+                if trial.mature != mature:
+                    await self._set_maturity(trial.mature)
+                    if mature is not None:
+                        self.get_logger().info(f'walking onset before epoch {epoch}')
+                    mature = trial.mature
+                if trial.elation_mode != elation:
+                    await self._set(ifc.AFFECT_SET_PARAMETERS, 'elation_mode',
+                                    trial.elation_mode)
+                    elation = trial.elation_mode
+                self._pub[ifc.EXPERIMENT_EPOCH.name].publish(Int32(data=epoch))
+            expected = {'on': True, 'off': False}.get(elation)
+            await self._place(trial, expected)
+            self._pub[ifc.EXPERIMENT_TRIAL.name].publish(_int_array(
+                [trial.epoch, trial.index], ifc.EXPERIMENT_TRIAL_FIELDS))
+            response = await self._call(ifc.DECISION_ACT, ifc.DECISION_ACT.type.Request())
+            if response.message not in OPTIONS:
+                raise ExperimentAborted(f'/decision/act refused trial {trial.epoch}.'
+                                        f'{trial.index}: {response.message}')
+            self.records.append((trial, response.message, bool(response.success)))
+        self._progress(epoch, n_epochs, time.monotonic() - epoch_start)
+        if c.protocol == 'infant':
+            self._publish_reach_rates()
+        else:
+            after = [ch for t, ch, _ in self.records if t.mature]
+            shares = proto.choice_shares(after)
+            self.get_logger().info('after onset: ' + _shares_text(shares)
+                                   + f' over {len(after)} trials')
+
+    def _progress(self, epoch: int, n_epochs: int, wall_s: float) -> None:
+        self.wall_s[epoch] = wall_s
+        this = [ch for t, ch, _ in self.records if t.epoch == epoch]
+        so_far = [ch for _, ch, _ in self.records]
+        if self.config.protocol == 'robot':
+            name = f'epoch {epoch}/{self.config.epochs}' + (
+                ' (mature)' if epoch > self.config.onset_epoch else ' (young)')
+        else:
+            name = 'prior experience' if epoch == 0 else \
+                f'time {epoch}/{self.config.infant_repetitions}'
+        self.get_logger().info(f'{name}: {_shares_text(proto.choice_shares(this))}; so far '
+                               f'{_shares_text(proto.choice_shares(so_far))} '
+                               f'({len(so_far)} trials, {wall_s:.1f} s)')
+
+    def _publish_reach_rates(self) -> None:
+        trials = [t for t, _, _ in self.records]
+        choices = [ch for _, ch, _ in self.records]
+        rates = proto.reach_rates(trials, choices, self.config.infant_repetitions)
+        self.reach_rates = rates
+        labels = ('distance_cm:' + ','.join(str(d) for d in proto.INFANT_DISTANCES_CM),
+                  'time:' + ','.join(str(k) for k in range(1, rates.shape[1] + 1)))
+        self._pub[ifc.EXPERIMENT_REACH_RATES.name].publish(labelled_array(rates, labels))
+        for cm, row in zip(proto.INFANT_DISTANCES_CM, rates):
+            cells = ' '.join('  -  ' if math.isnan(v) else f'{v:5.1f}' for v in row)
+            self.get_logger().info(f'reach % at {cm} cm ({cm / 100 * self.scale:.3f} m), '
+                                   f'time 1..{rates.shape[1]}: {cells}')
+
+
+def _shares_text(shares) -> str:
+    return ' '.join(f'{o} {shares[o]:.2f}' for o in OPTIONS)
+
+
+def _int_array(values, fields) -> Int32MultiArray:
+    msg = Int32MultiArray(data=[int(v) for v in values])
+    msg.layout.dim.append(MultiArrayDimension(label=','.join(fields), size=len(fields),
+                                              stride=len(fields)))
+    return msg
+
+
+def main(args=None):
+    """Console script ``experimenter_node``: exit 1 when the run stopped on an error."""
+    made = []
+
+    def make():
+        made.append(ExperimenterNode())
+        return made[-1]
+    code = run_node(make, args)
+    if code == 0 and made and made[0].done is False:
+        code = 1
+    raise SystemExit(code)
+
+
+if __name__ == '__main__':
+    main()

@@ -108,9 +108,13 @@ WALKING_SET_PARAMETERS = Service('/walking/set_parameters', SetParameters)
 AFFECT_SET_PARAMETERS = Service('/affect/set_parameters', SetParameters)
 
 # experimenter node
-EXPERIMENT_EPOCH = Topic('/experiment/epoch', Int32, EVENTS)
+# Traces, not volatile events: the experimenter publishes its first epoch and trial within
+# milliseconds of starting, before a recorder or launcher has matched its new publishers; a
+# transient-local history hands them the ones they missed (measured: the first 2 of 3 trials
+# of a run were lost to a volatile subscriber started before the experimenter).
+EXPERIMENT_EPOCH = Topic('/experiment/epoch', Int32, TRACE)
 # [epoch, trial]: published before the trial's /decision/act.
-EXPERIMENT_TRIAL = Topic('/experiment/trial', Int32MultiArray, EVENTS)
+EXPERIMENT_TRIAL = Topic('/experiment/trial', Int32MultiArray, TRACE)
 EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
 EXPERIMENT_CONDITION = Topic('/experiment/condition', String, LATCHED)
 EXPERIMENT_PROTOCOL = Topic('/experiment/protocol', String, LATCHED)

@@ -1,20 +1,39 @@
-"""neony_launch: start the node graph from Python (no ``launch``/``ros2`` CLI needed).
+"""neony_launch: run the paper's experiments as whole node graphs (no ``launch``/``ros2`` CLI).
 
-Each node runs as its own process, from its executable, with the shared params file; the
-launcher keeps DDS on loopback unless the caller chose otherwise, stops every node with Ctrl-C
-(SIGINT, then SIGKILL after a grace period) and exits non-zero when a node fails. With
-``--trials N`` it then drives N decision trials and prints what happened.
+``neony_launch --protocol robot --condition no_elation --condition elation --seeds 3
+--epochs 20 --out runs`` runs every (condition, seed) as one run of the whole graph: each node
+its own process, ``use_sim_time``, the recorder on, in a DDS domain of its own. Each run writes
+``OUT/<protocol>-<condition>-seed<k>/`` with its bag (``bag/``), the effective params file
+(``params.yaml``), the nodes' output (``logs/``) and ``summary.json``; at the end the launcher
+writes the report (``OUT/report/``, see ``neony_report``).
+
+With ``--trials N`` it starts the graph without the experimenter instead and drives N decision
+trials itself (a quick look). With neither it starts every node and supervises them until
+Ctrl-C.
+
+A run ends in order: the recorder first (its bag is finalised), then every other node. A node
+that dies stops the run the same way and is named; Ctrl-C stops everything within 5 s, says so
+in one line and exits with 130.
 """
 
 import argparse
+import ctypes
+from dataclasses import asdict, dataclass, field
 from importlib import metadata
+import itertools
+import json
+import multiprocessing
 import os
 from pathlib import Path
+import queue as queue_module
+import shutil
 import signal
 import subprocess
 import sys
 import time
-from typing import Optional, Sequence
+from typing import Callable, Dict, Optional, Sequence
+
+import yaml
 
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import apply_ros_defaults
@@ -29,10 +48,29 @@ GRAPH = (
     ('experimenter_node', 'experimenter', True, "the paper's protocols"),
     ('recorder_node', 'recorder', False, 'the MCAP bag of the run'),
 )
-GRACE_S = 10.0
+NODE_OF = {exe: node for exe, node, *_ in GRAPH}
+GRAPH_NAMES = tuple(node for _, node, *_ in GRAPH)
 # A decision trial needs the object's distance (sim) and the modules it calls.
 TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
+PROTOCOLS = ('robot', 'infant')
+CONDITIONS = ('no_elation', 'elation', 'dynamic')
+GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
+INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
+DISCOVERY_S = 1.5       # how long to look for a graph already on the domain
+EXIT_INTERRUPTED = 130
+# Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
+DOMAIN_RANGE = range(1, 102)
 
+
+class RunFailed(RuntimeError):
+    """A run that could not finish: a node died or never came up; the message says which."""
+
+
+class DomainBusy(RuntimeError):
+    """The chosen ROS domain already has nodes of the graph: joining them would mix runs."""
+
+
+# ---------------------------------------------------------------------------- the executables
 
 def installed_executables() -> set:
     """Names of this package's console scripts that are installed."""
@@ -55,86 +93,546 @@ def executable_path(name: str) -> str:
     return name
 
 
-class Launcher:
-    """Start, watch and stop the node processes."""
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Put the child in its own process group and have it get SIGTERM when the launcher dies.
 
-    def __init__(self, params_file: Path, seed: Optional[int], extra_args: Sequence[str] = ()):
+    Ctrl-C then reaches only the launcher, which stops the nodes in order, and no node
+    outlives a launcher that was killed.
+    """
+    os.setpgid(0, 0)
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def node_env(domain_id: Optional[int]) -> dict:
+    """Return the environment of a node process: the run's domain, DDS on loopback by default."""
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    apply_ros_defaults(env)
+    return env
+
+
+class Launcher:
+    """Start, watch and stop the node processes of one graph."""
+
+    def __init__(self, params_file: Path, seed: Optional[int] = None,
+                 extra_args: Sequence[str] = (), domain_id: Optional[int] = None,
+                 log_dir: Optional[Path] = None):
         self.params_file = params_file
         self.seed = seed
         self.extra_args = list(extra_args)
-        self.procs = {}
+        self.env = node_env(domain_id)
+        self.log_dir = log_dir
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self._logs = []
 
-    def start(self, exe: str, node: str, seeded: bool) -> None:
+    def start(self, exe: str, node: str, seeded: bool = False) -> None:
         """Start one node from its executable with the params file (and the seed)."""
         argv = [executable_path(exe), '--ros-args', '--params-file', str(self.params_file)]
         if seeded and self.seed is not None:
             argv += ['-p', f'{node}:seed:={self.seed}']
         argv += self.extra_args
-        self.procs[exe] = subprocess.Popen(argv)
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = open(self.log_dir / f'{node}.log', 'w')
+            self._logs.append(out)
+        self.procs[exe] = subprocess.Popen(argv, env=self.env, stdout=out,
+                                           stderr=subprocess.STDOUT if out else None,
+                                           preexec_fn=_die_with_parent)
 
     def failed(self) -> Optional[str]:
         """Return a sentence for the first node that has exited, if any."""
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
-                return f'{exe} exited with code {proc.returncode}.'
+                return f'{exe} (node {NODE_OF.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
         return None
 
-    def stop(self) -> int:
-        """Ctrl-C every node (reverse start order); return the worst exit code."""
+    def log_tail(self, exe: str, lines: int = 5) -> str:
+        """Return the last lines a node printed (when its output goes to a log file)."""
+        if self.log_dir is None:
+            return ''
+        path = self.log_dir / f'{NODE_OF.get(exe, exe)}.log'
+        try:
+            return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
+        except OSError:
+            return ''
+
+    def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S) -> int:
+        """Stop the nodes: those in ``first`` (in order, each awaited), then the rest together.
+
+        Each gets SIGINT (a node's clean Ctrl-C) and SIGKILL after the grace period. Returns
+        the worst exit code (a node that ended on Ctrl-C counts as clean).
+        """
+        deadline = time.monotonic() + grace_s
         worst = 0
-        for proc in reversed(list(self.procs.values())):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + GRACE_S
-        for exe, proc in reversed(list(self.procs.items())):
-            try:
-                proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
-            except subprocess.TimeoutExpired:
-                print(f'neony_launch: {exe} ignored Ctrl-C for {GRACE_S:g} s; killing it.',
-                      file=sys.stderr)
-                proc.kill()
-                proc.wait()
-            code = proc.returncode
-            if code not in (0, -signal.SIGINT):
-                worst = worst or code
+        ordered = [exe for exe in first if exe in self.procs]
+        rest = [exe for exe in reversed(list(self.procs)) if exe not in ordered]
+        for group in [[exe] for exe in ordered] + [rest]:
+            for exe in group:
+                if self.procs[exe].poll() is None:
+                    self.procs[exe].send_signal(signal.SIGINT)
+            for exe in group:
+                worst = self._reap(exe, deadline) or worst
+        for log in self._logs:
+            log.close()
+        self._logs.clear()
         return worst
 
+    def _reap(self, exe: str, deadline: float) -> int:
+        proc = self.procs[exe]
+        try:
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            print(f'neony_launch: {exe} ignored Ctrl-C; killing it.', file=sys.stderr)
+            proc.kill()
+            proc.wait()
+        code = proc.returncode
+        return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
 
-def wait_for_services(names: Sequence[str], timeout_s: float) -> int:
-    """Wait until the started nodes' parameter services are visible; return an exit code."""
+
+def _how_it_ended(code: int) -> str:
+    if code < 0:
+        try:
+            return f'was killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'was killed by signal {-code}'
+    return f'exited with code {code}'
+
+
+# ---------------------------------------------------------------------------- one run
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs: plain data, so a process pool or Ray can ship it anywhere."""
+
+    protocol: str
+    condition: str
+    seed: int
+    epochs: int
+    out: str
+    params_file: str
+    domain_id: Optional[int] = None      # None: the caller's ROS_DOMAIN_ID
+    record: bool = True
+    experimenter: dict = field(default_factory=dict)  # further experimenter parameters
+    overrides: dict = field(default_factory=dict)     # {node: {param: value}}
+    group: Optional[str] = None          # infant protocol: the simulated group
+    timeout_s: float = 60.0              # a node coming up; no progress for this long
+    force: bool = False                  # replace an existing run folder
+
+    @property
+    def name(self) -> str:
+        """The run's folder name: ``<protocol>-<condition>-seed<k>`` (the group for infants)."""
+        middle = self.group if self.protocol == 'infant' and self.group else self.condition
+        return f'{self.protocol}-{middle}-seed{self.seed}'
+
+
+def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
+    """Return the run's params: the base file, its seed and protocol, sim time, the bag.
+
+    Every node but the sim takes ``use_sim_time`` (the sim is the clock's source and holds it
+    while idle; its own timers must not follow it).
+    """
+    base = yaml.safe_load(Path(spec.params_file).read_text()) or {}
+
+    def section(node):
+        return base.setdefault(node, {}).setdefault('ros__parameters', {})
+
+    for exe, node, seeded, _ in GRAPH:
+        if node != 'sim':
+            section(node)['use_sim_time'] = True
+        if seeded:
+            section(node)['seed'] = spec.seed
+    exp = section('experimenter')
+    exp['protocol'] = spec.protocol
+    if spec.protocol == 'robot':
+        exp.update(condition=spec.condition, epochs=spec.epochs)
+    else:  # the infant protocol's "epochs" are its repetitions (times 1-3); the group decides
+        exp['infant_repetitions'] = spec.epochs
+        if spec.group:
+            exp['group'] = spec.group
+    exp.update(spec.experimenter)
+    if spec.record:
+        section('recorder')['output'] = str(bag_dir)
+    for node, values in spec.overrides.items():
+        section(node).update(values)
+    return base
+
+
+def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) -> Path:
+    """Run one (protocol, condition, seed) as a whole graph; return its folder.
+
+    No state is shared with the caller: everything comes from ``spec`` and goes to the folder
+    (and the optional ``progress`` callback, which gets plain dicts). Raises
+    :class:`DomainBusy` when the domain already has nodes of the graph, :class:`RunFailed`
+    naming the node when one dies, and lets KeyboardInterrupt through after the same ordered
+    stop (the bag is finalised either way).
+    """
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
-    node = rclpy.create_node('neony_launch')
-    try:
+    from neony_ros import interfaces as ifc
+    from neony_ros.report import RunData
+
+    folder = Path(spec.out) / spec.name
+    if folder.exists():
+        if not spec.force:
+            raise RunFailed(f'{folder} already exists; remove it, choose another --out, or '
+                            'pass --force to replace it.')
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    bag_dir = folder / 'bag'
+    params_path = folder / 'params.yaml'
+    params_path.write_text(yaml.safe_dump(effective_params(spec, bag_dir), sort_keys=False))
+    domain = spec.domain_id if spec.domain_id is not None else int(
+        os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    installed = installed_executables()
+    wanted = [exe for exe, *_ in GRAPH if spec.record or exe != 'recorder_node']
+    missing = [exe for exe in wanted if exe not in installed]
+    if missing:
+        raise RunFailed(f'{", ".join(missing)} not installed (not part of this build): a run '
+                        'needs the whole graph.')
+
+    apply_ros_defaults()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('neony_launch', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    data = RunData(name=spec.name, seed=spec.seed)
+    t0 = time.monotonic()
+    topics = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_DONE,
+              ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_CONDITION, ifc.CHOICE, ifc.OUTCOME,
+              ifc.AFFECT_STATE, ifc.Q_VALUES, ifc.EXPERIMENT_REACH_RATES)
+    last_event = [time.monotonic()]
+
+    def on(topic):
+        def callback(msg):
+            data.add(topic.name, msg, 0)
+            last_event[0] = time.monotonic()
+            if topic is ifc.EXPERIMENT_EPOCH and progress is not None:
+                progress({'run': spec.name, 'epoch': int(msg.data), 'epochs': spec.epochs,
+                          'domain': domain})
+        return callback
+
+    for topic in topics:
+        node.create_subscription(topic.type, topic.name, on(topic), _deep(topic.qos))
+
+    def spin_until(predicate, timeout_s):
         deadline = time.monotonic() + timeout_s
-        wanted = {f'/{name}/get_parameters' for name in names}
-        while time.monotonic() < deadline:
-            up = {name for name, _ in node.get_service_names_and_types()}
-            if wanted <= up:
-                print(f'neony_launch: up: {", ".join(sorted(w.split("/")[1] for w in wanted))}',
-                      flush=True)
-                return 0
-            rclpy.spin_once(node, timeout_sec=0.1)
-        print(f'neony_launch: not up within {timeout_s:g} s: '
-              f'{", ".join(sorted(wanted - up))}', file=sys.stderr)
-        return 1
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
+    status = {'ok': False}
+    try:
+        seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
+        if seen:
+            raise DomainBusy(
+                f'ROS_DOMAIN_ID={domain} already has a running graph (node(s) '
+                f'{", ".join(seen)} visible): refusing to join it; stop it or choose another '
+                'ROS_DOMAIN_ID.')
+        if spec.record:  # first, so that it hears the whole run
+            _start_and_wait(launcher, ['recorder_node'], node, spin_until, spec.timeout_s)
+        _start_and_wait(launcher, [e for e in TRIAL_NEEDS], node, spin_until, spec.timeout_s)
+        if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
+                          spec.timeout_s):
+            raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
+                            f'{spec.timeout_s:g} s.')
+        _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
+        last_event[0] = time.monotonic()
+        while data.done_value is None:
+            executor.spin_once(timeout_sec=0.1)
+            why = launcher.failed()
+            if why:
+                spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
+                if not data.done:
+                    dead = next(exe for exe, p in launcher.procs.items() if p.poll() is not None)
+                    tail = launcher.log_tail(dead)
+                    raise RunFailed(f'{spec.name}: {why} during epoch {data.epoch or 0} of '
+                                    f'{spec.epochs}' + (f'; its last output:\n{tail}'
+                                                        if tail else '.'))
+            if time.monotonic() - last_event[0] > max(spec.timeout_s, 300.0):
+                raise RunFailed(f'{spec.name}: no experiment progress for '
+                                f'{max(spec.timeout_s, 300.0):g} s (epoch {data.epoch}).')
+        # /experiment/done can overtake the last trial's messages in the executor's queue:
+        # take what is still pending until every topic agrees (bounded).
+        spin_until(data.consistent, 2.0)
+        if not data.done:
+            tail = launcher.log_tail('experimenter_node')
+            raise RunFailed(f'{spec.name}: the experimenter stopped the run during epoch '
+                            f'{data.epoch}' + (f'; its last output:\n{tail}' if tail else '.'))
+        status['ok'] = True
+    except KeyboardInterrupt:
+        status['interrupted'] = True
+        raise
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
+        try:
+            grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
+            code = launcher.stop(first=['recorder_node'], grace_s=grace)
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            wall_s = time.monotonic() - t0
+            summary = data.summary()
+            summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
+                           group=spec.group, seed=spec.seed, domain_id=domain,
+                           wall_time_s=round(wall_s, 3), finished=status['ok'],
+                           bag=str(bag_dir) if spec.record else None, spec=asdict(spec))
+            if spec.record and bag_dir.exists():
+                summary.update(_bag_facts(bag_dir))
+            if summary.get('sim_time_s'):
+                summary['real_time_factor'] = round(summary['sim_time_s'] / wall_s, 3)
+            (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+            if status['ok'] and code:
+                raise RunFailed(f'{spec.name}: a node did not stop cleanly (exit code {code}).')
+        finally:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    return folder
 
 
-def run_trials(n: int, timeout_s: float) -> int:
+def _deep(qos):
+    from rclpy.qos import QoSProfile
+    return QoSProfile(depth=10000, reliability=qos.reliability, durability=qos.durability)
+
+
+def _graph_nodes(node) -> list:
+    """Names of the graph's nodes visible on the node's domain (in any namespace)."""
+    return sorted({name for name, _ns in node.get_node_names_and_namespaces()
+                   if name in GRAPH_NAMES})
+
+
+def _has_service(node, name: str) -> bool:
+    return any(n == name for n, _ in node.get_service_names_and_types())
+
+
+def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
+    """Start nodes and wait until each is visible on the graph; RunFailed if one is not."""
+    for exe, name, seeded, _ in GRAPH:
+        if exe in exes:
+            launcher.start(exe, name)
+    names = {NODE_OF[exe] for exe in exes}
+    up = spin_until(lambda: launcher.failed() or names <= set(_graph_nodes(node)), timeout_s)
+    why = launcher.failed()
+    if why:
+        dead = next(exe for exe, p in launcher.procs.items() if p.poll() is not None)
+        tail = launcher.log_tail(dead)
+        raise RunFailed(f'{why} at start-up' + (f'; its last output:\n{tail}' if tail else '.'))
+    if not up:
+        raise RunFailed(f'node(s) {", ".join(sorted(names - set(_graph_nodes(node))))} not up '
+                        f'within {timeout_s:g} s.')
+
+
+def _bag_facts(bag_dir: Path) -> dict:
+    """Sim time and completeness of a run's bag (read with the project's reader)."""
+    try:
+        from neony_ros.report import read_bag_facts
+        return read_bag_facts(bag_dir)
+    except Exception as exc:  # a bag that cannot be read is reported, not fatal for the run
+        return {'bag_error': str(exc)}
+
+
+# ---------------------------------------------------------------------------- many runs
+
+def probe_domains(candidates: Sequence[int], wait_s: float = DISCOVERY_S) -> Dict[int, list]:
+    """Look at several domains at once; return the node names visible on each."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    apply_ros_defaults()
+    probes = []
+    for domain in candidates:
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        probes.append((domain, context, rclpy.create_node('neony_launch_probe',
+                                                          context=context)))
+    time.sleep(wait_s)  # discovery has no "done" event: absence can only be waited out
+    seen = {}
+    for domain, context, probe in probes:
+        seen[domain] = sorted({n for n, _ in probe.get_node_names_and_namespaces()}
+                              - {'neony_launch_probe'})
+        probe.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return seen
+
+
+def pick_domains(n: int, avoid: int) -> list:
+    """``n`` domains with no node visible, starting at a place that depends on the pid."""
+    start = os.getpid() % len(DOMAIN_RANGE)
+    order = [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+    order = [d for d in order if d != avoid]
+    chosen = []
+    for i in range(0, len(order), n + 2):
+        batch = order[i:i + n + 2]
+        seen = probe_domains(batch)
+        chosen += [d for d in batch if not seen[d]]
+        if len(chosen) >= n:
+            return chosen[:n]
+    raise RunFailed(f'no {n} free ROS domains found in {DOMAIN_RANGE.start}-'
+                    f'{DOMAIN_RANGE.stop - 1}.')
+
+
+def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
+    """Run one spec in a pool process, report its end on the queue."""
+    try:
+        folder = run_one(spec, progress=events.put)
+        events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
+    except KeyboardInterrupt:
+        events.put({'run': spec.name, 'end': 'interrupted'})
+    except (RunFailed, DomainBusy) as exc:
+        events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
+    except Exception as exc:
+        events.put({'run': spec.name, 'end': 'failed', 'why': f'{type(exc).__name__}: {exc}'})
+
+
+class Progress:
+    """Runs done, the current epochs and an ETA: a bar on a terminal, else a line per epoch."""
+
+    def __init__(self, specs: Sequence[RunSpec], stream=sys.stdout):
+        self.total = sum(s.epochs for s in specs)
+        self.runs = len(specs)
+        self.done_runs = 0
+        self.epochs = {s.name: 0 for s in specs}
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.t0 = time.monotonic()
+
+    def event(self, ev: dict) -> None:
+        """Take an event of a run (an epoch started, or a run ended) and show it."""
+        if ev.get('end'):
+            self.done_runs += 1
+            spec_epochs = self.epochs.get(ev['run'], 0)
+            self.epochs[ev['run']] = max(spec_epochs, ev.get('epochs', spec_epochs))
+            if self.tty:
+                self.stream.write('\r\033[K')
+            return
+        self.epochs[ev['run']] = max(ev['epoch'] - 1, 0)  # the epoch has just started
+        done = sum(self.epochs.values())
+        elapsed = time.monotonic() - self.t0
+        eta = (self.total - done) * elapsed / done if done else float('nan')
+        text = (f'runs {self.done_runs}/{self.runs} | {ev["run"]} epoch {ev["epoch"]}/'
+                f'{ev["epochs"]} | ETA {_duration(eta)}')
+        if self.tty:
+            width = 24
+            fill = int(width * done / max(self.total, 1))
+            self.stream.write(f'\r\033[K[{"#" * fill}{"." * (width - fill)}] {text}')
+        else:
+            self.stream.write(f'neony_launch: {text}\n')
+        self.stream.flush()
+
+    def finish_run(self, name: str, epochs: int) -> None:
+        """Count a run as done (all its epochs)."""
+        self.epochs[name] = epochs
+        self.event({'run': name, 'end': True, 'epochs': epochs})
+
+
+def _duration(seconds: float) -> str:
+    if seconds != seconds:  # NaN: no rate yet
+        return '--'
+    seconds = int(round(seconds))
+    return f'{seconds // 60}m{seconds % 60:02d}s' if seconds >= 60 else f'{seconds}s'
+
+
+def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
+    """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code."""
+    progress = Progress(specs)
+    failures, folders = [], []
+
+    def finished(spec, folder):
+        progress.finish_run(spec.name, spec.epochs)
+        folders.append(folder)
+        bag = ' (bag ' + str(folder / 'bag') + ')' if spec.record else ''
+        print(f'neony_launch: {spec.name} done in domain {spec.domain_id}: {folder}{bag}',
+              flush=True)
+
+    if jobs == 1:
+        for spec in specs:
+            try:
+                finished(spec, run_one(spec, progress=progress.event))
+            except DomainBusy as exc:
+                print(f'neony_launch: {exc}', file=sys.stderr)
+                return 2
+            except RunFailed as exc:
+                progress.finish_run(spec.name, spec.epochs)
+                failures.append(str(exc))
+                print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+                return _end(failures, folders, specs)
+        return _end(failures, folders, specs)
+    ctx = multiprocessing.get_context('spawn')
+    events = ctx.Queue()
+    pending = list(specs)
+    running = {}
+    by_name = {s.name: s for s in specs}
+    try:
+        while pending or running:
+            while pending and len(running) < jobs and not failures:
+                spec = pending.pop(0)
+                proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)
+                proc.start()
+                running[spec.name] = proc
+            try:
+                ev = events.get(timeout=0.2)
+            except queue_module.Empty:
+                for name, proc in list(running.items()):
+                    if not proc.is_alive() and events.empty():
+                        failures.append(f'{name}: its worker process exited with code '
+                                        f'{proc.exitcode}.')
+                        running.pop(name)
+                continue
+            if 'end' not in ev:
+                progress.event(ev)
+                continue
+            running.pop(ev['run']).join()
+            spec = by_name[ev['run']]
+            if ev['end'] == 'done':
+                finished(spec, Path(ev['folder']))
+            else:
+                progress.finish_run(spec.name, spec.epochs)
+                failures.append(ev.get('why', f'{spec.name} was interrupted.'))
+                print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
+                pending.clear()  # a failure stops the set: the rest would be incomplete
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for proc in running.values():
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + INTERRUPT_GRACE_S + 0.5
+        for proc in running.values():
+            proc.join(max(deadline - time.monotonic(), 0.1))
+            if proc.is_alive():
+                proc.kill()
+        raise
+    return _end(failures, folders, specs)
+
+
+def _end(failures, folders, specs) -> int:
+    if failures:
+        return 1
+    return 0
+
+
+# ---------------------------------------------------------------------------- --trials mode
+
+def run_trials(n: int, timeout_s: float, launcher: Launcher) -> int:
     """Call ``/decision/act`` n times; print each trial and a summary. Return an exit code."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from std_srvs.srv import Trigger
 
     from neony_ros import interfaces as ifc
 
-    rclpy.init()
-    node = rclpy.create_node('neony_launch')
-    executor = SingleThreadedExecutor()
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('neony_launch', context=context)
+    executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     states = []  # /affect/state: [trial, frustration, elation, sense_of_control]
     node.create_subscription(ifc.AFFECT_STATE.type, ifc.AFFECT_STATE.name,
@@ -143,21 +641,23 @@ def run_trials(n: int, timeout_s: float) -> int:
 
     def spin_until(done, limit_s):
         deadline = time.monotonic() + limit_s
-        while not done() and time.monotonic() < deadline:
+        while not done() and time.monotonic() < deadline and not launcher.failed():
             executor.spin_once(timeout_sec=0.05)
         return done()
 
     try:
         if not spin_until(client.service_is_ready, timeout_s):
-            print(f'neony_launch: {ifc.DECISION_ACT.name} did not appear within '
-                  f'{timeout_s:g} s.', file=sys.stderr)
+            if not launcher.failed():
+                print(f'neony_launch: {ifc.DECISION_ACT.name} did not appear within '
+                      f'{timeout_s:g} s.', file=sys.stderr)
             return 1
         counts, successes = {}, 0
         for k in range(1, n + 1):
             future = client.call_async(Trigger.Request())
             if not spin_until(future.done, timeout_s):
-                print(f'neony_launch: trial {k} did not finish within {timeout_s:g} s.',
-                      file=sys.stderr)
+                if not launcher.failed():
+                    print(f'neony_launch: trial {k} did not finish within {timeout_s:g} s.',
+                          file=sys.stderr)
                 return 1
             r = future.result()
             counts[r.message] = counts.get(r.message, 0) + 1
@@ -174,59 +674,114 @@ def run_trials(n: int, timeout_s: float) -> int:
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=context)
 
 
-def main(argv=None) -> int:
-    """Console script ``neony_launch``."""
-    parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--params-file', type=Path, default=None,
-                        help='ROS params file for every node (default: the shipped '
-                             'config/neony.yaml)')
-    parser.add_argument('--seed', type=int, default=None,
-                        help='seed for every seeded node (overrides the params file)')
-    parser.add_argument('--nodes', default=None,
-                        help='comma-separated executables to start (default: all installed)')
-    parser.add_argument('--trials', type=int, default=0,
-                        help='after start-up, run this many /decision/act trials, then stop')
-    parser.add_argument('--timeout', type=float, default=60.0,
-                        help='seconds to wait for a service or a trial (default 60)')
-    args, extra = parser.parse_known_args(argv)
-    apply_ros_defaults()
+def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher) -> int:
+    """Wait until the started nodes are visible on the graph; return an exit code."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('neony_launch', context=context)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not launcher.failed():
+            if set(names) <= set(_graph_nodes(node)):
+                print(f'neony_launch: up: {", ".join(sorted(names))}', flush=True)
+                return 0
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if not launcher.failed():
+            print(f'neony_launch: not up within {timeout_s:g} s: '
+                  f'{", ".join(sorted(set(names) - set(_graph_nodes(node))))}',
+                  file=sys.stderr)
+        return 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def domain_check(domain: int) -> Optional[str]:
+    """Return a sentence when the domain already shows nodes of the graph, else None."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('neony_launch', context=context)
+    try:
+        deadline = time.monotonic() + DISCOVERY_S
+        while time.monotonic() < deadline:
+            seen = _graph_nodes(node)
+            if seen:
+                return (f'ROS_DOMAIN_ID={domain} already has a running graph (node(s) '
+                        f'{", ".join(seen)} visible): refusing to join it; stop it or choose '
+                        'another ROS_DOMAIN_ID.')
+            rclpy.spin_once(node, timeout_sec=0.1)
+        return None
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def run_graph(args, extra, parser) -> int:
+    """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment."""
     params_file = args.params_file or default_params_file()
-    if not params_file.is_file():
-        parser.error(f'params file {params_file} does not exist.')
-    if args.trials < 0:
-        parser.error(f'--trials must be >= 0, got {args.trials}.')
     installed = installed_executables()
     known = [exe for exe, *_ in GRAPH]
-    wanted = known if args.nodes is None else [n.strip() for n in args.nodes.split(',')]
+    default = [exe for exe in known if exe != 'experimenter_node' or not args.trials]
+    wanted = default if args.nodes is None else [n.strip() for n in args.nodes.split(',')]
     unknown = [n for n in wanted if n not in known]
     if unknown:
         parser.error(f'unknown node executable(s) {", ".join(unknown)}; known: '
                      f'{", ".join(known)}.')
+    if args.no_record:
+        wanted = [exe for exe in wanted if exe != 'recorder_node']
     missing = [exe for exe in wanted if exe not in installed]
     if missing:
         print('neony_launch: not there yet (not part of this build): '
               + ', '.join(missing), flush=True)
-    launcher = Launcher(params_file, args.seed, extra)
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    busy = domain_check(domain)
+    if busy:
+        print(f'neony_launch: {busy}', file=sys.stderr)
+        return 2
+    run_params = params_file
+    bag_dir = None
+    if 'recorder_node' in wanted and 'recorder_node' in installed:
+        folder = Path(args.out) / f'trials-seed{args.seed if args.seed is not None else 0}'
+        if folder.exists() and not args.force:
+            parser.error(f'{folder} already exists; remove it or pass --force.')
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        bag_dir = folder / 'bag'
+        params = yaml.safe_load(Path(params_file).read_text()) or {}
+        params.setdefault('recorder', {}).setdefault('ros__parameters', {})['output'] = \
+            str(bag_dir)
+        run_params = folder / 'params.yaml'
+        run_params.write_text(yaml.safe_dump(params, sort_keys=False))
+    launcher = Launcher(run_params, args.seed, extra)
     code = 0
+    interrupted = False
     try:
         for exe, node, seeded, _ in GRAPH:
             if exe in wanted and exe in installed:
                 launcher.start(exe, node, seeded)
         print(f'neony_launch: started {", ".join(launcher.procs) or "nothing"} '
-              f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, '
+              f'(ROS_DOMAIN_ID={domain}, '
               f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})', flush=True)
+        if bag_dir is not None:
+            print(f'neony_launch: recording to {bag_dir}', flush=True)
         needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
         if args.trials and needed:
             print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
                   'that the started nodes come up, then stopping.', flush=True)
-            code = wait_for_services([node for exe, node, *_ in GRAPH if exe in launcher.procs],
-                                     args.timeout)
+            code = wait_for_nodes([NODE_OF[exe] for exe in launcher.procs], args.timeout,
+                                  launcher)
         elif args.trials:
-            code = run_trials(args.trials, args.timeout)
+            code = run_trials(args.trials, args.timeout, launcher)
         else:
             while launcher.procs and not launcher.failed():
                 time.sleep(0.2)  # idle supervision loop: nothing to await but child exits
@@ -235,10 +790,172 @@ def main(argv=None) -> int:
             print(f'neony_launch: {why}', file=sys.stderr)
             code = code or 1
     except KeyboardInterrupt:
-        pass
+        interrupted = True
     finally:
-        code = launcher.stop() or code
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop_code = launcher.stop(first=['recorder_node'],
+                                  grace_s=INTERRUPT_GRACE_S if interrupted else GRACE_S)
+        code = code or stop_code
+    if bag_dir is not None:
+        print(f'neony_launch: the bag is at {bag_dir}', flush=True)
+    if interrupted:
+        print('neony_launch: interrupted (Ctrl-C): every node stopped.', file=sys.stderr)
+        return EXIT_INTERRUPTED
     return code
+
+
+# ---------------------------------------------------------------------------- main
+
+def _parse_set(values: Sequence[str], parser) -> dict:
+    """``--set node.param=value`` (YAML value) into ``{node: {param: value}}``."""
+    out = {}
+    for item in values:
+        key, sep, value = item.partition('=')
+        node, dot, name = key.partition('.')
+        if not sep or not dot or not node or not name:
+            parser.error(f"--set wants NODE.PARAM=VALUE (e.g. decision.tau_min=0.5), got "
+                         f"'{item}'.")
+        out.setdefault(node, {})[name] = yaml.safe_load(value)
+    return out
+
+
+def build_specs(args, parser) -> list:
+    """Return the run specs of the command line in run order (bad values: a parser error)."""
+    if args.protocol not in PROTOCOLS:
+        parser.error(f"--protocol is '{args.protocol}'; allowed: {', '.join(PROTOCOLS)}.")
+    conditions = args.condition or (['no_elation'] if args.protocol == 'robot' else ['elation'])
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad:
+        parser.error(f"--condition '{bad[0]}' is not a condition; allowed: "
+                     f"{', '.join(CONDITIONS)}.")
+    if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
+        parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    params_file = Path(args.params_file or default_params_file())
+    if not params_file.is_file():
+        parser.error(f'params file {params_file} does not exist.')
+    experimenter = {}
+    if args.trials_per_epoch is not None:
+        experimenter['trials_per_epoch'] = args.trials_per_epoch
+    for name in ('onset_epoch', 'elation_from_epoch'):
+        if getattr(args, name) is not None:
+            experimenter[name] = getattr(args, name)
+    overrides = _parse_set(args.set or [], parser)
+    groups = args.group or [None]
+    if args.protocol == 'robot' and args.group:
+        parser.error('--group belongs to the infant protocol (--protocol infant).')
+    epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
+                                                          else 100)
+    specs = []
+    for condition, group, k in itertools.product(conditions, groups,
+                                                 range(args.seed0, args.seed0 + args.seeds)):
+        specs.append(RunSpec(protocol=args.protocol, condition=condition, seed=k,
+                             epochs=epochs, out=str(args.out), params_file=str(params_file),
+                             record=not args.no_record, experimenter=experimenter,
+                             overrides=overrides, group=group, timeout_s=args.timeout,
+                             force=args.force))
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        parser.error('two runs would share a folder; give each condition or group once.')
+    return specs
+
+
+def main(argv=None) -> int:
+    """Console script ``neony_launch``."""
+    parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--protocol', default=None,
+                        help='run experiments: robot (paper Sec. V) or infant (Sec. II)')
+    parser.add_argument('--condition', action='append',
+                        help='no_elation, elation or dynamic; repeat for several')
+    parser.add_argument('--group', action='append',
+                        help='infant protocol: the simulated group; repeat for several')
+    parser.add_argument('--seeds', type=int, default=1, help='seeds per condition (default 1)')
+    parser.add_argument('--seed0', type=int, default=0, help='first seed (default 0)')
+    parser.add_argument('--epochs', type=int, default=None,
+                        help='epochs per run (default: 100 robot, 3 infant)')
+    parser.add_argument('--trials-per-epoch', type=int, default=None,
+                        help="trials per epoch (default: the experimenter's)")
+    parser.add_argument('--onset-epoch', type=int, default=None, help='walking onset epoch')
+    parser.add_argument('--elation-from-epoch', type=int, default=None,
+                        help='condition elation: ignore failures from this epoch on')
+    parser.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                        help='override a parameter of one node in every run')
+    parser.add_argument('--jobs', type=int, default=1, help='runs at once (default 1)')
+    parser.add_argument('--out', type=Path, default=Path('runs'),
+                        help='folder of the run folders and the report (default runs)')
+    parser.add_argument('--force', action='store_true', help='replace existing run folders')
+    parser.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    parser.add_argument('--no-report', action='store_true', help='do not write the report')
+    parser.add_argument('--params-file', type=Path, default=None,
+                        help='ROS params file for every node (default: the shipped '
+                             'config/neony.yaml)')
+    parser.add_argument('--seed', type=int, default=None,
+                        help='--trials mode: seed for every seeded node')
+    parser.add_argument('--nodes', default=None,
+                        help='--trials mode: comma-separated executables to start')
+    parser.add_argument('--trials', type=int, default=0,
+                        help='start the graph without the experimenter, run this many '
+                             '/decision/act trials, then stop')
+    parser.add_argument('--timeout', type=float, default=60.0,
+                        help='seconds to wait for a node, a service or a trial (default 60)')
+    args, extra = parser.parse_known_args(argv)
+    apply_ros_defaults()
+    # Ctrl-C and SIGTERM both stop the runs in order (a shell's '&' starts us with SIGINT
+    # ignored: take it back, the launcher must be stoppable).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
+    if args.params_file is not None and not args.params_file.is_file():
+        parser.error(f'params file {args.params_file} does not exist.')
+    if args.trials < 0:
+        parser.error(f'--trials must be >= 0, got {args.trials}.')
+    if args.protocol is None:
+        return run_graph(args, extra, parser)
+    if extra:
+        parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '
+                     'node parameters.')
+    specs = build_specs(args, parser)
+    caller = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    try:
+        if args.jobs == 1:
+            specs = [_with_domain(s, caller) for s in specs]
+            print(f'neony_launch: {len(specs)} run(s) in ROS_DOMAIN_ID={caller}, one at a time',
+                  flush=True)
+        else:
+            domains = pick_domains(min(args.jobs, len(specs)), avoid=caller)
+            specs = [_with_domain(s, domains[i % len(domains)]) for i, s in enumerate(specs)]
+            print(f'neony_launch: {len(specs)} run(s), {args.jobs} at a time, in ROS domains '
+                  f'{", ".join(map(str, domains))}', flush=True)
+        for s in specs:
+            print(f'neony_launch: {s.name} -> {Path(s.out) / s.name} (ROS_DOMAIN_ID='
+                  f'{s.domain_id})', flush=True)
+        code = run_all(specs, args.jobs)
+    except KeyboardInterrupt:
+        print('neony_launch: interrupted (Ctrl-C): every node stopped, the bags finalised.',
+              file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
+    except RunFailed as exc:
+        print(f'neony_launch: {exc}', file=sys.stderr)
+        return 1
+    done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
+            .exists()]
+    if not args.no_report and not args.no_record and done:
+        from neony_ros.report import write_report
+        report_dir = Path(args.out) / 'report'
+        try:
+            written = write_report(done, report_dir)
+            print(f'neony_launch: report: {report_dir} ({len(written)} files)', flush=True)
+        except Exception as exc:
+            print(f'neony_launch: the report failed: {exc}', file=sys.stderr)
+            code = code or 1
+    return code
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _with_domain(spec: RunSpec, domain: int) -> RunSpec:
+    return RunSpec(**{**asdict(spec), 'domain_id': domain})
 
 
 if __name__ == '__main__':

@@ -106,6 +106,13 @@ class RunData:
         """Whether the experimenter said the run is complete."""
         return self.done_value is True
 
+    def consistent(self) -> bool:
+        """Whether every topic has caught up: protocol seen, each tagged trial decided."""
+        n = len(self.trial_tags)
+        return (self.protocol is not None and self.condition is not None
+                and len(self.choices) == n and len(self.outcomes) == n
+                and (n == 0 or n in self.affect))
+
     # -- the trials ---------------------------------------------------------------------------
 
     @property

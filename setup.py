@@ -14,13 +14,15 @@ NODES = {
     'walking_node': 'neony_ros.nodes.walking:main',
     'reaching_node': 'neony_ros.nodes.reaching:main',
     'experimenter_node': 'neony_ros.nodes.experimenter:main',
-    'experimenter_node': 'neony_ros.nodes.experimenter:main',
+    'recorder_node': 'neony_ros.nodes.recorder:main',
+    'player_node': 'neony_ros.nodes.player:main',
 }
 
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',
     'neony_render': 'neony_ros.physics.render:main',
     'neony_report': 'neony_ros.report:main',
+    'neony_bag': 'neony_ros.bag.cli:main',
 }
 
 setup(

@@ -121,3 +121,15 @@ EXPERIMENT_PROTOCOL = Topic('/experiment/protocol', String, LATCHED)
 EXPERIMENT_DONE = Topic('/experiment/done', Bool, LATCHED)
 # Infant protocol result: percentage of presentations with a reach, dims distance_cm x time.
 EXPERIMENT_REACH_RATES = Topic('/experiment/reach_rates', Float64MultiArray, LATCHED)
+
+# recorder node: the controls of rosbag2's recorder (its Pause, Resume and SplitBagfile have
+# empty requests and responses; Trigger has the same empty request and answers with a sentence)
+RECORDER_PAUSE = Service('/recorder/pause', Trigger)
+RECORDER_RESUME = Service('/recorder/resume', Trigger)
+RECORDER_SPLIT = Service('/recorder/split', Trigger)
+
+# player node: the controls of rosbag2's player (Pause, Resume, PlayNext; PlayNext answers a
+# bool success, as Trigger does)
+PLAYER_PAUSE = Service('/player/pause', Trigger)
+PLAYER_RESUME = Service('/player/resume', Trigger)
+PLAYER_STEP = Service('/player/step', Trigger)

@@ -1,0 +1,118 @@
+"""The experimenter node through the real graph (sim, reaching, walking, affect, decision).
+
+All six nodes run on one executor in this process; the runs are a few trials long. The
+cross-process synchronisation test is in test_experimenter_processes.py.
+"""
+
+import numpy as np
+import pytest
+import yaml
+
+from harness import CONFIG, Graph, Recorder, REPO
+from neony_ros import interfaces as ifc, params
+from neony_ros.experiments._graph import overrides
+from neony_ros.model.protocol import ExperimenterConfig, INFANT_DISTANCES_CM, robot_schedule
+from neony_ros.nodes.affect import AffectNode
+from neony_ros.nodes.decision import DecisionNode
+from neony_ros.nodes.experimenter import ExperimenterNode, robot_arm_length_m
+from neony_ros.nodes.reaching import ReachingNode
+from neony_ros.nodes.sim import SimNode
+from neony_ros.nodes.walking import WalkingNode
+
+TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
+          ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES, ifc.CHOICE)
+
+
+def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0):
+    """Run the whole graph in-process until the experimenter is done; return graph facts."""
+    graph = Graph()
+    try:
+        ctx = graph.context
+        sim = graph.add(SimNode(context=ctx, parameter_overrides=overrides({'seed': seed})))
+        graph.add(ReachingNode(context=ctx))
+        # A short step budget keeps the young robot's fruitless walks cheap in tests.
+        walk = graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
+            {'seed': seed, 'step_budget': 4, **(walking or {})})))
+        affect = graph.add(AffectNode(context=ctx))
+        graph.add(DecisionNode(context=ctx, parameter_overrides=overrides({'seed': seed})))
+        log = Recorder(graph.probe, *TOPICS)
+        exp = graph.add(ExperimenterNode(context=ctx, parameter_overrides=overrides(
+            {'seed': seed, **experimenter})))
+        assert graph.spin_until(lambda: exp.done is not None, timeout_s), 'run not done'
+        assert exp.done, exp.failure
+        assert graph.spin_until(lambda: log.messages[ifc.EXPERIMENT_DONE.name], 5.0)
+        if exp.config.protocol == 'infant':
+            assert graph.spin_until(lambda: log.messages[ifc.EXPERIMENT_REACH_RATES.name], 5.0)
+        assert graph.spin_until(
+            lambda: len(log.messages[ifc.CHOICE.name]) == len(exp.records), 5.0)
+        return {'exp': exp, 'log': log.messages, 'sim_mature': sim.robot.mature,
+                'walking_mature': walk.config.mature, 'elation_mode':
+                affect.affect.config.elation_mode}
+    finally:
+        graph.close()
+
+
+SHORT = {'epochs': 2, 'trials_per_epoch': 3, 'onset_epoch': 1}
+
+
+def test_a_short_robot_run_publishes_epochs_trials_and_done_and_sets_the_onset():
+    r = run({**SHORT, 'condition': 'elation'})
+    log, exp = r['log'], r['exp']
+    assert [m.data for m in log[ifc.EXPERIMENT_EPOCH.name]] == [1, 2]
+    assert [list(m.data) for m in log[ifc.EXPERIMENT_TRIAL.name]] == [
+        [e, t] for e in (1, 2) for t in (1, 2, 3)]
+    assert [m.data for m in log[ifc.EXPERIMENT_PROTOCOL.name]] == ['robot']
+    assert [m.data for m in log[ifc.EXPERIMENT_CONDITION.name]] == ['elation']
+    assert [m.data for m in log[ifc.EXPERIMENT_DONE.name]] == [True]
+    # every trial is one /decision/act, answered with one of the options
+    assert [m.data for m in log[ifc.CHOICE.name]] == [ch for _, ch, _ in exp.records]
+    # onset after epoch 1: walking (and the sim's tie) mature, the second epoch far only
+    assert r['walking_mature'] and r['sim_mature']
+    assert [t.label for t, _, _ in exp.records][3:] == ['far'] * 3
+    assert r['elation_mode'] == 'on'
+
+
+def test_no_elation_keeps_the_affect_node_off_and_an_onset_after_the_run_keeps_it_young():
+    r = run({'epochs': 1, 'trials_per_epoch': 2, 'onset_epoch': 1, 'condition': 'no_elation'})
+    assert r['elation_mode'] == 'off'
+    assert not r['walking_mature'] and not r['sim_mature']
+
+
+def test_the_same_seed_gives_the_same_choices_and_placements_through_the_nodes():
+    config = {'epochs': 2, 'trials_per_epoch': 5, 'onset_epoch': 1, 'condition': 'no_elation'}
+    a, b = run(config, seed=4)['exp'], run(config, seed=4)['exp']
+    assert [ch for _, ch, _ in a.records] == [ch for _, ch, _ in b.records]
+    assert [t for t, _, _ in a.records] == [t for t, _, _ in b.records]
+    assert [t for t, _, _ in a.records] == robot_schedule(ExperimenterConfig(seed=4, **config))
+
+
+def test_an_infant_run_publishes_reach_rates_per_distance_and_time():
+    r = run({'protocol': 'infant', 'group': 'walker_without_help', 'infant_prior_trials': 2,
+             'infant_repetitions': 1})
+    log, exp = r['log'], r['exp']
+    assert [m.data for m in log[ifc.EXPERIMENT_CONDITION.name]] == ['walker_without_help']
+    assert [m.data for m in log[ifc.EXPERIMENT_EPOCH.name]] == [0, 1]
+    msg = log[ifc.EXPERIMENT_REACH_RATES.name][-1]
+    assert [d.label for d in msg.layout.dim] == [
+        'distance_cm:' + ','.join(map(str, INFANT_DISTANCES_CM)), 'time:1']
+    rates = np.array(msg.data).reshape(5, 1)
+    test = [(int(t.label), ch) for t, ch, _ in exp.records if t.epoch == 1]
+    for row, cm in enumerate(INFANT_DISTANCES_CM):
+        shown = [ch for d, ch in test if d == cm]
+        assert rates[row, 0] == pytest.approx(100.0 * shown.count('reach') / len(shown))
+    assert not r['walking_mature'] and not r['sim_mature']  # seated: the tie stays on
+    assert r['elation_mode'] == 'on'
+
+
+def test_the_infant_distances_scale_by_the_arm_length_read_from_the_mjcf():
+    from neony_ros.physics.robot import Robot
+    assert robot_arm_length_m(Robot().model) == pytest.approx(0.165)
+
+
+def test_the_yaml_section_mirrors_the_defaults_and_the_readme_documents_each_parameter():
+    with open(CONFIG) as f:
+        section = yaml.safe_load(f)['experimenter']['ros__parameters']
+    assert section == params.defaults(ExperimenterConfig)
+    with open(f'{REPO}/README.md') as f:
+        readme = f.read()
+    assert [n for n in params.specs(ExperimenterConfig) if f'`{n}`' not in readme] == []

@@ -58,6 +58,7 @@ GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctr
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
 DISCOVERY_S = 1.5       # how long to look for a graph already on the domain
 EXIT_INTERRUPTED = 130
+RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
 # Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
 DOMAIN_RANGE = range(1, 102)
 
@@ -330,6 +331,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
+    t_experiment = None  # when the experimenter started: the experiment's own wall time
     try:
         seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
         if seen:
@@ -345,7 +347,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
                             f'{spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
-        last_event[0] = time.monotonic()
+        last_event[0] = t_experiment = time.monotonic()
         while data.done_value is None:
             executor.spin_once(timeout_sec=0.1)
             why = launcher.failed()
@@ -363,6 +365,10 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         # /experiment/done can overtake the last trial's messages in the executor's queue:
         # take what is still pending until every topic agrees (bounded).
         spin_until(data.consistent, 2.0)
+        # The recorder is another reader of the same messages and has no acknowledgement to
+        # await: give it a moment to take the last ones before it is stopped (measured: the
+        # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
+        spin_until(lambda: False, RECORDER_SETTLE_S)
         if not data.done:
             tail = launcher.log_tail('experimenter_node')
             raise RunFailed(f'{spec.name}: the experimenter stopped the run during epoch '
@@ -380,15 +386,17 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             node.destroy_node()
             rclpy.try_shutdown(context=context)
             wall_s = time.monotonic() - t0
+            experiment_s = None if t_experiment is None else time.monotonic() - t_experiment
             summary = data.summary()
             summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
                            group=spec.group, seed=spec.seed, domain_id=domain,
                            wall_time_s=round(wall_s, 3), finished=status['ok'],
+                           experiment_wall_time_s=experiment_s and round(experiment_s, 3),
                            bag=str(bag_dir) if spec.record else None, spec=asdict(spec))
             if spec.record and bag_dir.exists():
                 summary.update(_bag_facts(bag_dir))
-            if summary.get('sim_time_s'):
-                summary['real_time_factor'] = round(summary['sim_time_s'] / wall_s, 3)
+            if summary.get('sim_time_s') and experiment_s:  # sim time per wall second
+                summary['real_time_factor'] = round(summary['sim_time_s'] / experiment_s, 3)
             (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
             if status['ok'] and code:
                 raise RunFailed(f'{spec.name}: a node did not stop cleanly (exit code {code}).')
@@ -685,19 +693,22 @@ def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher) -
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('neony_launch', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     try:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not launcher.failed():
             if set(names) <= set(_graph_nodes(node)):
                 print(f'neony_launch: up: {", ".join(sorted(names))}', flush=True)
                 return 0
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         if not launcher.failed():
             print(f'neony_launch: not up within {timeout_s:g} s: '
                   f'{", ".join(sorted(set(names) - set(_graph_nodes(node))))}',
                   file=sys.stderr)
         return 1
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
@@ -711,6 +722,8 @@ def domain_check(domain: int) -> Optional[str]:
     rclpy.init(context=context, domain_id=domain,
                signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('neony_launch', context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     try:
         deadline = time.monotonic() + DISCOVERY_S
         while time.monotonic() < deadline:
@@ -719,9 +732,10 @@ def domain_check(domain: int) -> Optional[str]:
                 return (f'ROS_DOMAIN_ID={domain} already has a running graph (node(s) '
                         f'{", ".join(seen)} visible): refusing to join it; stop it or choose '
                         'another ROS_DOMAIN_ID.')
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         return None
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
@@ -750,6 +764,8 @@ def run_graph(args, extra, parser) -> int:
         return 2
     run_params = params_file
     bag_dir = None
+    if args.out is None:  # a quick look records only when asked where to
+        wanted = [exe for exe in wanted if exe != 'recorder_node']
     if 'recorder_node' in wanted and 'recorder_node' in installed:
         folder = Path(args.out) / f'trials-seed{args.seed if args.seed is not None else 0}'
         if folder.exists() and not args.force:
@@ -881,8 +897,9 @@ def main(argv=None) -> int:
     parser.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                         help='override a parameter of one node in every run')
     parser.add_argument('--jobs', type=int, default=1, help='runs at once (default 1)')
-    parser.add_argument('--out', type=Path, default=Path('runs'),
-                        help='folder of the run folders and the report (default runs)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='folder of the run folders and the report (default runs); '
+                             '--trials mode: record the trials into OUT/trials-seed<k>/bag')
     parser.add_argument('--force', action='store_true', help='replace existing run folders')
     parser.add_argument('--no-record', action='store_true', help='do not start the recorder')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
@@ -913,6 +930,7 @@ def main(argv=None) -> int:
     if extra:
         parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '
                      'node parameters.')
+    args.out = args.out or Path('runs')
     specs = build_specs(args, parser)
     caller = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     try:

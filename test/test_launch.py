@@ -1,7 +1,22 @@
-"""neony_launch starts every installed node, names what is missing, and stops cleanly."""
+"""neony_launch: whole-graph experiment runs, their bags and summaries, and how they end."""
+
+import json
+import os
+from pathlib import Path
+import signal
+import time
+
+import pytest
+import rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from harness import executable, start_process
+from neony_ros.bag import BagReader
 from neony_ros.launch import GRAPH, installed_executables
+from neony_ros.report import RunData
+
+# The shortest run that still has a young and a mature epoch: 2 epochs x 2 trials, onset after 1.
+SHORT = ('--protocol', 'robot', '--epochs', '2', '--trials-per-epoch', '2', '--onset-epoch', '1')
 
 
 def run_launcher(*args, timeout_s=120.0):
@@ -10,17 +25,176 @@ def run_launcher(*args, timeout_s=120.0):
     return proc.returncode, out
 
 
-def test_launcher_starts_what_exists_and_says_what_is_not_there_yet():
-    code, out = run_launcher('--trials', '3', '--timeout', '30')
+def bag_run(folder: Path) -> RunData:
+    """Return the run's trials as its bag holds them."""
+    data = RunData()
+    with BagReader(folder / 'bag') as reader:
+        assert reader.complete, reader.notice
+        for topic, msg, t_ns in reader.deserialized():
+            data.add(topic, msg, t_ns)
+    return data
+
+
+def children(pid: int) -> dict:
+    """{pid: command name} of the direct children of ``pid`` (from /proc)."""
+    out = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                stat = Path(f'/proc/{entry}/stat').read_text()
+            except OSError:
+                continue
+            name, rest = stat[stat.index('(') + 1:stat.rindex(')')], stat[stat.rindex(')') + 2:]
+            if int(rest.split()[1]) == pid:
+                out[int(entry)] = name
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    return state != 'Z'
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+    """One run in the caller's domain, and seeds 0 and 1 with --jobs 2 in domains of their own."""
+    out = tmp_path_factory.mktemp('launch')
+    single = run_launcher(*SHORT, '--condition', 'no_elation', '--out', str(out / 'single'))
+    pair = run_launcher(*SHORT, '--condition', 'no_elation', '--seeds', '2', '--jobs', '2',
+                        '--out', str(out / 'pair'))
+    return out, single, pair
+
+
+def test_a_short_run_exits_0_with_a_finalised_bag_a_summary_and_a_report(runs):
+    out, (code, text), _ = runs
+    assert code == 0, text
+    folder = out / 'single' / 'robot-no_elation-seed0'
+    assert f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}' in text
+    assert str(folder / 'bag') in text
+    summary = json.loads((folder / 'summary.json').read_text())
+    assert summary['finished'] and summary['done'] and summary['bag_complete']
+    assert summary['trials'] == 4 and len(summary['per_epoch']) == 2
+    assert summary['real_time_factor'] > 0 and summary['wall_time_s'] > 0
+    assert (folder / 'params.yaml').exists()
+    data = bag_run(folder)
+    assert data.done and data.n_trials == 4 and data.protocol == 'robot'
+    assert [e['choices'] for e in summary['per_epoch']] == [
+        {o: int(v * 2) for o, v in zip(('reach', 'walk', 'none'), row)}
+        for row in data.choice_shares(2)]
+    assert (out / 'single' / 'report' / 'choices_no_elation.png').exists()
+    assert 'Traceback' not in text
+
+
+def test_two_runs_at_once_use_two_domains_and_hear_none_of_each_others_messages(runs):
+    out, _, (code, text) = runs
+    assert code == 0, text
+    domains = {json.loads((out / 'pair' / f'robot-no_elation-seed{k}' / 'summary.json')
+                          .read_text())['domain_id'] for k in (0, 1)}
+    assert len(domains) == 2 and int(os.environ['ROS_DOMAIN_ID']) not in domains
+    for k in (0, 1):
+        data = bag_run(out / 'pair' / f'robot-no_elation-seed{k}')
+        # Each message of the other run would show up as a repeated or extra trial.
+        assert data.trial_tags == [[1, 1], [1, 2], [2, 1], [2, 2]]
+        assert sorted(data.outcomes) == [1, 2, 3, 4] and data.n_trials == 4
+        assert set(data.affect) - {0} == {1, 2, 3, 4}  # 0: the state before any trial
+
+
+def test_the_same_seed_gives_the_same_choices_in_another_run_and_domain(runs):
+    out, _, _ = runs
+    first = bag_run(out / 'single' / 'robot-no_elation-seed0')
+    again = bag_run(out / 'pair' / 'robot-no_elation-seed0')
+    assert first.choices == again.choices
+    assert first.outcomes == again.outcomes
+
+
+def _start_long_run(tmp_path):
+    proc = start_process([executable('neony_launch'), '--protocol', 'robot', '--condition',
+                          'elation', '--epochs', '50', '--out', str(tmp_path)])
+    lines = []
+    for line in proc.stdout:  # until the experiment is under way
+        lines.append(line)
+        if 'epoch 2/50' in line:
+            break
+    assert proc.poll() is None, ''.join(lines)
+    return proc, lines
+
+
+def test_a_node_killed_mid_run_stops_everything_names_it_and_leaves_a_readable_bag(tmp_path):
+    proc, lines = _start_long_run(tmp_path)
+    nodes = children(proc.pid)
+    walking = next(pid for pid, name in nodes.items() if name.startswith('walking_node'))
+    os.kill(walking, signal.SIGKILL)
+    t0 = time.monotonic()
+    out, _ = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 5.0
+    assert proc.returncode not in (0, None)
+    assert 'walking_node (node walking) was killed by SIGKILL' in out
+    assert not [pid for pid in nodes if alive(pid)]
+    with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
+        assert reader.complete, reader.notice  # the recorder was stopped, not killed
+        assert reader.topics['/experiment/trial'].message_count >= 1
+
+
+def test_ctrl_c_stops_every_node_within_5_s_with_one_line_and_code_130(tmp_path):
+    proc, lines = _start_long_run(tmp_path)
+    nodes = children(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    out, _ = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 5.0
+    assert proc.returncode == 130
+    assert 'Traceback' not in out
+    said = [line for line in out.splitlines() if 'interrupted' in line]
+    assert len(said) == 1 and said[0].startswith('neony_launch: interrupted'), out
+    assert not [pid for pid in nodes if alive(pid)]
+    with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
+        assert reader.complete, reader.notice
+
+
+def test_a_graph_already_on_the_domain_is_refused_with_one_sentence(tmp_path):
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    squatter = rclpy.create_node('decision', context=context)
+    try:
+        code, out = run_launcher(*SHORT, '--out', str(tmp_path), timeout_s=60)
+    finally:
+        squatter.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert code == 2, out
+    assert 'already has a running graph (node(s) decision visible): refusing to join it' in out
+    assert not (tmp_path / 'robot-no_elation-seed0' / 'bag').exists()
+
+
+def test_trials_mode_starts_the_graph_without_the_experimenter_and_records(tmp_path):
+    code, out = run_launcher('--trials', '3', '--timeout', '30', '--out', str(tmp_path))
     assert code == 0, out
     installed = installed_executables()
     started = out.split('started ', 1)[1].split(' (')[0].split(', ')
     for exe, *_ in GRAPH:
-        if exe in installed:
+        if exe in installed and exe != 'experimenter_node':
             assert exe in started, out
-        else:
-            assert exe in out.split('not there yet')[1].splitlines()[0], out
+    assert 'experimenter_node' not in started
+    assert len([line for line in out.splitlines() if line.startswith('trial ')]) == 3
+    with BagReader(tmp_path / 'trials-seed0' / 'bag') as reader:
+        assert reader.complete
+        assert reader.topics['/decision/choice'].message_count == 3
     assert 'Traceback' not in out
+
+
+def test_ctrl_c_during_trials_is_one_line_and_code_130():
+    proc = start_process([executable('neony_launch'), '--trials', '500', '--timeout', '30'])
+    for line in proc.stdout:
+        if line.startswith('trial   2'):
+            break
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 130, out
+    assert 'Traceback' not in out and 'ExternalShutdownException' not in out
+    assert out.count('interrupted') == 1
 
 
 def test_launcher_refuses_an_unknown_node_with_one_sentence():
@@ -29,10 +203,31 @@ def test_launcher_refuses_an_unknown_node_with_one_sentence():
     assert 'unknown node executable(s) brain_node' in out
 
 
+def test_launcher_refuses_an_unknown_condition_with_one_sentence(tmp_path):
+    code, out = run_launcher('--protocol', 'robot', '--condition', 'joy', '--out', str(tmp_path))
+    assert code == 2
+    assert "--condition 'joy' is not a condition; allowed: no_elation, elation, dynamic." in out
+
+
 def test_a_node_that_fails_to_start_fails_the_launch(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('affect:\n  ros__parameters:\n    leak_rate: -5.0\n')
     code, out = run_launcher('--nodes', 'affect_node', '--params-file', str(bad))
     assert code != 0
     assert "parameter 'leak_rate' is -5.0" in out
-    assert 'affect_node exited with code 2' in out
+    assert 'affect_node (node affect) exited with code 2' in out
+
+
+def test_no_node_outlives_a_killed_launcher(tmp_path):
+    proc = start_process([executable('neony_launch'), '--nodes', 'affect_node'])
+    deadline = time.monotonic() + 30
+    while not children(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)  # polling /proc: a child's birth has no event to await
+    nodes = children(proc.pid)
+    assert nodes
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while any(alive(p) for p in nodes) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in nodes if alive(p)]

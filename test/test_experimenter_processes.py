@@ -106,3 +106,11 @@ def test_bad_protocol_condition_or_group_exits_2_with_one_sentence():
         assert proc.returncode == 2, out
         errors = [line for line in out.splitlines() if line.startswith('error:')]
         assert len(errors) == 1 and fragment in errors[0], out
+
+
+def test_missing_peers_stop_the_run_with_one_sentence_and_exit_code_1():
+    proc = start_process(node_argv('experimenter_node', 'start_timeout_s:=1.0'))
+    out, _ = proc.communicate(timeout=30.0)
+    assert proc.returncode == 1, out
+    stopped = [line for line in out.splitlines() if 'run stopped:' in line]
+    assert len(stopped) == 1 and '/walking/set_parameters is not available' in stopped[0], out

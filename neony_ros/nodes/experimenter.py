@@ -92,6 +92,9 @@ class ExperimenterNode(Node):
         self.done = None  # True when finished, False when aborted
         self.failure = None
         self.wall_s = {}  # epoch -> wall seconds
+        # Set by main(): the process ends when the run stops on an error (or, with
+        # exit_when_done, when it is done). In a shared in-process graph it never does.
+        self.process_exit = False
         # Latest acknowledgement from the decision node, and how many have arrived.
         self.inputs = None
         self.inputs_count = 0
@@ -209,8 +212,8 @@ class ExperimenterNode(Node):
             self.done = False
             self.get_logger().error(f'run stopped: {exc}')
         self._pub[ifc.EXPERIMENT_DONE.name].publish(Bool(data=bool(self.done)))
-        if self.config.exit_when_done or not self.done:
-            self.context.try_shutdown()
+        if self.process_exit and (self.config.exit_when_done or not self.done):
+            self.context.try_shutdown()  # ends the spin of main(), which gives the exit code
 
     async def _protocol(self) -> None:
         c = self.config
@@ -296,6 +299,7 @@ def main(args=None):
 
     def make():
         made.append(ExperimenterNode())
+        made[-1].process_exit = True
         return made[-1]
     code = run_node(make, args)
     if code == 0 and made and made[0].done is False:

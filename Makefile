@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run test lint bench experiments setup clean
+.PHONY: run paper test lint bench experiments setup clean
 
 setup: $(STAMP)
 
@@ -19,8 +19,31 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
+# `make run` = the paper in at most 15 minutes on 2 cores: both robot conditions (5 seeds, 30
+# epochs of 10 trials, walking onset after epoch 15), the infant protocol (4 groups x 3 seeds),
+# then the report in runs/make-run/report. `make paper` is the full study (hours).
+RUN_OUT ?= runs/make-run
+PAPER_OUT ?= runs/paper
+LAUNCH := $(VENV)/bin/neony_launch
 run: $(STAMP)
-	$(VENV)/bin/neony_launch --trials 20
+	@start=$$(date +%s); rm -rf $(RUN_OUT) && \
+	$(LAUNCH) --protocol robot --condition no_elation --condition elation --seeds 5 \
+	  --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 2 --no-report --out $(RUN_OUT) && \
+	$(LAUNCH) --protocol infant --group nine_month --group non_walker --group walker_with_help \
+	  --group walker_without_help --seeds 3 --jobs 2 --no-report --out $(RUN_OUT) && \
+	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
+	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report"
+
+paper: $(STAMP)
+	rm -rf $(PAPER_OUT)
+	$(LAUNCH) --protocol robot --condition no_elation --condition elation --condition dynamic \
+	  --seeds 10 --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)
+	$(LAUNCH) --protocol robot --condition elation --elation-from-epoch 40 --seeds 10 \
+	  --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)/elation_from_40
+	$(LAUNCH) --protocol infant --group nine_month --group non_walker --group walker_with_help \
+	  --group walker_without_help --seeds 10 --jobs 2 --no-report --out $(PAPER_OUT)
+	$(VENV)/bin/neony_report $(PAPER_OUT)/robot-* $(PAPER_OUT)/elation_from_40/robot-* \
+	  $(PAPER_OUT)/infant-* --out $(PAPER_OUT)/report
 
 test: $(STAMP)
 	$(PY) -m pytest

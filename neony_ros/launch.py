@@ -571,6 +571,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
                 progress.finish_run(spec.name, spec.epochs)
                 failures.append(str(exc))
                 print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+                _say_bag(spec)
                 return _end(failures, folders, specs)
         return _end(failures, folders, specs)
     ctx = multiprocessing.get_context('spawn')
@@ -605,6 +606,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
                 progress.finish_run(spec.name, spec.epochs)
                 failures.append(ev.get('why', f'{spec.name} was interrupted.'))
                 print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
+                _say_bag(spec)
                 pending.clear()  # a failure stops the set: the rest would be incomplete
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -618,6 +620,26 @@ def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
                 proc.kill()
         raise
     return _end(failures, folders, specs)
+
+
+def _say_bag(spec: RunSpec) -> None:
+    bag = Path(spec.out) / spec.name / 'bag'
+    if spec.record and bag.exists():
+        print(f'neony_launch: the bag of {spec.name} is at {bag}', file=sys.stderr, flush=True)
+
+
+def _unfinished_bags(specs) -> list:
+    """Bags of runs that started but did not finish (after Ctrl-C)."""
+    bags = []
+    for spec in specs:
+        folder = Path(spec.out) / spec.name
+        try:
+            finished = json.loads((folder / 'summary.json').read_text()).get('finished')
+        except (OSError, ValueError):
+            continue
+        if not finished and (folder / 'bag').exists():
+            bags.append(str(folder / 'bag'))
+    return bags
 
 
 def _end(failures, folders, specs) -> int:
@@ -862,8 +884,10 @@ def build_specs(args, parser) -> list:
     epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
                                                           else 100)
     specs = []
-    for condition, group, k in itertools.product(conditions, groups,
-                                                 range(args.seed0, args.seed0 + args.seeds)):
+    # Seed-major order: the conditions of one seed are neighbours, so with --jobs the long and
+    # the short conditions run side by side rather than all long ones at the end.
+    for k, condition, group in itertools.product(range(args.seed0, args.seed0 + args.seeds),
+                                                 conditions, groups):
         specs.append(RunSpec(protocol=args.protocol, condition=condition, seed=k,
                              epochs=epochs, out=str(args.out), params_file=str(params_file),
                              record=not args.no_record, experimenter=experimenter,
@@ -948,7 +972,9 @@ def main(argv=None) -> int:
                   f'{s.domain_id})', flush=True)
         code = run_all(specs, args.jobs)
     except KeyboardInterrupt:
-        print('neony_launch: interrupted (Ctrl-C): every node stopped, the bags finalised.',
+        bags = _unfinished_bags(specs)
+        print('neony_launch: interrupted (Ctrl-C): every node stopped'
+              + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
               file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
     except RunFailed as exc:

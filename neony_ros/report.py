@@ -581,6 +581,9 @@ def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
+    order = ('no_elation', 'elation', 'dynamic')  # the paper's order, then the variants
+    robot = dict(sorted(robot.items(), key=lambda kv: (
+        order.index(kv[0]) if kv[0] in order else len(order), kv[0])))
     infant = group_runs(r for r in runs if r.protocol == 'infant' and r.data.n_trials)
     for name, group in robot.items():
         slug = name.replace(' ', '_')

@@ -231,3 +231,36 @@ def test_no_node_outlives_a_killed_launcher(tmp_path):
     while any(alive(p) for p in nodes) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not [p for p in nodes if alive(p)]
+
+
+def test_neony_report_reads_real_run_bags_into_figures_and_tables(runs, tmp_path):
+    out, _, _ = runs
+    folders = [out / 'single' / 'robot-no_elation-seed0',
+               out / 'pair' / 'robot-no_elation-seed0', out / 'pair' / 'robot-no_elation-seed1']
+    proc = start_process([executable('neony_report'), *map(str, folders),
+                          '--out', str(tmp_path)])
+    text, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, text
+    rows = json.loads((tmp_path / 'summary.json').read_text())['runs']
+    assert [r['trials'] for r in rows] == [4, 4, 4]
+    assert all(r['bag_complete'] for r in rows)
+    assert json.loads((tmp_path / 'summary.json').read_text())['groups']['no_elation'][
+        'seeds'] == 3
+    assert (tmp_path / 'choices_no_elation.png').stat().st_size > 0
+
+
+def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_path):
+    proc, lines = _start_long_run(tmp_path)
+    recorder = next(pid for pid, name in children(proc.pid).items()
+                    if name.startswith('recorder_node'))
+    os.kill(recorder, signal.SIGKILL)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode not in (0, None)
+    assert 'recorder_node (node recorder) was killed by SIGKILL' in out
+    report = start_process([executable('neony_report'), str(tmp_path / 'robot-elation-seed0'),
+                            '--out', str(tmp_path / 'report')])
+    text, _ = report.communicate(timeout=120)
+    assert report.returncode == 0, text
+    assert 'the bag is unfinished' in text
+    row = json.loads((tmp_path / 'report' / 'summary.json').read_text())['runs'][0]
+    assert row['bag_complete'] is False and row['trials'] >= 1

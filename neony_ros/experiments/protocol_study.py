@@ -87,6 +87,17 @@ def _shares(choices):
     return ' '.join(f'{o} {s[o]:.2f}' for o in ('reach', 'walk', 'none'))
 
 
+def _walk_leads_from(records, onset: int, epochs: int):
+    """First epoch after onset from which walk beats none in 3 epochs in a row (or None)."""
+    def share(epoch, option):
+        chosen = [ch for t, ch, _ in records if t.epoch == epoch]
+        return chosen.count(option) / max(len(chosen), 1)
+    for e in range(onset + 1, epochs - 1):
+        if all(share(k, 'walk') > share(k, 'none') for k in (e, e + 1, e + 2)):
+            return e
+    return None
+
+
 def robot_study(a, nodes) -> None:
     """Both conditions over seeds: shares, walking success, Q at the end."""
     from neony_ros.model.decision import DecisionConfig, distance_state
@@ -116,11 +127,13 @@ def robot_study(a, nodes) -> None:
             walk_reach = [ok for t, ch, ok in rec if t.mature and ch == 'walk']
             q = r['q']
             per_epoch = r['wall_s'] / a.epochs
+            lead = _walk_leads_from(rec, a.onset, a.epochs)
             print(f'{condition} seed {seed}: young close [{_shares(young_close)}] young far '
                   f'[{_shares(young_far)}] | after onset [{_shares(after)}] last {a.last} '
                   f'epochs [{_shares(late)}] | walks after onset {len(walk_after)} success '
                   f'{walk_success:.2f}, walk+reach trials {len(walk_reach)} succeeded '
-                  f'{sum(walk_reach)} | Q(far)= {np.round(q[far_state], 1).tolist()} '
+                  f'{sum(walk_reach)} | walk leads none from epoch {lead} | '
+                  f'Q(far)= {np.round(q[far_state], 1).tolist()} '
                   f'Q(close)= {np.round(q[close_state], 1).tolist()} | '
                   f'{r["wall_s"]:.0f} s, {per_epoch:.2f} s/epoch', flush=True)
             rows.append({'young': young, 'after': after, 'late': late, 'q': q,

@@ -116,3 +116,16 @@ def test_the_yaml_section_mirrors_the_defaults_and_the_readme_documents_each_par
     with open(f'{REPO}/README.md') as f:
         readme = f.read()
     assert [n for n in params.specs(ExperimenterConfig) if f'`{n}`' not in readme] == []
+
+
+def test_the_protocol_study_prints_its_figures_for_a_tiny_budget():
+    import subprocess
+    import sys
+    result = subprocess.run(
+        [sys.executable, '-m', 'neony_ros.experiments.protocol_study', '--conditions',
+         'no_elation', '--seeds', '1', '--epochs', '2', '--onset', '1', '--trials', '2',
+         '--set', 'walking.step_budget=2'], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "changed from the defaults: {'walking': {'step_budget': 2}}" in result.stdout
+    assert 'no_elation: after onset reach' in result.stdout
+    assert 'wall per epoch young' in result.stdout

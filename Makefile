@@ -27,16 +27,16 @@ PAPER_OUT ?= runs/paper
 LAUNCH := $(VENV)/bin/neony_launch
 run: $(STAMP)
 	@start=$$(date +%s); rm -rf $(RUN_OUT) && \
-	$(LAUNCH) --protocol robot --condition no_elation --condition elation --seeds 5 \
-	  --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 2 --no-report --out $(RUN_OUT) && \
+	$(LAUNCH) --protocol robot --condition elation --condition no_elation --seeds 5 \
+	  --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 3 --no-report --out $(RUN_OUT) && \
 	$(LAUNCH) --protocol infant --group nine_month --group non_walker --group walker_with_help \
-	  --group walker_without_help --seeds 3 --jobs 2 --no-report --out $(RUN_OUT) && \
+	  --group walker_without_help --seeds 3 --jobs 3 --no-report --out $(RUN_OUT) && \
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
 	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report"
 
 paper: $(STAMP)
 	rm -rf $(PAPER_OUT)
-	$(LAUNCH) --protocol robot --condition no_elation --condition elation --condition dynamic \
+	$(LAUNCH) --protocol robot --condition elation --condition dynamic --condition no_elation \
 	  --seeds 10 --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)
 	$(LAUNCH) --protocol robot --condition elation --elation-from-epoch 40 --seeds 10 \
 	  --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)/elation_from_40

@@ -459,13 +459,14 @@ def probe_domains(candidates: Sequence[int], wait_s: float = DISCOVERY_S) -> Dic
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
-        probes.append((domain, context, rclpy.create_node('neony_launch_probe',
+        # One name per domain: equal names in one process make rcl warn about /rosout.
+        probes.append((domain, context, rclpy.create_node(f'neony_launch_probe_{domain}',
                                                           context=context)))
     time.sleep(wait_s)  # discovery has no "done" event: absence can only be waited out
     seen = {}
     for domain, context, probe in probes:
         seen[domain] = sorted({n for n, _ in probe.get_node_names_and_namespaces()}
-                              - {'neony_launch_probe'})
+                              - {probe.get_name()})
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
     return seen
@@ -548,8 +549,12 @@ def _duration(seconds: float) -> str:
     return f'{seconds // 60}m{seconds % 60:02d}s' if seconds >= 60 else f'{seconds}s'
 
 
-def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
-    """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code."""
+def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) -> int:
+    """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
+
+    With ``jobs`` > 1 each run takes one of ``domains`` while it runs and gives it back at its
+    end: two runs never share a domain at the same time.
+    """
     progress = Progress(specs)
     failures, folders = [], []
 
@@ -577,29 +582,33 @@ def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
     pending = list(specs)
-    running = {}
-    by_name = {s.name: s for s in specs}
+    free = list(domains)
+    running = {}  # name -> (worker process, its spec with the domain it holds)
     try:
         while pending or running:
-            while pending and len(running) < jobs and not failures:
-                spec = pending.pop(0)
+            while pending and len(running) < jobs and free and not failures:
+                spec = _with_domain(pending.pop(0), free.pop(0))
+                print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
+                      flush=True)
                 proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)
                 proc.start()
-                running[spec.name] = proc
+                running[spec.name] = (proc, spec)
             try:
                 ev = events.get(timeout=0.2)
             except queue_module.Empty:
-                for name, proc in list(running.items()):
+                for name, (proc, spec) in list(running.items()):
                     if not proc.is_alive() and events.empty():
                         failures.append(f'{name}: its worker process exited with code '
                                         f'{proc.exitcode}.')
                         running.pop(name)
+                        free.append(spec.domain_id)
                 continue
             if 'end' not in ev:
                 progress.event(ev)
                 continue
-            running.pop(ev['run']).join()
-            spec = by_name[ev['run']]
+            proc, spec = running.pop(ev['run'])
+            proc.join()
+            free.append(spec.domain_id)
             if ev['end'] == 'done':
                 finished(spec, Path(ev['folder']))
             else:
@@ -610,11 +619,12 @@ def run_all(specs: Sequence[RunSpec], jobs: int) -> int:
                 pending.clear()  # a failure stops the set: the rest would be incomplete
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        for proc in running.values():
+        procs = [proc for proc, _ in running.values()]
+        for proc in procs:
             if proc.is_alive():
                 os.kill(proc.pid, signal.SIGINT)
         deadline = time.monotonic() + INTERRUPT_GRACE_S + 0.5
-        for proc in running.values():
+        for proc in procs:
             proc.join(max(deadline - time.monotonic(), 0.1))
             if proc.is_alive():
                 proc.kill()
@@ -884,10 +894,10 @@ def build_specs(args, parser) -> list:
     epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
                                                           else 100)
     specs = []
-    # Seed-major order: the conditions of one seed are neighbours, so with --jobs the long and
-    # the short conditions run side by side rather than all long ones at the end.
-    for k, condition, group in itertools.product(range(args.seed0, args.seed0 + args.seeds),
-                                                 conditions, groups):
+    # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
+    # robot keeps walking) so that the short runs fill the gaps at the end.
+    for condition, group, k in itertools.product(conditions, groups,
+                                                 range(args.seed0, args.seed0 + args.seeds)):
         specs.append(RunSpec(protocol=args.protocol, condition=condition, seed=k,
                              epochs=epochs, out=str(args.out), params_file=str(params_file),
                              record=not args.no_record, experimenter=experimenter,
@@ -964,13 +974,12 @@ def main(argv=None) -> int:
                   flush=True)
         else:
             domains = pick_domains(min(args.jobs, len(specs)), avoid=caller)
-            specs = [_with_domain(s, domains[i % len(domains)]) for i, s in enumerate(specs)]
             print(f'neony_launch: {len(specs)} run(s), {args.jobs} at a time, in ROS domains '
-                  f'{", ".join(map(str, domains))}', flush=True)
+                  f'{", ".join(map(str, domains))} (one each while it runs)', flush=True)
         for s in specs:
-            print(f'neony_launch: {s.name} -> {Path(s.out) / s.name} (ROS_DOMAIN_ID='
-                  f'{s.domain_id})', flush=True)
-        code = run_all(specs, args.jobs)
+            where = f' (ROS_DOMAIN_ID={s.domain_id})' if s.domain_id is not None else ''
+            print(f'neony_launch: {s.name} -> {Path(s.out) / s.name}{where}', flush=True)
+        code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
     except KeyboardInterrupt:
         bags = _unfinished_bags(specs)
         print('neony_launch: interrupted (Ctrl-C): every node stopped'

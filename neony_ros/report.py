@@ -280,6 +280,11 @@ def _plt():
     return plt
 
 
+def _pct(lo, hi):
+    """Return a band of shares in percent, clipped to 0-100 (a t-interval can leave it)."""
+    return np.clip(100 * lo, 0, 100), np.clip(100 * hi, 0, 100)
+
+
 COLOURS = {'reach': '#1f77b4', 'walk': '#2ca02c', 'none': '#d62728'}
 
 
@@ -289,7 +294,7 @@ def _choices_axes(ax, runs: List[Run], title: str) -> None:
     x = np.arange(1, epochs + 1)
     for j, option in enumerate(OPTIONS):
         ax.plot(x, 100 * mean[:, j], color=COLOURS[option], label=option)
-        ax.fill_between(x, 100 * lo[:, j], 100 * hi[:, j], color=COLOURS[option], alpha=0.2,
+        ax.fill_between(x, *_pct(lo[:, j], hi[:, j]), color=COLOURS[option], alpha=0.2,
                         linewidth=0)
     onset = runs[0].onset_epoch
     if onset < epochs:
@@ -361,7 +366,7 @@ def plot_walking_success(groups: Dict[str, List[Run]], path: Path) -> Path:
         mean, lo, hi, _ = mean_band([r.data.walking_success(epochs) for r in runs])
         x = np.arange(1, epochs + 1)
         line, = ax.plot(x, 100 * mean, marker='.', label=name)
-        ax.fill_between(x, 100 * lo, 100 * hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        ax.fill_between(x, *_pct(lo, hi), color=line.get_color(), alpha=0.2, linewidth=0)
         onset = runs[0].onset_epoch
     if onset is not None:
         ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
@@ -431,7 +436,8 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
         for t in times:
             rows = [[rate.get((d, t), math.nan) for d in distances] for rate in rates]
             mean, lo, hi, _ = mean_band(rows)
-            ax.errorbar(distances, 100 * mean, yerr=[100 * (mean - lo), 100 * (hi - mean)],
+            low, high = _pct(lo, hi)
+            ax.errorbar(distances, 100 * mean, yerr=[100 * mean - low, high - 100 * mean],
                         marker='o', capsize=3, label=f'time {t}')
         ax.set_title(f'{name} ({len(runs)} seeds)')
         ax.set_xlabel('ball distance (cm)')
@@ -452,9 +458,10 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
     for r in runs:
         epochs = r.epochs
         shares = r.data.choice_shares(epochs)
-        before = shares[:min(r.onset_epoch, epochs)]
-        after = after_onset_shares(r) if r.protocol == 'robot' else {}
-        walk = r.data.walking_success(epochs)[r.onset_epoch:]
+        robot = r.protocol == 'robot'  # the infant protocol has no onset: no split
+        before = shares[:min(r.onset_epoch, epochs)] if robot else shares[:0]
+        after = after_onset_shares(r) if robot else {}
+        walk = r.data.walking_success(epochs)[r.onset_epoch:] if robot else np.zeros(0)
         with np.errstate(invalid='ignore'):
             row = {
                 'run': r.data.name or r.source, 'protocol': r.protocol, 'group': r.group,

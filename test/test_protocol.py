@@ -96,7 +96,7 @@ def test_the_infant_test_is_three_repetitions_after_the_prior_experience():
     for time in (1, 2, 3):
         shown = [int(t.label) for t in trials if t.epoch == time]
         assert shown.count(60) == 1 and shown.count(30) == 3
-    # distances scale by the arm lengths: 60 cm -> 0.6 * 0.165 / 0.32 m
+    # distances scale by the arm lengths: 60 cm -> 0.6 * 0.165 / infant_arm_m
     far = next(t for t in trials if t.label == '60')
     assert far.distance_m == pytest.approx(0.6 * ARM_M / c.infant_arm_m)
 

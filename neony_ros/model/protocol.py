@@ -113,9 +113,10 @@ class ExperimenterConfig:
         0.375, 'Ball centre height (m): chest height of the standing robot.', low=0.05,
         high=0.6, read_only=True)
     infant_arm_m: float = param(
-        0.32, "Infant protocol: a 12-month-old's shoulder-to-fingertip length (m), our "
-        "anthropometric assumption; distances scale by the robot's arm (from the MJCF) over "
-        'this.', low=0.05, high=2.0, read_only=True)
+        0.35, "Infant protocol: the infant's shoulder-to-fingertip length (m); distances scale "
+        "by the robot's arm (from the MJCF, 0.165 m) over this. 0.35 m keeps the study's close "
+        "37 cm inside the seated robot's reach (0.18 m; docs/experiment.md).", low=0.05,
+        high=2.0, read_only=True)
     infant_repetitions: int = param(
         3, 'Infant protocol: how often the 9-presentation sequence is repeated (paper: up to '
         '3).', low=1, high=100, read_only=True)

@@ -96,6 +96,7 @@ experimenter:
     jitter_m: 0.005         # +- placement jitter ahead and sideways
     object_height_m: 0.375  # chest height
     infant_arm_m: 0.35      # infant shoulder-to-fingertip; scale = robot arm (MJCF) / this
+    infant_jitter_m: 0.002  # infant: +- jitter, small so each distance keeps one decision state
     infant_repetitions: 3   # "time" 1..3
     infant_prior_trials: 30 # prior experience before the infant test
     service_timeout_s: 600.0

@@ -117,6 +117,10 @@ class ExperimenterConfig:
         "by the robot's arm (from the MJCF, 0.165 m) over this. 0.35 m keeps the study's close "
         "37 cm inside the seated robot's reach (0.18 m; docs/experiment.md).", low=0.05,
         high=2.0, read_only=True)
+    infant_jitter_m: float = param(
+        0.002, 'Infant protocol: placement jitter (m), as jitter_m; small, so each scaled '
+        "distance stays in one decision state (60 cm is 0.283 m, 3 mm above the 0.28 m edge).",
+        low=0.0, high=0.1, read_only=True)
     infant_repetitions: int = param(
         3, 'Infant protocol: how often the 9-presentation sequence is repeated (paper: up to '
         '3).', low=1, high=100, read_only=True)
@@ -225,7 +229,7 @@ def infant_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Tria
 
     def add(epoch, index, cm):
         nominal = cm / 100.0 * scale
-        jx, jy = _jitter(rng, c.jitter_m)
+        jx, jy = _jitter(rng, c.infant_jitter_m)
         trials.append(Trial(epoch, index, str(cm), nominal, nominal + jx, jy, False,
                             group.elation_mode))
 

@@ -119,7 +119,7 @@ class ExperimenterConfig:
         high=2.0, read_only=True)
     infant_jitter_m: float = param(
         0.002, 'Infant protocol: placement jitter (m), as jitter_m; small, so each scaled '
-        "distance stays in one decision state (60 cm is 0.283 m, 3 mm above the 0.28 m edge).",
+        'distance stays in one decision state (60 cm is 0.283 m, 3 mm above the 0.28 m edge).',
         low=0.0, high=0.1, read_only=True)
     infant_repetitions: int = param(
         3, 'Infant protocol: how often the 9-presentation sequence is repeated (paper: up to '

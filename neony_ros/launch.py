@@ -717,7 +717,8 @@ def run_trials(n: int, timeout_s: float, launcher: Launcher) -> int:
         rclpy.try_shutdown(context=context)
 
 
-def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher) -> int:
+def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher,
+                   quiet: bool = False) -> int:
     """Wait until the started nodes are visible on the graph; return an exit code."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -731,7 +732,8 @@ def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher) -
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not launcher.failed():
             if set(names) <= set(_graph_nodes(node)):
-                print(f'neony_launch: up: {", ".join(sorted(names))}', flush=True)
+                if not quiet:
+                    print(f'neony_launch: up: {", ".join(sorted(names))}', flush=True)
                 return 0
             executor.spin_once(timeout_sec=0.1)
         if not launcher.failed():
@@ -814,8 +816,14 @@ def run_graph(args, extra, parser) -> int:
     code = 0
     interrupted = False
     try:
+        if bag_dir is not None:  # first, and up, so that it hears the whole session
+            launcher.start('recorder_node', 'recorder')
+            if wait_for_nodes(['recorder'], args.timeout, launcher, quiet=True):
+                why = launcher.failed() or 'not up in time'
+                print(f'neony_launch: recorder_node {why}.', file=sys.stderr)
+                return 1
         for exe, node, seeded, _ in GRAPH:
-            if exe in wanted and exe in installed:
+            if exe in wanted and exe in installed and exe not in launcher.procs:
                 launcher.start(exe, node, seeded)
         print(f'neony_launch: started {", ".join(launcher.procs) or "nothing"} '
               f'(ROS_DOMAIN_ID={domain}, '

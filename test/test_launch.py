@@ -257,10 +257,15 @@ def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode not in (0, None)
     assert 'recorder_node (node recorder) was killed by SIGKILL' in out
-    report = start_process([executable('neony_report'), str(tmp_path / 'robot-elation-seed0'),
-                            '--out', str(tmp_path / 'report')])
+    folder = tmp_path / 'robot-elation-seed0'
+    report = start_process([executable('neony_report'), str(folder), '--out',
+                            str(tmp_path / 'again')])
     text, _ = report.communicate(timeout=120)
     assert report.returncode == 0, text
     assert 'the bag is unfinished' in text
-    row = json.loads((tmp_path / 'report' / 'summary.json').read_text())['runs'][0]
-    assert row['bag_complete'] is False and row['trials'] >= 1
+    row = json.loads((tmp_path / 'again' / 'summary.json').read_text())['runs'][0]
+    with BagReader(folder / 'bag') as reader:  # a SIGKILL loses the last second's chunk only
+        assert not reader.complete
+        held = reader.topics['/decision/choice'].message_count \
+            if '/decision/choice' in reader.topics else 0
+    assert row['bag_complete'] is False and row['trials'] == held

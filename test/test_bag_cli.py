@@ -3,14 +3,19 @@
 import csv
 from pathlib import Path
 import shutil
+import signal
 import subprocess
 import sys
 
 from bag_samples import interleaved, samples, T0, wire_bytes
 import pytest
+from rclpy.node import Node
+from std_msgs.msg import String
 
-from neony_ros.bag import BagWriter, QosRecord
+from neony_ros.bag import BagError, BagReader, BagWriter, QosRecord
 from neony_ros.bag.cli import build_parser, flatten, main, play_ros_args, record_ros_args
+from neony_ros.inprocess import InProcessGraph
+from neony_ros.interfaces import PLAYER_RESUME
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -117,8 +122,8 @@ def test_info_on_a_truncated_file_without_chunks_exits_2(capsys, tmp_path, bag):
     cut.write_bytes((bag / 'run_0.mcap').read_bytes()[:60])
     code, _out, err = run(capsys, 'info', str(cut))
     assert code == 2
-    assert err == (f'neony_bag info: {cut} holds no complete MCAP chunk: it is truncated or '
-                   'not a bag.\n')
+    assert err == (f'neony_bag info: {cut} holds no complete MCAP chunk: truncated, or not a '
+                   'bag.\n')
 
 
 def test_console_script_neony_bag_runs_info(bag):
@@ -188,6 +193,25 @@ def test_flatten_names_nested_fields_and_array_elements():
     assert flat['pose.covariance.0'] == '0.0'  # numpy scalars as plain numbers
 
 
+# -- recover ----------------------------------------------------------------------------------
+
+def test_recover_turns_a_killed_recorders_bag_into_a_finished_one(capsys, tmp_path, bag):
+    data = (bag / 'run_0.mcap').read_bytes()
+    (tmp_path / 'killed').mkdir()
+    (tmp_path / 'killed' / 'run_0.mcap').write_bytes(data[:len(data) - 100])  # no summary
+    code, out, _ = run(capsys, 'recover', str(tmp_path / 'killed'), '-o',
+                       str(tmp_path / 'fixed'))
+    assert code == 0
+    lines = out.splitlines()
+    assert lines[0].startswith('This bag was not finished by its writer: ')
+    assert lines[1] == f'{tmp_path / "fixed"}: 20 messages on 5 topics, a finished bag.'
+    code, out, _ = run(capsys, 'info', str(tmp_path / 'fixed'))
+    assert code == 0 and 'Messages:          20' in out and 'not finished' not in out
+    code, _out, err = run(capsys, 'recover', str(bag), '-o', str(bag))
+    assert code == 2 and err == (f'neony_bag recover: {bag} is the bag being copied: choose '
+                                 'a new folder for the copy.\n')
+
+
 # -- record and play --------------------------------------------------------------------------
 
 def parse(*argv):
@@ -195,8 +219,8 @@ def parse(*argv):
 
 
 def test_record_options_become_recorder_node_parameters():
-    args = parse('record', '-o', 'runs/x', '/a', '/b', '--exclude', '/rosout.*', "it's",
-                 '--compression-format', 'zstd', '--chunk-size', '4096')
+    args = parse('record', '-o', 'runs/x', '/a', '/b', '--exclude', '/rosout.*',
+                 '--exclude', "it's", '--compression-format', 'zstd', '--chunk-size', '4096')
     assert record_ros_args(args) == [
         '--ros-args', '-p', 'output:=runs/x', '-p', "topics:=['/a', '/b']",
         '-p', "exclude:=['/rosout.*', 'it''s']", '-p', 'compression:=zstd',
@@ -235,3 +259,60 @@ def test_play_refuses_a_non_bag_and_an_unknown_topic_before_starting_ros(capsys,
     code, _out, err = run(capsys, 'play', str(bag), '--topics', '/nope')
     assert code == 2
     assert err.startswith('neony_bag play: Topic /nope is not in the bag; it has ')
+
+
+
+def _count_in_bag(folder: Path, topic: str) -> int:
+    """Messages of ``topic`` already in the complete chunks of a bag being recorded."""
+    try:
+        info = BagReader(folder).topics.get(topic)
+    except BagError:  # nothing complete yet
+        return 0
+    return info.message_count if info else 0
+
+
+def test_record_then_play_through_the_console_script(tmp_path):
+    """neony_bag record captures a publisher's messages; neony_bag play publishes them again."""
+    exe = str(Path(sys.executable).with_name('neony_bag'))
+    out = tmp_path / 'rec'
+    graph = InProcessGraph(probe_name='bag_cli_probe')
+    try:
+        node = graph.add(Node('bag_cli_talker', context=graph.context))
+        pub = node.create_publisher(String, '/chatter', 10)
+        recorder = subprocess.Popen([exe, 'record', '-o', str(out), '/chatter',
+                                     '--compression-format', 'zstd'],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 20.0)
+            for i in range(10):
+                pub.publish(String(data=f'hello {i}'))
+            # the recorder writes a chunk within 1 s (max_chunk_age_s): wait for it in the file
+            assert graph.spin_until(lambda: _count_in_bag(out, '/chatter') == 10, 20.0)
+        finally:
+            recorder.send_signal(signal.SIGINT)
+            log, _ = recorder.communicate(timeout=20)
+        assert recorder.returncode == 0, log
+        reader = BagReader(out)
+        assert reader.complete and reader.topics['/chatter'].message_count == 10
+        assert [m.data for _t, m, _l in reader.deserialized()] == [f'hello {i}'
+                                                                 for i in range(10)]
+
+        got = []
+        sub = graph.probe.create_subscription(String, '/chatter',
+                                              lambda m: got.append(m.data), 10)
+        player = subprocess.Popen([exe, 'play', str(out), '--rate', '4', '--paused'],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            # paused until this subscription is matched: a volatile topic's early messages
+            # would otherwise go to nobody on a slow machine
+            assert graph.spin_until(lambda: sub.get_publisher_count() > 0, 30.0)
+            assert graph.trigger(PLAYER_RESUME.name, timeout_s=30.0).success
+            graph.spin_until(lambda: player.poll() is not None and len(got) == 10, 30.0)
+        finally:
+            if player.poll() is None:
+                player.send_signal(signal.SIGINT)
+            log, _ = player.communicate(timeout=20)
+        assert player.returncode == 0, log
+        assert got == [f'hello {i}' for i in range(10)]
+    finally:
+        graph.close()

@@ -172,6 +172,29 @@ def test_rosbags_deserialises_every_message_with_the_definitions_stored_in_the_b
     assert not any(sent.values())
 
 
+def _same_values(theirs, ours) -> bool:
+    """Compare a decoded message of any library with an rclpy message, field by field."""
+    if hasattr(ours, 'get_fields_and_field_types'):
+        return all(_same_values(getattr(theirs, f), getattr(ours, f))
+                   for f in ours.get_fields_and_field_types())
+    if isinstance(ours, str):
+        return theirs == ours
+    if hasattr(ours, '__len__'):
+        return len(theirs) == len(ours) and all(_same_values(a, b) for a, b in zip(theirs, ours))
+    return theirs == ours
+
+
+def test_foxgloves_decoder_reads_every_message_from_the_mcap_file_alone(bag, sample_list):
+    # mcap-ros2-support parses the ros2msg schema text the way Foxglove does, with no ROS
+    from mcap_ros2.decoder import DecoderFactory
+    sent = {s.topic: list(s.messages) for s in sample_list}
+    with open(bag / 'run_bag_0.mcap', 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+            assert _same_values(decoded, sent[channel.topic].pop(0))
+    assert not any(sent.values())
+
+
 def test_stored_definitions_hash_to_the_installed_rihs01(sample_list):
     for s in sample_list:
         store = get_typestore(Stores.EMPTY)
@@ -234,6 +257,10 @@ def test_metadata_yaml_has_rosbag2s_fields_in_rosbag2s_order(bag, sample_list, s
     # chunk compression lives inside the MCAP file: rosbag2's file/message compression is off
     assert info['compression_format'] == '' and info['compression_mode'] == ''
     assert info['custom_data'] is None and info['ros_distro'] == 'jazzy'
+    # yaml-cpp's layout: sequences indented under their key, no newline after the last line
+    text = (bag / 'metadata.yaml').read_text()
+    assert '\n  topics_with_message_count:\n    - topic_metadata:\n        name: ' in text
+    assert text.endswith('\n  custom_data: ~\n  ros_distro: jazzy')
     entry = info['topics_with_message_count'][0]
     assert list(entry) == ['topic_metadata', 'message_count']
     assert list(entry['topic_metadata']) == ['name', 'type', 'serialization_format',
@@ -359,6 +386,34 @@ def test_bag_copied_before_close_is_read_from_its_complete_chunks_with_a_notice(
     assert reader.topics['/neony/log'].offered_qos == sample_list[3].qos
 
 
+def test_recover_copies_an_unfinished_bag_into_one_rosbags_opens(tmp_path, sample_list,
+                                                                  stream):
+    from neony_ros.bag.recover import recover
+    folder = tmp_path / 'live'
+    writer = BagWriter(folder, chunk_size=1500)
+    for s in sample_list:
+        writer.add_topic(s.topic, s.type_name, s.qos)
+    for k, (topic, data, t) in enumerate(stream):
+        writer.write(topic, data, t, publish_time_ns=t - 1000 * k)
+    writer.flush_due(now_s=float('inf'))
+    shutil.copytree(folder, tmp_path / 'killed')
+    writer.close()
+    with pytest.raises(FileNotFoundError, match='Expected metadata file'):
+        RosbagsReader(tmp_path / 'killed')  # rosbags refuses it as it is
+    source = recover(tmp_path / 'killed', tmp_path / 'whole', compression='zstd')
+    assert not source.complete
+    whole = BagReader(tmp_path / 'whole')
+    assert whole.complete and whole.notice is None
+    assert list(whole.records()) == [(topic, data, t, t - 1000 * k)
+                                     for k, (topic, data, t) in enumerate(stream)]
+    assert {n: (t.offered_qos, t.type_hash, t.definition) for n, t in whole.topics.items()} == \
+        {n: (t.offered_qos, t.type_hash, t.definition) for n, t in source.topics.items()}
+    with RosbagsReader(tmp_path / 'whole') as theirs:
+        assert [(c.topic, bytes(raw), t) for c, t, raw in theirs.messages()] == stream
+    with pytest.raises(BagError, match='is the bag being copied'):
+        recover(tmp_path / 'whole', tmp_path / 'whole')
+
+
 def test_flush_due_ends_only_chunks_older_than_the_age_bound(tmp_path):
     writer = BagWriter(tmp_path / 'age', max_chunk_age_s=5.0)
     writer.add_topic('/x', 'std_msgs/msg/Float64', [QosRecord()])
@@ -415,6 +470,29 @@ def test_file_with_no_complete_chunk_is_a_bag_error(tmp_path, bag):
     garbage.write_bytes(data[:8] + random.Random(7).randbytes(4000))
     with pytest.raises(BagError, match='holds no complete MCAP chunk'):
         BagReader(garbage)
+
+
+def test_writer_killed_as_it_split_leaves_the_earlier_files_readable(tmp_path):
+    folder = tmp_path / 'split_killed'
+    writer = BagWriter(folder)
+    writer.add_topic('/x', 'std_msgs/msg/Float64', [QosRecord()])
+    writer.write('/x', bytes(12), T0)
+    writer.split()
+    writer.close()
+    (folder / 'metadata.yaml').unlink()
+    (folder / 'split_killed_1.mcap').write_bytes(b'\x89MC')  # killed while creating it
+    reader = BagReader(folder)
+    assert list(reader.messages()) == [('/x', bytes(12), T0)]
+    assert 'split_killed_1.mcap has no summary, so its 0 complete chunks were' in reader.notice
+
+
+def test_bags_that_disagree_on_a_topics_type_are_not_read_as_one(tmp_path):
+    for name, type_name in (('a', 'std_msgs/msg/Float64'), ('b', 'std_msgs/msg/String')):
+        with BagWriter(tmp_path / name) as writer:
+            writer.add_topic('/x', type_name, [QosRecord()])
+    with pytest.raises(BagError, match='Topic /x has type std_msgs/msg/Float64 in one file '
+                       'and std_msgs/msg/String in .*: these are not one bag'):
+        BagReader([tmp_path / 'a', tmp_path / 'b'])
 
 
 def test_paths_that_are_not_bags_get_one_sentence(tmp_path):
@@ -520,3 +598,21 @@ def test_bags_are_written_and_read_without_rclpy(bag, stream):
     assert lines[0].split() == [str(len(stream)), str(T0), str(len(stream)), '1']
     assert lines[1] == ('BagError Deserialising needs rclpy; without it read raw bytes with '
                         'messages().')
+
+
+# -- the benchmark's messages ------------------------------------------------------------------
+
+def test_benchmark_joint_states_are_the_cdr_rclpy_and_rosbags_read(capsys):
+    from sensor_msgs.msg import JointState
+
+    from neony_ros.bench.bag_throughput import joint_state_cdr, JOINTS, main as bench_main
+    raw = joint_state_cdr(0.5, T0 + 123)
+    msg = deserialize_message(raw, JointState)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (T0 // 10**9, 123)
+    assert list(msg.name) == list(JOINTS) and len(msg.effort) == len(JOINTS)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    theirs = store.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
+    assert bytes(store.serialize_cdr(theirs, 'sensor_msgs/msg/JointState')) == raw
+    assert bench_main(['--messages', '50', '--rounds', '1']) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()[-3:]] == ['none', 'zstd', 'lz4']

@@ -77,7 +77,9 @@ def _check_magic(path: Path) -> None:
             magic = stream.read(len(MCAP_MAGIC))
     except OSError as exc:
         raise BagError(f'Cannot read {path}: {exc.strerror}.') from None
-    if magic != MCAP_MAGIC:
+    # A file cut before the end of its magic (a writer killed as it created it) is a
+    # truncated MCAP file, not a foreign one.
+    if not MCAP_MAGIC.startswith(magic):
         raise BagError(f'{path} is not an MCAP file (it does not start with the MCAP magic).')
 
 
@@ -177,8 +179,8 @@ class BagReader:
             self._index.append(index)
         if not any(ix.complete or ix.chunks or ix.counts for ix in self._index):
             names = ', '.join(str(p) for p in files)
-            raise BagError(f'{names} holds no complete MCAP chunk: it is truncated or not a '
-                           'bag.')
+            raise BagError(f'{names} hold{"s" if len(files) == 1 else ""} no complete MCAP '
+                           'chunk: truncated, or not a bag.')
         for index in unfinished:
             chunks = (f'{index.chunks} complete chunks were' if index.chunks != 1
                       else 'one complete chunk was')
@@ -234,6 +236,11 @@ class BagReader:
             for channel_id, channel in index.channels.items():
                 schema = index.schemas.get(channel.schema_id)
                 entry = merged.get(channel.topic)
+                if entry is not None and schema is not None and \
+                        entry['type_name'] != schema.name:
+                    raise BagError(f'Topic {channel.topic} has type {entry["type_name"]} in one '
+                                   f'file and {schema.name} in {index.path}: these are not one '
+                                   'bag.')
                 if entry is None:
                     recorded = from_metadata.get(channel.topic)
                     qos_text = channel.metadata.get('offered_qos_profiles')
@@ -266,13 +273,17 @@ class BagReader:
         return wanted
 
     def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
-        """(log_time, topic, data) of one file in log-time order."""
+        """(log_time, topic, data, publish_time) of one file in log-time order.
+
+        A finished file is read chunk by chunk through its index; an unfinished one has no
+        index, so its messages are scanned into memory and sorted (a recovery path only).
+        """
         if index.complete:
             with index.path.open('rb') as stream:
                 reader = SeekingReader(stream, validate_crcs=True)
                 for _schema, channel, message in reader.iter_messages(
                         topics=wanted, log_time_order=True, starting_at=start_ns):
-                    yield message.log_time, channel.topic, message.data
+                    yield message.log_time, channel.topic, message.data, message.publish_time
             return
         scanned, messages = _scan(index.path, keep_messages=True)
         messages.sort(key=lambda m: m.log_time)  # stable: file order among equal times
@@ -284,7 +295,12 @@ class BagReader:
                 continue
             if start_ns is not None and message.log_time < start_ns:
                 continue
-            yield message.log_time, channel.topic, message.data
+            yield message.log_time, channel.topic, message.data, message.publish_time
+
+    def _merged(self, topics, start_ns):
+        wanted = self._check_topics(topics)
+        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
+        return heapq.merge(*streams, key=lambda m: m[0])
 
     def messages(self, topics=None, start_ns: int | None = None):
         """Return an iterator of ``(topic, data, log_time_ns)`` in log-time order, all files.
@@ -292,10 +308,13 @@ class BagReader:
         ``topics``: only these (an unknown topic is a BagError, raised here at once);
         ``start_ns``: skip messages logged before this time.
         """
-        wanted = self._check_topics(topics)
-        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
-        merged = heapq.merge(*streams, key=lambda m: m[0])
-        return ((topic, data, log_time) for log_time, topic, data in merged)
+        merged = self._merged(topics, start_ns)
+        return ((topic, data, log_time) for log_time, topic, data, _pub in merged)
+
+    def records(self, topics=None, start_ns: int | None = None):
+        """Like :meth:`messages`, with the publish time: ``(topic, data, log_ns, publish_ns)``."""
+        merged = self._merged(topics, start_ns)
+        return ((topic, data, log_time, pub) for log_time, topic, data, pub in merged)
 
     def deserialized(self, topics=None, start_ns: int | None = None):
         """Return an iterator of ``(topic, message, log_time_ns)`` (rclpy deserialisation)."""

@@ -18,6 +18,8 @@ takes what the subscriptions still hold, then finishes the bag (summary, metadat
 from datetime import datetime
 from pathlib import Path
 import re
+import signal
+import threading
 
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -29,6 +31,10 @@ from neony_ros.nodes.bag_ros import is_hidden, qos_to_record, request_for_offers
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.waiting import STEADY
+
+# Messages one callback takes from its subscription beyond the one the executor delivered:
+# enough to keep up with a burst, few enough that other topics and timers get their turn.
+BATCH = 256
 
 
 def default_output(now: datetime = None) -> Path:
@@ -108,7 +114,24 @@ class RecorderNode(Node):
     def _receiver(self, topic: str):
         def receive(data: bytes, info) -> None:
             self._write(topic, data, info)
+            self._take(topic, self._recorded[topic], BATCH)
         return receive
+
+    def _take(self, topic: str, sub, limit: int) -> int:
+        """Write up to ``limit`` messages the subscription holds, taken without the executor.
+
+        The executor costs a wait-set rebuild per message; taking what has already arrived in
+        the same callback keeps a burst from outrunning the subscription's history.
+        """
+        taken = 0
+        while taken < limit:
+            with sub.handle:
+                item = sub.handle.take_message(sub.msg_type, sub.raw)
+            if item is None:
+                break
+            self._write(topic, *item)
+            taken += 1
+        return taken
 
     def _write(self, topic: str, data: bytes, info) -> None:
         if self.paused:
@@ -141,23 +164,22 @@ class RecorderNode(Node):
 
     def drain(self) -> int:
         """Write what the subscriptions received but the executor has not yet delivered."""
-        taken = 0
-        for topic, sub in self._recorded.items():
-            while True:
-                with sub.handle:
-                    item = sub.handle.take_message(sub.msg_type, sub.raw)
-                if item is None:
-                    break
-                self._write(topic, *item)
-                taken += 1
-        return taken
+        return sum(self._take(topic, sub, 2**62) for topic, sub in self._recorded.items())
 
     def finish(self) -> None:
-        """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent."""
+        """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent.
+
+        When a signal stopped the node, a second Ctrl-C or SIGTERM while the bag is being
+        finished is ignored: it would otherwise interrupt the writing of the summary.
+        """
         if self.writer.closed:
             return
+        if not self.context.ok() and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
+        drained = 0
         try:
-            self.drain()
+            drained = self.drain()
         except Exception as exc:  # a subscription already gone: what was written stays
             self._say(f'warning: could not take the last messages: {exc}')
         self.writer.close()
@@ -166,7 +188,8 @@ class RecorderNode(Node):
         if missing:
             self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
         self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
-                  f'{len(counts)} topics, {len(self.writer.files)} file(s))')
+                  f'{len(counts)} topics, {drained} of them taken at the stop; '
+                  f'{len(self.writer.files)} file(s))')
 
     def _say(self, sentence: str) -> None:
         """Log; after Ctrl-C or SIGTERM the context is gone, so print instead of /rosout."""

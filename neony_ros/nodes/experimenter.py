@@ -112,8 +112,8 @@ class ExperimenterNode(Node):
             ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES,
             ifc.OBJECT_PLACE)}
         self._peers = {s.name: self.create_client(s.type, s.name, callback_group=self._io)
-                         for s in (ifc.SIM_RESET, ifc.DECISION_ACT, ifc.SIM_SET_PARAMETERS,
-                                   ifc.WALKING_SET_PARAMETERS, ifc.AFFECT_SET_PARAMETERS)}
+                       for s in (ifc.SIM_RESET, ifc.DECISION_ACT, ifc.SIM_SET_PARAMETERS,
+                                 ifc.WALKING_SET_PARAMETERS, ifc.AFFECT_SET_PARAMETERS)}
         self._pub[ifc.EXPERIMENT_PROTOCOL.name].publish(String(data=c.protocol))
         self._pub[ifc.EXPERIMENT_CONDITION.name].publish(String(data=self.condition_name))
         self._start = self.create_timer(0.0, self._run, clock=STEADY,
@@ -129,6 +129,9 @@ class ExperimenterNode(Node):
     # ------------------------------------------------------------- inputs
     def _on_inputs(self, msg) -> None:
         if len(msg.data) != len(ifc.DECISION_INPUTS_FIELDS):
+            self.get_logger().error(
+                f'ignored a {ifc.DECISION_INPUTS.name} message with {len(msg.data)} values; '
+                f'expected [{", ".join(ifc.DECISION_INPUTS_FIELDS)}].')
             return
         self.inputs = tuple(msg.data)
         self.inputs_count += 1

@@ -490,6 +490,7 @@ def pick_domains(n: int, avoid: int) -> list:
 
 def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
     """Run one spec in a pool process, report its end on the queue."""
+    _die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
     try:
         folder = run_one(spec, progress=events.put)
         events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})

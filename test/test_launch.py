@@ -111,9 +111,9 @@ def test_the_same_seed_gives_the_same_choices_in_another_run_and_domain(runs):
     assert first.outcomes == again.outcomes
 
 
-def _start_long_run(tmp_path):
+def _start_long_run(tmp_path, *more):
     proc = start_process([executable('neony_launch'), '--protocol', 'robot', '--condition',
-                          'elation', '--epochs', '50', '--out', str(tmp_path)])
+                          'elation', '--epochs', '50', '--out', str(tmp_path), *more])
     lines = []
     for line in proc.stdout:  # until the experiment is under way
         lines.append(line)
@@ -153,6 +153,23 @@ def test_ctrl_c_stops_every_node_within_5_s_with_one_line_and_code_130(tmp_path)
     assert not [pid for pid in nodes if alive(pid)]
     with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
         assert reader.complete, reader.notice
+
+
+def test_ctrl_c_with_two_runs_at_once_stops_both_graphs_and_finalises_both_bags(tmp_path):
+    proc, lines = _start_long_run(tmp_path, '--seeds', '2', '--jobs', '2')
+    workers = children(proc.pid)
+    nodes = [pid for worker in workers for pid in children(worker)]
+    assert len(workers) == 2 and all(children(w) for w in workers)  # two graphs under way
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    out, _ = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 5.0
+    assert proc.returncode == 130, out
+    assert 'Traceback' not in out
+    assert not [pid for pid in [*workers, *nodes] if alive(pid)]
+    for k in (0, 1):
+        with BagReader(tmp_path / f'robot-elation-seed{k}' / 'bag') as reader:
+            assert reader.complete, reader.notice
 
 
 def test_a_graph_already_on_the_domain_is_refused_with_one_sentence(tmp_path):

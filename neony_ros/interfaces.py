@@ -29,7 +29,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32MultiArray, String
+from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32, Int32MultiArray, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -164,6 +164,11 @@ Q_VALUES = Topic('/decision/q_values', Float64MultiArray, TRACE)
 # last outcome again until the affect node echoes (run, trial): see nodes/decision.py.
 OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
 OUTCOME_FIELDS = ('trial', 'outcome', 'run')
+# The inputs the decision node holds, republished whenever one changes: [distance_m,
+# affect_trial, frustration, elation (0/1)]. An acknowledgement: the experimenter waits until
+# the decision holds a new placement's distance (and the elation it set) before /decision/act.
+DECISION_INPUTS = Topic('/decision/inputs', Float64MultiArray, LATCHED)
+DECISION_INPUTS_FIELDS = ('distance_m', 'affect_trial', 'frustration', 'elation')
 
 # modules the decision node calls
 REACH = Service('/reaching/reach', Trigger)
@@ -209,6 +214,25 @@ WALKING_EPISODE = Topic('/walking/episode', Float64MultiArray, EVENTS)
 WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
                           'start_distance_m', 'end_distance_m', 'end_lateral_m', 'stalled',
                           'return')
+
+# parameter services the experimenter sets (walking onset, elation condition)
+WALKING_SET_PARAMETERS = Service('/walking/set_parameters', SetParameters)
+AFFECT_SET_PARAMETERS = Service('/affect/set_parameters', SetParameters)
+
+# experimenter node
+# Traces, not volatile events: the experimenter publishes its first epoch and trial within
+# milliseconds of starting, before a recorder or launcher has matched its new publishers; a
+# transient-local history hands them the ones they missed (measured: the first 2 of 3 trials
+# of a run were lost to a volatile subscriber started before the experimenter).
+EXPERIMENT_EPOCH = Topic('/experiment/epoch', Int32, TRACE)
+# [epoch, trial]: published before the trial's /decision/act.
+EXPERIMENT_TRIAL = Topic('/experiment/trial', Int32MultiArray, TRACE)
+EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
+EXPERIMENT_CONDITION = Topic('/experiment/condition', String, LATCHED)
+EXPERIMENT_PROTOCOL = Topic('/experiment/protocol', String, LATCHED)
+EXPERIMENT_DONE = Topic('/experiment/done', Bool, LATCHED)
+# Infant protocol result: percentage of presentations with a reach, dims distance_cm x time.
+EXPERIMENT_REACH_RATES = Topic('/experiment/reach_rates', Float64MultiArray, LATCHED)
 
 # recorder node: the controls of rosbag2's recorder (its Pause, Resume and SplitBagfile have
 # empty requests and responses; Trigger has the same empty request and answers with a sentence)

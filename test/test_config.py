@@ -107,7 +107,8 @@ def _documented(text: str):
     if text == "''":
         return ''
     if text.startswith('['):
-        return tuple(float(v) for v in _split_top_level(text[1:-1]))
+        items = [v for v in _split_top_level(text[1:-1]) if v]
+        return tuple(_documented(v) for v in items)
     try:
         return float(text)
     except ValueError:
@@ -128,7 +129,8 @@ def test_the_readme_documents_every_parameter_of_every_node_with_its_default():
                 continue
             value = _documented(text)
             same = (value == pytest.approx(tuple(float(d) for d in default))
-                    if isinstance(default, tuple) else
+                    if isinstance(default, tuple) and all(isinstance(d, (int, float))
+                                                          for d in default) else
                     value is default if isinstance(default, bool) else
                     value == pytest.approx(float(default))
                     if isinstance(default, (int, float)) else value == default)

@@ -346,6 +346,10 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           spec.timeout_s):
             raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
                             f'{spec.timeout_s:g} s.')
+        if spec.record and not spin_until(lambda: launcher.failed() or recorder_listens(node),
+                                          spec.timeout_s):
+            raise RunFailed(f'the recorder did not subscribe to {", ".join(RECORDED_EVENTS)} '
+                            f'within {spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
         last_event[0] = t_experiment = time.monotonic()
         while data.done_value is None:
@@ -355,6 +359,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                 spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
                 if not data.done:
                     dead = next(exe for exe, p in launcher.procs.items() if p.poll() is not None)
+                    if spec.record and dead != 'recorder_node':  # its bag should say how far
+                        spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 2.0)
                     tail = launcher.log_tail(dead)
                     raise RunFailed(f'{spec.name}: {why} during epoch {data.epoch or 0} of '
                                     f'{spec.epochs}' + (f'; its last output:\n{tail}'
@@ -365,6 +371,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         # /experiment/done can overtake the last trial's messages in the executor's queue:
         # take what is still pending until every topic agrees (bounded).
         spin_until(data.consistent, 2.0)
+        if spec.record:  # a recorder starved by a busy machine may not have found them yet
+            spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
         # The recorder is another reader of the same messages and has no acknowledgement to
         # await: give it a moment to take the last ones before it is stopped (measured: the
         # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
@@ -398,8 +406,15 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             if summary.get('sim_time_s') and experiment_s:  # sim time per wall second
                 summary['real_time_factor'] = round(summary['sim_time_s'] / experiment_s, 3)
             (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
-            if status['ok'] and code:
-                raise RunFailed(f'{spec.name}: a node did not stop cleanly (exit code {code}).')
+            recorder = launcher.procs.get('recorder_node')
+            if status['ok'] and recorder is not None and recorder.returncode not in (
+                    0, -signal.SIGINT, -signal.SIGTERM):
+                raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
+                                f'{_how_it_ended(recorder.returncode)}): its bag is not '
+                                'finalised.')
+            if status['ok'] and code:  # the data is complete: say so, do not fail the run
+                print(f'neony_launch: {spec.name}: a node had to be killed at the end (exit '
+                      f'code {code}); the run and its bag are complete.', file=sys.stderr)
         finally:
             signal.signal(signal.SIGINT, signal.default_int_handler)
     return folder
@@ -414,6 +429,20 @@ def _graph_nodes(node) -> list:
     """Names of the graph's nodes visible on the node's domain (in any namespace)."""
     return sorted({name for name, _ns in node.get_node_names_and_namespaces()
                    if name in GRAPH_NAMES})
+
+
+# Volatile event topics of a trial: the recorder must subscribe to them before trials start
+# (it finds topics by polling the graph; what is published before it subscribes is lost).
+RECORDED_EVENTS = ('/decision/choice', '/decision/outcome', '/decision/reward')
+# The experimenter's topics: transient-local, so a recorder that subscribes late still gets
+# their history; it must subscribe before it is stopped.
+EXPERIMENT_TOPICS = ('/experiment/epoch', '/experiment/trial', '/experiment/done')
+
+
+def recorder_listens(node, topics: Sequence[str] = RECORDED_EVENTS) -> bool:
+    """Whether the recorder node has subscribed to every one of ``topics``."""
+    return all(any(info.node_name == 'recorder' for info in
+                   node.get_subscriptions_info_by_topic(topic)) for topic in topics)
 
 
 def _has_service(node, name: str) -> bool:
@@ -661,7 +690,7 @@ def _end(failures, folders, specs) -> int:
 
 # ---------------------------------------------------------------------------- --trials mode
 
-def run_trials(n: int, timeout_s: float, launcher: Launcher) -> int:
+def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = False) -> int:
     """Call ``/decision/act`` n times; print each trial and a summary. Return an exit code."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -691,6 +720,11 @@ def run_trials(n: int, timeout_s: float, launcher: Launcher) -> int:
             if not launcher.failed():
                 print(f'neony_launch: {ifc.DECISION_ACT.name} did not appear within '
                       f'{timeout_s:g} s.', file=sys.stderr)
+            return 1
+        if recorded and not spin_until(lambda: recorder_listens(node), timeout_s):
+            if not launcher.failed():
+                print(f'neony_launch: the recorder did not subscribe to '
+                      f'{", ".join(RECORDED_EVENTS)} within {timeout_s:g} s.', file=sys.stderr)
             return 1
         counts, successes = {}, 0
         for k in range(1, n + 1):
@@ -838,7 +872,8 @@ def run_graph(args, extra, parser) -> int:
             code = wait_for_nodes([NODE_OF[exe] for exe in launcher.procs], args.timeout,
                                   launcher)
         elif args.trials:
-            code = run_trials(args.trials, args.timeout, launcher)
+            code = run_trials(args.trials, args.timeout, launcher,
+                              recorded='recorder_node' in launcher.procs)
         else:
             while launcher.procs and not launcher.failed():
                 time.sleep(0.2)  # idle supervision loop: nothing to await but child exits

@@ -4,6 +4,7 @@ import json
 import os
 from pathlib import Path
 import signal
+import subprocess
 import time
 
 import pytest
@@ -19,10 +20,24 @@ from neony_ros.report import RunData
 SHORT = ('--protocol', 'robot', '--epochs', '2', '--trials-per-epoch', '2', '--onset-epoch', '1')
 
 
-def run_launcher(*args, timeout_s=120.0):
+def run_launcher(*args, timeout_s=240.0):
     proc = start_process([executable('neony_launch'), *args])
-    out, _ = proc.communicate(timeout=timeout_s)
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    finally:
+        stop(proc)
     return proc.returncode, out
+
+
+def stop(proc):
+    """Leave no launcher behind, whatever the test did (its nodes follow it)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def bag_run(folder: Path) -> RunData:
@@ -115,61 +130,75 @@ def _start_long_run(tmp_path, *more):
     proc = start_process([executable('neony_launch'), '--protocol', 'robot', '--condition',
                           'elation', '--epochs', '50', '--out', str(tmp_path), *more])
     lines = []
-    for line in proc.stdout:  # until the experiment is under way
-        lines.append(line)
-        if 'epoch 2/50' in line:
-            break
-    assert proc.poll() is None, ''.join(lines)
+    try:
+        for line in proc.stdout:  # until the experiment is under way
+            lines.append(line)
+            if 'epoch 2/50' in line:
+                break
+        assert proc.poll() is None, ''.join(lines)
+    except BaseException:  # a failed or timed-out start leaves no launcher behind
+        stop(proc)
+        raise
     return proc, lines
 
 
 def test_a_node_killed_mid_run_stops_everything_names_it_and_leaves_a_readable_bag(tmp_path):
     proc, lines = _start_long_run(tmp_path)
-    nodes = children(proc.pid)
-    walking = next(pid for pid, name in nodes.items() if name.startswith('walking_node'))
-    os.kill(walking, signal.SIGKILL)
-    t0 = time.monotonic()
-    out, _ = proc.communicate(timeout=30)
-    assert time.monotonic() - t0 < 5.0
-    assert proc.returncode not in (0, None)
-    assert 'walking_node (node walking) was killed by SIGKILL' in out
-    assert not [pid for pid in nodes if alive(pid)]
-    with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
-        assert reader.complete, reader.notice  # the recorder was stopped, not killed
-        assert reader.topics['/experiment/trial'].message_count >= 1
+    try:
+        nodes = children(proc.pid)
+        walking = next(pid for pid, name in nodes.items() if name.startswith('walking_node'))
+        os.kill(walking, signal.SIGKILL)
+        t0 = time.monotonic()
+        out, _ = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 5.0
+        assert proc.returncode not in (0, None)
+        assert 'walking_node (node walking) was killed by SIGKILL' in out
+        assert not [pid for pid in nodes if alive(pid)]
+        with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
+            assert reader.complete, reader.notice  # the recorder was stopped, not killed
+            assert reader.topics['/experiment/trial'].message_count >= 1
+    finally:
+        stop(proc)
 
 
 def test_ctrl_c_stops_every_node_within_5_s_with_one_line_and_code_130(tmp_path):
     proc, lines = _start_long_run(tmp_path)
-    nodes = children(proc.pid)
-    proc.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    out, _ = proc.communicate(timeout=30)
-    assert time.monotonic() - t0 < 5.0
-    assert proc.returncode == 130
-    assert 'Traceback' not in out
-    said = [line for line in out.splitlines() if 'interrupted' in line]
-    assert len(said) == 1 and said[0].startswith('neony_launch: interrupted'), out
-    assert not [pid for pid in nodes if alive(pid)]
-    with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
-        assert reader.complete, reader.notice
+    try:
+        nodes = children(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        out, _ = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 5.0
+        assert proc.returncode == 130, out
+        assert 'Traceback' not in out
+        said = [line for line in out.splitlines() if 'interrupted' in line]
+        assert len(said) == 1 and said[0].startswith('neony_launch: interrupted'), out
+        assert not [pid for pid in nodes if alive(pid)]
+        with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
+            assert reader.complete, reader.notice
+    finally:
+        stop(proc)
 
 
 def test_ctrl_c_with_two_runs_at_once_stops_both_graphs_and_finalises_both_bags(tmp_path):
     proc, lines = _start_long_run(tmp_path, '--seeds', '2', '--jobs', '2')
-    workers = children(proc.pid)
-    nodes = [pid for worker in workers for pid in children(worker)]
-    assert len(workers) == 2 and all(children(w) for w in workers)  # two graphs under way
-    proc.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    out, _ = proc.communicate(timeout=30)
-    assert time.monotonic() - t0 < 5.0
-    assert proc.returncode == 130, out
-    assert 'Traceback' not in out
-    assert not [pid for pid in [*workers, *nodes] if alive(pid)]
-    for k in (0, 1):
-        with BagReader(tmp_path / f'robot-elation-seed{k}' / 'bag') as reader:
-            assert reader.complete, reader.notice
+    try:
+        workers = [pid for pid in children(proc.pid)  # not multiprocessing's resource tracker
+                   if b'spawn_main' in Path(f'/proc/{pid}/cmdline').read_bytes()]
+        nodes = [pid for worker in workers for pid in children(worker)]
+        assert len(workers) == 2 and all(children(w) for w in workers)  # two graphs under way
+        proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        out, _ = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 5.0
+        assert proc.returncode == 130, out
+        assert 'Traceback' not in out
+        assert not [pid for pid in [*workers, *nodes] if alive(pid)]
+        for k in (0, 1):
+            with BagReader(tmp_path / f'robot-elation-seed{k}' / 'bag') as reader:
+                assert reader.complete, reader.notice
+    finally:
+        stop(proc)
 
 
 def test_a_graph_already_on_the_domain_is_refused_with_one_sentence(tmp_path):
@@ -204,11 +233,14 @@ def test_trials_mode_starts_the_graph_without_the_experimenter_and_records(tmp_p
 
 def test_ctrl_c_during_trials_is_one_line_and_code_130():
     proc = start_process([executable('neony_launch'), '--trials', '500', '--timeout', '30'])
-    for line in proc.stdout:
-        if line.startswith('trial   2'):
-            break
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
+    try:
+        for line in proc.stdout:
+            if line.startswith('trial   2'):
+                break
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop(proc)
     assert proc.returncode == 130, out
     assert 'Traceback' not in out and 'ExternalShutdownException' not in out
     assert out.count('interrupted') == 1
@@ -268,21 +300,24 @@ def test_neony_report_reads_real_run_bags_into_figures_and_tables(runs, tmp_path
 
 def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_path):
     proc, lines = _start_long_run(tmp_path)
-    recorder = next(pid for pid, name in children(proc.pid).items()
-                    if name.startswith('recorder_node'))
-    os.kill(recorder, signal.SIGKILL)
-    out, _ = proc.communicate(timeout=30)
-    assert proc.returncode not in (0, None)
-    assert 'recorder_node (node recorder) was killed by SIGKILL' in out
-    folder = tmp_path / 'robot-elation-seed0'
-    report = start_process([executable('neony_report'), str(folder), '--out',
-                            str(tmp_path / 'again')])
-    text, _ = report.communicate(timeout=120)
-    assert report.returncode == 0, text
-    assert 'the bag is unfinished' in text
-    row = json.loads((tmp_path / 'again' / 'summary.json').read_text())['runs'][0]
-    with BagReader(folder / 'bag') as reader:  # a SIGKILL loses the last second's chunk only
-        assert not reader.complete
-        held = reader.topics['/decision/choice'].message_count \
-            if '/decision/choice' in reader.topics else 0
-    assert row['bag_complete'] is False and row['trials'] == held
+    try:
+        recorder = next(pid for pid, name in children(proc.pid).items()
+                        if name.startswith('recorder_node'))
+        os.kill(recorder, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=30)
+        assert proc.returncode not in (0, None)
+        assert 'recorder_node (node recorder) was killed by SIGKILL' in out
+        folder = tmp_path / 'robot-elation-seed0'
+        report = start_process([executable('neony_report'), str(folder), '--out',
+                                str(tmp_path / 'again')])
+        text, _ = report.communicate(timeout=120)
+        assert report.returncode == 0, text
+        assert 'the bag is unfinished' in text
+        row = json.loads((tmp_path / 'again' / 'summary.json').read_text())['runs'][0]
+        with BagReader(folder / 'bag') as reader:  # a SIGKILL loses the last second's chunk only
+            assert not reader.complete
+            held = reader.topics['/decision/choice'].message_count \
+                if '/decision/choice' in reader.topics else 0
+        assert row['bag_complete'] is False and row['trials'] == held
+    finally:
+        stop(proc)

@@ -53,6 +53,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m neony_ros.bench.sim_throughput
+	$(PY) -m neony_ros.bench.sim_throughput --odom-every-sample --rounds 3
 	$(PY) -m neony_ros.bench.decision_overhead
 	$(PY) -m neony_ros.bench.recorder_throughput
 	$(PY) -m neony_ros.bench.bag_throughput

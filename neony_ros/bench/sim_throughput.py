@@ -64,6 +64,21 @@ def _raw_steps_per_s(cycles: int) -> float:
     return n / (time.perf_counter() - start)
 
 
+def _wrapper_steps_per_s(cycles: int) -> float:
+    """Step the same gait with the wrapper itself (``Robot.advance_steps``), no ROS."""
+    from neony_ros.physics import gait
+    from neony_ros.physics.robot import Robot
+    robot = Robot()
+    names, times, positions = gait.cycle(cycles)
+    robot.start_motion(names, times, positions)
+    n = len(robot.motion_table())
+    start = time.perf_counter()
+    done = 0
+    while done < n:
+        done += robot.advance_steps(n - done)
+    return n / (time.perf_counter() - start)
+
+
 def main(argv=None) -> int:
     """Run the benchmark and print raw steps/s, node steps/s, their ratio and the RTF."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -72,6 +87,8 @@ def main(argv=None) -> int:
     parser.add_argument('--rounds', type=int, default=5, help='interleaved raw/node rounds')
     parser.add_argument('--state-rate-hz', type=float, default=None,
                         help="override the sim node's state_rate_hz (default: its default)")
+    parser.add_argument('--odom-every-sample', action='store_true',
+                        help="set the sim node's odom_every_sample (odometry with every sample)")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     a = parser.parse_args(argv)
     from neony_ros.rosenv import apply_ros_defaults
@@ -98,6 +115,8 @@ def main(argv=None) -> int:
     executor = SingleThreadedExecutor(context=context)
     overrides = [] if a.state_rate_hz is None else [
         rclpy.parameter.Parameter('state_rate_hz', value=a.state_rate_hz)]
+    if a.odom_every_sample:
+        overrides.append(rclpy.parameter.Parameter('odom_every_sample', value=True))
     sim = SimNode(context=context, parameter_overrides=overrides)
     driver = Node('sim_throughput_driver', context=context)
     for node in (sim, driver):
@@ -123,11 +142,13 @@ def main(argv=None) -> int:
 
     # Interleaved rounds: machine noise (this is a shared VM) hits both measurements alike;
     # the figure is the median of the per-round ratios.
-    raws, nodes = [], []
+    raws, nodes, wrappers = [], [], []
     for _ in range(a.rounds):
         raws.append(_raw_steps_per_s(a.cycles))
         nodes.append(node_steps_per_s())
+        wrappers.append(_wrapper_steps_per_s(a.cycles))
     ratios = sorted(n / r for n, r in zip(nodes, raws))
+    wrapper_ratios = sorted(w / r for w, r in zip(wrappers, raws))
     x = sim.robot.forward_position_m()
     executor.shutdown()
     rate = sim.config.state_rate_hz
@@ -145,7 +166,10 @@ def main(argv=None) -> int:
           f'/joint_states at {rate:g} Hz to another process: {out.strip()} of '
           f'{a.rounds * a.cycles * int(round(3.0 * rate))} sent')
     print(f'ratio node / raw:   {statistics.median(ratios):.3f} median of rounds '
-          f'(range {ratios[0]:.3f}-{ratios[-1]:.3f}; target >= 0.8)')
+          f'(range {ratios[0]:.3f}-{ratios[-1]:.3f}; target >= 0.8)'
+          f'{"; odom_every_sample on" if a.odom_every_sample else ""}')
+    print(f'ratio wrapper / raw: {statistics.median(wrapper_ratios):.3f} median of rounds '
+          f'(Robot.advance_steps, no ROS; range {wrapper_ratios[0]:.3f}-{wrapper_ratios[-1]:.3f})')
     return 0
 
 

@@ -1,5 +1,7 @@
 """A node's process: init rclpy, build the node, spin, stop cleanly; the exit code."""
 
+from contextlib import contextmanager
+import signal
 import sys
 from typing import Callable
 
@@ -9,6 +11,22 @@ from rclpy.node import Node
 
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
+
+
+@contextmanager
+def _signals_held():
+    """Hold SIGINT/SIGTERM for a moment; a signal that came meanwhile is delivered after.
+
+    rclpy 7.1 segfaults when Ctrl-C interrupts the construction of an executor (its
+    signal-handler guard condition is finalised half-registered): measured here, 1 start in
+    5 stopped right after start-up died with SIGSEGV.
+    """
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
@@ -32,8 +50,9 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         return 2
     node = executor = None
     try:
+        with _signals_held():
+            executor = SingleThreadedExecutor()
         node = make_node()
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except ConfigError as exc:

@@ -11,7 +11,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -24,10 +23,6 @@ from neony_ros.inprocess import InProcessGraph
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-#: Cross-process tests whose deadlines a busy machine has missed while the behaviour held (each
-#: passed alone and in most full runs on a quiet 2-core VM): one rerun, never more, so a real
-#: regression still fails. pytest-rerunfailures is pinned in requirements.txt.
-CROSS_PROCESS_TIMING = pytest.mark.flaky(reruns=1)
 CONFIG = os.path.join(REPO, 'config', 'neony.yaml')
 
 

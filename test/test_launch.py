@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from harness import CROSS_PROCESS_TIMING, executable, start_process
+from harness import executable, start_process
 from neony_ros.bag import BagReader
 from neony_ros.launch import GRAPH, installed_executables
 from neony_ros.report import RunData
@@ -104,7 +104,6 @@ def test_a_short_run_exits_0_with_a_finalised_bag_a_summary_and_a_report(runs):
     assert 'Traceback' not in text
 
 
-@CROSS_PROCESS_TIMING
 def test_two_runs_at_once_use_two_domains_and_hear_none_of_each_others_messages(runs):
     out, _, (code, text) = runs
     assert code == 0, text
@@ -119,7 +118,6 @@ def test_two_runs_at_once_use_two_domains_and_hear_none_of_each_others_messages(
         assert set(data.affect) - {0} == {1, 2, 3, 4}  # 0: the state before any trial
 
 
-@CROSS_PROCESS_TIMING
 def test_the_same_seed_gives_the_same_choices_in_another_run_and_domain(runs):
     out, _, _ = runs
     first = bag_run(out / 'single' / 'robot-no_elation-seed0')
@@ -284,7 +282,6 @@ def test_no_node_outlives_a_killed_launcher(tmp_path):
     assert not [p for p in nodes if alive(p)]
 
 
-@CROSS_PROCESS_TIMING
 def test_neony_report_reads_real_run_bags_into_figures_and_tables(runs, tmp_path):
     out, _, _ = runs
     folders = [out / 'single' / 'robot-no_elation-seed0',

@@ -11,7 +11,6 @@ import yaml
 
 from harness import (
     CONFIG,
-    CROSS_PROCESS_TIMING,
     executable,
     Graph,
     Recorder,
@@ -143,7 +142,6 @@ def harness_argv(*extra):
             '--walk-p', str(WALK_P), *extra]
 
 
-@CROSS_PROCESS_TIMING
 def test_a_restarted_affect_node_is_recovered_and_trials_go_on(processes):
     first_affect = start_process(node_argv('affect_node'))
     processes(node_argv('decision_node', 'input_timeout_s:=20.0'))

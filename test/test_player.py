@@ -13,7 +13,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Int32MultiArray
 
-from harness import CONFIG, CROSS_PROCESS_TIMING, executable, start_process, stop_process
+from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, BagWriter, QosRecord
 from neony_ros.inprocess import InProcessGraph
@@ -103,7 +103,6 @@ def test_a_subscriber_in_another_process_sees_every_recorded_frustration_in_orde
     assert 'replay finished: 41 messages' in out
 
 
-@CROSS_PROCESS_TIMING
 def test_a_recorded_affect_node_run_replays_value_for_value_to_another_process(graph, tmp_path):
     affect = start_process([executable('affect_node'), '--ros-args', '--params-file', CONFIG])
     folder = tmp_path / 'run'

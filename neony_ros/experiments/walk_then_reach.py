@@ -18,7 +18,6 @@ import time
 
 import numpy as np
 
-from neony_ros.experiments._graph import Graph, overrides
 from neony_ros.rosenv import apply_ros_defaults
 
 CLOSE_M = 0.17
@@ -26,46 +25,10 @@ CLOSE_M = 0.17
 
 def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg: float,
              mature: bool, reach: bool) -> list:
-    """Run one seed's episodes; return one dict per episode (the episode's data, touched)."""
-    from neony_ros import interfaces as ifc
-    from neony_ros.experiments.walking_curve import episode_record
-    from neony_ros.nodes.reaching import ReachingNode
-    from neony_ros.nodes.sim import SimNode
-    from neony_ros.nodes.walking import WalkingNode
-    graph = Graph()
-    summaries = []
-    ifc.subscribe(graph.probe, ifc.WALKING_EPISODE, summaries.append)
-    try:
-        ctx = graph.context
-        sim = graph.add(SimNode(context=ctx, parameter_overrides=overrides(
-            {'seed': seed, 'reset_noise_deg': noise_deg, 'mature': mature})))
-        graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
-            {'seed': seed, 'mature': mature})))
-        graph.add(ReachingNode(context=ctx))
-        rng = np.random.default_rng(2000 + seed)
-        out = []
-        for _ in range(episodes):
-            graph.trigger(ifc.SIM_RESET.name)
-            torso = sim.robot.torso_position()
-            dx = distance + rng.uniform(-jitter, jitter)
-            dy = rng.uniform(-jitter, jitter)
-            graph.place_object(torso[0] + dx, torso[1] + dy, 0.375, float(np.hypot(dx, dy)))
-            response = graph.trigger(ifc.WALK.name)
-            if 'aborted' in response.message:
-                raise RuntimeError(response.message)
-            if not graph.spin_until(lambda: len(summaries) > len(out), 10.0):
-                raise RuntimeError(f'no {ifc.WALKING_EPISODE.name} after an episode')
-            record = episode_record(summaries[len(out)])
-            record['touched'] = None
-            if reach and record['success']:
-                answer = graph.trigger(ifc.REACH.name)
-                if 'aborted' in answer.message:
-                    raise RuntimeError(answer.message)
-                record['touched'] = bool(answer.success)
-            out.append(record)
-        return out
-    finally:
-        graph.close()
+    """Run one seed's episodes (ball jittered ahead and aside); reach after each success."""
+    from neony_ros.experiments.walking_curve import run_seed as walking_episodes
+    return walking_episodes(seed, episodes, distance, jitter, noise_deg, mature, {},
+                            sideways=True, reach=reach, rng_base=2000)
 
 
 def main(argv=None) -> int:

@@ -34,9 +34,16 @@ def episode_record(msg) -> dict:
 
 
 def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg: float,
-             mature: bool, walking_params: dict) -> list:
-    """Run one seed's episodes; return one dict per episode."""
+             mature: bool, walking_params: dict, sideways: bool = False, reach: bool = False,
+             rng_base: int = 1000) -> list:
+    """Run one seed's walking episodes through the sim and walking nodes; one dict each.
+
+    The ball is placed ``distance`` +- ``jitter`` ahead (and +- ``jitter`` aside when
+    ``sideways``). With ``reach`` the reaching node runs too and reaches after every
+    successful walk; ``touched`` says whether it touched (None when it did not reach).
+    """
     from neony_ros import interfaces as ifc
+    from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     from neony_ros.nodes.walking import WalkingNode
     graph = Graph()
@@ -48,19 +55,29 @@ def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg
             {'seed': seed, 'reset_noise_deg': noise_deg, 'mature': mature})))
         graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, 'mature': mature, **walking_params})))
-        rng = np.random.default_rng(1000 + seed)
+        if reach:
+            graph.add(ReachingNode(context=ctx))
+        rng = np.random.default_rng(rng_base + seed)
         out = []
         for _ in range(episodes):
-            graph.trigger('/sim/reset')
+            graph.trigger(ifc.SIM_RESET.name)
             torso = sim.robot.torso_position()
-            d = distance + rng.uniform(-jitter, jitter)
-            graph.place_object(torso[0] + d, torso[1], 0.375, d)
+            dx = distance + rng.uniform(-jitter, jitter)
+            dy = rng.uniform(-jitter, jitter) if sideways else 0.0
+            graph.place_object(torso[0] + dx, torso[1] + dy, 0.375, float(np.hypot(dx, dy)))
             response = graph.trigger(ifc.WALK.name)
             if 'aborted' in response.message:
                 raise RuntimeError(response.message)
             if not graph.spin_until(lambda: len(summaries) > len(out), 10.0):
                 raise RuntimeError(f'no {ifc.WALKING_EPISODE.name} after an episode')
-            out.append(episode_record(summaries[len(out)]))
+            record = episode_record(summaries[len(out)])
+            record['touched'] = None
+            if reach and record['success']:
+                answer = graph.trigger(ifc.REACH.name)
+                if 'aborted' in answer.message:
+                    raise RuntimeError(answer.message)
+                record['touched'] = bool(answer.success)
+            out.append(record)
         return out
     finally:
         graph.close()

@@ -8,6 +8,7 @@ from typing import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import uninstall_signal_handlers
 
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
@@ -61,6 +62,12 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any point: clean stop
         pass
     finally:
+        # First stop rclpy's signal thread (uninstalling joins it): a signal wakes that thread
+        # and the main thread at once, and the thread may still be triggering the executor's
+        # signal guard condition while executor.shutdown() frees it. rclpy 7.1 orders it the
+        # other way round (try_shutdown uninstalls last): measured here, 6 of 40 recorders
+        # stopped with Ctrl-C died with SIGSEGV in rcl_trigger_guard_condition that way.
+        uninstall_signal_handlers()
         if executor is not None:
             executor.shutdown()
         if node is not None:

@@ -3,6 +3,8 @@
 import os
 import sys
 
+import pytest
+
 from neony_ros.rosenv import apply_ros_defaults
 
 # Set before any test imports rclpy: rcl reads these when a context is initialised.
@@ -11,3 +13,11 @@ from neony_ros.rosenv import apply_ros_defaults
 apply_ros_defaults(own_domain=True)
 os.environ.setdefault('MUJOCO_GL', 'egl')
 sys.path.insert(0, os.path.dirname(__file__))
+
+
+@pytest.fixture(autouse=True)
+def no_child_outlives_its_test():
+    """Kill whatever child process a test left running, so it cannot talk into the next test."""
+    yield
+    from harness import kill_stragglers
+    kill_stragglers()

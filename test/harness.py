@@ -119,11 +119,32 @@ def publish_distance(node: Node, distance_m: float):
     return pub
 
 
+# Every child a test starts, so the suite can kill what a failing test left running: a
+# straggler on the suite's domain would publish into every later test.
+STARTED: list = []
+
+
 def start_process(argv, env_extra=None):
-    """Start a child process in the suite's ROS domain, output captured."""
-    env = dict(os.environ, PYTHONUNBUFFERED='1', **(env_extra or {}))
-    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    """Start a child process in the suite's ROS domain, output captured.
+
+    A crash prints its Python trace (faulthandler) into the output the test shows.
+    """
+    env = dict(os.environ, PYTHONUNBUFFERED='1', PYTHONFAULTHANDLER='1', **(env_extra or {}))
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
+    STARTED.append(proc)
+    return proc
+
+
+def kill_stragglers() -> list:
+    """Kill every started child that is still running; return their command lines."""
+    left = [p for p in STARTED if p.poll() is None]
+    for proc in left:
+        proc.kill()
+    for proc in left:
+        proc.communicate()
+    STARTED.clear()
+    return [' '.join(map(str, p.args)) for p in left]
 
 
 def stop_process(proc, timeout_s: float = 10.0) -> str:

@@ -14,6 +14,9 @@ from std_srvs.srv import Trigger
 from neony_ros.nodes.parameters import remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
+#: Longest single wait of :meth:`InProcessGraph.spin_until` (s).
+SPIN_STEP_S = 0.05
+
 
 class InProcessGraph:
     """Nodes in one rclpy Context on one executor, plus a ``probe`` node for the caller."""
@@ -38,10 +41,13 @@ class InProcessGraph:
         """Spin until ``predicate()`` is true or ``timeout_s`` passes; return the predicate."""
         deadline = time.monotonic() + timeout_s
         while not predicate():
-            left = deadline - time.monotonic()
-            if left <= 0:
+            if time.monotonic() >= deadline:
                 return bool(predicate())
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            # Always the same timeout: rclpy keeps its generator of ready callbacks only while
+            # spin_once's arguments do not change, so a changing timeout would rebuild the wait
+            # set of every node for each single callback (measured: 2-3x the executor's cost
+            # of a trial). The deadline is then checked at least every SPIN_STEP_S.
+            self.executor.spin_once(timeout_sec=SPIN_STEP_S)
         return True
 
     def call(self, client, request, timeout_s: float = 10.0):

@@ -128,6 +128,7 @@ class Launcher:
         self.env = node_env(domain_id)
         self.log_dir = log_dir
         self.procs: Dict[str, subprocess.Popen] = {}
+        self.cpu_s: Dict[str, float] = {}
         self._logs = []
 
     def start(self, exe: str, node: str, seeded: bool = False) -> None:
@@ -162,12 +163,26 @@ class Launcher:
         except OSError:
             return ''
 
+    def cpu_seconds(self) -> Dict[str, float]:
+        """CPU time (user + system, s) each running node process has used so far (Linux)."""
+        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
+        used = {}
+        for exe, proc in self.procs.items():
+            try:
+                fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
+            except (OSError, IndexError):
+                continue  # exited, or no /proc on this system
+            used[NODE_OF.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
+        return used
+
     def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S) -> int:
         """Stop the nodes: those in ``first`` (in order, each awaited), then the rest together.
 
         Each gets SIGINT (a node's clean Ctrl-C) and SIGKILL after the grace period. Returns
-        the worst exit code (a node that ended on Ctrl-C counts as clean).
+        the worst exit code (a node that ended on Ctrl-C counts as clean). The CPU time each
+        node used is kept in ``cpu_s`` (the run's summary.json reports it).
         """
+        self.cpu_s = self.cpu_seconds()
         deadline = time.monotonic() + grace_s
         worst = 0
         ordered = [exe for exe in first if exe in self.procs]
@@ -400,7 +415,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                            group=spec.group, seed=spec.seed, domain_id=domain,
                            wall_time_s=round(wall_s, 3), finished=status['ok'],
                            experiment_wall_time_s=experiment_s and round(experiment_s, 3),
-                           bag=str(bag_dir) if spec.record else None, spec=asdict(spec))
+                           bag=str(bag_dir) if spec.record else None, spec=asdict(spec),
+                           cpu_s=launcher.cpu_s)
             if spec.record and bag_dir.exists():
                 summary.update(_bag_facts(bag_dir))
             if summary.get('sim_time_s') and experiment_s:  # sim time per wall second

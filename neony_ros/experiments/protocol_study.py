@@ -54,7 +54,7 @@ def run_one(experimenter: dict, nodes: dict, timeout_s: float):
             if name in seeded:
                 values.setdefault('seed', seed)
             return overrides(values)
-        graph.add(SimNode(context=ctx, parameter_overrides=params('sim')))
+        sim = graph.add(SimNode(context=ctx, parameter_overrides=params('sim')))
         graph.add(ReachingNode(context=ctx, parameter_overrides=params('reaching')))
         walking = graph.add(WalkingNode(context=ctx, parameter_overrides=params('walking')))
         graph.add(AffectNode(context=ctx, parameter_overrides=params('affect')))
@@ -76,7 +76,8 @@ def run_one(experimenter: dict, nodes: dict, timeout_s: float):
             raise RuntimeError(exp.failure)
         return {'records': exp.records, 'q': decision.module.q.values.copy(),
                 'walks': walks, 'wall_s': time.monotonic() - t0, 'epoch_wall_s': exp.wall_s,
-                'reach_rates': exp.reach_rates, 'scale': exp.scale}
+                'reach_rates': exp.reach_rates, 'scale': exp.scale, 'sim_steps': sim.steps,
+                'timestep_s': sim.config.timestep_s}
     finally:
         graph.close()
 

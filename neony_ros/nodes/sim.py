@@ -58,7 +58,6 @@ per-step touch/fall watch), so a node motion is bit-identical to ``Robot.execute
 holding the targets when no motion runs; the sim itself never uses sim time for its timers.
 """
 
-from array import array
 from collections import deque, OrderedDict
 import dataclasses
 import math
@@ -72,13 +71,13 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from neony_ros import interfaces as ifc
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
+from neony_ros.nodes.wire import ClockWire, JointStateWire
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
 
@@ -160,7 +159,11 @@ class SimNode(Node):
         self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
             ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS, ifc.MOTION_RESULT)}
-        self._joint_state = JointState(name=list(self.robot.joint_names))
+        # /clock and /joint_states go out as CDR bytes (see neony_ros/nodes/wire.py); the last
+        # ones are kept for the idle republishing.
+        self._joint_state_wire = JointStateWire(self.robot.joint_names)
+        self._clock_wire = ClockWire()
+        self._joint_state_bytes = self._clock_bytes = b''
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
         self._odom.child_frame_id = rb.TORSO_BODY
@@ -170,7 +173,6 @@ class SimNode(Node):
         self.create_service(ifc.SIM_STEP.type, ifc.SIM_STEP.name, self._on_step)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._viewer = None
-        self._clock_msg = ClockMsg()
         if c.mode == 'lockstep':
             self._pump = self.create_guard_condition(self._on_pump)
             if c.idle_rate_hz > 0:
@@ -381,9 +383,9 @@ class SimNode(Node):
         """Lockstep, idle: republish the held clock, joint state and odometry (same stamps)."""
         if self.run is not None or self.queue:
             return
-        self._pub[ifc.CLOCK.name].publish(self._clock_msg)
+        self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
         self._pub[ifc.ODOM.name].publish(self._odom)
-        self._pub[ifc.JOINT_STATES.name].publish(self._joint_state)
+        self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
 
     def _publish_targets(self) -> None:
         """Publish the joint targets in force (latched), stamped with the sim time now."""
@@ -425,23 +427,20 @@ class SimNode(Node):
 
     def _publish_state(self, final: bool, touched: bool = False, fell: bool = False) -> None:
         """Publish one state sample; a final one adds touch, fallen and distance first."""
-        stamp = self._stamp()
+        ns = self.steps * self.dt_ns
+        sec, nanosec = divmod(ns, 1_000_000_000)
         r = self.robot
-        self._clock_msg = ClockMsg(clock=stamp)
-        self._pub[ifc.CLOCK.name].publish(self._clock_msg)
+        self._clock_bytes = self._clock_wire.encode(sec, nanosec)
+        self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
         if final:
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
             self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
         if final or self.config.odom_every_sample or self.config.mode == 'realtime':
-            self._publish_odom(stamp)
-        js = self._joint_state
-        js.header.stamp = stamp
-        # array('d') skips rclpy's per-element checks of a list (same float64 values).
-        js.position = array('d', r.joint_positions().tobytes())
-        js.velocity = array('d', r.joint_velocities().tobytes())
-        js.effort = array('d', r.joint_efforts().tobytes())
-        self._pub[ifc.JOINT_STATES.name].publish(js)
+            self._publish_odom(Time(sec=sec, nanosec=nanosec))
+        self._joint_state_bytes = self._joint_state_wire.encode(
+            sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
+        self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
 
     def _publish_odom(self, stamp) -> None:
         r = self.robot

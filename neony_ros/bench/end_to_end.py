@@ -1,0 +1,202 @@
+"""Benchmark: one run of the robot protocol against its physical floor, in three forms.
+
+``python -m neony_ros.bench.end_to_end [--epochs 8] [--trials 10] [--onset 4] [--rounds 2]``
+runs the same fixed-seed run of each condition (no_elation, elation), in interleaved rounds:
+
+(a) the physical floor: as many raw ``mj_step`` calls as the run took physics steps (its sim
+    time over the timestep), on the same model, walking the gait: nothing but physics;
+(b) the six nodes on one SingleThreadedExecutor in this process (``protocol_study.run_one``);
+(c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
+    recorder writing the bag, ``use_sim_time`` everywhere.
+
+It prints wall time, trials per second and the real-time factor of each form, the ratios
+(b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether (b) and (c) made the same choices trial for
+trial, the CPU seconds each node process of (c) used, and the graph's peak message rate
+during (c) from its bag (the recorder must keep up with it). ``--profile`` adds where the time
+of (b) goes (cProfile grouped into physics, publishing, taking messages, executor, the rest).
+Everything runs in a ROS domain of its own (loopback only) unless ``ROS_DOMAIN_ID`` is set.
+"""
+
+import argparse
+import cProfile
+from pathlib import Path
+import pstats
+import statistics
+import sys
+import tempfile
+import time
+
+CONDITIONS = ('no_elation', 'elation')
+
+
+def _experimenter(a, condition: str) -> dict:
+    return {'protocol': 'robot', 'condition': condition, 'seed': a.seed, 'epochs': a.epochs,
+            'trials_per_epoch': a.trials, 'onset_epoch': a.onset}
+
+
+def physics_floor_s(steps: int) -> float:
+    """Wall time of ``steps`` raw mj_step calls on the robot model walking the gait."""
+    import mujoco
+
+    from neony_ros.physics import gait
+    from neony_ros.physics.robot import Robot
+    robot = Robot()
+    names, times, positions = gait.cycle(1)
+    robot.start_motion(names, times, positions)
+    rows = robot.motion_table()
+    m, d = robot.model, robot.data
+    done, start = 0, time.perf_counter()
+    while done < steps:
+        mujoco.mj_resetDataKeyframe(m, d, 0) if m.nkey else mujoco.mj_resetData(m, d)
+        for row in rows[:steps - done]:
+            d.ctrl[:] = row
+            mujoco.mj_step(m, d)
+        done += min(len(rows), steps - done)
+    return time.perf_counter() - start
+
+
+def in_process(a, condition: str, profile: cProfile.Profile = None) -> dict:
+    """(b): the run on one executor in this process."""
+    from neony_ros.experiments.protocol_study import run_one
+    if profile is not None:
+        profile.enable()
+    try:
+        r = run_one(_experimenter(a, condition), {}, a.timeout)
+    finally:
+        if profile is not None:
+            profile.disable()
+    return {'wall_s': r['wall_s'], 'steps': r['sim_steps'], 'dt': r['timestep_s'],
+            'choices': [ch for _, ch, _ in r['records']]}
+
+
+def multi_process(a, condition: str, out: Path, k: int) -> dict:
+    """(c): the run through neony_launch (a process per node, recording)."""
+    import json
+
+    from neony_ros.launch import run_one, RunSpec
+    from neony_ros.paths import default_params_file
+    from neony_ros.report import read_run
+    spec = RunSpec(protocol='robot', condition=condition, seed=a.seed, epochs=a.epochs,
+                   out=str(out / f'r{k}'), params_file=str(default_params_file()),
+                   record=True, experimenter={'trials_per_epoch': a.trials,
+                                              'onset_epoch': a.onset})
+    start = time.perf_counter()
+    folder = run_one(spec)
+    wall = time.perf_counter() - start
+    summary = json.loads((folder / 'summary.json').read_text())
+    run = read_run(folder)
+    return {'wall_s': summary.get('experiment_wall_time_s') or wall, 'total_s': wall,
+            'sim_s': summary.get('sim_time_s'), 'choices': list(run.data.choices),
+            'cpu_s': summary.get('cpu_s', {}), 'folder': folder, 'bag': folder / 'bag'}
+
+
+def bag_messages(bag: Path) -> int:
+    """Messages a bag holds (its metadata's count)."""
+    from neony_ros.bag.reader import BagReader
+    with BagReader(bag) as reader:
+        return reader.message_count
+
+
+def profile_table(profile: cProfile.Profile) -> list:
+    """Group a cProfile of (b) into what a trial's time is spent on: (label, s, share)."""
+    stats = pstats.Stats(profile)
+    groups = {'physics (mj_step)': 0.0, 'publishing (rclpy publish)': 0.0,
+              'taking messages (rclpy take)': 0.0, 'executor (wait sets, dispatch)': 0.0,
+              'resets (mj_resetData and friends)': 0.0, 'everything else (Python)': 0.0}
+    total = 0.0
+    for (filename, _line, func), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
+        total += tottime
+        if 'mj_step' in func:
+            groups['physics (mj_step)'] += tottime
+        elif 'mj_reset' in func or 'mj_forward' in func:
+            groups['resets (mj_resetData and friends)'] += tottime
+        elif 'publish' in func and ('_rclpy' in filename or filename == '~'):
+            groups['publishing (rclpy publish)'] += tottime
+        elif func.startswith('<built-in method rclpy') and 'take' in func:
+            groups['taking messages (rclpy take)'] += tottime
+        elif 'rclpy/executors.py' in filename or 'rclpy/task.py' in filename or (
+                func.startswith('<built-in method rclpy') and 'wait' in func):
+            groups['executor (wait sets, dispatch)'] += tottime
+        else:
+            groups['everything else (Python)'] += tottime
+    return [(k, v, v / total if total else 0.0) for k, v in groups.items()]
+
+
+def main(argv=None) -> int:
+    """Run (a), (b), (c) in interleaved rounds for both conditions; print the table."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--epochs', type=int, default=8)
+    p.add_argument('--trials', type=int, default=10, help='trials per epoch')
+    p.add_argument('--onset', type=int, default=4, help='walking onset epoch')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--rounds', type=int, default=2, help='interleaved rounds (median taken)')
+    p.add_argument('--conditions', nargs='+', choices=CONDITIONS, default=list(CONDITIONS))
+    p.add_argument('--timeout', type=float, default=1800.0, help='limit per run (s)')
+    p.add_argument('--profile', action='store_true', help='also profile form (b)')
+    a = p.parse_args(argv)
+    for name in ('epochs', 'trials', 'rounds'):
+        if getattr(a, name) < 1:
+            p.error(f'--{name} must be at least 1.')
+    if not 0 <= a.onset <= a.epochs:
+        p.error('--onset must be between 0 and --epochs.')
+    from neony_ros.rosenv import apply_ros_defaults
+    apply_ros_defaults(own_domain=True)
+
+    results = {c: {'a': [], 'b': [], 'c': []} for c in a.conditions}
+    same = {c: [] for c in a.conditions}
+    profile = cProfile.Profile() if a.profile else None
+    with tempfile.TemporaryDirectory(prefix='neony-e2e-') as tmp:
+        for k in range(a.rounds):
+            for condition in a.conditions:
+                rec = results[condition]
+                b = in_process(a, condition, profile if k == 0 else None)
+                rec['a'].append(physics_floor_s(b['steps']))
+                c = multi_process(a, condition, Path(tmp), k)
+                rec['b'].append(b)
+                rec['c'].append(c)
+                same[condition].append(b['choices'] == c['choices'])
+                print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
+                      f'(b) {b["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
+        last = results[a.conditions[-1]]['c'][-1]
+        n_bag = bag_messages(last['bag'])
+
+    trials = a.epochs * a.trials
+    print(f'\nrobot protocol, seed {a.seed}, {a.epochs} epochs x {a.trials} trials '
+          f'(onset {a.onset}); median of {a.rounds} interleaved rounds')
+    print(f'{"condition":<11} {"form":<32} {"wall s":>8} {"trials/s":>9} {"RTF":>7} '
+          f'{"/ (a)":>6}')
+    for condition, rec in results.items():
+        b0 = rec['b'][0]
+        sim_s = b0['steps'] * b0['dt']
+        floor = statistics.median(rec['a'])
+        forms = [('(a) raw mj_step, same steps', rec['a']),
+                 ('(b) one process, one executor', [r['wall_s'] for r in rec['b']]),
+                 ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']])]
+        for label, walls in forms:
+            w = statistics.median(walls)
+            ratios = sorted(x / y for x, y in zip(walls, rec['a']))
+            print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
+                  f'{statistics.median(ratios):6.2f}')
+        print(f'{condition:<11} sim time {sim_s:.1f} s = {b0["steps"]} steps; (b) and (c) chose '
+              f'alike in {sum(same[condition])} of {len(same[condition])} rounds; '
+              f'floor median {floor:.2f} s')
+        cpu = rec['c'][-1]['cpu_s']
+        if cpu:
+            print(f'{condition:<11} (c) CPU s per node: '
+                  + ', '.join(f'{n} {s:.1f}' for n, s in sorted(cpu.items(), key=lambda x: -x[1]))
+                  + f' (sum {sum(cpu.values()):.1f} s in {rec["c"][-1]["wall_s"]:.1f} s wall)')
+    print(f'recorder: {n_bag} messages in the last (c) bag ({a.conditions[-1]}), '
+          f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time (the recorder bench measures '
+          'what it sustains with zero loss)')
+    if profile is not None:
+        print('\nwhere (b) spends its time (first round, cProfile; its overhead inflates Python):')
+        for label, secs, share in profile_table(profile):
+            print(f'  {label:<36} {secs:7.2f} s  {100 * share:5.1f} %')
+    if not all(all(v) for v in same.values()):
+        print('error: (b) and (c) made different choices for the same seed.', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -31,7 +31,7 @@ class AffectNode(Node):
         self.affect = Affect(declare_config(self, AffectConfig, self._reconfigure))
         self.run = 0
         self.trial = 0
-        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos)
+        self._pub = {t.name: ifc.advertise(self, t)
                      for t in (ifc.FRUSTRATION, ifc.ELATION, ifc.SENSE_OF_CONTROL,
                                ifc.AFFECT_STATE)}
         ifc.subscribe(self, ifc.OUTCOME, self._on_outcome)

@@ -53,13 +53,11 @@ class DecisionNode(Node):
         self._waiters = Waiters(self, self._io)
         ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, self._io)
         ifc.subscribe(self, ifc.AFFECT_STATE, self._on_affect, self._io)
-        self._choice = self.create_publisher(ifc.CHOICE.type, ifc.CHOICE.name, ifc.CHOICE.qos)
-        self._reward = self.create_publisher(ifc.REWARD.type, ifc.REWARD.name, ifc.REWARD.qos)
-        self._q = self.create_publisher(ifc.Q_VALUES.type, ifc.Q_VALUES.name, ifc.Q_VALUES.qos)
-        self._outcome = self.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name,
-                                              ifc.OUTCOME.qos)
-        self._inputs = self.create_publisher(ifc.DECISION_INPUTS.type, ifc.DECISION_INPUTS.name,
-                                             ifc.DECISION_INPUTS.qos)
+        self._choice = ifc.advertise(self, ifc.CHOICE)
+        self._reward = ifc.advertise(self, ifc.REWARD)
+        self._q = ifc.advertise(self, ifc.Q_VALUES)
+        self._outcome = ifc.advertise(self, ifc.OUTCOME)
+        self._inputs = ifc.advertise(self, ifc.DECISION_INPUTS)
         self._module_clients = {
             s.name: self.create_client(s.type, s.name, callback_group=self._io)
             for s in (ifc.REACH, ifc.WALK)}

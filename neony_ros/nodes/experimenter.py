@@ -103,7 +103,7 @@ class ExperimenterNode(Node):
         self._waiters = Waiters(self, self._io)
         ifc.subscribe(self, ifc.DECISION_INPUTS, self._on_inputs, callback_group=self._io)
         ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, callback_group=self._io)
-        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
+        self._pub = {t.name: ifc.advertise(self, t) for t in (
             ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
             ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES,
             ifc.OBJECT_PLACE)}

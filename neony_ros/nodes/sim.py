@@ -156,7 +156,7 @@ class SimNode(Node):
         self.rejected: list[str] = []  # every rejection sentence, for tests and diagnostics
         self.motions_done = 0
         self._known: OrderedDict = OrderedDict()  # command id -> its result (None: pending)
-        self._pub = {t.name: self.create_publisher(t.type, t.name, t.qos) for t in (
+        self._pub = {t.name: ifc.advertise(self, t) for t in (
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
             ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS, ifc.MOTION_RESULT)}
         # /clock and /joint_states go out as CDR bytes (see neony_ros/nodes/wire.py); the last

@@ -88,10 +88,8 @@ class SimClient:
         ifc.subscribe(node, ifc.JOINT_TARGETS, self._on_targets, self.group)
         ifc.subscribe(node, ifc.MOTION_RESULT, self._on_result, self.group)
         ifc.subscribe(node, ifc.OBJECT_POSE, self._on_object, self.group)
-        self._traj = node.create_publisher(ifc.JOINT_TRAJECTORY.type, ifc.JOINT_TRAJECTORY.name,
-                                           ifc.JOINT_TRAJECTORY.qos)
-        self._place = node.create_publisher(ifc.OBJECT_PLACE.type, ifc.OBJECT_PLACE.name,
-                                            ifc.OBJECT_PLACE.qos)
+        self._traj = ifc.advertise(node, ifc.JOINT_TRAJECTORY)
+        self._place = ifc.advertise(node, ifc.OBJECT_PLACE)
         self._reset = node.create_client(ifc.SIM_RESET.type, ifc.SIM_RESET.name,
                                          callback_group=self.group)
         self._params = node.create_client(ifc.SIM_SET_PARAMETERS.type,

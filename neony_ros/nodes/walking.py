@@ -73,14 +73,10 @@ class WalkingNode(Node):
         #: The ``mature`` value the sim last acknowledged (None: not yet).
         self.sim_mature = None
         self.sim = SimClient(self)
-        self._reward = self.create_publisher(ifc.WALKING_REWARD.type, ifc.WALKING_REWARD.name,
-                                             ifc.WALKING_REWARD.qos)
-        self._q = self.create_publisher(ifc.WALKING_Q_TABLE.type, ifc.WALKING_Q_TABLE.name,
-                                        ifc.WALKING_Q_TABLE.qos)
-        self._transition = self.create_publisher(
-            ifc.WALKING_TRANSITION.type, ifc.WALKING_TRANSITION.name, ifc.WALKING_TRANSITION.qos)
-        self._episode_pub = self.create_publisher(
-            ifc.WALKING_EPISODE.type, ifc.WALKING_EPISODE.name, ifc.WALKING_EPISODE.qos)
+        self._reward = ifc.advertise(self, ifc.WALKING_REWARD)
+        self._q = ifc.advertise(self, ifc.WALKING_Q_TABLE)
+        self._transition = ifc.advertise(self, ifc.WALKING_TRANSITION)
+        self._episode_pub = ifc.advertise(self, ifc.WALKING_EPISODE)
         self._mature_gc = self.create_guard_condition(self._on_mature_changed,
                                                       callback_group=self.sim.group)
         self.create_service(ifc.WALK.type, ifc.WALK.name, self._walk)

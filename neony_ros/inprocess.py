@@ -12,6 +12,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from neony_ros.nodes.parameters import remember_args
+from neony_ros.nodes.waiting import STEADY
 from neony_ros.rosenv import apply_ros_defaults
 
 #: Longest single wait of :meth:`InProcessGraph.spin_until` (s).
@@ -30,6 +31,7 @@ class InProcessGraph:
         self.nodes = []
         self._clients = {}
         self.probe = self.add(Node(probe_name, context=self.context))
+        self._wake = self.probe.create_timer(SPIN_STEP_S, lambda: None, clock=STEADY)
 
     def add(self, node):
         """Put ``node`` on the executor; it is destroyed at close, in reverse order."""
@@ -43,11 +45,11 @@ class InProcessGraph:
         while not predicate():
             if time.monotonic() >= deadline:
                 return bool(predicate())
-            # Always the same timeout: rclpy keeps its generator of ready callbacks only while
-            # spin_once's arguments do not change, so a changing timeout would rebuild the wait
-            # set of every node for each single callback (measured: 2-3x the executor's cost
-            # of a trial). The deadline is then checked at least every SPIN_STEP_S.
-            self.executor.spin_once(timeout_sec=SPIN_STEP_S)
+            # No timeout here: rclpy makes (and later destroys) an rcl timer for every wait
+            # with a timeout, which cost a trial more than its physics (profiled). The probe's
+            # steady wake timer ends a wait at least every SPIN_STEP_S instead, so the deadline
+            # is still checked.
+            self.executor.spin_once()
         return True
 
     def call(self, client, request, timeout_s: float = 10.0):

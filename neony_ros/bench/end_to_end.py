@@ -97,29 +97,38 @@ def bag_messages(bag: Path) -> int:
         return reader.message_count
 
 
+def _group(filename: str, func: str) -> str:
+    """Name the share of a trial a profiled function belongs to."""
+    if 'mj_step' in func:
+        return 'physics (mj_step)'
+    if 'mj_reset' in func or 'mj_forward' in func:
+        return 'resets (mj_resetData, mj_forward)'
+    if func.startswith('<built-in method rclpy'):
+        if 'publish' in func:
+            return 'publishing (rclpy C: convert, serialise, send)'
+        if 'take' in func:
+            return 'taking messages (rclpy C: receive, deserialise)'
+        if func.endswith('.wait>'):
+            return 'waiting in rcl_wait (idle or between processes)'
+        return 'executor (wait sets, timers, dispatch)'
+    if '/rclpy/' in filename or filename.endswith('contextlib.py'):
+        return 'executor (wait sets, timers, dispatch)'
+    if '/msg/_' in filename or '/srv/_' in filename:
+        return 'message objects (rclpy generated Python)'
+    if '/neony_ros/' in filename:
+        return "the nodes' and models' own Python"
+    return 'everything else (numpy, Python built-ins)'
+
+
 def profile_table(profile: cProfile.Profile) -> list:
     """Group a cProfile of (b) into what a trial's time is spent on: (label, s, share)."""
     stats = pstats.Stats(profile)
-    groups = {'physics (mj_step)': 0.0, 'publishing (rclpy publish)': 0.0,
-              'taking messages (rclpy take)': 0.0, 'executor (wait sets, dispatch)': 0.0,
-              'resets (mj_resetData and friends)': 0.0, 'everything else (Python)': 0.0}
-    total = 0.0
+    groups: dict = {}
     for (filename, _line, func), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
-        total += tottime
-        if 'mj_step' in func:
-            groups['physics (mj_step)'] += tottime
-        elif 'mj_reset' in func or 'mj_forward' in func:
-            groups['resets (mj_resetData and friends)'] += tottime
-        elif 'publish' in func and ('_rclpy' in filename or filename == '~'):
-            groups['publishing (rclpy publish)'] += tottime
-        elif func.startswith('<built-in method rclpy') and 'take' in func:
-            groups['taking messages (rclpy take)'] += tottime
-        elif 'rclpy/executors.py' in filename or 'rclpy/task.py' in filename or (
-                func.startswith('<built-in method rclpy') and 'wait' in func):
-            groups['executor (wait sets, dispatch)'] += tottime
-        else:
-            groups['everything else (Python)'] += tottime
-    return [(k, v, v / total if total else 0.0) for k, v in groups.items()]
+        label = _group(filename, func)
+        groups[label] = groups.get(label, 0.0) + tottime
+    total = sum(groups.values()) or 1.0
+    return [(k, v, v / total) for k, v in sorted(groups.items(), key=lambda kv: -kv[1])]
 
 
 def main(argv=None) -> int:
@@ -149,7 +158,7 @@ def main(argv=None) -> int:
         for k in range(a.rounds):
             for condition in a.conditions:
                 rec = results[condition]
-                b = in_process(a, condition, profile if k == 0 else None)
+                b = in_process(a, condition)
                 rec['a'].append(physics_floor_s(b['steps']))
                 c = multi_process(a, condition, Path(tmp), k)
                 rec['b'].append(b)
@@ -157,6 +166,8 @@ def main(argv=None) -> int:
                 same[condition].append(b['choices'] == c['choices'])
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
                       f'(b) {b["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
+        if profile is not None:  # an extra run: the profiler's overhead stays out of the table
+            in_process(a, a.conditions[-1], profile)
         last = results[a.conditions[-1]]['c'][-1]
         n_bag = bag_messages(last['bag'])
 
@@ -189,9 +200,10 @@ def main(argv=None) -> int:
           f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time (the recorder bench measures '
           'what it sustains with zero loss)')
     if profile is not None:
-        print('\nwhere (b) spends its time (first round, cProfile; its overhead inflates Python):')
+        print(f'\nwhere (b) spends its time ({a.conditions[-1]}, an extra run under cProfile, '
+              'whose overhead inflates the Python shares):')
         for label, secs, share in profile_table(profile):
-            print(f'  {label:<36} {secs:7.2f} s  {100 * share:5.1f} %')
+            print(f'  {label:<44} {secs:7.2f} s  {100 * share:5.1f} %')
     if not all(all(v) for v in same.values()):
         print('error: (b) and (c) made different choices for the same seed.', file=sys.stderr)
         return 1

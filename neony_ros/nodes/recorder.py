@@ -21,6 +21,7 @@ import re
 import signal
 import threading
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -35,6 +36,9 @@ from neony_ros.nodes.waiting import STEADY
 # Messages one callback takes from its subscription beyond the one the executor delivered:
 # enough to keep up with a burst, few enough that other topics and timers get their turn.
 BATCH = 256
+
+
+_NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def default_output(now: datetime = None) -> Path:
@@ -101,8 +105,11 @@ class RecorderNode(Node):
                 self._refuse(topic, f'topic {topic} is not recorded: {exc}')
                 continue
             qos = request_for_offers(offers, self.config.queue_depth)
+            # No QoS-event handler: the request is derived from the offers, so it matches
+            # every publisher, and each handler would be one more waitable in every turn.
             self._recorded[topic] = self.create_subscription(
-                cls, topic, self._receiver(topic), qos, raw=True)
+                cls, topic, self._receiver(topic), qos, raw=True,
+                event_callbacks=_NO_EVENTS)
             self.get_logger().info(
                 f'recording {topic} ({types[0]}, {qos.reliability.name.lower()}, '
                 f'{qos.durability.name.lower()})')

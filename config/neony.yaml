@@ -42,6 +42,7 @@ sim:
     object_distance_m: 0.4  # initial ball distance in front of the torso (m)
     object_height_m: 0.375  # initial ball centre height (m)
     viewer: false           # MuJoCo passive viewer (realtime mode, needs a display)
+    clock_max_rate_hz: 100.0  # lockstep: /clock at most this often (wall Hz) during a motion; 0 = every sample
     odom_every_sample: false  # lockstep: odom with every state sample (else at motion ends)
     idle_rate_hz: 2.0       # lockstep: republish the held state while idle (wall Hz; 0 = off)
 

@@ -7,6 +7,12 @@ stands still), hidden topics (a name part starting with ``_``) left out, ``/roso
 raw (the CDR bytes go to the bag untouched) with a QoS adapted to what the publishers offer
 (:func:`neony_ros.nodes.bag_ros.request_for_offers`), and those offered profiles are stored.
 
+The subscriptions are never in the executor's wait set: a steady timer takes what each holds
+every ``DRAIN_PERIOD_S`` (5 ms). Woken per message, rebuilding the wait set of every recorded
+topic cost most of the recorder's CPU (profiled: 5,470 waits for 13,349 messages of a short
+experiment, 4 of its 5 CPU seconds); a drain costs about 3 us per topic and takes every
+message that arrived meanwhile.
+
 A message's log time is its receive time on the node's clock (sim time under
 ``use_sim_time``), its publish time the publisher's source timestamp, as rosbag2 writes them.
 Chunks older than ``max_chunk_age_s`` of wall time are written out by a steady timer, so a
@@ -21,6 +27,7 @@ import re
 import signal
 import threading
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -33,12 +40,31 @@ from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.waiting import STEADY
 
-# Messages one callback takes from its subscription beyond the one the executor delivered:
-# enough to keep up with a burst, few enough that other topics and timers get their turn.
+# Messages one drain takes from one subscription: at DRAIN_PERIOD_S that is 51,200 msg/s per
+# topic, and few enough that the other topics, timers and services get their turn.
 BATCH = 256
+#: Wall-clock period of taking what the subscriptions hold (s).
+DRAIN_PERIOD_S = 0.005
+
+
+class _Drained(CallbackGroup):
+    """The recording subscriptions' group: never waited on, the drain timer takes them."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
 
 
 _NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
+def _never_called(_data) -> None:  # pragma: no cover - the _Drained group is never executed
+    raise AssertionError('a drained subscription was executed')
 
 
 def default_output(now: datetime = None) -> Path:
@@ -68,7 +94,9 @@ class RecorderNode(Node):
         self.create_service(Trigger, ifc.RECORDER_PAUSE.name, self._pause)
         self.create_service(Trigger, ifc.RECORDER_RESUME.name, self._resume)
         self.create_service(Trigger, ifc.RECORDER_SPLIT.name, self._split)
+        self._drained = _Drained()
         self.create_timer(self.config.polling_interval_s, self._poll, clock=STEADY)
+        self.create_timer(DRAIN_PERIOD_S, self._drain_tick, clock=STEADY)
         self.create_timer(min(0.1, self.config.max_chunk_age_s / 2), self.writer.flush_due,
                           clock=STEADY)
         what = ', '.join(self.config.topics) if self.config.topics else 'every topic'
@@ -108,7 +136,7 @@ class RecorderNode(Node):
             # No QoS-event handler: the request is derived from the offers, so it matches
             # every publisher, and each handler would be one more waitable in every turn.
             self._recorded[topic] = self.create_subscription(
-                cls, topic, self._receiver(topic), qos, raw=True,
+                cls, topic, _never_called, qos, raw=True, callback_group=self._drained,
                 event_callbacks=_NO_EVENTS)
             self.get_logger().info(
                 f'recording {topic} ({types[0]}, {qos.reliability.name.lower()}, '
@@ -118,18 +146,12 @@ class RecorderNode(Node):
         self._refused[topic] = sentence
         self.get_logger().warning(sentence)
 
-    def _receiver(self, topic: str):
-        def receive(data: bytes, info) -> None:
-            self._write(topic, data, info)
-            self._take(topic, self._recorded[topic], BATCH)
-        return receive
+    def _drain_tick(self) -> None:
+        for topic, sub in self._recorded.items():
+            self._take(topic, sub, BATCH)
 
     def _take(self, topic: str, sub, limit: int) -> int:
-        """Write up to ``limit`` messages the subscription holds, taken without the executor.
-
-        The executor costs a wait-set rebuild per message; taking what has already arrived in
-        the same callback keeps a burst from outrunning the subscription's history.
-        """
+        """Write up to ``limit`` messages the subscription holds (taken without the executor)."""
         taken = 0
         while taken < limit:
             with sub.handle:
@@ -170,7 +192,7 @@ class RecorderNode(Node):
     # -- stop -------------------------------------------------------------------------------
 
     def drain(self) -> int:
-        """Write what the subscriptions received but the executor has not yet delivered."""
+        """Write everything the subscriptions still hold (at the stop)."""
         return sum(self._take(topic, sub, 2**62) for topic, sub in self._recorded.items())
 
     def finish(self) -> None:

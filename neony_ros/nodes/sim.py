@@ -164,6 +164,7 @@ class SimNode(Node):
         self._joint_state_wire = JointStateWire(self.robot.joint_names)
         self._clock_wire = ClockWire()
         self._joint_state_bytes = self._clock_bytes = b''
+        self._clock_wall = -math.inf  # steady time of the last /clock of a motion's sample
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
         self._odom.child_frame_id = rb.TORSO_BODY
@@ -430,8 +431,9 @@ class SimNode(Node):
         ns = self.steps * self.dt_ns
         sec, nanosec = divmod(ns, 1_000_000_000)
         r = self.robot
-        self._clock_bytes = self._clock_wire.encode(sec, nanosec)
-        self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
+        if final or self._clock_due():
+            self._clock_bytes = self._clock_wire.encode(sec, nanosec)
+            self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
         if final:
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
@@ -441,6 +443,17 @@ class SimNode(Node):
         self._joint_state_bytes = self._joint_state_wire.encode(
             sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
         self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
+
+    def _clock_due(self) -> bool:
+        """Whether a motion's state sample also goes out on /clock (see clock_max_rate_hz)."""
+        c = self.config
+        if c.mode == 'realtime' or c.clock_max_rate_hz <= 0:
+            return True
+        now = time.monotonic()
+        if now - self._clock_wall < 1.0 / c.clock_max_rate_hz:
+            return False
+        self._clock_wall = now
+        return True
 
     def _publish_odom(self, stamp) -> None:
         r = self.robot

@@ -63,6 +63,12 @@ class SimConfig:
         'the held /clock, /joint_states and /neony/odom (same stamp: time does not move), so a '
         'late subscriber sees the state like a paused Gazebo; 0 = never.', low=0.0, high=100.0,
         read_only=True)
+    clock_max_rate_hz: float = param(
+        100.0, 'Lockstep: most /clock messages per wall-clock second during a motion (steady '
+        'clock; 0 = one with every state sample). The clock is always published with a '
+        "motion's final state, a reset, a step and while idle. Every use_sim_time node wakes "
+        'for each /clock; a lockstep motion runs at 20-300x real time, so one per sample cost '
+        'the graph more than its physics.', low=0.0, high=1e6, read_only=True)
     odom_every_sample: bool = param(
         False, 'Lockstep: publish /neony/odom with every /joint_states sample too (costs about '
         '0.1 of the physics speed); otherwise odom comes with the final state of every '

@@ -66,7 +66,12 @@ def main(argv=None) -> int:
                 seen[jobs] = choices(out)
                 print(f'round {k + 1}/{a.rounds}: --jobs {jobs}: {walls[jobs][-1]:.1f} s',
                       flush=True)
-            same = same and seen[1] == seen[2] and len(seen[1]) == 2 * a.seeds
+            for name in sorted(set(seen[1]) | set(seen[2])):
+                one, two = seen[1].get(name), seen[2].get(name)
+                if one != two:
+                    same = False
+                    print(f'  {name} differs: --jobs 1 {one}; --jobs 2 {two}', flush=True)
+            same = same and len(seen[1]) == len(seen[2]) == 2 * a.seeds
     runs = 2 * a.seeds
     speedups = sorted(one / two for one, two in zip(walls[1], walls[2]))
     print(f'\n{runs} runs (elation and no_elation x {a.seeds} seeds, {a.epochs} epochs x '

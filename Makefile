@@ -52,7 +52,9 @@ lint: $(STAMP)
 	$(PY) -m ruff check neony_ros test setup.py
 
 bench: $(STAMP)
-	$(PY) -m neony_ros.bench.sim_throughput
+	$(PY) -m neony_ros.bench.end_to_end --profile
+	$(PY) -m neony_ros.bench.jobs_scaling
+	$(PY) -m neony_ros.bench.sim_throughput --rounds 7
 	$(PY) -m neony_ros.bench.sim_throughput --odom-every-sample --rounds 3
 	$(PY) -m neony_ros.bench.decision_overhead
 	$(PY) -m neony_ros.bench.recorder_throughput

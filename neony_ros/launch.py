@@ -18,7 +18,8 @@ in one line and exits with 130.
 
 import argparse
 import ctypes
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+import fcntl
 from importlib import metadata
 import itertools
 import json
@@ -28,8 +29,10 @@ from pathlib import Path
 import queue as queue_module
 import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Callable, Dict, Optional, Sequence
 
@@ -53,6 +56,7 @@ GRAPH_NAMES = tuple(node for _, node, *_ in GRAPH)
 # A decision trial needs the object's distance (sim) and the modules it calls.
 TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
 PROTOCOLS = ('robot', 'infant')
+ENGINES = ('local', 'ray')  # what runs a run set: the process pool here, or Ray tasks
 CONDITIONS = ('no_elation', 'elation', 'dynamic')
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
@@ -107,6 +111,16 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
         pass
 
 
+def _node_preexec() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Prepare a node's process: :func:`_die_with_parent`, and Ctrl-C and SIGTERM delivered.
+
+    A Ray worker blocks SIGINT, and a blocked signal stays blocked across exec: a node started
+    from it would never see the launcher's Ctrl-C and would have to be killed.
+    """
+    _die_with_parent()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 def node_env(domain_id: Optional[int]) -> dict:
     """Return the environment of a node process: the run's domain, DDS on loopback by default."""
     env = dict(os.environ, PYTHONUNBUFFERED='1')
@@ -143,7 +157,7 @@ class Launcher:
             self._logs.append(out)
         self.procs[exe] = subprocess.Popen(argv, env=self.env, stdout=out,
                                            stderr=subprocess.STDOUT if out else None,
-                                           preexec_fn=_die_with_parent)
+                                           preexec_fn=_node_preexec)
 
     def failed(self) -> Optional[str]:
         """Return a sentence for the first node that has exited, if any."""
@@ -223,11 +237,19 @@ class RunSpec:
     group: Optional[str] = None          # infant protocol: the simulated group
     timeout_s: float = 60.0              # a node coming up; no progress for this long
     force: bool = False                  # replace an existing run folder
+    grid: dict = field(default_factory=dict)  # --sweep: {'node.param': value} of this run
 
     @property
     def name(self) -> str:
-        """The run's folder name: ``<protocol>-<condition>-seed<k>`` (the group for infants)."""
+        """The run's folder name: ``<protocol>-<condition>[-<grid point>]-seed<k>``.
+
+        The infant protocol names its group instead of the condition; a sweep's grid point
+        reads like ``tau_min=0.5,tau_gain=10`` (see :func:`neony_ros.sweep.point_label`).
+        """
         middle = self.group if self.protocol == 'infant' and self.group else self.condition
+        if self.grid:
+            from neony_ros.sweep import point_label
+            middle = f'{middle}-{point_label(self.grid)}'
         return f'{self.protocol}-{middle}-seed{self.seed}'
 
 
@@ -260,7 +282,20 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
         section('recorder')['output'] = str(bag_dir)
     for node, values in spec.overrides.items():
         section(node).update(values)
+    if spec.grid:
+        from neony_ros.sweep import point_overrides
+        for node, values in point_overrides(spec.grid).items():
+            section(node).update(values)
     return base
+
+
+def params_header(spec: RunSpec) -> str:
+    """Return the comment that heads a run's params.yaml: the sweep's grid point, if any."""
+    if not spec.grid:
+        return ''
+    from neony_ros.sweep import point_label
+    return (f'# neony_launch --sweep grid point: {point_label(spec.grid)} '
+            f'({", ".join(f"{k}={v!r}" for k, v in spec.grid.items())})\n')
 
 
 def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) -> Path:
@@ -287,7 +322,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     folder.mkdir(parents=True)
     bag_dir = folder / 'bag'
     params_path = folder / 'params.yaml'
-    params_path.write_text(yaml.safe_dump(effective_params(spec, bag_dir), sort_keys=False))
+    params_path.write_text(params_header(spec)
+                           + yaml.safe_dump(effective_params(spec, bag_dir), sort_keys=False))
     domain = spec.domain_id if spec.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     installed = installed_executables()
@@ -398,6 +434,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             summary = data.summary()
             summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
                            group=spec.group, seed=spec.seed, domain_id=domain,
+                           grid=spec.grid, host=socket.gethostname(),
                            wall_time_s=round(wall_s, 3), finished=status['ok'],
                            experiment_wall_time_s=experiment_s and round(experiment_s, 3),
                            bag=str(bag_dir) if spec.record else None, spec=asdict(spec))
@@ -497,19 +534,67 @@ def probe_domains(candidates: Sequence[int], wait_s: float = DISCOVERY_S) -> Dic
 
 
 def pick_domains(n: int, avoid: int) -> list:
-    """``n`` domains with no node visible, starting at a place that depends on the pid."""
+    """``n`` domains with no node visible, starting at a place that depends on the pid.
+
+    Each is also claimed on this host (:func:`lock_domain`) for as long as this process
+    lives, so that Ray tasks or another launcher on the host do not take it meanwhile.
+    """
     start = os.getpid() % len(DOMAIN_RANGE)
     order = [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
     order = [d for d in order if d != avoid]
     chosen = []
     for i in range(0, len(order), n + 2):
-        batch = order[i:i + n + 2]
-        seen = probe_domains(batch)
-        chosen += [d for d in batch if not seen[d]]
+        locks = {d: lock for d in order[i:i + n + 2] if (lock := lock_domain(d))}
+        seen = probe_domains(list(locks)) if locks else {}
+        for d, lock in locks.items():
+            if seen[d] or len(chosen) >= n:
+                lock.close()
+            else:
+                chosen.append(d)
+                _HELD_DOMAINS.append(lock)
         if len(chosen) >= n:
             return chosen[:n]
     raise RunFailed(f'no {n} free ROS domains found in {DOMAIN_RANGE.start}-'
                     f'{DOMAIN_RANGE.stop - 1}.')
+
+
+# Runs on one host claim their domain with a lock file per domain (flock: released when the
+# holder exits, however it ends); the folder is per host because /tmp is.
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'neony_ros-domains'
+_HELD_DOMAINS: list = []  # the local pool's claims, held until the launcher exits
+
+
+def lock_domain(domain: int):
+    """Return an open lock file that claims ``domain`` on this host, or None if it is taken."""
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    lock = open(DOMAIN_LOCK_DIR / f'domain-{domain}.lock', 'a')
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        return None
+    return lock
+
+
+def claim_domain(avoid=()) -> tuple:
+    """Claim a ROS domain for one run on this host: ``(domain, the lock that holds it)``.
+
+    Two runs on one host never share a domain: each holds its domain's lock while it runs,
+    and a locked domain must still show no node (another program may use it without locks).
+    """
+    start = os.getpid() % len(DOMAIN_RANGE)
+    order = [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+    for domain in order:
+        if domain in avoid:
+            continue
+        lock = lock_domain(domain)
+        if lock is None:
+            continue
+        if not probe_domains([domain])[domain]:
+            return domain, lock
+        lock.close()
+    raise RunFailed(f'no free ROS domain on {socket.gethostname()} in {DOMAIN_RANGE.start}-'
+                    f'{DOMAIN_RANGE.stop - 1}: every one is claimed or shows nodes.')
 
 
 def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
@@ -681,6 +766,141 @@ def _end(failures, folders, specs) -> int:
     if failures:
         return 1
     return 0
+
+
+# ---------------------------------------------------------------------------- Ray
+
+RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
+# A local Ray instance stays on this machine: loopback only, no usage reports, no dashboard.
+RAY_LOCAL_ENV = {'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER': '0', 'RAY_USAGE_STATS_ENABLED': '0'}
+
+
+def import_ray(local: bool = True):
+    """Return the ``ray`` module, or None when the optional extra is not installed.
+
+    For a local instance :data:`RAY_LOCAL_ENV` is set first: Ray reads it when imported.
+    """
+    if local:
+        os.environ.update(RAY_LOCAL_ENV)
+    try:
+        import ray
+    except ImportError:
+        return None
+    return ray
+
+
+def ray_run(spec: RunSpec) -> dict:
+    """One run as a Ray task: :func:`run_one` in a ROS domain free on the worker's host.
+
+    The run folder goes to ``spec.out`` (shared storage on a cluster); the task returns the
+    end event the driver prints: ``end`` done (with the folder, host, domain and summary) or
+    failed (with the sentence). A cancelled task (Ctrl-C) gets KeyboardInterrupt, which
+    :func:`run_one` answers with the ordered stop (the bag is finalised).
+    """
+    host = socket.gethostname()
+    caller = os.environ.get('ROS_DOMAIN_ID', '')
+    avoid = {int(caller)} if caller.isdigit() else set()
+    lock = None
+    try:
+        if not Path(spec.params_file).is_file():
+            raise RunFailed(f'{spec.name}: the params file {spec.params_file} is not on host '
+                            f'{host}; put it where every machine reads it (e.g. the shared '
+                            'output location) and pass --params-file.')
+        for attempt in range(3):
+            domain, lock = claim_domain(avoid)
+            try:  # a retry replaces the folder the refused attempt made
+                folder = run_one(_with_domain(replace(spec, force=spec.force or attempt > 0),
+                                              domain))
+                break
+            except DomainBusy:  # a program without locks took it since the probe
+                avoid.add(domain)
+                lock.close()
+                lock = None
+                if attempt == 2:
+                    raise
+        summary = json.loads((folder / 'summary.json').read_text())
+        return {'run': spec.name, 'end': 'done', 'folder': str(folder), 'host': host,
+                'domain': domain, 'summary': summary}
+    except (RunFailed, DomainBusy) as exc:
+        return {'run': spec.name, 'end': 'failed', 'why': str(exc), 'host': host}
+    except Exception as exc:
+        return {'run': spec.name, 'end': 'failed', 'host': host,
+                'why': f'{spec.name}: {type(exc).__name__}: {exc}'}
+    finally:
+        if lock is not None:
+            lock.close()
+
+
+def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) -> int:
+    """Run every spec as a Ray task; print one line per finished run; return an exit code.
+
+    Without ``address`` a local instance is started with ``jobs`` CPUs (one run per CPU),
+    on loopback only (:data:`RAY_LOCAL_ENV`, no dashboard); an address is used as given. A
+    failed run cancels the runs not finished (a set stops at its first failure, as with the
+    local pool); Ctrl-C cancels every task, waits for their ordered stops, and re-raises.
+    """
+    ray = import_ray(local=address is None)
+    if address is None:
+        from ray._private import ray_constants
+        if ray_constants.ENABLE_RAY_CLUSTER:  # imported before the environment was set
+            raise RunFailed('Ray was imported before RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was '
+                            'set: a local instance would listen beyond loopback; not started.')
+        options = dict(num_cpus=jobs, include_dashboard=False, _node_ip_address='127.0.0.1')
+    else:
+        options = dict(address=address)
+    try:
+        ray.init(**options, logging_level='warning')
+    except Exception as exc:
+        raise RunFailed(f'Ray did not start ({address or "local instance"}): '
+                        f'{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}')
+    task = ray.remote(num_cpus=1, max_retries=0)(ray_run)
+    failures, refs, done, finished = [], {}, set(), 0
+    try:
+        for spec in specs:
+            refs[task.remote(spec)] = spec
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
+            for ref in ready:
+                done.add(ref)
+                spec, finished = refs[ref], finished + 1
+                try:
+                    ev = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # the worker died, or was cancelled
+                    ev = {'end': 'failed', 'why': f'{spec.name}: its Ray task failed: '
+                                                  f'{str(exc).strip().splitlines()[0]}'}
+                if ev['end'] == 'done':
+                    bag = f' (bag {Path(ev["folder"]) / "bag"})' if spec.record else ''
+                    print(f'neony_launch: [{finished}/{len(specs)}] {spec.name} done on '
+                          f'{ev["host"]} in domain {ev["domain"]} in '
+                          f'{ev["summary"].get("wall_time_s", 0):.1f} s: {ev["folder"]}{bag}',
+                          flush=True)
+                    continue
+                failures.append(ev['why'])
+                print(f'neony_launch: [{finished}/{len(specs)}] {ev["why"]}', file=sys.stderr,
+                      flush=True)
+                _say_bag(spec)
+                if pending:  # the rest would be incomplete: stop them in order
+                    print(f'neony_launch: cancelling the {len(pending)} run(s) not finished.',
+                          file=sys.stderr, flush=True)
+                    _cancel(ray, pending)
+                    pending = []
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _cancel(ray, [ref for ref in refs if ref not in done])
+        raise
+    finally:
+        ray.shutdown()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    return _end(failures, [], specs)
+
+
+def _cancel(ray, refs) -> None:
+    """Cancel Ray tasks (KeyboardInterrupt in each) and wait for their runs' ordered stops."""
+    for ref in refs:
+        ray.cancel(ref)
+    if refs:
+        ray.wait(refs, num_returns=len(refs), timeout=INTERRUPT_GRACE_S + 1.0)
 
 
 # ---------------------------------------------------------------------------- --trials mode
@@ -895,16 +1115,21 @@ def run_graph(args, extra, parser) -> int:
 # ---------------------------------------------------------------------------- main
 
 def _parse_set(values: Sequence[str], parser) -> dict:
-    """``--set node.param=value`` (YAML value) into ``{node: {param: value}}``."""
-    out = {}
-    for item in values:
-        key, sep, value = item.partition('=')
-        node, dot, name = key.partition('.')
-        if not sep or not dot or not node or not name:
-            parser.error(f"--set wants NODE.PARAM=VALUE (e.g. decision.tau_min=0.5), got "
-                         f"'{item}'.")
-        out.setdefault(node, {})[name] = yaml.safe_load(value)
-    return out
+    """``--set node.param=value`` (YAML value) into ``{node: {param: value}}``, each checked."""
+    from neony_ros.sweep import parse_set
+    try:
+        return parse_set(values)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
+    """``--sweep node.param=v1,v2`` into the grid points, in run order (none: ``[{}]``)."""
+    from neony_ros.sweep import grid_points, parse_sweeps
+    try:
+        return grid_points(parse_sweeps(values, fixed)) or [{}]
+    except ValueError as exc:
+        parser.error(str(exc))
 
 
 def build_specs(args, parser) -> list:
@@ -928,6 +1153,7 @@ def build_specs(args, parser) -> list:
         if getattr(args, name) is not None:
             experimenter[name] = getattr(args, name)
     overrides = _parse_set(args.set or [], parser)
+    grid = _parse_sweeps(args.sweep or [], overrides, parser)
     groups = args.group or [None]
     if args.protocol == 'robot' and args.group:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
@@ -935,14 +1161,15 @@ def build_specs(args, parser) -> list:
                                                           else 100)
     specs = []
     # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
-    # robot keeps walking) so that the short runs fill the gaps at the end.
-    for condition, group, k in itertools.product(conditions, groups,
-                                                 range(args.seed0, args.seed0 + args.seeds)):
+    # robot keeps walking) so that the short runs fill the gaps at the end. A sweep's grid
+    # points vary within each condition, before the seeds.
+    for condition, group, point, k in itertools.product(
+            conditions, groups, grid, range(args.seed0, args.seed0 + args.seeds)):
         specs.append(RunSpec(protocol=args.protocol, condition=condition, seed=k,
                              epochs=epochs, out=str(args.out), params_file=str(params_file),
                              record=not args.no_record, experimenter=experimenter,
                              overrides=overrides, group=group, timeout_s=args.timeout,
-                             force=args.force))
+                             force=args.force, grid=point))
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
@@ -970,7 +1197,18 @@ def main(argv=None) -> int:
                         help='condition elation: ignore failures from this epoch on')
     parser.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                         help='override a parameter of one node in every run')
-    parser.add_argument('--jobs', type=int, default=1, help='runs at once (default 1)')
+    parser.add_argument('--sweep', action='append', metavar='NODE.PARAM=V1,V2,...',
+                        help='run every condition and seed at each of these values; repeat '
+                             'for a grid (the product)')
+    parser.add_argument('--jobs', type=int, default=1,
+                        help="runs at once (default 1; --engine ray: the local instance's "
+                             'CPUs)')
+    parser.add_argument('--engine', default='local',
+                        help='local (a process pool, default) or ray (Ray tasks: pip install '
+                             "'neony_ros[ray]')")
+    parser.add_argument('--ray-address', default=None, metavar='ADDR',
+                        help='--engine ray: the Ray cluster to use (default: start a local '
+                             'instance on loopback)')
     parser.add_argument('--out', type=Path, default=None,
                         help='folder of the run folders and the report (default runs); '
                              '--trials mode: record the trials into OUT/trials-seed<k>/bag')
@@ -1000,7 +1238,16 @@ def main(argv=None) -> int:
     if args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
     if args.protocol is None:
+        if args.sweep or args.engine != 'local' or args.ray_address:
+            parser.error('--sweep, --engine and --ray-address belong to experiment runs '
+                         '(--protocol robot or infant).')
         return run_graph(args, extra, parser)
+    if args.engine not in ENGINES:
+        parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
+    if args.ray_address and args.engine != 'ray':
+        parser.error('--ray-address belongs to --engine ray.')
+    if args.engine == 'ray' and import_ray(local=args.ray_address is None) is None:
+        parser.error(f'--engine ray needs Ray, which is not installed: {RAY_INSTALL}.')
     if extra:
         parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '
                      'node parameters.')
@@ -1008,7 +1255,13 @@ def main(argv=None) -> int:
     specs = build_specs(args, parser)
     caller = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     try:
-        if args.jobs == 1:
+        if args.engine == 'ray':  # a worker elsewhere has another working directory
+            specs = [replace(s, out=str(Path(s.out).resolve()),
+                             params_file=str(Path(s.params_file).resolve())) for s in specs]
+            where = args.ray_address or f'a local Ray instance (127.0.0.1, {args.jobs} CPUs)'
+            print(f'neony_launch: {len(specs)} run(s) as Ray tasks on {where}, each in a ROS '
+                  'domain free on its host', flush=True)
+        elif args.jobs == 1:
             specs = [_with_domain(s, caller) for s in specs]
             print(f'neony_launch: {len(specs)} run(s) in ROS_DOMAIN_ID={caller}, one at a time',
                   flush=True)
@@ -1019,7 +1272,10 @@ def main(argv=None) -> int:
         for s in specs:
             where = f' (ROS_DOMAIN_ID={s.domain_id})' if s.domain_id is not None else ''
             print(f'neony_launch: {s.name} -> {Path(s.out) / s.name}{where}', flush=True)
-        code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
+        if args.engine == 'ray':
+            code = run_ray(specs, args.jobs, args.ray_address)
+        else:
+            code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
     except KeyboardInterrupt:
         bags = _unfinished_bags(specs)
         print('neony_launch: interrupted (Ctrl-C): every node stopped'

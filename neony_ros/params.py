@@ -80,6 +80,27 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def coerce(value: Any, default: Any, spec: Spec) -> Any:
+    """Read a value the way the user meant it.
+
+    An integer written for a floating-point parameter (``1`` for ``1.0``) is that number, and
+    for a choice among ``'on'``/``'off'`` YAML's bools (``-p elation_mode:=off`` parses as
+    false) are those words.
+    """
+    if spec.strings:
+        if value is None:  # YAML's empty list `[]` reaches rclpy as a parameter not set
+            return ()
+        if isinstance(value, str):  # `-p topics:=/a`: a list of one
+            return (value,)
+    if isinstance(value, bool) and spec.choices and {'on', 'off'} <= set(spec.choices):
+        return 'on' if value else 'off'
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
 def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str]:
     """Return None when ``value`` is allowed for parameter ``name``, else one clear sentence."""
     def refuse(why: str) -> str:

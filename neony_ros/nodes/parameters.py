@@ -56,25 +56,9 @@ def _descriptor(name: str, default, spec: params.Spec) -> ParameterDescriptor:
     return d
 
 
-def _coerce(value, default, spec: params.Spec):
-    """Read a value the way the user meant it.
-
-    An integer written for a floating-point parameter (``1`` for ``1.0``) is that number, and
-    for a choice among ``'on'``/``'off'`` YAML's bools (``-p elation_mode:=off`` parses as
-    false) are those words.
-    """
-    if spec.strings:
-        if value is None:  # YAML's empty list `[]` reaches rclpy as a parameter not set
-            return ()
-        if isinstance(value, str):  # `-p topics:=/a`: a list of one
-            return (value,)
-    if isinstance(value, bool) and spec.choices and {'on', 'off'} <= set(spec.choices):
-        return 'on' if value else 'off'
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(default, tuple) and isinstance(value, (list, tuple)):
-        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
-    return value
+# The reading of a value the user wrote lives with the specs (the launcher checks --set and
+# --sweep values the same way before any node starts).
+_coerce = params.coerce
 
 
 def remember_args(context: Context, args: Optional[Sequence[str]]) -> None:

@@ -37,7 +37,8 @@ setup(
         (f'share/{PACKAGE}/models', glob(f'{PACKAGE}/physics/models/*.xml')),
     ],
     install_requires=['setuptools', 'numpy', 'pyyaml'],
-    extras_require={'test': ['pytest', 'hypothesis']},
+    # `pip install .[ray]`: neony_launch --engine ray (the default install stays without it).
+    extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0']},
     zip_safe=True,
     maintainer='neony_ros developers',
     maintainer_email='neony@example.com',

@@ -1176,8 +1176,8 @@ def build_specs(args, parser) -> list:
     return specs
 
 
-def main(argv=None) -> int:
-    """Console script ``neony_launch``."""
+def make_parser() -> argparse.ArgumentParser:
+    """Return the command line of ``neony_launch`` (tests build run specs from it)."""
     parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--protocol', default=None,
@@ -1227,6 +1227,12 @@ def main(argv=None) -> int:
                              '/decision/act trials, then stop')
     parser.add_argument('--timeout', type=float, default=60.0,
                         help='seconds to wait for a node, a service or a trial (default 60)')
+    return parser
+
+
+def main(argv=None) -> int:
+    """Console script ``neony_launch``."""
+    parser = make_parser()
     args, extra = parser.parse_known_args(argv)
     apply_ros_defaults()
     # Ctrl-C and SIGTERM both stop the runs in order (a shell's '&' starts us with SIGINT

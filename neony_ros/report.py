@@ -236,14 +236,32 @@ class Run:
         return self.params.get('experimenter', {}).get('ros__parameters', {}).get(name, default)
 
     @property
-    def group(self) -> str:
-        """How runs are pooled: protocol, condition (or infant group), elation start."""
+    def grid(self) -> dict:
+        """The run's ``neony_launch --sweep`` grid point, ``{'node.param': value}`` ({}: none)."""
+        return dict(self.extra.get('grid') or {})
+
+    @property
+    def grid_label(self) -> str:
+        """The grid point as the run's folder name has it (``tau_min=0.5,tau_gain=10``)."""
+        from neony_ros.sweep import point_label
+        return point_label(self.grid) if self.grid else ''
+
+    @property
+    def condition_group(self) -> str:
+        """The pool without the grid point: condition (or infant group), elation start."""
         if self.protocol == 'infant':
             return f'infant {self.experimenter("group", self.condition)}'
         start = self.experimenter('elation_from_epoch', 0) or 0
         if self.condition == 'elation' and start:
             return f'elation from epoch {start}'
         return self.condition
+
+    @property
+    def group(self) -> str:
+        """How runs are pooled: condition (or infant group), elation start, grid point."""
+        if self.grid:
+            return f'{self.condition_group} {self.grid_label}'
+        return self.condition_group
 
     @property
     def onset_epoch(self) -> int:
@@ -320,13 +338,34 @@ def plot_choices(runs: List[Run], title: str, path: Path) -> Path:
 
 
 def plot_conditions(groups: Dict[str, List[Run]], path: Path) -> Path:
-    """Every condition's choice figure side by side, same axes."""
+    """Every condition's choice figure side by side, same axes (a sweep: one row per point)."""
+    if any(runs[0].grid for runs in groups.values()):
+        return plot_conditions_grid(groups, path)
     plt = _plt()
     fig, axes = plt.subplots(1, len(groups), figsize=(5.5 * len(groups), 4), squeeze=False)
     for ax, (name, runs) in zip(axes[0], groups.items()):
         _choices_axes(ax, runs, name)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_conditions_grid(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Plot a sweep's choice figures: one row per grid point, one column per condition."""
+    plt = _plt()
+    rows = list(dict.fromkeys(runs[0].grid_label for runs in groups.values()))
+    cols = list(dict.fromkeys(runs[0].condition_group for runs in groups.values()))
+    fig, axes = plt.subplots(len(rows), len(cols), figsize=(5.5 * len(cols), 3.6 * len(rows)),
+                             squeeze=False)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for runs in groups.values():
+        ax = axes[rows.index(runs[0].grid_label)][cols.index(runs[0].condition_group)]
+        ax.set_visible(True)
+        _choices_axes(ax, runs, f'{runs[0].condition_group}\n{runs[0].grid_label}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
@@ -453,7 +492,11 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
 # ------------------------------------------------------------------------------- tables
 
 def summary_rows(runs: Sequence[Run]) -> List[dict]:
-    """One row per run: who it was, what it chose before and after onset, the bag's state."""
+    """One row per run: who it was, what it chose before and after onset, the bag's state.
+
+    Runs of a sweep also say their grid point (column ``grid``).
+    """
+    swept = any(r.grid for r in runs)
     rows = []
     for r in runs:
         epochs = r.epochs
@@ -465,7 +508,8 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
         with np.errstate(invalid='ignore'):
             row = {
                 'run': r.data.name or r.source, 'protocol': r.protocol, 'group': r.group,
-                'condition': r.condition, 'seed': r.seed, 'epochs': epochs,
+                'condition': r.condition, **({'grid': r.grid_label} if swept else {}),
+                'seed': r.seed, 'epochs': epochs,
                 'trials': r.data.n_trials, 'bag_complete': r.complete,
                 'before_onset_reach': _num(_nanmean(before[:, 0])) if len(before) else None,
                 'before_onset_walk': _num(_nanmean(before[:, 1])) if len(before) else None,
@@ -493,15 +537,17 @@ def group_summary(groups: Dict[str, List[Run]]) -> dict:
     """Per pooled condition: after-onset shares (mean and 95 % interval over seeds)."""
     out = {}
     for name, runs in groups.items():
+        if runs[0].grid:  # a sweep's pool: which condition, at which grid point
+            out[name] = {'condition': runs[0].condition_group, 'grid': runs[0].grid}
         if runs[0].protocol == 'infant':
             rates = [infant_reach_rates(r) for r in runs]
             keys = sorted({k for rate in rates for k in rate})
-            out[name] = {'seeds': len(runs), 'reach_rate': {
+            out[name] = {**out.get(name, {}), 'seeds': len(runs), 'reach_rate': {
                 f'{d}cm time {t}': _num(_nanmean([rate.get((d, t), math.nan)
                                                     for rate in rates]))
                 for d, t in keys}}
             continue
-        entry = {'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
+        entry = {**out.get(name, {}), 'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
         for option in OPTIONS:
             values = [after_onset_shares(r)[option] for r in runs]
             m = _nanmean(values)
@@ -589,8 +635,10 @@ def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
     written = []
     robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
     order = ('no_elation', 'elation', 'dynamic')  # the paper's order, then the variants
+    points = list(dict.fromkeys(r.grid_label for r in runs))  # a sweep's grid points, in order
     robot = dict(sorted(robot.items(), key=lambda kv: (
-        order.index(kv[0]) if kv[0] in order else len(order), kv[0])))
+        points.index(kv[1][0].grid_label), order.index(kv[1][0].condition_group)
+        if kv[1][0].condition_group in order else len(order), kv[1][0].condition_group)))
     infant = group_runs(r for r in runs if r.protocol == 'infant' and r.data.n_trials)
     for name, group in robot.items():
         slug = name.replace(' ', '_')

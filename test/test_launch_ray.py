@@ -1,0 +1,51 @@
+"""neony_launch --engine ray: run_one as Ray tasks on a local instance, and per-host domains."""
+
+import json
+import os
+
+from test_launch import bag_run, run_launcher, SHORT
+
+from harness import executable, start_process
+from neony_ros.launch import claim_domain
+
+
+def test_two_runs_as_ray_tasks_write_their_folders_and_neony_report_reads_them(tmp_path):
+    code, out = run_launcher(*SHORT, '--condition', 'no_elation', '--seeds', '2',
+                             '--engine', 'ray', '--jobs', '2', '--no-report',
+                             '--out', str(tmp_path), timeout_s=120)
+    assert code == 0, out
+    assert 'as Ray tasks on a local Ray instance (127.0.0.1, 2 CPUs)' in out
+    done = [line for line in out.splitlines() if ' done on ' in line]
+    assert len(done) == 2 and done[0].startswith('neony_launch: [1/2] ')
+    assert done[1].startswith('neony_launch: [2/2] ')
+    folders = [tmp_path / f'robot-no_elation-seed{k}' for k in (0, 1)]
+    domains = set()
+    for folder in folders:
+        summary = json.loads((folder / 'summary.json').read_text())
+        assert summary['finished'] and summary['done'] and summary['bag_complete']
+        assert summary['trials'] == 4
+        domains.add(summary['domain_id'])
+        data = bag_run(folder)
+        assert data.trial_tags == [[1, 1], [1, 2], [2, 1], [2, 2]]  # no message of the other
+    assert len(domains) == 2 and int(os.environ['ROS_DOMAIN_ID']) not in domains
+    report = start_process([executable('neony_report'), *map(str, folders),
+                            '--out', str(tmp_path / 'again')])
+    text, _ = report.communicate(timeout=120)
+    assert report.returncode == 0, text
+    groups = json.loads((tmp_path / 'again' / 'summary.json').read_text())['groups']
+    assert groups['no_elation']['seeds'] == 2
+    assert (tmp_path / 'again' / 'choices_no_elation.png').exists()
+    assert 'Traceback' not in out and 'ignored Ctrl-C' not in out
+
+
+def test_two_runs_on_one_host_never_claim_the_same_domain_until_one_ends():
+    first, first_lock = claim_domain()
+    second, second_lock = claim_domain()
+    try:
+        assert first != second
+        first_lock.close()  # the first run ended
+        again, again_lock = claim_domain(avoid={second})
+        again_lock.close()
+        assert again == first
+    finally:
+        second_lock.close()

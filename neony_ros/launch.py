@@ -772,6 +772,8 @@ def _end(failures, folders, specs) -> int:
 
 RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
 # A local Ray instance stays on this machine: loopback only, no usage reports, no dashboard.
+# After cancelling, how long the runs get for their ordered stops and summaries.
+CANCEL_GRACE_S = 15.0
 RAY_LOCAL_ENV = {'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER': '0', 'RAY_USAGE_STATS_ENABLED': '0'}
 
 
@@ -883,11 +885,12 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
                 if pending:  # the rest would be incomplete: stop them in order
                     print(f'neony_launch: cancelling the {len(pending)} run(s) not finished.',
                           file=sys.stderr, flush=True)
-                    _cancel(ray, pending)
+                    _cancel(ray, pending, [refs[ref] for ref in pending])
                     pending = []
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        _cancel(ray, [ref for ref in refs if ref not in done])
+        left = [ref for ref in refs if ref not in done]
+        _cancel(ray, left, [refs[ref] for ref in left])
         raise
     finally:
         ray.shutdown()
@@ -895,12 +898,20 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
     return _end(failures, [], specs)
 
 
-def _cancel(ray, refs) -> None:
-    """Cancel Ray tasks (KeyboardInterrupt in each) and wait for their runs' ordered stops."""
+def _cancel(ray, refs, specs) -> None:
+    """Cancel Ray tasks (KeyboardInterrupt in each) and wait for their runs' ordered stops.
+
+    A cancelled task's result is "cancelled" at once, while its run is still stopping: the
+    sign that a run has ended is its summary.json (written last, on shared storage), so wait
+    for every started run's summary (bounded) before Ray is shut down, which kills workers.
+    """
     for ref in refs:
         ray.cancel(ref)
-    if refs:
-        ray.wait(refs, num_returns=len(refs), timeout=INTERRUPT_GRACE_S + 1.0)
+    folders = [Path(spec.out) / spec.name for spec in specs]
+    deadline = time.monotonic() + CANCEL_GRACE_S
+    while time.monotonic() < deadline and any(
+            f.exists() and not (f / 'summary.json').exists() for f in folders):
+        time.sleep(0.2)  # the runs end in other processes, maybe on other machines
 
 
 # ---------------------------------------------------------------------------- --trials mode

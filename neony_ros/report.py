@@ -304,6 +304,9 @@ def _pct(lo, hi):
 
 
 COLOURS = {'reach': '#1f77b4', 'walk': '#2ca02c', 'none': '#d62728'}
+# A figure with a panel per pool stays readable (and within what Agg draws) up to this many
+# grid points of a sweep.
+MAX_POINTS_SHOWN = 12
 
 
 def _choices_axes(ax, runs: List[Run], title: str) -> None:
@@ -625,11 +628,16 @@ def write_report(paths: Sequence[Path], out: Path, log=print) -> List[Path]:
             log(f'neony_report: {path}: the bag is unfinished (not finalised'
                 f'{": " + run.notice if run.notice else ""}); read what it holds.')
         runs.append(run)
-    return write_figures(runs, out)
+    return write_figures(runs, out, log=log)
 
 
-def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
-    """Write the figures and tables of runs already read (the pure part)."""
+def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
+    """Write the figures and tables of runs already read (the pure part).
+
+    A sweep of more than :data:`MAX_POINTS_SHOWN` grid points shows the first ones in the
+    figures that put every pool side by side (and says so); every pool still gets its own
+    ``choices_*.png`` and its rows in the tables.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -640,17 +648,25 @@ def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
         points.index(kv[1][0].grid_label), order.index(kv[1][0].condition_group)
         if kv[1][0].condition_group in order else len(order), kv[1][0].condition_group)))
     infant = group_runs(r for r in runs if r.protocol == 'infant' and r.data.n_trials)
+    robot_shown, infant_shown = robot, infant
+    if len(points) > MAX_POINTS_SHOWN:
+        keep = set(points[:MAX_POINTS_SHOWN])
+        robot_shown = {k: v for k, v in robot.items() if v[0].grid_label in keep}
+        infant_shown = {k: v for k, v in infant.items() if v[0].grid_label in keep}
+        log(f'neony_report: {len(points)} grid points: the side-by-side figures show the first '
+            f'{MAX_POINTS_SHOWN}; every point has its choices_*.png and its rows in '
+            'summary.csv and summary.json.')
     for name, group in robot.items():
         slug = name.replace(' ', '_')
         figure = {'no_elation': 'Fig. 6: without elation', 'elation': 'Fig. 7: with elation'}
         written.append(plot_choices(group, figure.get(name, name), out / f'choices_{slug}.png'))
     if robot:
-        written.append(plot_conditions(robot, out / 'conditions.png'))
-        written.append(plot_affect(robot, out / 'affect.png'))
-        written.append(plot_walking_success(robot, out / 'walking_success.png'))
-        written.append(plot_q_values(robot, out / 'q_values.png'))
+        written.append(plot_conditions(robot_shown, out / 'conditions.png'))
+        written.append(plot_affect(robot_shown, out / 'affect.png'))
+        written.append(plot_walking_success(robot_shown, out / 'walking_success.png'))
+        written.append(plot_q_values(robot_shown, out / 'q_values.png'))
     if infant:
-        written.append(plot_infant(infant, out / 'fig2_infant.png'))
+        written.append(plot_infant(infant_shown, out / 'fig2_infant.png'))
     rows = summary_rows(runs)
     with open(out / 'summary.csv', 'w', newline='') as stream:
         writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ['run'])

@@ -2,11 +2,14 @@
 
 import json
 import os
+import signal
+import time
 
-from test_launch import bag_run, run_launcher, SHORT
+from test_launch import alive, bag_run, children, run_launcher, SHORT, stop
 
 from harness import executable, start_process
-from neony_ros.launch import claim_domain
+from neony_ros.bag import BagReader
+from neony_ros.launch import claim_domain, GRAPH
 
 
 def test_two_runs_as_ray_tasks_write_their_folders_and_neony_report_reads_them(tmp_path):
@@ -49,3 +52,43 @@ def test_two_runs_on_one_host_never_claim_the_same_domain_until_one_ends():
         assert again == first
     finally:
         second_lock.close()
+
+
+def test_ctrl_c_cancels_the_ray_tasks_stops_their_graphs_and_finalises_the_bag(tmp_path):
+    proc = start_process([executable('neony_launch'), '--protocol', 'robot', '--condition',
+                          'elation', '--epochs', '50', '--engine', 'ray', '--jobs', '1',
+                          '--out', str(tmp_path)])
+    log = tmp_path / 'robot-elation-seed0' / 'logs' / 'experimenter.log'
+    try:
+        deadline = time.monotonic() + 120
+        # The run prints nothing to the launcher; its experimenter's log says it is under way
+        # (a file in another process tree: nothing to await but its content).
+        while time.monotonic() < deadline and 'epoch 1/50' not in (
+                log.read_text() if log.exists() else ''):
+            assert proc.poll() is None, proc.stdout.read()
+            time.sleep(0.2)
+        graph = {exe[:15] for exe, *_ in GRAPH}  # /proc's command names are cut at 15
+        nodes = [pid for pid, name in _descendants(proc.pid).items() if name in graph]
+        assert len(nodes) == 7, nodes
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == 130, out
+        said = [line for line in out.splitlines() if 'interrupted' in line]
+        assert len(said) == 1 and said[0].startswith('neony_launch: interrupted'), out
+        assert not [pid for pid in nodes if alive(pid)]
+        summary = json.loads((tmp_path / 'robot-elation-seed0' / 'summary.json').read_text())
+        assert summary['finished'] is False and summary['bag_complete']
+        with BagReader(tmp_path / 'robot-elation-seed0' / 'bag') as reader:
+            assert reader.complete, reader.notice
+    finally:
+        stop(proc)
+
+
+def _descendants(pid: int) -> dict:
+    """{pid: command name} of every process below ``pid`` (Ray's workers start the nodes)."""
+    found, todo = {}, [pid]
+    while todo:
+        for child, name in children(todo.pop()).items():
+            found[child] = name
+            todo.append(child)
+    return found

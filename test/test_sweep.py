@@ -180,3 +180,15 @@ def test_a_swept_run_set_on_the_local_pool_writes_one_folder_per_grid_point(tmp_
     groups = json.loads((tmp_path / 'again' / 'summary.json').read_text())['groups']
     assert list(groups) == ['no_elation tau_min=0.5', 'no_elation tau_min=2']
     assert (tmp_path / 'report' / 'choices_no_elation_tau_min=2.png').exists()
+
+
+def test_a_sweep_of_many_points_keeps_every_point_in_the_tables_and_says_what_figures_show(
+        tmp_path):
+    runs = [_swept('elation', 0, **{'decision.tau_min': 0.5 + k}) for k in range(13)]
+    said = []
+    write_figures(runs, tmp_path, log=said.append)
+    assert said == ['neony_report: 13 grid points: the side-by-side figures show the first 12; '
+                    'every point has its choices_*.png and its rows in summary.csv and '
+                    'summary.json.']
+    assert len(list(tmp_path.glob('choices_*.png'))) == 13
+    assert len(json.loads((tmp_path / 'summary.json').read_text())['groups']) == 13

@@ -7,6 +7,11 @@ its own process, ``use_sim_time``, the recorder on, in a DDS domain of its own. 
 (``params.yaml``), the nodes' output (``logs/``) and ``summary.json``; at the end the launcher
 writes the report (``OUT/report/``, see ``neony_report``).
 
+``--sweep NODE.PARAM=V1,V2,...`` (repeatable) runs every condition and seed at every point of
+the grid (the product of the sweeps); a run's folder names its point
+(``robot-elation-tau_min=0.5,tau_gain=10-seed0``). ``--engine ray`` runs each run as a Ray task
+calling the same :func:`run_one` (a local instance on loopback, or ``--ray-address``).
+
 With ``--trials N`` it starts the graph without the experimenter instead and drives N decision
 trials itself (a quick look). With neither it starts every node and supervises them until
 Ctrl-C.
@@ -772,9 +777,9 @@ def _end(failures, folders, specs) -> int:
 
 RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
 # A local Ray instance stays on this machine: loopback only, no usage reports, no dashboard.
+RAY_LOCAL_ENV = {'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER': '0', 'RAY_USAGE_STATS_ENABLED': '0'}
 # After cancelling, how long the runs get for their ordered stops and summaries.
 CANCEL_GRACE_S = 15.0
-RAY_LOCAL_ENV = {'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER': '0', 'RAY_USAGE_STATS_ENABLED': '0'}
 
 
 def import_ray(local: bool = True):

@@ -1220,8 +1220,8 @@ def make_parser() -> argparse.ArgumentParser:
                         help="runs at once (default 1; --engine ray: the local instance's "
                              'CPUs)')
     parser.add_argument('--engine', default='local',
-                        help='local (a process pool, default) or ray (Ray tasks: pip install '
-                             "'neony_ros[ray]')")
+                        help="local (a process pool, default) or ray (Ray tasks; pip install "
+                             "'.[ray]')")
     parser.add_argument('--ray-address', default=None, metavar='ADDR',
                         help='--engine ray: the Ray cluster to use (default: start a local '
                              'instance on loopback)')

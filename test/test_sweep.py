@@ -113,6 +113,8 @@ def test_bad_sweeps_and_engines_are_one_sentence_and_exit_2(argv, sentence, caps
 def test_engine_ray_without_ray_installed_says_how_to_install_it(capsys, tmp_path,
                                                                 monkeypatch, launcher_signals):
     monkeypatch.setitem(sys.modules, 'ray', None)  # what `import ray` meets without the extra
+    for name in launch.RAY_LOCAL_ENV:  # main() sets them before it imports Ray: undo after
+        monkeypatch.setenv(name, '0')
     with pytest.raises(SystemExit) as info:
         launch.main(['--protocol', 'robot', '--engine', 'ray', '--out', str(tmp_path)])
     assert info.value.code == 2

@@ -236,14 +236,32 @@ class Run:
         return self.params.get('experimenter', {}).get('ros__parameters', {}).get(name, default)
 
     @property
-    def group(self) -> str:
-        """How runs are pooled: protocol, condition (or infant group), elation start."""
+    def grid(self) -> dict:
+        """The run's ``neony_launch --sweep`` grid point, ``{'node.param': value}`` ({}: none)."""
+        return dict(self.extra.get('grid') or {})
+
+    @property
+    def grid_label(self) -> str:
+        """The grid point as the run's folder name has it (``tau_min=0.5,tau_gain=10``)."""
+        from neony_ros.sweep import point_label
+        return point_label(self.grid) if self.grid else ''
+
+    @property
+    def condition_group(self) -> str:
+        """The pool without the grid point: condition (or infant group), elation start."""
         if self.protocol == 'infant':
             return f'infant {self.experimenter("group", self.condition)}'
         start = self.experimenter('elation_from_epoch', 0) or 0
         if self.condition == 'elation' and start:
             return f'elation from epoch {start}'
         return self.condition
+
+    @property
+    def group(self) -> str:
+        """How runs are pooled: condition (or infant group), elation start, grid point."""
+        if self.grid:
+            return f'{self.condition_group} {self.grid_label}'
+        return self.condition_group
 
     @property
     def onset_epoch(self) -> int:
@@ -286,6 +304,9 @@ def _pct(lo, hi):
 
 
 COLOURS = {'reach': '#1f77b4', 'walk': '#2ca02c', 'none': '#d62728'}
+# A figure with a panel per pool stays readable (and within what Agg draws) up to this many
+# grid points of a sweep.
+MAX_POINTS_SHOWN = 12
 
 
 def _choices_axes(ax, runs: List[Run], title: str) -> None:
@@ -320,13 +341,34 @@ def plot_choices(runs: List[Run], title: str, path: Path) -> Path:
 
 
 def plot_conditions(groups: Dict[str, List[Run]], path: Path) -> Path:
-    """Every condition's choice figure side by side, same axes."""
+    """Every condition's choice figure side by side, same axes (a sweep: one row per point)."""
+    if any(runs[0].grid for runs in groups.values()):
+        return plot_conditions_grid(groups, path)
     plt = _plt()
     fig, axes = plt.subplots(1, len(groups), figsize=(5.5 * len(groups), 4), squeeze=False)
     for ax, (name, runs) in zip(axes[0], groups.items()):
         _choices_axes(ax, runs, name)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_conditions_grid(groups: Dict[str, List[Run]], path: Path) -> Path:
+    """Plot a sweep's choice figures: one row per grid point, one column per condition."""
+    plt = _plt()
+    rows = list(dict.fromkeys(runs[0].grid_label for runs in groups.values()))
+    cols = list(dict.fromkeys(runs[0].condition_group for runs in groups.values()))
+    fig, axes = plt.subplots(len(rows), len(cols), figsize=(5.5 * len(cols), 3.6 * len(rows)),
+                             squeeze=False)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for runs in groups.values():
+        ax = axes[rows.index(runs[0].grid_label)][cols.index(runs[0].condition_group)]
+        ax.set_visible(True)
+        _choices_axes(ax, runs, f'{runs[0].condition_group}\n{runs[0].grid_label}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
@@ -453,7 +495,11 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
 # ------------------------------------------------------------------------------- tables
 
 def summary_rows(runs: Sequence[Run]) -> List[dict]:
-    """One row per run: who it was, what it chose before and after onset, the bag's state."""
+    """One row per run: who it was, what it chose before and after onset, the bag's state.
+
+    Runs of a sweep also say their grid point (column ``grid``).
+    """
+    swept = any(r.grid for r in runs)
     rows = []
     for r in runs:
         epochs = r.epochs
@@ -465,7 +511,8 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
         with np.errstate(invalid='ignore'):
             row = {
                 'run': r.data.name or r.source, 'protocol': r.protocol, 'group': r.group,
-                'condition': r.condition, 'seed': r.seed, 'epochs': epochs,
+                'condition': r.condition, **({'grid': r.grid_label} if swept else {}),
+                'seed': r.seed, 'epochs': epochs,
                 'trials': r.data.n_trials, 'bag_complete': r.complete,
                 'before_onset_reach': _num(_nanmean(before[:, 0])) if len(before) else None,
                 'before_onset_walk': _num(_nanmean(before[:, 1])) if len(before) else None,
@@ -493,15 +540,17 @@ def group_summary(groups: Dict[str, List[Run]]) -> dict:
     """Per pooled condition: after-onset shares (mean and 95 % interval over seeds)."""
     out = {}
     for name, runs in groups.items():
+        if runs[0].grid:  # a sweep's pool: which condition, at which grid point
+            out[name] = {'condition': runs[0].condition_group, 'grid': runs[0].grid}
         if runs[0].protocol == 'infant':
             rates = [infant_reach_rates(r) for r in runs]
             keys = sorted({k for rate in rates for k in rate})
-            out[name] = {'seeds': len(runs), 'reach_rate': {
+            out[name] = {**out.get(name, {}), 'seeds': len(runs), 'reach_rate': {
                 f'{d}cm time {t}': _num(_nanmean([rate.get((d, t), math.nan)
                                                     for rate in rates]))
                 for d, t in keys}}
             continue
-        entry = {'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
+        entry = {**out.get(name, {}), 'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
         for option in OPTIONS:
             values = [after_onset_shares(r)[option] for r in runs]
             m = _nanmean(values)
@@ -579,30 +628,45 @@ def write_report(paths: Sequence[Path], out: Path, log=print) -> List[Path]:
             log(f'neony_report: {path}: the bag is unfinished (not finalised'
                 f'{": " + run.notice if run.notice else ""}); read what it holds.')
         runs.append(run)
-    return write_figures(runs, out)
+    return write_figures(runs, out, log=log)
 
 
-def write_figures(runs: Sequence[Run], out: Path) -> List[Path]:
-    """Write the figures and tables of runs already read (the pure part)."""
+def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
+    """Write the figures and tables of runs already read (the pure part).
+
+    A sweep of more than :data:`MAX_POINTS_SHOWN` grid points shows the first ones in the
+    figures that put every pool side by side (and says so); every pool still gets its own
+    ``choices_*.png`` and its rows in the tables.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
     order = ('no_elation', 'elation', 'dynamic')  # the paper's order, then the variants
+    points = list(dict.fromkeys(r.grid_label for r in runs))  # a sweep's grid points, in order
     robot = dict(sorted(robot.items(), key=lambda kv: (
-        order.index(kv[0]) if kv[0] in order else len(order), kv[0])))
+        points.index(kv[1][0].grid_label), order.index(kv[1][0].condition_group)
+        if kv[1][0].condition_group in order else len(order), kv[1][0].condition_group)))
     infant = group_runs(r for r in runs if r.protocol == 'infant' and r.data.n_trials)
+    robot_shown, infant_shown = robot, infant
+    if len(points) > MAX_POINTS_SHOWN:
+        keep = set(points[:MAX_POINTS_SHOWN])
+        robot_shown = {k: v for k, v in robot.items() if v[0].grid_label in keep}
+        infant_shown = {k: v for k, v in infant.items() if v[0].grid_label in keep}
+        log(f'neony_report: {len(points)} grid points: the side-by-side figures show the first '
+            f'{MAX_POINTS_SHOWN}; every point has its choices_*.png and its rows in '
+            'summary.csv and summary.json.')
     for name, group in robot.items():
         slug = name.replace(' ', '_')
         figure = {'no_elation': 'Fig. 6: without elation', 'elation': 'Fig. 7: with elation'}
         written.append(plot_choices(group, figure.get(name, name), out / f'choices_{slug}.png'))
     if robot:
-        written.append(plot_conditions(robot, out / 'conditions.png'))
-        written.append(plot_affect(robot, out / 'affect.png'))
-        written.append(plot_walking_success(robot, out / 'walking_success.png'))
-        written.append(plot_q_values(robot, out / 'q_values.png'))
+        written.append(plot_conditions(robot_shown, out / 'conditions.png'))
+        written.append(plot_affect(robot_shown, out / 'affect.png'))
+        written.append(plot_walking_success(robot_shown, out / 'walking_success.png'))
+        written.append(plot_q_values(robot_shown, out / 'q_values.png'))
     if infant:
-        written.append(plot_infant(infant, out / 'fig2_infant.png'))
+        written.append(plot_infant(infant_shown, out / 'fig2_infant.png'))
     rows = summary_rows(runs)
     with open(out / 'summary.csv', 'w', newline='') as stream:
         writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ['run'])

@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper test lint bench experiments facts setup clean
+.PHONY: run paper test lint bench soak experiments facts setup clean
 
 setup: $(STAMP)
 
@@ -57,6 +57,12 @@ bench: $(STAMP)
 	$(PY) -m neony_ros.bench.decision_overhead
 	$(PY) -m neony_ros.bench.recorder_throughput
 	$(PY) -m neony_ros.bench.bag_throughput
+
+# 10,000 trials through the multi-process graph with recording: memory growth of every node
+# process and lost messages (published counts against the bag); 15-40 minutes. SOAK_ARGS adds
+# options, e.g. `make soak SOAK_ARGS="--trials 500"`.
+soak: $(STAMP)
+	$(PY) -m neony_ros.bench.soak $(SOAK_ARGS)
 
 # The physical facts the README states, measured on the model (about a minute).
 facts: $(STAMP)

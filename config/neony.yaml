@@ -106,6 +106,7 @@ experimenter:
     service_timeout_s: 600.0
     exit_when_done: false   # true: exit 0 when the run is done
     start_timeout_s: 60.0
+    place_subscribers: 1    # matched /object/place subscriptions before the first placement (2 with a recorder)
 
 recorder:
   ros__parameters:

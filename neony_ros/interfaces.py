@@ -167,7 +167,9 @@ OUTCOME_FIELDS = ('trial', 'outcome', 'run')
 # The inputs the decision node holds, republished whenever one changes: [distance_m,
 # affect_trial, frustration, elation (0/1)]. An acknowledgement: the experimenter waits until
 # the decision holds a new placement's distance (and the elation it set) before /decision/act.
-DECISION_INPUTS = Topic('/decision/inputs', Float64MultiArray, LATCHED)
+# A trace: the experimenter counts every message, and a bag must hold each (a depth-1 writer
+# may overwrite one a reader has not yet acknowledged when two changes come together).
+DECISION_INPUTS = Topic('/decision/inputs', Float64MultiArray, TRACE)
 DECISION_INPUTS_FIELDS = ('distance_m', 'affect_trial', 'frustration', 'elation')
 
 # modules the decision node calls

@@ -258,6 +258,8 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
     exp.update(spec.experimenter)
     if spec.record:
         section('recorder')['output'] = str(bag_dir)
+        # The sim and the recorder must both hear the first placement (none missing in the bag).
+        exp['place_subscribers'] = max(int(exp.get('place_subscribers', 1)), 2)
     for node, values in spec.overrides.items():
         section(node).update(values)
     return base

@@ -140,6 +140,12 @@ class ExperimenterConfig:
         60.0, 'Wall-clock limit (s) for the other nodes (sim, decision, affect, walking) to '
         'appear and for an acknowledgement of a placement.', low=0.001, high=3600.0,
         read_only=True)
+    place_subscribers: int = param(
+        1, 'Subscriptions that must have matched /object/place before the first placement: '
+        "the sim's, plus 1 for a recorder (neony_launch sets 2 when it records), so that no "
+        'placement is missing from the bag (a writer new to the graph is matched by each '
+        'reader in its own time; what goes out before is lost to that reader).', low=1,
+        high=1000, read_only=True)
 
 
 @dataclass(frozen=True)

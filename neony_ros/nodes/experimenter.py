@@ -40,7 +40,7 @@ from neony_ros.model.decision import OPTIONS
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
 from neony_ros.nodes.process import run_node
-from neony_ros.nodes.waiting import call_service, STEADY, Waiters
+from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
 from neony_ros.physics.robot import Robot
 
 #: A placement is acknowledged when the decision holds its distance to within this (m).
@@ -99,6 +99,7 @@ class ExperimenterNode(Node):
         self.inputs = None
         self.inputs_count = 0
         self.sim_distance_m = None
+        self._place_matched = False  # the first placement has waited for its readers
         self._io = ReentrantCallbackGroup()
         self._waiters = Waiters(self, self._io)
         ifc.subscribe(self, ifc.DECISION_INPUTS, self._on_inputs, callback_group=self._io)
@@ -182,6 +183,20 @@ class ExperimenterNode(Node):
         timeout = self.config.start_timeout_s
         publisher = self._pub[ifc.OBJECT_PLACE.name]
         deadline = time.monotonic() + timeout
+        if not self._place_matched:
+            # The first placement waits for every expected reader (the sim's, a recorder's):
+            # this publisher is new to the graph and each reader matches it in its own time.
+            wanted = self.config.place_subscribers
+            while publisher.get_subscription_count() < wanted:
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    raise ExperimentAborted(
+                        f'{ifc.OBJECT_PLACE.name} has {publisher.get_subscription_count()} '
+                        f'matched subscription(s) after {timeout:g} s; place_subscribers '
+                        f'wants {wanted} (is sim_node running, and the recorder if one '
+                        'was counted?).')
+                await sleep(self, min(0.005, left), self._io)
+            self._place_matched = True
         ok = False
         # A placement sent before the sim has matched this publisher would be lost: send it
         # once the sim subscribes, and again each second until acknowledged (placing the ball

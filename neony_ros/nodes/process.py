@@ -1,6 +1,8 @@
 """A node's process: init rclpy, build the node, spin, stop cleanly; the exit code."""
 
+from collections import Counter
 from contextlib import contextmanager
+import json
 import signal
 import sys
 from typing import Callable
@@ -8,10 +10,54 @@ from typing import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
 
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
+
+#: The line a node prints at its end: this prefix, then a JSON object {topic: messages}.
+PUBLISHED_PREFIX = 'published per topic: '
+#: Messages this process published per topic (through rclpy's Python publishers).
+PUBLISHED = Counter()
+
+
+def count_publications() -> None:
+    """Count every ``Publisher.publish`` of this process, per topic (idempotent).
+
+    A node's own count of what it published is what a bag is checked against (``make soak``):
+    nothing else knows how many messages left a publisher. Counting is patched into the class
+    once per node process (a dict increment, under 1 us per message), so messages published in
+    a node's constructor are counted too. ``/rosout`` and ``/parameter_events`` are published
+    by rcl itself and are not counted.
+    """
+    if getattr(Publisher.publish, 'counted', False):
+        return
+    plain = Publisher.publish
+
+    def publish(self, msg) -> None:
+        plain(self, msg)
+        PUBLISHED[self.topic_name] += 1
+    publish.counted = True
+    Publisher.publish = publish
+
+
+def published_line() -> str:
+    """Return the end-of-process line: :data:`PUBLISHED_PREFIX`, then the counts as JSON."""
+    return PUBLISHED_PREFIX + json.dumps(dict(sorted(PUBLISHED.items())))
+
+
+def parse_published(text: str):
+    """Return the counts of the last end-of-process line in a node's output, or None."""
+    found = None
+    for line in text.splitlines():
+        at = line.find(PUBLISHED_PREFIX)
+        if at >= 0:
+            try:
+                found = json.loads(line[at + len(PUBLISHED_PREFIX):])
+            except ValueError:
+                continue
+    return found
 
 
 @contextmanager
@@ -41,8 +87,11 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
     awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
     node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
+    A node that ran prints, as its last line, how many messages it published on each topic
+    (:func:`published_line`), so a bag can be checked against its publishers.
     """
     apply_ros_defaults()
+    count_publications()
     try:
         rclpy.init(args=args)
         remember_args(rclpy.get_default_context(), args)
@@ -50,11 +99,13 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         print(f'error: could not start ROS: {exc}', file=sys.stderr)
         return 2
     node = executor = None
+    ran = False
     try:
         with _signals_held():
             executor = SingleThreadedExecutor()
         node = make_node()
         executor.add_node(node)
+        ran = True
         executor.spin()
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
@@ -73,5 +124,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        if ran:
+            print(published_line(), flush=True)
     return 0
 

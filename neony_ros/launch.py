@@ -61,6 +61,7 @@ EXIT_INTERRUPTED = 130
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
 # Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
 DOMAIN_RANGE = range(1, 102)
+SEED_MAX = 2**31 - 1  # the nodes' seed parameters: [0, 2147483647]
 
 
 class RunFailed(RuntimeError):
@@ -909,10 +910,76 @@ def _parse_set(values: Sequence[str], parser) -> dict:
     return out
 
 
+def node_configs() -> dict:
+    """``{node: (config dataclass, parameters the node declares itself)}`` of the graph."""
+    from neony_ros.bag.config import RecorderConfig
+    from neony_ros.model.affect import AffectConfig
+    from neony_ros.model.decision import DecisionConfig
+    from neony_ros.model.protocol import ExperimenterConfig
+    from neony_ros.model.reaching import ReachingConfig
+    from neony_ros.model.walking import WalkingConfig
+    from neony_ros.physics.config import SimConfig
+    return {'sim': (SimConfig, ('model',)), 'reaching': (ReachingConfig, ()),
+            'walking': (WalkingConfig, ('q_table_file',)), 'affect': (AffectConfig, ()),
+            'decision': (DecisionConfig, ()), 'experimenter': (ExperimenterConfig, ()),
+            'recorder': (RecorderConfig, ())}
+
+
+def check_overrides(overrides: dict) -> Optional[str]:
+    """Return the sentence for the first bad ``{node: {param: value}}``, else None.
+
+    The node's own start-up checks (names, types, ranges), made before any process starts:
+    a value a node would refuse fails the command line, not a run after the graph came up.
+    """
+    from neony_ros.nodes.parameters import check_parameter
+
+    configs = node_configs()
+    for node, values in overrides.items():
+        if node not in configs:
+            return (f"there is no node '{node}' in the graph; its nodes are "
+                    f"{', '.join(configs)}.")
+        cls, extra = configs[node]
+        for name, value in values.items():
+            why = check_parameter(node, cls, name, value, extra)
+            if why:
+                return why
+    return None
+
+
+# Options of one mode only: given in the other they would be ignored, so they are refused.
+TRIALS_ONLY = ('trials', 'seed', 'nodes')
+PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
+                 'elation_from_epoch', 'set')
+ROBOT_ONLY = ('condition', 'trials_per_epoch', 'onset_epoch', 'elation_from_epoch')
+
+
+def _belong(options) -> str:
+    return f'{options[0]} belongs' if len(options) == 1 else f'{", ".join(options)} belong'
+
+
+def _option(name: str) -> str:
+    return '--' + name.replace('_', '-')
+
+
+def _given(args, names) -> list:
+    """Return the options among ``names`` that were given (not None, False or --trials 0)."""
+    return [_option(n) for n in names
+            if getattr(args, n, None) not in (None, False, [])
+            and not (n == 'trials' and args.trials == 0)]
+
+
 def build_specs(args, parser) -> list:
     """Return the run specs of the command line in run order (bad values: a parser error)."""
     if args.protocol not in PROTOCOLS:
         parser.error(f"--protocol is '{args.protocol}'; allowed: {', '.join(PROTOCOLS)}.")
+    wrong = _given(args, TRIALS_ONLY)
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the quick look without --protocol; '
+                     'experiment runs take --seeds and --seed0.')
+    wrong = _given(args, ROBOT_ONLY) if args.protocol == 'infant' else []
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the robot protocol; the infant '
+                     'protocol takes --group and --epochs (its repetitions).')
     conditions = args.condition or (['no_elation'] if args.protocol == 'robot' else ['elation'])
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad:
@@ -920,6 +987,11 @@ def build_specs(args, parser) -> list:
                      f"{', '.join(CONDITIONS)}.")
     if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
         parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    if args.seed0 < 0 or args.seed0 + args.seeds - 1 > SEED_MAX:
+        parser.error(f'seeds {args.seed0}..{args.seed0 + args.seeds - 1} are outside '
+                     f'[0, {SEED_MAX}] (--seed0 and --seeds).')
+    if not args.timeout > 0:
+        parser.error(f'--timeout must be a positive number of seconds, got {args.timeout:g}.')
     params_file = Path(args.params_file or default_params_file())
     if not params_file.is_file():
         parser.error(f'params file {params_file} does not exist.')
@@ -935,6 +1007,13 @@ def build_specs(args, parser) -> list:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
     epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
                                                           else 100)
+    why = check_overrides({'experimenter': {
+        **experimenter, ('epochs' if args.protocol == 'robot' else 'infant_repetitions'): epochs}})
+    if why:
+        parser.error(f'the experimenter would refuse it: {why}')
+    why = check_overrides(overrides)
+    if why:
+        parser.error(f'--set: {why}')
     specs = []
     # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
     # robot keeps walking) so that the short runs fill the gaps at the end.
@@ -948,6 +1027,11 @@ def build_specs(args, parser) -> list:
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
+    taken = [str(Path(s.out) / s.name) for s in specs if (Path(s.out) / s.name).exists()]
+    if taken and not args.force:  # before any run: a set must not stop half-way for this
+        more = f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''
+        parser.error(f'{taken[0]} already exists{more}; remove it, choose another --out, or '
+                     'pass --force to replace it.')
     return specs
 
 
@@ -1002,6 +1086,15 @@ def main(argv=None) -> int:
     if args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
     if args.protocol is None:
+        wrong = _given(args, PROTOCOL_ONLY)
+        if wrong:
+            parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '
+                         'infant); the quick look (--trials) takes --seed and --nodes.')
+        if not args.timeout > 0:
+            parser.error(f'--timeout must be a positive number of seconds, got '
+                         f'{args.timeout:g}.')
+        if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
+            parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
         return run_graph(args, extra, parser)
     if extra:
         parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '

@@ -626,6 +626,8 @@ def main(argv=None) -> int:
     missing = [str(p) for p in args.runs if not p.exists()]
     if missing:
         parser.error(f'{", ".join(missing)} does not exist.')
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f'--out {args.out} is a file; give a folder for the figures and tables.')
     try:
         written = write_report(args.runs, args.out)
     except Exception as exc:

@@ -184,6 +184,22 @@ def test_export_of_an_unknown_topic_exits_2_and_writes_nothing(capsys, tmp_path,
     assert not list(tmp_path.glob('*.csv'))
 
 
+def test_export_to_a_csv_path_that_cannot_be_written_exits_2_and_writes_nothing(
+        capsys, tmp_path, bag):
+    (tmp_path / 'a_file').write_text('')
+    (tmp_path / 'a_folder').mkdir()
+    for csv_path, sentence in (
+            (tmp_path / 'a_folder', f'--csv {tmp_path / "a_folder"} is a folder; give the name '
+                                    'of a .csv file.'),
+            (tmp_path / 'a_file' / 'x.csv', f'--csv {tmp_path / "a_file" / "x.csv"} cannot be '
+                                            f'written: {tmp_path / "a_file"} is a file, not a '
+                                            'folder.')):
+        code, out, err = run(capsys, 'export', str(bag), '--topics', '/q', '--csv',
+                             str(csv_path))
+        assert (code, out, err) == (2, '', f'neony_bag export: {sentence}\n')
+    assert not list(tmp_path.rglob('*.csv'))
+
+
 def test_flatten_names_nested_fields_and_array_elements():
     from nav_msgs.msg import Odometry
     flat = flatten(Odometry())
@@ -210,6 +226,15 @@ def test_recover_turns_a_killed_recorders_bag_into_a_finished_one(capsys, tmp_pa
     code, _out, err = run(capsys, 'recover', str(bag), '-o', str(bag))
     assert code == 2 and err == (f'neony_bag recover: {bag} is the bag being copied: choose '
                                  'a new folder for the copy.\n')
+
+
+def test_recover_into_a_non_empty_folder_exits_2_and_leaves_it_alone(capsys, tmp_path, bag):
+    (tmp_path / 'full').mkdir()
+    (tmp_path / 'full' / 'keep.txt').write_text('mine')
+    code, out, err = run(capsys, 'recover', str(bag), '-o', str(tmp_path / 'full'))
+    assert code == 2 and err == (f'neony_bag recover: {tmp_path / "full"} already exists and '
+                                 'is not an empty folder: choose a new bag folder.\n')
+    assert [p.name for p in (tmp_path / 'full').iterdir()] == ['keep.txt']
 
 
 # -- record and play --------------------------------------------------------------------------

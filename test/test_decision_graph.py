@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Log
 from std_msgs.msg import Int32MultiArray
 from std_srvs.srv import Trigger
 
@@ -237,3 +238,38 @@ def test_an_outcome_sent_again_is_integrated_once_and_echoed_again(graph_factory
     model.update(Outcome.FAILURE)
     assert [(s['run'], s['trial']) for s in states] == [(42, 1), (42, 1)]
     assert [s['frustration'] for s in states] == [model.frustration] * 2
+
+
+@pytest.mark.parametrize('distance', [-0.1, float('nan')])
+def test_a_negative_or_nan_distance_refuses_the_trial_with_one_sentence(graph_factory, distance):
+    graph = graph_factory(distance=distance)
+    response = run_trials(graph, 1)[0]
+    assert not response.success
+    assert response.message.startswith(
+        'object distance must be a finite non-negative number of metres'), response.message
+    assert graph.decision.trial == 0  # nothing was run or learned
+
+
+def test_a_malformed_or_unknown_outcome_is_ignored_with_one_sentence(graph_factory):
+    graph = graph_factory()
+    lines = []
+    graph.probe.create_subscription(Log, '/rosout', lambda m: lines.append(m.msg), 100)
+    pub = graph.probe.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name, 10)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
+    pub.publish(Int32MultiArray(data=[1, 0]))
+    pub.publish(Int32MultiArray(data=[1, 5, 7]))
+    assert graph.spin_until(lambda: len([s for s in lines if s.startswith('ignored')]) == 2,
+                            5.0), lines
+    ignored = [s for s in lines if s.startswith('ignored')]
+    assert ignored == [
+        'ignored a /decision/outcome message with 2 values; expected [trial, outcome, run].',
+        'ignored outcome 5 for trial 1; allowed: -1 failure, 0 none, 1 success.']
+    assert (graph.affect.run, graph.affect.trial, graph.affect.affect.frustration) == (0, 0, 0.0)
+
+
+def test_setting_a_read_only_parameter_at_run_time_is_refused(graph_factory):
+    graph = graph_factory()
+    refused = set_parameter(graph.decision, 'seed', 5)
+    assert not refused.successful
+    assert refused.reason == 'Trying to set a read-only parameter: seed.'
+    assert graph.decision.module.config.seed == 0

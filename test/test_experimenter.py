@@ -23,8 +23,12 @@ TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
           ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES, ifc.CHOICE)
 
 
-def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0):
-    """Run the whole graph in-process until the experimenter is done; return graph facts."""
+def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0,
+        also=(), fails=False):
+    """Run the whole graph in-process until the experimenter is done; return graph facts.
+
+    ``also``: further topics to record; ``fails``: the run is expected to stop on an error.
+    """
     graph = Graph()
     try:
         ctx = graph.context
@@ -35,10 +39,14 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
             {'seed': seed, 'step_budget': 4, **(walking or {})})))
         affect = graph.add(AffectNode(context=ctx))
         graph.add(DecisionNode(context=ctx, parameter_overrides=overrides({'seed': seed})))
-        log = Recorder(graph.probe, *TOPICS)
+        log = Recorder(graph.probe, *TOPICS, *also)
         exp = graph.add(ExperimenterNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, **experimenter})))
         assert graph.spin_until(lambda: exp.done is not None, timeout_s), 'run not done'
+        if fails:
+            assert exp.done is False
+            assert graph.spin_until(lambda: log.messages[ifc.EXPERIMENT_DONE.name], 5.0)
+            return {'exp': exp, 'log': log.messages}
         assert exp.done, exp.failure
         assert graph.spin_until(lambda: log.messages[ifc.EXPERIMENT_DONE.name], 5.0)
         if exp.config.protocol == 'infant':
@@ -70,6 +78,24 @@ def test_a_short_robot_run_publishes_epochs_trials_and_done_and_sets_the_onset()
     assert r['walking_mature'] and r['sim_mature']
     assert [t.label for t, _, _ in exp.records][3:] == ['far'] * 3
     assert r['elation_mode'] == 'on'
+
+
+def test_the_first_placement_waits_for_place_subscribers_and_every_one_hears_it():
+    # The probe's reader of /object/place is the second subscriber (as a recorder would be).
+    r = run({'epochs': 1, 'trials_per_epoch': 2, 'condition': 'no_elation',
+             'place_subscribers': 2}, also=(ifc.OBJECT_PLACE,))
+    heard = r['log'][ifc.OBJECT_PLACE.name]
+    assert len(heard) >= len(r['exp'].records) == 2
+
+
+def test_fewer_place_subscribers_than_wanted_stop_the_run_with_one_sentence():
+    r = run({'epochs': 1, 'trials_per_epoch': 2, 'condition': 'no_elation',
+             'place_subscribers': 3, 'start_timeout_s': 1.0}, fails=True)
+    assert r['exp'].failure == (
+        '/object/place has 1 matched subscription(s) after 1 s; place_subscribers wants 3 (is '
+        'sim_node running, and the recorder if one was counted?).')
+    assert [m.data for m in r['log'][ifc.EXPERIMENT_DONE.name]] == [False]
+    assert not r['exp'].records
 
 
 def test_no_elation_keeps_the_affect_node_off_and_an_onset_after_the_run_keeps_it_young():

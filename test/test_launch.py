@@ -13,7 +13,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from harness import executable, start_process
 from neony_ros.bag import BagReader
-from neony_ros.launch import GRAPH, installed_executables
+from neony_ros.bench.soak import compare_counts
+from neony_ros.launch import GRAPH, GRAPH_NAMES, installed_executables
+from neony_ros.nodes.process import parse_published
 from neony_ros.report import RunData
 
 # The shortest run that still has a young and a mature epoch: 2 epochs x 2 trials, onset after 1.
@@ -102,6 +104,23 @@ def test_a_short_run_exits_0_with_a_finalised_bag_a_summary_and_a_report(runs):
         for row in data.choice_shares(2)]
     assert (out / 'single' / 'report' / 'choices_no_elation.png').exists()
     assert 'Traceback' not in text
+
+
+def test_the_bag_holds_every_message_each_node_published_on_a_lossless_topic(runs):
+    """What each node says it published (its last line) is what the bag holds (make soak)."""
+    out, (code, text), _ = runs
+    assert code == 0, text
+    folder = out / 'single' / 'robot-no_elation-seed0'
+    published = {node: parse_published((folder / 'logs' / f'{node}.log').read_text())
+                 for node in GRAPH_NAMES}
+    assert all(counts is not None for counts in published.values()), published
+    with BagReader(folder / 'bag') as bag:
+        in_bag = {topic: info.message_count for topic, info in bag.topics.items()}
+    rows = compare_counts(published, in_bag)
+    checked = {topic for topic, _kind, _n, _m, lossless, _ok in rows if lossless}
+    assert {'/object/place', '/experiment/trial', '/decision/inputs', '/affect/state',
+            '/decision/outcome', '/neony/motion_result'} <= checked
+    assert [r for r in rows if not r[5]] == []
 
 
 def test_two_runs_at_once_use_two_domains_and_hear_none_of_each_others_messages(runs):

@@ -18,6 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
+from neony_ros.nodes import sim as sim_node
 from neony_ros.nodes.parameters import set_parameter
 from neony_ros.nodes.sim import SimNode
 from neony_ros.physics import gait
@@ -318,6 +319,21 @@ def test_every_bad_trajectory_is_rejected_and_changes_nothing(sim):
     end = clock + 500_000_000
     assert sim.graph.spin_until(lambda: sim.final_states_at(end), 10.0)
     assert sim.node.motions_done == 2
+
+
+def test_a_trajectory_beyond_the_full_queue_is_rejected_with_one_sentence(sim):
+    """100 trajectories wait behind the running one; the 101st is refused, the rest stay."""
+    sim.traj.publish(trajectory(*gait.cycle(200)))  # 600 s of sim time: runs for seconds
+    assert sim.graph.spin_until(lambda: sim.node.run is not None, 5.0)
+    for _ in range(sim_node.QUEUE_LIMIT):
+        sim.traj.publish(trajectory(*arms(gait.REACH_ARM_DEG)))
+    assert sim.graph.spin_until(lambda: len(sim.node.queue) == sim_node.QUEUE_LIMIT, 10.0)
+    sentence = sim.reject(trajectory(*arms(gait.REACH_ARM_DEG)))
+    assert sentence == (f'rejected a {ifc.JOINT_TRAJECTORY.name} message: '
+                        f'{sim_node.QUEUE_LIMIT} trajectories are already queued.')
+    assert len(sim.node.queue) == sim_node.QUEUE_LIMIT
+    sim.graph.call(sim.reset_client, Trigger.Request())  # cancels them all
+    assert not sim.node.queue and sim.node.run is None
 
 
 @pytest.mark.parametrize('dense', [False, True])

@@ -146,6 +146,13 @@ def cmd_export(args) -> int:
     reader.messages(topics)  # an unknown topic is refused before anything is written
     for topic in topics:
         message_class(reader.topics[topic].type_name)  # installed, or one sentence now
+    paths = csv_paths(Path(args.csv), topics)
+    for path in paths.values():  # a path that cannot be written is refused before any is
+        if path.is_dir():
+            raise BagError(f'--csv {path} is a folder; give the name of a .csv file.')
+        above = next((d for d in path.parents if d.exists()), None)
+        if above is not None and not above.is_dir():
+            raise BagError(f'--csv {path} cannot be written: {above} is a file, not a folder.')
     if reader.notice:
         print(reader.notice, file=sys.stderr)
     rows: dict[str, list[dict]] = {t: [] for t in topics}
@@ -153,7 +160,7 @@ def cmd_export(args) -> int:
         row = {'log_time_ns': log_time, 'log_time_s': _seconds(log_time)}
         row.update(flatten(msg))
         rows[topic].append(row)
-    for topic, path in csv_paths(Path(args.csv), topics).items():
+    for topic, path in paths.items():
         columns = ['log_time_ns', 'log_time_s']
         shapes = set()
         for row in rows[topic]:
@@ -161,11 +168,14 @@ def cmd_export(args) -> int:
             if shape not in shapes:  # rows of one shape add nothing new
                 shapes.add(shape)
                 merge_columns(columns, shape)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open('w', newline='') as stream:
-            writer = csv.DictWriter(stream, fieldnames=columns, restval='')
-            writer.writeheader()
-            writer.writerows(rows[topic])
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with path.open('w', newline='') as stream:
+                writer = csv.DictWriter(stream, fieldnames=columns, restval='')
+                writer.writeheader()
+                writer.writerows(rows[topic])
+        except OSError as exc:
+            raise BagError(f'Cannot write {path}: {exc.strerror}.') from None
         print(f'{topic}: {len(rows[topic])} rows x {len(columns)} columns -> {path}')
     return 0
 

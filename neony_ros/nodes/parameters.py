@@ -180,9 +180,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     known = set(table) | set(extra) | _ROS_OWN
     unknown = sorted(own - known)
     if unknown:
-        raise ConfigError(
-            f"node '{node.get_name()}' has no parameter(s) {', '.join(unknown)}; "
-            f"its parameters are {', '.join(sorted(known))}.")
+        raise ConfigError(_no_such_parameters(node.get_name(), unknown, known))
     values = {}
     for name, (default, spec) in table.items():
         value = _override(node, name)
@@ -217,6 +215,27 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     node.add_on_set_parameters_callback(validate)
     node.add_post_set_parameters_callback(applied)
     return params.build(cls, values)
+
+
+def _no_such_parameters(node_name: str, unknown, known) -> str:
+    return (f"node '{node_name}' has no parameter(s) {', '.join(unknown)}; "
+            f"its parameters are {', '.join(sorted(known))}.")
+
+
+def check_parameter(node_name: str, cls, name: str, value, extra: Sequence[str] = ()):
+    """Return the sentence node ``node_name`` would refuse ``name: value`` with, or None.
+
+    The same checks as :func:`declare_config` at start-up, without a node: a launcher refuses
+    a bad ``--set`` before it starts any process. Names in ``extra`` (declared by the node
+    itself) and ``use_sim_time`` are not checked here.
+    """
+    table = params.specs(cls)
+    if name in extra or name in _ROS_OWN:
+        return None
+    if name not in table:
+        return _no_such_parameters(node_name, [name], set(table) | set(extra) | _ROS_OWN)
+    default, spec = table[name]
+    return params.check_value(name, _coerce(value, default, spec), default, spec)
 
 
 def current_config(node: Node, cls):

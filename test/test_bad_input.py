@@ -1,0 +1,168 @@
+"""Bad command lines of neony_launch and neony_report: one sentence and exit code 2, at once.
+
+Each is refused before any node process starts (the launcher's checks run in this process,
+in milliseconds). The README's bad-input table names the test of each of its rows; the last
+test here keeps that table honest.
+"""
+
+import ast
+from pathlib import Path
+import re
+import signal
+
+import pytest
+
+from harness import REPO
+from neony_ros import launch, report
+
+
+@pytest.fixture
+def launcher(capsys, tmp_path):
+    """Call ``neony_launch`` in this process; return (exit code, its last stderr line)."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def call(*argv):
+        with pytest.raises(SystemExit) as info:
+            launch.main([str(a) for a in argv])
+        err = capsys.readouterr().err.strip().splitlines()
+        return info.value.code, err[-1] if err else ''
+    yield call
+    for sig, handler in saved.items():  # main() installs its own Ctrl-C and SIGTERM handlers
+        signal.signal(sig, handler)
+
+
+ROBOT = ('--protocol', 'robot')
+BAD_COMMAND_LINES = [
+    (('--protocol', 'walk'), "--protocol is 'walk'; allowed: robot, infant."),
+    ((*ROBOT, '--seeds', '0'), '--seeds, --epochs and --jobs must be at least 1.'),
+    ((*ROBOT, '--jobs', '0'), '--seeds, --epochs and --jobs must be at least 1.'),
+    ((*ROBOT, '--seed0', '-1'), 'seeds -1..-1 are outside [0, 2147483647] (--seed0 and --seeds).'),
+    ((*ROBOT, '--timeout', '0'), '--timeout must be a positive number of seconds, got 0.'),
+    ((*ROBOT, '--params-file', '/no/such.yaml'), 'params file /no/such.yaml does not exist.'),
+    ((*ROBOT, '--group', 'non_walker'),
+     '--group belongs to the infant protocol (--protocol infant).'),
+    (('--protocol', 'infant', '--condition', 'elation'),
+     '--condition belongs to the robot protocol; the infant protocol takes --group and '
+     '--epochs (its repetitions).'),
+    (('--protocol', 'infant', '--onset-epoch', '2', '--trials-per-epoch', '3'),
+     '--trials-per-epoch, --onset-epoch belong to the robot protocol; the infant protocol '
+     'takes --group and --epochs (its repetitions).'),
+    ((*ROBOT, '--condition', 'elation', '--condition', 'elation'),
+     'two runs would share a folder; give each condition or group once.'),
+    ((*ROBOT, '--trials', '5'),
+     '--trials belongs to the quick look without --protocol; experiment runs take --seeds and '
+     '--seed0.'),
+    ((*ROBOT, '--seed', '3', '--nodes', 'sim_node'),
+     '--seed, --nodes belong to the quick look without --protocol; experiment runs take '
+     '--seeds and --seed0.'),
+    ((*ROBOT, '--tau-min', '2'),
+     'unknown argument(s) --tau-min 2; use --set NODE.PARAM=VALUE for node parameters.'),
+    ((*ROBOT, '--set', 'tau_min=2'),
+     "--set wants NODE.PARAM=VALUE (e.g. decision.tau_min=0.5), got 'tau_min=2'."),
+    ((*ROBOT, '--set', 'brain.tau_min=2'),
+     "--set: there is no node 'brain' in the graph; its nodes are sim, reaching, walking, "
+     'affect, decision, experimenter, recorder.'),
+    ((*ROBOT, '--set', 'decision.tau_min=-1'),
+     "--set: parameter 'tau_min' is -1.0, below 0.001; allowed: a value in [0.001, 10000]."),
+    ((*ROBOT, '--trials-per-epoch', '0'),
+     "the experimenter would refuse it: parameter 'trials_per_epoch' is 0, below 1; allowed: "
+     'a value in [1, 10000].'),
+    (('--protocol', 'infant', '--epochs', '200'),
+     "the experimenter would refuse it: parameter 'infant_repetitions' is 200, above 100; "
+     'allowed: a value in [1, 100].'),
+    (('--trials', '-1'), '--trials must be >= 0, got -1.'),
+    (('--trials', '5', '--condition', 'elation'),
+     '--condition belongs to experiment runs (--protocol robot or infant); the quick look '
+     '(--trials) takes --seed and --nodes.'),
+    (('--trials', '5', '--seed', '-2'), '--seed must be in [0, 2147483647], got -2.'),
+    (('--trials', '5', '--timeout', '-1'),
+     '--timeout must be a positive number of seconds, got -1.'),
+]
+
+
+@pytest.mark.parametrize('argv, sentence', BAD_COMMAND_LINES,
+                         ids=[' '.join(a) for a, _ in BAD_COMMAND_LINES])
+def test_a_bad_launcher_command_line_exits_2_with_one_sentence(launcher, tmp_path, argv,
+                                                               sentence):
+    code, line = launcher(*argv, '--out', tmp_path)
+    assert (code, line) == (2, f'neony_launch: error: {sentence}')
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_misspelt_set_parameter_is_refused_with_the_nodes_sentence(launcher, tmp_path):
+    code, line = launcher(*ROBOT, '--set', 'decision.tau_mni=2', '--out', tmp_path)
+    assert code == 2
+    assert line.startswith("neony_launch: error: --set: node 'decision' has no parameter(s) "
+                           'tau_mni; its parameters are distance_bin_edges_m, ')
+
+
+def test_an_existing_run_folder_is_refused_before_any_run_starts(launcher, tmp_path):
+    (tmp_path / 'robot-no_elation-seed1').mkdir()
+    code, line = launcher(*ROBOT, '--seeds', '2', '--out', tmp_path)
+    assert (code, line) == (2, f'neony_launch: error: {tmp_path / "robot-no_elation-seed1"} '
+                               'already exists; remove it, choose another --out, or pass '
+                               '--force to replace it.')
+    assert [p.name for p in tmp_path.iterdir()] == ['robot-no_elation-seed1']
+
+
+def test_the_quick_look_refuses_an_existing_trials_folder(launcher, tmp_path):
+    (tmp_path / 'trials-seed0').mkdir()
+    code, line = launcher('--trials', '1', '--out', tmp_path)
+    assert (code, line) == (2, f'neony_launch: error: {tmp_path / "trials-seed0"} already '
+                               'exists; remove it or pass --force.')
+
+
+def test_neony_report_refuses_a_missing_path_a_non_bag_and_an_out_that_is_a_file(
+        capsys, tmp_path):
+    def call(*argv):
+        try:
+            code = report.main([str(a) for a in argv])
+        except SystemExit as exc:
+            code = exc.code
+        return code, capsys.readouterr().err.strip().splitlines()[-1]
+
+    (tmp_path / 'empty').mkdir()
+    (tmp_path / 'a_file').write_text('')
+    assert call(tmp_path / 'missing', '--out', tmp_path / 'r') == (
+        2, f'neony_report: error: {tmp_path / "missing"} does not exist.')
+    assert call(tmp_path / 'empty', '--out', tmp_path / 'r') == (
+        2, f'neony_report: {tmp_path / "empty"} is not a bag: it holds neither metadata.yaml '
+           'nor .mcap files.')
+    assert call(tmp_path / 'empty', '--out', tmp_path / 'a_file') == (
+        2, f'neony_report: error: --out {tmp_path / "a_file"} is a file; give a folder for the '
+           'figures and tables.')
+
+
+# ------------------------------------------------------------------ the README's table
+
+def readme_bad_input_rows() -> list:
+    """Return (bad input, sentence, test reference) for every row of the README's table."""
+    text = (Path(REPO) / 'README.md').read_text()
+    section = text.split('\n## Bad input\n', 1)[1].split('\n## ', 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in re.split(r'(?<!\\)\|', line.strip())[1:-1]]
+        if len(cells) == 4 and not set(cells[0]) <= set('-: ') and cells[0] != 'what':
+            rows.append((cells[1], cells[2], cells[3]))
+    return rows
+
+
+def defined_tests(path: Path) -> set:
+    """Return the names of the test functions defined in a test file."""
+    tree = ast.parse(path.read_text())
+    return {n.name for n in ast.walk(tree)
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and n.name.startswith('test_')}
+
+
+def test_every_test_the_readme_bad_input_table_names_exists():
+    rows = readme_bad_input_rows()
+    assert len(rows) >= 40, 'the README bad-input table is missing or short'
+    for bad, sentence, refs in rows:
+        names = re.findall(r'`(test/[\w/]+\.py)::(test_\w+)`', refs)
+        assert names, f'row {bad!r} names no test as test/<file>.py::<test>'
+        assert sentence, f'row {bad!r} gives no sentence'
+        for file, name in names:
+            path = Path(REPO) / file
+            assert path.is_file(), f'row {bad!r}: {file} does not exist'
+            assert name in defined_tests(path), f'row {bad!r}: {file} has no {name}'

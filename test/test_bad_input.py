@@ -6,11 +6,14 @@ test here keeps that table honest.
 """
 
 import ast
+import os
 from pathlib import Path
 import re
 import signal
 
 import pytest
+import rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from harness import REPO
 from neony_ros import launch, report
@@ -110,6 +113,26 @@ def test_the_quick_look_refuses_an_existing_trials_folder(launcher, tmp_path):
     code, line = launcher('--trials', '1', '--out', tmp_path)
     assert (code, line) == (2, f'neony_launch: error: {tmp_path / "trials-seed0"} already '
                                'exists; remove it or pass --force.')
+
+
+def test_the_quick_look_refuses_a_domain_that_already_has_a_graph(capsys, tmp_path):
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    squatter = rclpy.create_node('sim', context=context)
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        code = launch.main(['--trials', '1', '--out', str(tmp_path)])
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        squatter.destroy_node()
+        rclpy.try_shutdown(context=context)
+    domain = os.environ.get('ROS_DOMAIN_ID', '0')
+    assert code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        f'neony_launch: ROS_DOMAIN_ID={domain} already has a running graph (node(s) sim '
+        'visible): refusing to join it; stop it or choose another ROS_DOMAIN_ID.')
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_neony_report_refuses_a_missing_path_a_non_bag_and_an_out_that_is_a_file(

@@ -74,8 +74,9 @@ def test_bad_model_path_raises_value_error(tmp_path):
         Robot(tmp_path / 'missing.xml')
     broken = tmp_path / 'broken.xml'
     broken.write_text('<mujoco><worldbody><body></mujoco>')
-    with pytest.raises(ValueError, match='could not load'):
+    with pytest.raises(ValueError, match='could not load') as info:
         Robot(broken)
+    assert '\n' not in str(info.value)  # MuJoCo's multi-line XML error, as one sentence
 
 
 def test_model_without_required_names_raises_value_error(tmp_path):

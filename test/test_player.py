@@ -17,7 +17,7 @@ from harness import CONFIG, executable, start_process, stop_process
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, BagWriter, QosRecord
 from neony_ros.inprocess import InProcessGraph
-from neony_ros.nodes.parameters import set_parameter
+from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.player import PlayerNode, Timeline
 
 T0 = 1_765_000_000_000_000_000  # ns since the epoch
@@ -205,6 +205,19 @@ def player_node(graph, bag, **params):
     overrides += [Parameter(k, value=v) for k, v in params.items()]
     return graph.add(PlayerNode(exit_at_end=False, context=graph.context,
                                 parameter_overrides=overrides))
+
+
+def test_no_bag_or_an_offset_past_the_end_is_refused_with_one_sentence(graph, tmp_path):
+    with pytest.raises(ConfigError) as info:
+        graph.add(PlayerNode(exit_at_end=False, context=graph.context))
+    assert str(info.value) == ("parameter 'bag' is empty; give a bag folder or an .mcap file "
+                               '(-p bag:=PATH).')
+    bag = write_bag(tmp_path / 'run', 3)
+    with pytest.raises(ConfigError) as info:
+        player_node(graph, bag, start_offset_s=60.0)
+    assert str(info.value) == (
+        "parameter 'start_offset_s' is 60: no message of /affect/frustration, /object/distance "
+        'is left after it (the bag lasts 0.15 s).')
 
 
 def test_start_offset_skips_the_first_seconds_of_the_bag(graph, tmp_path):

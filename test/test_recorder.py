@@ -309,6 +309,15 @@ def test_a_bad_exclude_pattern_is_refused_with_one_sentence(graph, tmp_path):
     assert not (tmp_path / 'bag').exists()
 
 
+def test_a_topic_name_that_is_not_absolute_is_refused_with_one_sentence(graph, tmp_path):
+    with pytest.raises(ConfigError) as info:
+        RecorderNode(context=graph.context, parameter_overrides=[
+            Parameter('output', value=str(tmp_path / 'bag')), Parameter('topics', value=['foo'])])
+    assert str(info.value) == ("parameter 'topics' has 'foo', not absolute topic names; "
+                               'allowed: a list of strings, absolute topic names.')
+    assert not (tmp_path / 'bag').exists()
+
+
 # -- QoS adaptation (rosbag2's rules) ------------------------------------------------------------
 
 def offer(reliability, durability):

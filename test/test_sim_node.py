@@ -12,6 +12,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -19,7 +20,7 @@ from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.nodes import sim as sim_node
-from neony_ros.nodes.parameters import set_parameter
+from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.sim import SimNode
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
@@ -334,6 +335,18 @@ def test_a_trajectory_beyond_the_full_queue_is_rejected_with_one_sentence(sim):
     assert len(sim.node.queue) == sim_node.QUEUE_LIMIT
     sim.graph.call(sim.reset_client, Trigger.Request())  # cancels them all
     assert not sim.node.queue and sim.node.run is None
+
+
+def test_a_timestep_that_is_not_whole_nanoseconds_is_refused_with_one_sentence():
+    graph = Graph()
+    try:
+        with pytest.raises(ConfigError) as info:
+            SimNode(context=graph.context,
+                    parameter_overrides=[Parameter('timestep_s', value=0.0012345678901)])
+        assert str(info.value) == ("parameter 'timestep_s' is 0.0012345678901, not a whole "
+                                   'number of nanoseconds.')
+    finally:
+        graph.close()
 
 
 @pytest.mark.parametrize('dense', [False, True])

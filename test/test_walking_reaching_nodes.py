@@ -14,7 +14,7 @@ from std_srvs.srv import Trigger
 from harness import Graph, Recorder
 from neony_ros import interfaces as ifc
 from neony_ros.model.walking import POSTURE_NAMES, REWARD_TERMS, WalkingConfig
-from neony_ros.nodes.parameters import set_parameter
+from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
 from neony_ros.nodes.walking import WalkingNode
@@ -163,6 +163,25 @@ def test_the_q_table_is_saved_after_an_episode_and_loaded_by_a_new_node(graphs, 
         np.testing.assert_array_equal(reloaded.learner.q.values, learned)
     finally:
         reloaded.destroy_node()
+
+
+@pytest.mark.parametrize('content, why', [
+    ('{"postures": ["P1"], "q": []}', "its postures are ['P1'], not"),
+    ('not json', 'Expecting value'),
+])
+def test_a_q_table_file_that_cannot_be_loaded_is_refused_with_one_sentence(tmp_path, content,
+                                                                            why):
+    path = tmp_path / 'walking_q.json'
+    path.write_text(content)
+    graph = Graph(ros_args=['-p', f'walking:q_table_file:={path}'])
+    try:
+        with pytest.raises(ConfigError) as info:
+            WalkingNode(context=graph.context)
+        sentence = str(info.value)
+        assert sentence.startswith(f"parameter 'q_table_file': cannot load '{path}': ")
+        assert why in sentence and '\n' not in sentence
+    finally:
+        graph.close()
 
 
 def walk_run(seed: int, episodes: int = 4):

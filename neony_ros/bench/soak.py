@@ -10,6 +10,7 @@ process (the launcher's side), every ``--interval`` seconds. At the end it print
 - per process: RSS after the warm-up (the first sample at or after ``--warmup`` trials), at
   the end (the last sample with every node alive), the peak, and the growth per 1,000 trials,
   against ``--bound-mib`` (MiB per 1,000 trials; exceeded: exit 1);
+- every sample in ``rss.csv`` of the run folder (wall s, trials, kB per process);
 - lost messages: every node prints at its end how many messages it published per topic
   (:func:`neony_ros.nodes.process.published_line`); for every *lossless* topic (the project's
   event and trace QoS: reliable with a 1000-deep history, ``neony_ros.interfaces``) the bag
@@ -27,6 +28,7 @@ condition's walking episodes make a trial several times dearer.
 """
 
 import argparse
+import csv
 from datetime import datetime
 import json
 import os
@@ -129,6 +131,16 @@ def memory_table(samples, warmup: int, total_nodes: int):
     return table
 
 
+def write_samples(samples, path: Path) -> None:
+    """Write every sample as CSV: wall s, trials, then one kB column per process."""
+    procs = sorted({p for _, _, sample in samples for p in sample})
+    with open(path, 'w', newline='') as stream:
+        out = csv.writer(stream)
+        out.writerow(['wall_s', 'trials', *procs])
+        for t, trials, sample in samples:
+            out.writerow([f'{t:.1f}', trials, *(sample.get(p, '') for p in procs)])
+
+
 def lossless_topics() -> dict:
     """``{topic: qos name}`` of the project's topics and what their QoS promises."""
     from neony_ros import interfaces as ifc
@@ -227,6 +239,7 @@ def main(argv=None) -> int:
     finally:
         sampler.stop()
     done['trials'] = args.trials
+    write_samples(sampler.samples, folder / 'rss.csv')
     summary = json.loads((folder / 'summary.json').read_text())
     wall_s = summary.get('experiment_wall_time_s') or (time.monotonic() - t0)
     trials = int(summary.get('trials') or 0)

@@ -1,5 +1,7 @@
 """Awaiting inside coroutine callbacks: conditions, futures and service calls, with timeouts."""
 
+import weakref
+
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
@@ -53,7 +55,19 @@ async def wait_for(node: Node, future: Future, timeout_s: float, group) -> bool:
     try:
         return bool(await waker)
     finally:
-        node.destroy_timer(timer)
+        destroy_timer(node, timer)
+
+
+def destroy_timer(node: Node, timer) -> None:
+    """Destroy a timer and take it out of its callback group.
+
+    rclpy 7.1 keeps a weak reference to every entity ever added to a callback group and never
+    drops it (ros2/rclpy#1356): a timer per wait cost about 190 bytes for good, which was most
+    of the experimenter's memory growth in ``make soak`` (0.8 MiB per 1,000 trials).
+    """
+    group = timer.callback_group
+    node.destroy_timer(timer)
+    group.entities.discard(weakref.ref(timer))
 
 
 async def sleep(node: Node, duration_s: float, group) -> None:

@@ -74,7 +74,8 @@ class Robot:
         try:
             self.model = mujoco.MjModel.from_xml_path(str(path))
         except ValueError as exc:  # mujoco reports XML errors as ValueError
-            raise ValueError(f'MuJoCo could not load {str(path)!r}: {exc}') from exc
+            why = ' '.join(str(exc).split())  # MuJoCo's XML errors span lines: one
+            raise ValueError(f'MuJoCo could not load {str(path)!r}: {why}') from exc
         if timestep_s is not None:
             if not (timestep_s > 0 and math.isfinite(timestep_s)):
                 raise ValueError('The physics timestep must be a positive number of seconds.')

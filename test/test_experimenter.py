@@ -24,10 +24,11 @@ TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
 
 
 def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0,
-        also=(), fails=False):
+        also=(), fails=False, inspect=None):
     """Run the whole graph in-process until the experimenter is done; return graph facts.
 
-    ``also``: further topics to record; ``fails``: the run is expected to stop on an error.
+    ``also``: further topics to record; ``fails``: the run is expected to stop on an error;
+    ``inspect(graph)`` runs at the end, before the graph is closed.
     """
     graph = Graph()
     try:
@@ -53,6 +54,8 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
             assert graph.spin_until(lambda: log.messages[ifc.EXPERIMENT_REACH_RATES.name], 5.0)
         assert graph.spin_until(
             lambda: len(log.messages[ifc.CHOICE.name]) == len(exp.records), 5.0)
+        if inspect is not None:
+            inspect(graph)
         return {'exp': exp, 'log': log.messages, 'sim_mature': sim.robot.mature,
                 'walking_mature': walk.config.mature, 'elation_mode':
                 affect.affect.config.elation_mode}
@@ -96,6 +99,26 @@ def test_fewer_place_subscribers_than_wanted_stop_the_run_with_one_sentence():
         'sim_node running, and the recorder if one was counted?).')
     assert [m.data for m in r['log'][ifc.EXPERIMENT_DONE.name]] == [False]
     assert not r['exp'].records
+
+
+def test_trials_leave_no_dead_entity_in_any_callback_group():
+    """Each wait's timer leaves its group again (rclpy 7.1 would keep it: ros2/rclpy#1356).
+
+    Three timed waits per trial kept about 850 bytes per trial in the experimenter for good
+    before (0.8 MiB per 1,000 trials in ``make soak``).
+    """
+    dead = {}
+
+    def count(graph):
+        for node in graph.nodes:
+            groups = {node.default_callback_group} | {
+                e.callback_group for kind in (node.subscriptions, node.clients, node.services,
+                                              node.timers) for e in kind}
+            dead[node.get_name()] = sum(ref() is None for group in groups
+                                        for ref in group.entities)
+    r = run({'epochs': 2, 'trials_per_epoch': 5, 'condition': 'no_elation'}, inspect=count)
+    assert len(r['exp'].records) == 10
+    assert dead and not any(dead.values()), dead
 
 
 def test_no_elation_keeps_the_affect_node_off_and_an_onset_after_the_run_keeps_it_young():

@@ -41,8 +41,10 @@ import time
 from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
 from neony_ros.paths import default_params_file
 
-#: The bound on memory growth (MiB per 1,000 trials), per node process; see README "Soak".
-BOUND_MIB_PER_1000 = 1.0
+#: The bound on memory growth (MiB per 1,000 trials), per node process; see README "Soak":
+#: measured at most 0.37 (the experimenter, which keeps a record of every trial by design);
+#: the timer references rclpy 7.1 kept (three per trial, 0.81 in the experimenter) fail it.
+BOUND_MIB_PER_1000 = 0.5
 LAUNCHER = 'neony_launch (this process)'
 # rclpy's own topics: /parameter_events is published from Python (counted) by every node from
 # its first parameter on, before the recorder has matched the new node (as with rosbag2);
@@ -233,7 +235,6 @@ def main(argv=None) -> int:
     try:
         folder = run_one(spec, progress=progress)
     except (RunFailed, DomainBusy) as exc:
-        sampler.stop()
         print(f'soak: the run failed: {exc}', file=sys.stderr)
         return 1
     finally:
@@ -252,12 +253,13 @@ def main(argv=None) -> int:
     if trials != args.trials:
         code = 1
 
-    nodes = sum(1 for exe in NODE_OF)
-    table = memory_table(sampler.samples, args.warmup, nodes)
+    table = memory_table(sampler.samples, args.warmup, len(NODE_OF))
+    second = memory_table(sampler.samples, args.trials // 2, len(NODE_OF))
     print(f'\nRSS (MiB), {len(sampler.samples)} samples every {args.interval:g} s; start = the '
           f'first sample at or after {args.warmup} trials; bound {args.bound_mib:g} MiB per '
           '1,000 trials for each node process:')
-    print(f'{"process":<28} {"start":>8} {"end":>8} {"peak":>8} {"per 1000 trials":>16}')
+    print(f'{"process":<28} {"start":>8} {"end":>8} {"peak":>8} {"per 1000 trials":>16} '
+          f'{"2nd half":>9}')
     if not table:
         print('  no sample after the warm-up with every node alive.')
         code = 1
@@ -266,12 +268,16 @@ def main(argv=None) -> int:
         growth = (end - start) / 1024 / span * 1000
         over = proc != LAUNCHER and growth > args.bound_mib
         code = code or int(over)
+        late = second.get(proc)
+        late = '' if late is None else \
+            f'{(late[2] - late[0]) / 1024 / max(late[3] - late[1], 1) * 1000:+9.3f}'
         print(f'{proc:<28} {start / 1024:8.1f} {end / 1024:8.1f} {peak / 1024:8.1f} '
-              f'{growth:+15.3f}{"  OVER THE BOUND" if over else ""}')
+              f'{growth:+16.3f} {late:>9}{"  OVER THE BOUND" if over else ""}')
     if table:
         (_, t_start, _, t_end, _) = next(iter(table.values()))
-        print(f'(start at {t_start} trials, end at {t_end}; the launcher keeps every trial of '
-              'the run for its summary, so it grows by design and is not bounded)')
+        print(f'(start at {t_start} trials, end at {t_end}; "2nd half": the growth from '
+              f'{args.trials // 2} trials on; the launcher keeps every trial of the run for its '
+              'summary, so it grows by design and is not bounded)')
 
     from neony_ros.bag import BagReader
     from neony_ros.nodes.process import parse_published

@@ -290,7 +290,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     folder.mkdir(parents=True)
     bag_dir = folder / 'bag'
     params_path = folder / 'params.yaml'
-    params_path.write_text(yaml.safe_dump(effective_params(spec, bag_dir), sort_keys=False))
+    params = effective_params(spec, bag_dir)
+    params_path.write_text(yaml.safe_dump(params, sort_keys=False))
     domain = spec.domain_id if spec.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     installed = installed_executables()
@@ -349,10 +350,12 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           spec.timeout_s):
             raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
                             f'{spec.timeout_s:g} s.')
-        if spec.record and not spin_until(lambda: launcher.failed() or recorder_listens(node),
-                                          spec.timeout_s):
-            raise RunFailed(f'the recorder did not subscribe to {", ".join(RECORDED_EVENTS)} '
-                            f'within {spec.timeout_s:g} s.')
+        if spec.record and not spin_until(
+                lambda: launcher.failed() or recorder_listens(node, to_record(node, params)),
+                spec.timeout_s):
+            missing = [t for t in to_record(node, params) if not recorder_listens(node, [t])]
+            raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
+                            f'{spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
         last_event[0] = t_experiment = time.monotonic()
         while data.done_value is None:
@@ -435,6 +438,33 @@ RECORDED_EVENTS = ('/decision/choice', '/decision/outcome', '/decision/reward')
 # The experimenter's topics: transient-local, so a recorder that subscribes late still gets
 # their history; it must subscribe before it is stopped.
 EXPERIMENT_TOPICS = ('/experiment/epoch', '/experiment/trial', '/experiment/done')
+
+
+def to_record(node, params: dict) -> list:
+    """Return the topics the recorder must have subscribed to before the experiment starts.
+
+    Every topic the running nodes of the graph publish and the run's recorder is set to
+    record (its ``topics`` and ``exclude``), and the trial events. A subscription on the graph
+    shows the recorder has discovered the publishers' endpoints; before that, what a volatile
+    publisher sends is lost to the bag (measured in the suite on a loaded machine: the walking
+    node's 12 trajectories, rewards and transitions of a short run were all missing).
+    """
+    import re
+
+    from neony_ros.nodes.bag_ros import selects
+
+    rec = (params.get('recorder') or {}).get('ros__parameters') or {}
+    topics = list(rec.get('topics') or [])
+    exclude = [re.compile(p) for p in rec.get('exclude') or []]
+    names = set(RECORDED_EVENTS)
+    for name, namespace in node.get_node_names_and_namespaces():
+        if name in GRAPH_NAMES and name != 'recorder':
+            try:
+                names |= {t for t, _ in node.get_publisher_names_and_types_by_node(name,
+                                                                                   namespace)}
+            except Exception:  # the node went away meanwhile: launcher.failed() says so
+                continue
+    return sorted(t for t in names if selects(t, topics, exclude))
 
 
 def recorder_listens(node, topics: Sequence[str] = RECORDED_EVENTS) -> bool:

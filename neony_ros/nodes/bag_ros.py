@@ -105,3 +105,17 @@ def offer_for_records(records: Sequence[QosRecord], depth: int) -> QoSProfile:
 def is_hidden(topic: str) -> bool:
     """Whether a topic is hidden by ROS convention (a name part starting with ``_``)."""
     return any(part.startswith('_') for part in topic.split('/'))
+
+
+def selects(topic: str, topics: Sequence[str] = (), exclude: Sequence = ()) -> bool:
+    """Whether a recorder set to ``topics`` (empty: all) and ``exclude`` records ``topic``.
+
+    ``exclude`` holds compiled regular expressions (``re.search``); hidden topics are left out
+    unless named. The recorder node and the launcher (which waits for it) decide alike.
+    """
+    if topics:
+        if topic not in topics:
+            return False
+    elif is_hidden(topic):
+        return False
+    return not any(p.search(topic) for p in exclude)

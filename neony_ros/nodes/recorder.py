@@ -27,7 +27,7 @@ from std_srvs.srv import Trigger
 from neony_ros import interfaces as ifc
 from neony_ros.bag import BagError, BagWriter, message_class
 from neony_ros.bag.config import RecorderConfig
-from neony_ros.nodes.bag_ros import is_hidden, qos_to_record, request_for_offers
+from neony_ros.nodes.bag_ros import qos_to_record, request_for_offers, selects
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.waiting import STEADY
@@ -75,12 +75,7 @@ class RecorderNode(Node):
 
     def selected(self, topic: str) -> bool:
         """Whether ``topic`` is to be recorded (named, or not hidden; and not excluded)."""
-        if self.config.topics:
-            if topic not in self.config.topics:
-                return False
-        elif is_hidden(topic):
-            return False
-        return not any(p.search(topic) for p in self._exclude)
+        return selects(topic, self.config.topics, self._exclude)
 
     def _poll(self) -> None:
         for topic, types in self.get_topic_names_and_types():

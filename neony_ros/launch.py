@@ -70,6 +70,7 @@ EXIT_INTERRUPTED = 130
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
 # Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
 DOMAIN_RANGE = range(1, 102)
+SEED_MAX = 2**31 - 1  # the nodes' seed parameters: [0, 2147483647]
 
 
 class RunFailed(RuntimeError):
@@ -300,6 +301,8 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
     exp.update(spec.experimenter)
     if spec.record:
         section('recorder')['output'] = str(bag_dir)
+        # The sim and the recorder must both hear the first placement (none missing in the bag).
+        exp['place_subscribers'] = max(int(exp.get('place_subscribers', 1)), 2)
     for node, values in spec.overrides.items():
         section(node).update(values)
     if spec.grid:
@@ -342,8 +345,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     folder.mkdir(parents=True)
     bag_dir = folder / 'bag'
     params_path = folder / 'params.yaml'
-    params_path.write_text(params_header(spec)
-                           + yaml.safe_dump(effective_params(spec, bag_dir), sort_keys=False))
+    params = effective_params(spec, bag_dir)
+    params_path.write_text(params_header(spec) + yaml.safe_dump(params, sort_keys=False))
     domain = spec.domain_id if spec.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     installed = installed_executables()
@@ -402,10 +405,12 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           spec.timeout_s):
             raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
                             f'{spec.timeout_s:g} s.')
-        if spec.record and not spin_until(lambda: launcher.failed() or recorder_listens(node),
-                                          spec.timeout_s):
-            raise RunFailed(f'the recorder did not subscribe to {", ".join(RECORDED_EVENTS)} '
-                            f'within {spec.timeout_s:g} s.')
+        if spec.record and not spin_until(
+                lambda: launcher.failed() or recorder_listens(node, to_record(node, params)),
+                spec.timeout_s):
+            missing = [t for t in to_record(node, params) if not recorder_listens(node, [t])]
+            raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
+                            f'{spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
         last_event[0] = t_experiment = time.monotonic()
         while data.done_value is None:
@@ -490,6 +495,33 @@ RECORDED_EVENTS = ('/decision/choice', '/decision/outcome', '/decision/reward')
 # The experimenter's topics: transient-local, so a recorder that subscribes late still gets
 # their history; it must subscribe before it is stopped.
 EXPERIMENT_TOPICS = ('/experiment/epoch', '/experiment/trial', '/experiment/done')
+
+
+def to_record(node, params: dict) -> list:
+    """Return the topics the recorder must have subscribed to before the experiment starts.
+
+    Every topic the running nodes of the graph publish and the run's recorder is set to
+    record (its ``topics`` and ``exclude``), and the trial events. A subscription on the graph
+    shows the recorder has discovered the publishers' endpoints; before that, what a volatile
+    publisher sends is lost to the bag (measured in the suite on a loaded machine: the walking
+    node's 12 trajectories, rewards and transitions of a short run were all missing).
+    """
+    import re
+
+    from neony_ros.nodes.bag_ros import selects
+
+    rec = (params.get('recorder') or {}).get('ros__parameters') or {}
+    topics = list(rec.get('topics') or [])
+    exclude = [re.compile(p) for p in rec.get('exclude') or []]
+    names = set(RECORDED_EVENTS)
+    for name, namespace in node.get_node_names_and_namespaces():
+        if name in GRAPH_NAMES and name != 'recorder':
+            try:
+                names |= {t for t, _ in node.get_publisher_names_and_types_by_node(name,
+                                                                                   namespace)}
+            except Exception:  # the node went away meanwhile: launcher.failed() says so
+                continue
+    return sorted(t for t in names if selects(t, topics, exclude))
 
 
 def recorder_listens(node, topics: Sequence[str] = RECORDED_EVENTS) -> bool:
@@ -1164,10 +1196,51 @@ def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
         parser.error(str(exc))
 
 
+def _check_experimenter(values: dict, parser) -> None:
+    """Refuse (parser error) an experimenter value from the options the node would refuse."""
+    from neony_ros.sweep import check
+    for name, value in values.items():
+        try:
+            check('experimenter', name, value, 'the experimenter would refuse',
+                  f'{name}={value}')
+        except ValueError as exc:
+            parser.error(str(exc))
+
+
+# Options of one mode only: given in the other they would be ignored, so they are refused.
+TRIALS_ONLY = ('trials', 'seed', 'nodes')
+PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
+                 'elation_from_epoch', 'set')
+ROBOT_ONLY = ('condition', 'trials_per_epoch', 'onset_epoch', 'elation_from_epoch')
+
+
+def _belong(options) -> str:
+    return f'{options[0]} belongs' if len(options) == 1 else f'{", ".join(options)} belong'
+
+
+def _option(name: str) -> str:
+    return '--' + name.replace('_', '-')
+
+
+def _given(args, names) -> list:
+    """Return the options among ``names`` that were given (not None, False or --trials 0)."""
+    return [_option(n) for n in names
+            if getattr(args, n, None) not in (None, False, [])
+            and not (n == 'trials' and args.trials == 0)]
+
+
 def build_specs(args, parser) -> list:
     """Return the run specs of the command line in run order (bad values: a parser error)."""
     if args.protocol not in PROTOCOLS:
         parser.error(f"--protocol is '{args.protocol}'; allowed: {', '.join(PROTOCOLS)}.")
+    wrong = _given(args, TRIALS_ONLY)
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the quick look without --protocol; '
+                     'experiment runs take --seeds and --seed0.')
+    wrong = _given(args, ROBOT_ONLY) if args.protocol == 'infant' else []
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the robot protocol; the infant '
+                     'protocol takes --group and --epochs (its repetitions).')
     conditions = args.condition or (['no_elation'] if args.protocol == 'robot' else ['elation'])
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad:
@@ -1175,6 +1248,11 @@ def build_specs(args, parser) -> list:
                      f"{', '.join(CONDITIONS)}.")
     if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
         parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    if args.seed0 < 0 or args.seed0 + args.seeds - 1 > SEED_MAX:
+        parser.error(f'seeds {args.seed0}..{args.seed0 + args.seeds - 1} are outside '
+                     f'[0, {SEED_MAX}] (--seed0 and --seeds).')
+    if not args.timeout > 0:
+        parser.error(f'--timeout must be a positive number of seconds, got {args.timeout:g}.')
     params_file = Path(args.params_file or default_params_file())
     if not params_file.is_file():
         parser.error(f'params file {params_file} does not exist.')
@@ -1191,6 +1269,8 @@ def build_specs(args, parser) -> list:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
     epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
                                                           else 100)
+    _check_experimenter({**experimenter, ('epochs' if args.protocol == 'robot'
+                                          else 'infant_repetitions'): epochs}, parser)
     specs = []
     # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
     # robot keeps walking) so that the short runs fill the gaps at the end. A sweep's grid
@@ -1205,6 +1285,11 @@ def build_specs(args, parser) -> list:
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
+    taken = [str(Path(s.out) / s.name) for s in specs if (Path(s.out) / s.name).exists()]
+    if taken and not args.force:  # before any run: a set must not stop half-way for this
+        more = f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''
+        parser.error(f'{taken[0]} already exists{more}; remove it, choose another --out, or '
+                     'pass --force to replace it.')
     return specs
 
 
@@ -1276,9 +1361,16 @@ def main(argv=None) -> int:
     if args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
     if args.protocol is None:
-        if args.sweep or args.engine != 'local' or args.ray_address:
-            parser.error('--sweep, --engine and --ray-address belong to experiment runs '
-                         '(--protocol robot or infant).')
+        wrong = _given(args, PROTOCOL_ONLY + ('sweep', 'ray_address')) + (
+            ['--engine'] if args.engine != 'local' else [])
+        if wrong:
+            parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '
+                         'infant); the quick look (--trials) takes --seed and --nodes.')
+        if not args.timeout > 0:
+            parser.error(f'--timeout must be a positive number of seconds, got '
+                         f'{args.timeout:g}.')
+        if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
+            parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
         return run_graph(args, extra, parser)
     if args.engine not in ENGINES:
         parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")

@@ -127,7 +127,7 @@ def test_sweep_belongs_to_experiment_runs(capsys, launcher_signals):
     with pytest.raises(SystemExit) as info:
         launch.main(['--trials', '3', '--sweep', 'decision.tau_min=1,2'])
     assert info.value.code == 2
-    assert 'belong to experiment runs' in capsys.readouterr().err
+    assert '--sweep belongs to experiment runs' in capsys.readouterr().err
 
 
 def _swept(condition, seed, **grid):

@@ -164,9 +164,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     known = set(table) | set(extra) | _ROS_OWN
     unknown = sorted(own - known)
     if unknown:
-        raise ConfigError(
-            f"node '{node.get_name()}' has no parameter(s) {', '.join(unknown)}; "
-            f"its parameters are {', '.join(sorted(known))}.")
+        raise ConfigError(_no_such_parameters(node.get_name(), unknown, known))
     values = {}
     for name, (default, spec) in table.items():
         value = _override(node, name)
@@ -201,6 +199,11 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     node.add_on_set_parameters_callback(validate)
     node.add_post_set_parameters_callback(applied)
     return params.build(cls, values)
+
+
+def _no_such_parameters(node_name: str, unknown, known) -> str:
+    return (f"node '{node_name}' has no parameter(s) {', '.join(unknown)}; "
+            f"its parameters are {', '.join(sorted(known))}.")
 
 
 def current_config(node: Node, cls):

@@ -21,6 +21,7 @@ import argparse
 import cProfile
 from pathlib import Path
 import pstats
+import re
 import statistics
 import sys
 import tempfile
@@ -85,7 +86,10 @@ def multi_process(a, condition: str, out: Path, k: int) -> dict:
     wall = time.perf_counter() - start
     summary = json.loads((folder / 'summary.json').read_text())
     run = read_run(folder)
+    log = (folder / 'logs' / 'recorder.log').read_text(errors='replace')
+    peak = re.search(r'at most (\d+) in one second of wall time', log)
     return {'wall_s': summary.get('experiment_wall_time_s') or wall, 'total_s': wall,
+            'peak': int(peak.group(1)) if peak else None,
             'sim_s': summary.get('sim_time_s'), 'choices': list(run.data.choices),
             'cpu_s': summary.get('cpu_s', {}), 'folder': folder, 'bag': folder / 'bag'}
 
@@ -196,9 +200,11 @@ def main(argv=None) -> int:
             print(f'{condition:<11} (c) CPU s per node: '
                   + ', '.join(f'{n} {s:.1f}' for n, s in sorted(cpu.items(), key=lambda x: -x[1]))
                   + f' (sum {sum(cpu.values()):.1f} s in {rec["c"][-1]["wall_s"]:.1f} s wall)')
+    peaks = [r['peak'] for rec in results.values() for r in rec['c'] if r['peak'] is not None]
     print(f'recorder: {n_bag} messages in the last (c) bag ({a.conditions[-1]}), '
-          f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time (the recorder bench measures '
-          'what it sustains with zero loss)')
+          f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time; the graph\'s peak '
+          f'{max(peaks) if peaks else "?"} msg/s (most the recorder took in one wall second, '
+          'all (c) runs); recorder_throughput measures what it sustains with zero loss')
     if profile is not None:
         print(f'\nwhere (b) spends its time ({a.conditions[-1]}, an extra run under cProfile, '
               'whose overhead inflates the Python shares):')

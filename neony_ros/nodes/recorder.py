@@ -26,6 +26,7 @@ from pathlib import Path
 import re
 import signal
 import threading
+import time
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -95,6 +96,8 @@ class RecorderNode(Node):
         self.create_service(Trigger, ifc.RECORDER_RESUME.name, self._resume)
         self.create_service(Trigger, ifc.RECORDER_SPLIT.name, self._split)
         self._drained = _Drained()
+        self.peak_rate = 0  # most messages taken within one whole second of steady time
+        self._second, self._in_second = None, 0
         self.create_timer(self.config.polling_interval_s, self._poll, clock=STEADY)
         self.create_timer(DRAIN_PERIOD_S, self._drain_tick, clock=STEADY)
         self.create_timer(min(0.1, self.config.max_chunk_age_s / 2), self.writer.flush_due,
@@ -142,8 +145,12 @@ class RecorderNode(Node):
         self.get_logger().warning(sentence)
 
     def _drain_tick(self) -> None:
-        for topic, sub in self._recorded.items():
-            self._take(topic, sub, BATCH)
+        taken = sum(self._take(topic, sub, BATCH) for topic, sub in self._recorded.items())
+        second = int(time.monotonic())  # the graph's rate, counted per whole steady second
+        if second != self._second:
+            self._second, self._in_second = second, 0
+        self._in_second += taken
+        self.peak_rate = max(self.peak_rate, self._in_second)
 
     def _take(self, topic: str, sub, limit: int) -> int:
         """Write up to ``limit`` messages the subscription holds (taken without the executor)."""
@@ -212,7 +219,8 @@ class RecorderNode(Node):
         if missing:
             self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
         self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
-                  f'{len(counts)} topics, {drained} of them taken at the stop; '
+                  f'{len(counts)} topics, {drained} of them taken at the stop, at most '
+                  f'{self.peak_rate} in one second of wall time; '
                   f'{len(self.writer.files)} file(s))')
 
     def _say(self, sentence: str) -> None:

@@ -13,8 +13,9 @@ topic cost most of the recorder's CPU (profiled: 5,470 waits for 13,349 messages
 experiment, 4 of its 5 CPU seconds); a drain costs about 3 us per topic and takes every
 message that arrived meanwhile.
 
-A message's log time is its receive time on the node's clock (sim time under
-``use_sim_time``), its publish time the publisher's source timestamp, as rosbag2 writes them.
+A message's log time is the time it was taken (at most ``DRAIN_PERIOD_S`` after it arrived)
+on the node's clock (sim time under ``use_sim_time``), its publish time the publisher's source
+timestamp, as rosbag2 writes them (receive time and source timestamp).
 Chunks older than ``max_chunk_age_s`` of wall time are written out by a steady timer, so a
 SIGKILL loses at most that much. A normal stop, Ctrl-C or SIGTERM (rclpy's signal handlers
 shut the context down; :func:`neony_ros.nodes.process.run_node` then destroys the node) first

@@ -473,3 +473,30 @@ def test_rejected_and_cancelled_motions_get_a_result_too(sim):
         (cancelled,) = results(sim, f'test/long{i}')
         assert cancelled.level == DiagnosticStatus.WARN
         assert {kv.key: kv.value for kv in cancelled.values}['status'] == 'cancelled'
+
+
+@pytest.mark.parametrize('cap_hz', [0.0, 20.0])
+def test_clock_during_a_motion_keeps_to_clock_max_rate_hz_and_always_ends_exact(
+        sim_factory, cap_hz):
+    """With the cap, /clock comes at most cap_hz per wall second; 0 means with every sample.
+
+    Either way the motion's final /clock carries its end stamp, so no node acts on a stale
+    time, and /clock never goes backwards.
+    """
+    sim = sim_factory('-p', f'sim:clock_max_rate_hz:={cap_hz}')
+    clocks0 = len(sim.log.messages[ifc.CLOCK.name])
+    states0 = len(sim.log.messages[ifc.JOINT_STATES.name])
+    names, times, positions = gait.cycle(10)  # 30 s of sim time in one motion
+    wall0 = sim.graph.probe.get_clock().now()  # not sim time: the probe has none
+    final = sim.move(names, times, positions, timeout_s=60.0)
+    wall_s = (sim.graph.probe.get_clock().now() - wall0).nanoseconds * 1e-9
+    clocks = [ns(m.clock) for m in sim.log.messages[ifc.CLOCK.name][clocks0:]]
+    clocks = [c for c in clocks if c <= ns(final.header.stamp)]
+    samples = {ns(m.header.stamp) for m in sim.log.messages[ifc.JOINT_STATES.name][states0:]}
+    assert clocks[-1] == ns(final.header.stamp)
+    assert clocks == sorted(clocks)
+    if cap_hz == 0:
+        assert set(clocks) == samples  # one /clock with every state sample
+    else:
+        assert len(set(clocks)) <= cap_hz * wall_s + 2, (len(set(clocks)), wall_s)
+        assert len(samples) == 300  # /joint_states itself is not capped: 10 Hz of 30 s

@@ -18,7 +18,10 @@ Publishing during a motion, all stamped with sim time = whole physics steps x ti
 
 - every 1/``state_rate_hz`` of sim time from the motion's start: ``/clock`` then
   ``/joint_states`` (and ``/neony/odom`` in between when ``odom_every_sample`` is set, and
-  always in realtime mode: dense odometry costs about 0.1 of the lockstep physics speed);
+  always in realtime mode: dense odometry costs about 0.1 of the lockstep physics speed); in
+  lockstep ``/clock`` only if 1/``clock_max_rate_hz`` of wall time has passed since the last
+  one (every use_sim_time node wakes for each ``/clock``, and a lockstep motion runs at
+  20-300x real time; 0 = with every sample);
 - at the motion's end, in this order: ``/clock`` (end time), ``/neony/touch``,
   ``/neony/fallen``, ``/object/distance``, ``/neony/odom``, then ``/joint_states`` stamped
   start + duration, ``/neony/joint_targets`` (latched: the targets now in force), the motion's

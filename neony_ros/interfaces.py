@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -98,9 +98,15 @@ class Subscriptions:
         profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
         self._seen, self._order = set(), deque()
         handler = callback if len(profiles) == 1 else self._once
-        self.readers = [node.create_subscription(topic.type, topic.name, handler, profile,
-                                                 callback_group=callback_group)
-                        for profile in profiles]
+        # In a pair, the transient-local reader is incompatible with every volatile writer by
+        # design (the volatile reader hears those): without a QoS-event handler it does not
+        # warn about it, and is one waitable fewer in each executor turn. The volatile reader
+        # keeps its handler, so a writer neither reader matches (best effort) is still named.
+        self.readers = [node.create_subscription(
+            topic.type, topic.name, handler, profile, callback_group=callback_group,
+            event_callbacks=(_QUIET_READER if len(profiles) > 1 and
+                             profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else None))
+            for profile in profiles]
 
     def _once(self, msg, info) -> None:
         # A sample's identity: its writer's sequence number and source timestamp (rclpy 7.1
@@ -149,6 +155,7 @@ def advertise(node, topic: Topic):
 
 
 _QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+_QUIET_READER = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 @dataclass(frozen=True)

@@ -106,3 +106,25 @@ def test_best_available_qos_does_not_hear_a_default_publisher_that_comes_later(g
         pub.publish(Float64(data=1.0))
         graph.spin_until(lambda: got, 0.1)
     assert not got and pub.get_subscription_count() == 0
+
+
+def test_a_default_qos_publisher_draws_no_incompatible_qos_warning_from_our_subscription(
+        graph, capfd):
+    """A plain publisher of a latched topic is heard without a QoS warning from our side.
+
+    The transient-local reader of the pair does not match a volatile writer by design; only a
+    writer that no reader matches (here a best-effort one) is warned about.
+    """
+    warning = 'offering incompatible QoS'
+    got = []
+    ifc.subscribe(graph.probe, ifc.OBJECT_DISTANCE, got.append)
+    plain = graph.publisher_node.create_publisher(Float64, ifc.OBJECT_DISTANCE.name, 10)
+    plain.publish(Float64(data=0.3))
+    assert graph.spin_until(lambda: got, 5.0)
+    graph.spin_until(lambda: False, 0.3)  # discovery of every reader-writer pair
+    assert warning not in capfd.readouterr().err
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    graph.publisher_node.create_publisher(Float64, ifc.OBJECT_DISTANCE.name, best_effort)
+    said = []
+    assert graph.spin_until(lambda: said.append(capfd.readouterr().err) or
+                            any(warning in e for e in said), 5.0)

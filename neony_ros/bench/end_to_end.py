@@ -13,12 +13,14 @@ It prints wall time, trials per second and the real-time factor of each form, th
 (b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether (b) and (c) made the same choices trial for
 trial, the CPU seconds each node process of (c) used, and the graph's peak message rate
 during (c) from its bag (the recorder must keep up with it). ``--profile`` adds where the time
-of (b) goes (cProfile grouped into physics, publishing, taking messages, executor, the rest).
+of (b) and of (c) goes (cProfile grouped into physics, publishing, taking messages, executor,
+...; for (c) every node process profiles itself, see ``nodes/process.py`` NEONY_PROFILE_DIR).
 Everything runs in a ROS domain of its own (loopback only) unless ``ROS_DOMAIN_ID`` is set.
 """
 
 import argparse
 import cProfile
+import os
 from pathlib import Path
 import pstats
 import re
@@ -70,7 +72,7 @@ def in_process(a, condition: str, profile: cProfile.Profile = None) -> dict:
             'choices': [ch for _, ch, _ in r['records']]}
 
 
-def multi_process(a, condition: str, out: Path, k: int) -> dict:
+def multi_process(a, condition: str, out: Path, k) -> dict:
     """(c): the run through neony_launch (a process per node, recording)."""
     import json
 
@@ -124,9 +126,12 @@ def _group(filename: str, func: str) -> str:
     return 'everything else (numpy, Python built-ins)'
 
 
-def profile_table(profile: cProfile.Profile) -> list:
-    """Group a cProfile of (b) into what a trial's time is spent on: (label, s, share)."""
-    stats = pstats.Stats(profile)
+def profile_table(profile) -> list:
+    """Group a cProfile (or saved profiles) into what a trial's time is spent on.
+
+    Returns (label, seconds, share) rows, largest first.
+    """
+    stats = pstats.Stats(*profile) if isinstance(profile, list) else pstats.Stats(profile)
     groups: dict = {}
     for (filename, _line, func), (_cc, _nc, tottime, _ct, _callers) in stats.stats.items():
         label = _group(filename, func)
@@ -170,8 +175,18 @@ def main(argv=None) -> int:
                 same[condition].append(b['choices'] == c['choices'])
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
                       f'(b) {b["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
-        if profile is not None:  # an extra run: the profiler's overhead stays out of the table
+        node_profiles, node_table = [], []
+        if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
+            from neony_ros.nodes.process import PROFILE_DIR_ENV
+            folder = Path(tmp) / 'profiles'
+            os.environ[PROFILE_DIR_ENV] = str(folder)
+            try:
+                multi_process(a, a.conditions[-1], Path(tmp), 'profiled')
+            finally:
+                del os.environ[PROFILE_DIR_ENV]
+            node_profiles = sorted(str(f) for f in folder.glob('*.prof'))
+            node_table = profile_table(node_profiles) if node_profiles else []
         last = results[a.conditions[-1]]['c'][-1]
         n_bag = bag_messages(last['bag'])
 
@@ -210,6 +225,17 @@ def main(argv=None) -> int:
               'whose overhead inflates the Python shares):')
         for label, secs, share in profile_table(profile):
             print(f'  {label:<44} {secs:7.2f} s  {100 * share:5.1f} %')
+        if node_profiles:
+            print(f'\nwhere (c) spends its time ({a.conditions[-1]}, an extra run, every node '
+                  f'process under cProfile while it spins, {len(node_profiles)} processes '
+                  'summed; the recorder included):')
+            waiting = [r for r in node_table if r[0].startswith('waiting')]
+            busy = [r for r in node_table if not r[0].startswith('waiting')]
+            total = sum(secs for _, secs, _ in busy) or 1.0
+            for label, secs, _ in busy:  # shares of the processes' busy (not waiting) time
+                print(f'  {label:<44} {secs:7.2f} s  {100 * secs / total:5.1f} % of busy')
+            for label, secs, _ in waiting:
+                print(f'  {label:<44} {secs:7.2f} s  (summed over the processes)')
     if not all(all(v) for v in same.values()):
         print('error: (b) and (c) made different choices for the same seed.', file=sys.stderr)
         return 1

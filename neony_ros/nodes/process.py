@@ -3,6 +3,7 @@
 from collections import Counter
 from contextlib import contextmanager
 import json
+import os
 import signal
 import sys
 from typing import Callable
@@ -76,6 +77,28 @@ def _signals_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+#: When set, every node process profiles its spinning (cProfile) into ``<dir>/<node>.prof``
+#: (``python -m neony_ros.bench.end_to_end --profile`` uses it for the multi-process graph).
+PROFILE_DIR_ENV = 'NEONY_PROFILE_DIR'
+
+
+@contextmanager
+def _profiled(name: str):
+    folder = os.environ.get(PROFILE_DIR_ENV)
+    if not folder:
+        yield
+        return
+    import cProfile
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        os.makedirs(folder, exist_ok=True)
+        profile.dump_stats(os.path.join(folder, f'{name}.prof'))
+
+
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
@@ -106,7 +129,8 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         node = make_node()
         executor.add_node(node)
         ran = True
-        executor.spin()
+        with _profiled(node.get_name()):
+            executor.spin()
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -99,7 +99,10 @@ def test_frustration_rises_under_repeated_failure_and_decays_under_success(graph
     log = Recorder(graph.probe, ifc.FRUSTRATION, ifc.SENSE_OF_CONTROL)
     failures = run_trials(graph, 30)
     assert graph.spin_until(lambda: len(log.messages[ifc.FRUSTRATION.name]) >= 31, 5.0)
-    peak = log.messages[ifc.FRUSTRATION.name][-1].data
+    # The highest value, not the last to arrive: the affect node's first (latched) 0.0 can
+    # reach a subscriber that started with the graph after the live values, through the
+    # transient-local reader of interfaces.subscribe (every value arrives once, not in order).
+    peak = max(m.data for m in log.messages[ifc.FRUSTRATION.name])
     graph.modules.p = {'reach': 1.0, 'walk': 1.0}
     successes = run_trials(graph, 30)
     assert graph.spin_until(lambda: len(log.messages[ifc.FRUSTRATION.name]) >= 61, 5.0)

@@ -99,6 +99,27 @@ def _profiled(name: str):
         profile.dump_stats(os.path.join(folder, f'{name}.prof'))
 
 
+def _stop_without_raising() -> list:
+    """Make Ctrl-C stop the node through rclpy alone; a second Ctrl-C raises as usual.
+
+    Python's default SIGINT handler raises KeyboardInterrupt in whatever Python code runs,
+    also inside rclpy's conversion of a message it is taking, where pybind11 turns it into
+    "RuntimeError: Unable to convert call argument" and the node died with a traceback (seen
+    in 2 of 5 Ctrl-Cs during trials). Installed before ``rclpy.init``, this handler is the one
+    rclpy's own chains to: the first signal only marks the stop, and rclpy's signal thread
+    shuts the context down, so ``spin`` ends with ExternalShutdownException, as on SIGTERM.
+    Returns the list the handler appends each signal to.
+    """
+    received = []
+
+    def on_sigint(signum, frame):
+        received.append(signum)
+        if len(received) > 1:
+            raise KeyboardInterrupt
+    signal.signal(signal.SIGINT, on_sigint)
+    return received
+
+
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
@@ -115,6 +136,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     """
     apply_ros_defaults()
     count_publications()
+    stopping = _stop_without_raising()
     try:
         rclpy.init(args=args)
         remember_args(rclpy.get_default_context(), args)
@@ -136,6 +158,11 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any point: clean stop
         pass
+    except Exception:
+        # A callback still running when the signal shut the context down (creating a timer,
+        # taking a message on a context already gone) fails; that is the stop, not an error.
+        if not (stopping or not rclpy.ok()):
+            raise
     finally:
         # First stop rclpy's signal thread (uninstalling joins it): a signal wakes that thread
         # and the main thread at once, and the thread may still be triggering the executor's

@@ -50,7 +50,10 @@ def physics_floor_s(steps: int) -> float:
     m, d = robot.model, robot.data
     done, start = 0, time.perf_counter()
     while done < steps:
-        mujoco.mj_resetDataKeyframe(m, d, 0) if m.nkey else mujoco.mj_resetData(m, d)
+        if m.nkey:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        else:
+            mujoco.mj_resetData(m, d)
         for row in rows[:steps - done]:
             d.ctrl[:] = row
             mujoco.mj_step(m, d)

@@ -161,7 +161,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     except Exception:
         # A callback still running when the signal shut the context down (creating a timer,
         # taking a message on a context already gone) fails; that is the stop, not an error.
-        if not (stopping or not rclpy.ok()):
+        if not stopping and rclpy.ok():
             raise
     finally:
         # First stop rclpy's signal thread (uninstalling joins it): a signal wakes that thread

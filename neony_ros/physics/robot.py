@@ -51,16 +51,6 @@ class MotionResult:
     duration_s: float
 
 
-class _Scatter:
-    """``view[:] = row`` writes ``row`` into ``array`` at ``index`` (non-contiguous actuators)."""
-
-    def __init__(self, array: np.ndarray, index: np.ndarray):
-        self.array, self.index = array, index
-
-    def __setitem__(self, _key, row) -> None:
-        self.array[self.index] = row
-
-
 class Robot:
     """The infant humanoid in MuJoCo: named state, position targets and lockstep motions.
 
@@ -104,10 +94,9 @@ class Robot:
         )
         ids = self._act_ids
         contiguous = bool(np.all(np.diff(ids) == 1)) if len(ids) > 1 else True
-        # In target order the actuators are usually one run of d.ctrl: then a slice (a view)
-        # replaces fancy indexing in the stepping loop, else an index array does the same.
-        self._ctrl_view = (self.data.ctrl[ids[0]:ids[-1] + 1] if contiguous
-                           else _Scatter(self.data.ctrl, ids))
+        # In target order the actuators are usually one run of d.ctrl: then the stepping loop
+        # writes a slice instead of fancy indexing (the index array for other models).
+        self._ctrl_index = slice(ids[0], ids[-1] + 1) if contiguous else ids
         self._qpos_adr = self.model.jnt_qposadr[joint_ids].copy()
         self._qvel_adr = self.model.jnt_dofadr[joint_ids].copy()
         self._lower = self.model.jnt_range[joint_ids, 0].copy()
@@ -373,13 +362,13 @@ class Robot:
             motion.table = motion.rows(1, motion.n_steps, self.timestep_s, self._targets)
         rows = motion.table[motion.done:motion.done + n]
         m, d = self.model, self.data
-        ctrl = self._ctrl_view  # a view of d.ctrl in target order: no fancy indexing per step
+        ctrl, act = d.ctrl, self._ctrl_index
         xpos, xmat, torso = d.xpos, d.xmat, self._torso
         sensordata, touch = d.sensordata, self._touch_adr
         low, upright = self.fall_height_m, math.cos(self.fall_tilt_rad)
         fell, touched = motion.fell, motion.touched
         for row in rows:
-            ctrl[:] = row
+            ctrl[act] = row
             mujoco.mj_step(m, d)
             if not touched and sensordata[touch] > 0.0:
                 touched = self.hand_touches_object()

@@ -195,19 +195,26 @@ class Launcher:
             used[NODE_OF.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
         return used
 
-    def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S) -> int:
-        """Stop the nodes: those in ``first`` (in order, each awaited), then the rest together.
+    def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,
+             together: bool = False) -> int:
+        """Stop the nodes: those in ``first``, then the rest in reverse start order.
 
-        Each gets SIGINT (a node's clean Ctrl-C) and SIGKILL after the grace period. Returns
-        the worst exit code (a node that ended on Ctrl-C counts as clean). The CPU time each
-        node used is kept in ``cpu_s`` (the run's summary.json reports it).
+        Each gets SIGINT (a node's clean Ctrl-C) and is awaited before the next one gets its
+        signal: a node deleting its DDS participant while other participants leave is what
+        can livelock Fast DDS 2.14 (``neony_ros.nodes.process._bounded_teardown``; 2 of 25
+        runs stopped all at once hung a node). ``together`` signals the rest at once instead
+        (the launcher's own Ctrl-C, where being gone quickly matters more). A node still
+        running at the end of the grace period gets SIGKILL. Returns the worst exit code (a
+        node that ended on Ctrl-C counts as clean). The CPU time each node used is kept in
+        ``cpu_s`` (the run's summary.json reports it).
         """
         self.cpu_s = self.cpu_seconds()
         deadline = time.monotonic() + grace_s
         worst = 0
         ordered = [exe for exe in first if exe in self.procs]
         rest = [exe for exe in reversed(list(self.procs)) if exe not in ordered]
-        for group in [[exe] for exe in ordered] + [rest]:
+        groups = [[exe] for exe in ordered] + ([rest] if together else [[exe] for exe in rest])
+        for group in groups:
             for exe in group:
                 if self.procs[exe].poll() is None:
                     self.procs[exe].send_signal(signal.SIGINT)
@@ -450,7 +457,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
         try:
             grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
-            code = launcher.stop(first=['recorder_node'], grace_s=grace)
+            code = launcher.stop(first=['recorder_node'], grace_s=grace,
+                                 together=bool(status.get('interrupted')))
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown(context=context)
@@ -476,8 +484,9 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                                 f'{_how_it_ended(recorder.returncode)}): its bag is not '
                                 'finalised.')
             if status['ok'] and code:  # the data is complete: say so, do not fail the run
-                print(f'neony_launch: {spec.name}: a node had to be killed at the end (exit '
-                      f'code {code}); the run and its bag are complete.', file=sys.stderr)
+                print(f'neony_launch: {spec.name}: a node did not stop cleanly (exit code '
+                      f'{code}; its log in {folder / "logs"} says why); the run and its bag '
+                      'are complete.', file=sys.stderr)
         finally:
             signal.signal(signal.SIGINT, signal.default_int_handler)
     return folder
@@ -1165,7 +1174,7 @@ def run_graph(args, extra, parser) -> int:
         interrupted = True
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        stop_code = launcher.stop(first=['recorder_node'],
+        stop_code = launcher.stop(first=['recorder_node'], together=interrupted,
                                   grace_s=INTERRUPT_GRACE_S if interrupted else GRACE_S)
         code = code or stop_code
     if bag_dir is not None:

@@ -23,6 +23,7 @@ from neony_ros import interfaces as ifc
 from neony_ros.launch import GRAPH, installed_executables
 from neony_ros.model.affect import Affect, AffectConfig, Outcome
 from neony_ros.model.learning import steady_state_q
+from neony_ros.nodes.process import parse_published, TEARDOWN_S
 
 REACH_P, WALK_P = 0.7, 0.5
 N_TRIALS = 3000
@@ -137,6 +138,42 @@ def test_a_node_exits_cleanly_on_ctrl_c():
     assert proc.returncode == 0, out
 
 
+# A node whose DDS teardown never returns (what Fast DDS 2.14's participant deletion can do).
+STUCK_NODE = """
+import time
+from std_msgs.msg import Int32
+from rclpy.node import Node
+from neony_ros.nodes.process import run_node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.create_publisher(Int32, 'stuck_count', 1).publish(Int32(data=1))
+        print('ready', flush=True)
+
+    def destroy_node(self):
+        time.sleep(60)
+
+raise SystemExit(run_node(Stuck))
+"""
+
+
+def test_a_node_whose_teardown_hangs_still_exits_within_the_bound_with_its_counts():
+    proc = start_process([sys.executable, '-c', STUCK_NODE])
+    deadline = time.monotonic() + 20
+    line = ''
+    while 'ready' not in line and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+    assert 'ready' in line
+    t0 = time.monotonic()
+    out = stop_process(proc, timeout_s=TEARDOWN_S + 10)
+    took = time.monotonic() - t0
+    assert proc.returncode == 1, out            # not 0: the teardown did not complete
+    assert took < TEARDOWN_S + 5, (took, out)   # without the bound: killed after 10 s
+    assert parse_published(out)['/stuck_count'] == 1, out
+    assert 'destroy_node' in out, out           # the traceback says where it hung
+
+
 def harness_argv(*extra):
     return [sys.executable, f'{REPO}/test/harness.py', '--reach-p', str(REACH_P),
             '--walk-p', str(WALK_P), *extra]
@@ -147,18 +184,23 @@ def test_a_restarted_affect_node_is_recovered_and_trials_go_on(processes):
     processes(node_argv('decision_node', 'input_timeout_s:=20.0'))
     processes(harness_argv('--distance', '0.1'))
     graph = Graph()
+    # Each state with the time its publisher sent it: the killed node's last states can still
+    # be on their way when the new node starts, and only the send time tells them apart.
+    sent = []
+    graph.probe.create_subscription(
+        ifc.AFFECT_STATE.type, ifc.AFFECT_STATE.name,
+        lambda msg, info: sent.append((info['source_timestamp'], msg)), ifc.AFFECT_STATE.qos)
     try:
-        log = Recorder(graph.probe, ifc.AFFECT_STATE, ifc.OUTCOME)
+        log = Recorder(graph.probe, ifc.OUTCOME)
         client = graph.probe.create_client(Trigger, ifc.DECISION_ACT.name)
         before = [graph.call(client, Trigger.Request(), 30.0).message for _ in range(20)]
         first_affect.kill()  # a crash: no clean shutdown
         first_affect.communicate(timeout=10.0)
-        n_before = len(log.messages[ifc.AFFECT_STATE.name])
+        killed_ns = time.time_ns()
         processes(node_argv('affect_node'))
         # The first trial after the restart waits for the new node: within one input timeout.
         after = [graph.call(client, Trigger.Request(), 30.0).message for _ in range(20)]
-        assert graph.spin_until(lambda: any(
-            m.data[0] == 40 for m in log.messages[ifc.AFFECT_STATE.name]), 10.0)
+        assert graph.spin_until(lambda: any(m.data[0] == 40 for _, m in sent), 10.0)
     finally:
         stop_process(first_affect)
         graph.close()
@@ -166,8 +208,7 @@ def test_a_restarted_affect_node_is_recovered_and_trials_go_on(processes):
     # The restarted node starts afresh (frustration 0) and integrates every outcome from its
     # first on: trial 21's, or trial 20's when the decision saw the fresh node before trial 21
     # and sent it again. Its frustration is exactly the model's sequence from 0.
-    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
-              for m in log.messages[ifc.AFFECT_STATE.name][n_before:]]
+    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data)) for t_ns, m in sent if t_ns > killed_ns]
     # Its own start-up state (run 0) may be overtaken by the resent outcome; where seen, it
     # is frustration 0. The echoes below prove the fresh start either way.
     fresh = [s for s in states if s['run'] == 0]

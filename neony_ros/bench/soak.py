@@ -11,7 +11,7 @@ process (the launcher's side), every ``--interval`` seconds. At the end it print
   the end (the last sample with every node alive), the peak, and the growth per 1,000 trials,
   against ``--bound-mib`` (MiB per 1,000 trials; exceeded: exit 1);
 - every sample in ``rss.csv`` of the run folder (wall s, trials, kB per process);
-- lost messages: every node prints at its end how many messages it published per topic
+- lost messages: every node prints when it stops how many messages it published per topic
   (:func:`neony_ros.nodes.process.published_line`); for every *lossless* topic (the project's
   event and trace QoS: reliable with a 1000-deep history, ``neony_ros.interfaces``) the bag
   must hold exactly what its publishers published (any difference: exit 1). Latched state

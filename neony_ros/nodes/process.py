@@ -2,6 +2,7 @@
 
 from collections import Counter
 from contextlib import contextmanager
+import faulthandler
 import json
 import os
 import signal
@@ -17,7 +18,7 @@ from rclpy.signals import uninstall_signal_handlers
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
-#: The line a node prints at its end: this prefix, then a JSON object {topic: messages}.
+#: The line a node prints when it stops spinning: this prefix, then a JSON object {topic: messages}.
 PUBLISHED_PREFIX = 'published per topic: '
 #: Messages this process published per topic (through rclpy's Python publishers).
 PUBLISHED = Counter()
@@ -29,8 +30,8 @@ def count_publications() -> None:
     A node's own count of what it published is what a bag is checked against (``make soak``):
     nothing else knows how many messages left a publisher. Counting is patched into the class
     once per node process (a dict increment, under 1 us per message), so messages published in
-    a node's constructor are counted too. ``/rosout`` and ``/parameter_events`` are published
-    by rcl itself and are not counted.
+    a node's constructor are counted too (rclpy's own ``/parameter_events`` publisher among
+    them); ``/rosout`` is published by rcl itself and is not counted.
     """
     if getattr(Publisher.publish, 'counted', False):
         return
@@ -99,6 +100,31 @@ def _profiled(name: str):
         profile.dump_stats(os.path.join(folder, f'{name}.prof'))
 
 
+#: Longest the DDS teardown of a stopping node may take before the process is cut short.
+TEARDOWN_S = 3.0
+
+
+@contextmanager
+def _bounded_teardown(limit_s: float = TEARDOWN_S):
+    """Exit the process (code 1, with every thread's traceback) if the body takes over ``limit_s``.
+
+    Fast DDS 2.14 can livelock while deleting a participant: ``rmw`` detaches the
+    participant's listener with no time limit, and that detach spins on a mutex a discovery
+    thread needs to finish the listener callback it is in, so the two wait on each other. It
+    happens when other participants leave at the same moment (a whole graph stopped at
+    once): seen under gdb in 2 of 25 short launcher runs on the loaded 2-core VM, the node
+    then sat there until killed. The thread holding the GIL is stuck in C, so no Python
+    thread can act; faulthandler's watchdog is a C thread and can. By then the node's work is
+    done (its counts printed, the recorder's bag finished): only the goodbye to the other
+    participants is lost, and they drop this one when its lease runs out.
+    """
+    faulthandler.dump_traceback_later(limit_s, exit=True)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
 def _stop_without_raising() -> list:
     """Make Ctrl-C stop the node through rclpy alone; a second Ctrl-C raises as usual.
 
@@ -126,12 +152,13 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
     Ctrl-C and SIGTERM stop alike: ``rclpy.init`` installs handlers for both (rclpy 7.1's
     default ``SignalHandlerOptions.ALL``) that shut the context down, spinning ends, and the
-    node is destroyed here, so work a node finishes in ``destroy_node`` (the recorder's bag)
-    is done on either signal (test_recorder checks SIGTERM, the other tests Ctrl-C).
+    node is finished and destroyed here: a node's ``finish()`` method, if it has one (the
+    recorder's bag), runs on either signal (test_recorder checks SIGTERM, the other tests
+    Ctrl-C), then the DDS teardown, bounded by :data:`TEARDOWN_S` (:func:`_bounded_teardown`).
     The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
     awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
     node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
-    A node that ran prints, as its last line, how many messages it published on each topic
+    A node that ran prints, once spinning ended, how many messages it published on each topic
     (:func:`published_line`), so a bag can be checked against its publishers.
     """
     apply_ros_defaults()
@@ -170,12 +197,15 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         # other way round (try_shutdown uninstalls last): measured here, 6 of 40 recorders
         # stopped with Ctrl-C died with SIGSEGV in rcl_trigger_guard_condition that way.
         uninstall_signal_handlers()
+        if ran:  # final now: nothing publishes once spinning ended
+            print(published_line(), flush=True)
         if executor is not None:
             executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        if ran:
-            print(published_line(), flush=True)
+        if node is not None and callable(getattr(node, 'finish', None)):
+            node.finish()  # a node's own last work (the recorder's bag), before DDS goes
+        with _bounded_teardown():
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return 0
 

@@ -107,7 +107,7 @@ def test_a_short_run_exits_0_with_a_finalised_bag_a_summary_and_a_report(runs):
 
 
 def test_the_bag_holds_every_message_each_node_published_on_a_lossless_topic(runs):
-    """What each node says it published (its line once it stopped spinning) is what the bag holds (make soak)."""
+    """What each node says it published (its line once stopped) is what the bag holds."""
     out, (code, text), _ = runs
     assert code == 0, text
     folder = out / 'single' / 'robot-no_elation-seed0'

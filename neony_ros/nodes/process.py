@@ -18,7 +18,7 @@ from rclpy.signals import uninstall_signal_handlers
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
-#: The line a node prints when it stops spinning: this prefix, then a JSON object {topic: messages}.
+#: The line a node prints when it stops spinning: this prefix, then JSON {topic: messages}.
 PUBLISHED_PREFIX = 'published per topic: '
 #: Messages this process published per topic (through rclpy's Python publishers).
 PUBLISHED = Counter()

@@ -1,4 +1,4 @@
-"""Several nodes on one SingleThreadedExecutor in one process (tests, experiments, scripts).
+"""Several nodes on one executor in one process (tests, experiments, scripts).
 
 Every spin is bounded: :meth:`InProcessGraph.spin_until` and the service helpers take a
 timeout of wall time and never sleep.
@@ -7,10 +7,10 @@ timeout of wall time and never sleep.
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from neony_ros.executor import LeanExecutor
 from neony_ros.nodes.parameters import remember_args
 from neony_ros.nodes.waiting import STEADY
 from neony_ros.rosenv import apply_ros_defaults
@@ -22,12 +22,12 @@ SPIN_STEP_S = 0.05
 class InProcessGraph:
     """Nodes in one rclpy Context on one executor, plus a ``probe`` node for the caller."""
 
-    def __init__(self, args=None, probe_name: str = 'probe'):
+    def __init__(self, args=None, probe_name: str = 'probe', executor_class=LeanExecutor):
         apply_ros_defaults()
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context)
         remember_args(self.context, args)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = executor_class(context=self.context)
         self.nodes = []
         self._clients = {}
         self.probe = self.add(Node(probe_name, context=self.context))

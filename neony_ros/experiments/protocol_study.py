@@ -32,8 +32,12 @@ def _value(text: str):
         return text
 
 
-def run_one(experimenter: dict, nodes: dict, timeout_s: float):
-    """Run one experimenter run in a fresh in-process graph; return what it measured."""
+def run_one(experimenter: dict, nodes: dict, timeout_s: float, executor_class=None):
+    """Run one experimenter run in a fresh in-process graph; return what it measured.
+
+    ``executor_class`` replaces the graph's executor (:class:`neony_ros.executor.LeanExecutor`),
+    e.g. by rclpy's SingleThreadedExecutor for a comparison.
+    """
     from neony_ros.experiments._graph import overrides
     from neony_ros.inprocess import InProcessGraph
     from neony_ros.nodes.affect import AffectNode
@@ -44,7 +48,8 @@ def run_one(experimenter: dict, nodes: dict, timeout_s: float):
     from neony_ros.nodes.walking import WalkingNode
 
     seed = experimenter.get('seed', 0)
-    graph = InProcessGraph(probe_name='study_probe')
+    graph = (InProcessGraph(probe_name='study_probe') if executor_class is None else
+             InProcessGraph(probe_name='study_probe', executor_class=executor_class))
     try:
         ctx = graph.context
         seeded = {'sim', 'walking', 'decision'}

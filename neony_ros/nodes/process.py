@@ -10,11 +10,12 @@ import sys
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
 
+from neony_ros.executor import LeanExecutor
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
@@ -155,7 +156,8 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     node is finished and destroyed here: a node's ``finish()`` method, if it has one (the
     recorder's bag), runs on either signal (test_recorder checks SIGTERM, the other tests
     Ctrl-C), then the DDS teardown, bounded by :data:`TEARDOWN_S` (:func:`_bounded_teardown`).
-    The executor is a SingleThreadedExecutor: the trial and motion services are coroutines
+    The executor is a SingleThreadedExecutor (:class:`neony_ros.executor.LeanExecutor`, which
+    keeps its wait set between turns): the trial and motion services are coroutines
     awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
     node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
     A node that ran prints, once spinning ended, how many messages it published on each topic
@@ -174,7 +176,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     ran = False
     try:
         with _signals_held():
-            executor = SingleThreadedExecutor()
+            executor = LeanExecutor()
         node = make_node()
         executor.add_node(node)
         ran = True

@@ -5,7 +5,9 @@ runs the same fixed-seed run of each condition (no_elation, elation), in interle
 
 (a) the physical floor: as many raw ``mj_step`` calls as the run took physics steps (its sim
     time over the timestep), on the same model, walking the gait: nothing but physics;
-(b) the six nodes on one SingleThreadedExecutor in this process (``protocol_study.run_one``);
+(b) the six nodes on one executor in this process (``protocol_study.run_one``), the package's
+    :class:`neony_ros.executor.LeanExecutor`, and as (b0) on rclpy's own
+    SingleThreadedExecutor, for the comparison;
 (c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
     recorder writing the bag, ``use_sim_time`` everywhere.
 
@@ -61,13 +63,14 @@ def physics_floor_s(steps: int) -> float:
     return time.perf_counter() - start
 
 
-def in_process(a, condition: str, profile: cProfile.Profile = None) -> dict:
-    """(b): the run on one executor in this process."""
+def in_process(a, condition: str, profile: cProfile.Profile = None,
+               executor_class=None) -> dict:
+    """(b): the run on one executor in this process (rclpy's own with ``executor_class``)."""
     from neony_ros.experiments.protocol_study import run_one
     if profile is not None:
         profile.enable()
     try:
-        r = run_one(_experimenter(a, condition), {}, a.timeout)
+        r = run_one(_experimenter(a, condition), {}, a.timeout, executor_class=executor_class)
     finally:
         if profile is not None:
             profile.disable()
@@ -163,21 +166,25 @@ def main(argv=None) -> int:
     from neony_ros.rosenv import apply_ros_defaults
     apply_ros_defaults(own_domain=True)
 
-    results = {c: {'a': [], 'b': [], 'c': []} for c in a.conditions}
+    from rclpy.executors import SingleThreadedExecutor
+    results = {c: {'a': [], 'b0': [], 'b': [], 'c': []} for c in a.conditions}
     same = {c: [] for c in a.conditions}
     profile = cProfile.Profile() if a.profile else None
     with tempfile.TemporaryDirectory(prefix='neony-e2e-') as tmp:
         for k in range(a.rounds):
             for condition in a.conditions:
                 rec = results[condition]
+                b0 = in_process(a, condition, executor_class=SingleThreadedExecutor)
                 b = in_process(a, condition)
                 rec['a'].append(physics_floor_s(b['steps']))
                 c = multi_process(a, condition, Path(tmp), k)
+                rec['b0'].append(b0)
                 rec['b'].append(b)
                 rec['c'].append(c)
-                same[condition].append(b['choices'] == c['choices'])
+                same[condition].append(b['choices'] == c['choices'] == b0['choices'])
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
-                      f'(b) {b["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
+                      f'(b0) {b0["wall_s"]:.2f} s, (b) {b["wall_s"]:.2f} s, '
+                      f'(c) {c["wall_s"]:.2f} s', flush=True)
         node_profiles, node_table = [], []
         if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
@@ -199,19 +206,20 @@ def main(argv=None) -> int:
     print(f'{"condition":<11} {"form":<32} {"wall s":>8} {"trials/s":>9} {"RTF":>7} '
           f'{"/ (a)":>6}')
     for condition, rec in results.items():
-        b0 = rec['b'][0]
-        sim_s = b0['steps'] * b0['dt']
+        first = rec['b'][0]
+        sim_s = first['steps'] * first['dt']
         floor = statistics.median(rec['a'])
         forms = [('(a) raw mj_step, same steps', rec['a']),
-                 ('(b) one process, one executor', [r['wall_s'] for r in rec['b']]),
+                 ('(b0) one process, rclpy executor', [r['wall_s'] for r in rec['b0']]),
+                 ('(b) one process, LeanExecutor', [r['wall_s'] for r in rec['b']]),
                  ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']])]
         for label, walls in forms:
             w = statistics.median(walls)
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
             print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
                   f'{statistics.median(ratios):6.2f}')
-        print(f'{condition:<11} sim time {sim_s:.1f} s = {b0["steps"]} steps; (b) and (c) chose '
-              f'alike in {sum(same[condition])} of {len(same[condition])} rounds; '
+        print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c) '
+              f'chose alike in {sum(same[condition])} of {len(same[condition])} rounds; '
               f'floor median {floor:.2f} s')
         cpu = rec['c'][-1]['cpu_s']
         if cpu:
@@ -240,7 +248,8 @@ def main(argv=None) -> int:
             for label, secs, _ in waiting:
                 print(f'  {label:<44} {secs:7.2f} s  (summed over the processes)')
     if not all(all(v) for v in same.values()):
-        print('error: (b) and (c) made different choices for the same seed.', file=sys.stderr)
+        print('error: (b0), (b) and (c) made different choices for the same seed.',
+              file=sys.stderr)
         return 1
     return 0
 

@@ -5,7 +5,7 @@ and in interleaved rounds:
 
 1. raw ``mj_step`` on the model while it walks the gait (controls precomputed, nothing else
    in the loop): the physical limit;
-2. the lockstep sim node (in this process, one SingleThreadedExecutor) executing the same gait
+2. the lockstep sim node (in this process, on the LeanExecutor) executing the same gait
    as back-to-back JointTrajectories (one 3 s cycle each), with ``/joint_states`` at the
    default ``state_rate_hz`` going to a subscriber in ANOTHER process (started here).
 
@@ -26,15 +26,16 @@ import time
 def _subscriber() -> None:
     """Count /joint_states until Ctrl-C, then print the count (the other process)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     from neony_ros import interfaces as ifc
+    from neony_ros.executor import LeanExecutor
     rclpy.init()
     node = Node('sim_throughput_subscriber')
     count = [0]
     ifc.subscribe(node, ifc.JOINT_STATES, lambda _m: count.__setitem__(0, count[0] + 1))
-    executor = SingleThreadedExecutor()
+    executor = LeanExecutor()  # what every node process spins on
     executor.add_node(node)
     print('subscriber ready', flush=True)
     try:
@@ -98,10 +99,10 @@ def main(argv=None) -> int:
         return 0
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
     from neony_ros import interfaces as ifc
+    from neony_ros.executor import LeanExecutor
     from neony_ros.nodes.messages import trajectory_message
     from neony_ros.nodes.sim import SimNode
     from neony_ros.physics import gait
@@ -112,7 +113,7 @@ def main(argv=None) -> int:
     sub.stdout.readline()
     context = rclpy.Context()
     rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = LeanExecutor(context=context)
     overrides = [] if a.state_rate_hz is None else [
         rclpy.parameter.Parameter('state_rate_hz', value=a.state_rate_hz)]
     if a.odom_every_sample:

@@ -126,36 +126,52 @@ def _bounded_teardown(limit_s: float = TEARDOWN_S):
         faulthandler.cancel_dump_traceback_later()
 
 
-def _stop_without_raising() -> list:
-    """Make Ctrl-C stop the node through rclpy alone; a second Ctrl-C raises as usual.
+class _Stop:
+    """The process's stop request: the signals received, and how to wake the executor."""
+
+    def __init__(self):
+        self.received = []
+        self.wake = None  # set once the node's wake-up guard condition exists
+
+    def __bool__(self) -> bool:
+        return bool(self.received)
+
+    def on_signal(self, signum, frame) -> None:
+        self.received.append(signum)
+        if len(self.received) > 1:
+            raise KeyboardInterrupt
+        if self.wake is not None:
+            self.wake()
+
+
+def _stop_without_raising() -> _Stop:
+    """Make Ctrl-C and SIGTERM stop the node's spinning; a second signal raises as usual.
 
     Python's default SIGINT handler raises KeyboardInterrupt in whatever Python code runs,
     also inside rclpy's conversion of a message it is taking, where pybind11 turns it into
     "RuntimeError: Unable to convert call argument" and the node died with a traceback (seen
     in 2 of 5 Ctrl-Cs during trials). Installed before ``rclpy.init``, this handler is the one
-    rclpy's own chains to: the first signal only marks the stop, and rclpy's signal thread
-    shuts the context down, so ``spin`` ends with ExternalShutdownException, as on SIGTERM.
-    Returns the list the handler appends each signal to.
+    rclpy's own chains to: the first signal only marks the stop and wakes the executor
+    (:func:`run_node` spins until a stop is marked). rclpy alone cannot be relied on to end
+    ``spin``: its signal thread first wakes the executor and only then shuts the context down,
+    so an executor that checks the context in between waits again, for good (an affect node
+    ignored Ctrl-C that way in 2 of about 460 stops of the suite).
     """
-    received = []
-
-    def on_sigint(signum, frame):
-        received.append(signum)
-        if len(received) > 1:
-            raise KeyboardInterrupt
-    signal.signal(signal.SIGINT, on_sigint)
-    return received
+    stop = _Stop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop.on_signal)
+    return stop
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
     A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
-    Ctrl-C and SIGTERM stop alike: ``rclpy.init`` installs handlers for both (rclpy 7.1's
-    default ``SignalHandlerOptions.ALL``) that shut the context down, spinning ends, and the
-    node is finished and destroyed here: a node's ``finish()`` method, if it has one (the
-    recorder's bag), runs on either signal (test_recorder checks SIGTERM, the other tests
-    Ctrl-C), then the DDS teardown, bounded by :data:`TEARDOWN_S` (:func:`_bounded_teardown`).
+    Ctrl-C and SIGTERM stop alike (:func:`_stop_without_raising`; rclpy's own handlers shut
+    the context down besides): spinning ends, further signals are ignored, and the node is
+    finished and destroyed here: a node's ``finish()`` method, if it has one (the recorder's
+    bag), runs on either signal (test_recorder checks SIGTERM, the other tests Ctrl-C), then
+    the DDS teardown, bounded by :data:`TEARDOWN_S` (:func:`_bounded_teardown`).
     The executor is a SingleThreadedExecutor (:class:`neony_ros.executor.LeanExecutor`, which
     keeps its wait set between turns): the trial and motion services are coroutines
     awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
@@ -178,10 +194,12 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         with _signals_held():
             executor = LeanExecutor()
         node = make_node()
+        stopping.wake = node.create_guard_condition(lambda: None).trigger
         executor.add_node(node)
         ran = True
         with _profiled(node.get_name()):
-            executor.spin()
+            while not stopping and rclpy.ok():
+                executor.spin_once()
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -199,6 +217,8 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         # other way round (try_shutdown uninstalls last): measured here, 6 of 40 recorders
         # stopped with Ctrl-C died with SIGSEGV in rcl_trigger_guard_condition that way.
         uninstall_signal_handlers()
+        for sig in (signal.SIGINT, signal.SIGTERM):  # the stop is bounded: let it finish
+            signal.signal(sig, signal.SIG_IGN)
         if ran:  # final now: nothing publishes once spinning ended
             print(published_line(), flush=True)
         if executor is not None:

@@ -194,9 +194,9 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         with _signals_held():
             executor = LeanExecutor()
         node = make_node()
+        ran = True  # it may have published already (latched values in its constructor)
         stopping.wake = node.create_guard_condition(lambda: None).trigger
         executor.add_node(node)
-        ran = True
         with _profiled(node.get_name()):
             while not stopping and rclpy.ok():
                 executor.spin_once()

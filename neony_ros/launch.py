@@ -397,7 +397,9 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
-    t_experiment = None  # when the experimenter started: the experiment's own wall time
+    # The experiment's own wall time: from the experimenter's start to /experiment/done
+    # (the stops and the recorder's settling after it are not the experiment's).
+    t_experiment = t_done = None
     try:
         seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
         if seen:
@@ -436,6 +438,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             if time.monotonic() - last_event[0] > max(spec.timeout_s, 300.0):
                 raise RunFailed(f'{spec.name}: no experiment progress for '
                                 f'{max(spec.timeout_s, 300.0):g} s (epoch {data.epoch}).')
+        t_done = time.monotonic()
         # /experiment/done can overtake the last trial's messages in the executor's queue:
         # take what is still pending until every topic agrees (bounded).
         spin_until(data.consistent, 2.0)
@@ -463,7 +466,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             node.destroy_node()
             rclpy.try_shutdown(context=context)
             wall_s = time.monotonic() - t0
-            experiment_s = None if t_experiment is None else time.monotonic() - t_experiment
+            experiment_s = (None if t_experiment is None else
+                            (t_done or time.monotonic()) - t_experiment)
             summary = data.summary()
             summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
                            group=spec.group, seed=spec.seed, domain_id=domain,

@@ -397,8 +397,10 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
-    # The experiment's own wall time: from the experimenter's start to /experiment/done
-    # (the stops and the recorder's settling after it are not the experiment's).
+    # The experiment's own wall time: from its first trial (/experiment/trial) to
+    # /experiment/done. Before it is start-up (the processes, DDS discovery, the experimenter
+    # waiting for its services: summary.json's startup_s); the recorder's settling and the
+    # stops after it are not the experiment's either.
     t_experiment = t_done = None
     try:
         seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
@@ -421,9 +423,11 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
                             f'{spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
-        last_event[0] = t_experiment = time.monotonic()
+        last_event[0] = time.monotonic()
         while data.done_value is None:
             executor.spin_once(timeout_sec=0.1)
+            if t_experiment is None and data.trial_tags:
+                t_experiment = time.monotonic()
             why = launcher.failed()
             if why:
                 spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
@@ -474,6 +478,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                            grid=spec.grid, host=socket.gethostname(),
                            wall_time_s=round(wall_s, 3), finished=status['ok'],
                            experiment_wall_time_s=experiment_s and round(experiment_s, 3),
+                           startup_s=t_experiment and round(t_experiment - t0, 3),
                            bag=str(bag_dir) if spec.record else None, spec=asdict(spec),
                            cpu_s=launcher.cpu_s)
             if spec.record and bag_dir.exists():

@@ -10,7 +10,7 @@ import sys
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
@@ -101,6 +101,11 @@ def _profiled(name: str):
         profile.dump_stats(os.path.join(folder, f'{name}.prof'))
 
 
+#: Chooses the executor of every node process: ``lean`` (default, LeanExecutor) or ``rclpy``
+#: (rclpy's SingleThreadedExecutor: for comparisons, or to rule the LeanExecutor out).
+EXECUTOR_ENV = 'NEONY_EXECUTOR'
+EXECUTORS = {'lean': LeanExecutor, 'rclpy': SingleThreadedExecutor}
+
 #: Longest the DDS teardown of a stopping node may take before the process is cut short.
 TEARDOWN_S = 3.0
 
@@ -180,6 +185,11 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     (:func:`published_line`), so a bag can be checked against its publishers.
     """
     apply_ros_defaults()
+    choice = os.environ.get(EXECUTOR_ENV, 'lean')
+    if choice not in EXECUTORS:
+        print(f'error: {EXECUTOR_ENV}={choice!r} is not an executor; allowed: '
+              f'{", ".join(EXECUTORS)}.', file=sys.stderr)
+        return 2
     count_publications()
     stopping = _stop_without_raising()
     try:
@@ -192,7 +202,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     ran = False
     try:
         with _signals_held():
-            executor = LeanExecutor()
+            executor = EXECUTORS[choice]()
         node = make_node()
         ran = True  # it may have published already (latched values in its constructor)
         stopping.wake = node.create_guard_condition(lambda: None).trigger

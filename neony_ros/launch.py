@@ -460,6 +460,11 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     except KeyboardInterrupt:
         status['interrupted'] = True
         raise
+    except Exception as exc:
+        if not _interrupted_inside_rclpy(exc):
+            raise
+        status['interrupted'] = True
+        raise KeyboardInterrupt from None
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
         try:
@@ -497,7 +502,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                       f'{code}; its log in {folder / "logs"} says why); the run and its bag '
                       'are complete.', file=sys.stderr)
         finally:
-            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGINT, _interrupt)
     return folder
 
 
@@ -965,7 +970,7 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
         raise
     finally:
         ray.shutdown()
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGINT, _interrupt)
     return _end(failures, [], specs)
 
 
@@ -1181,6 +1186,10 @@ def run_graph(args, extra, parser) -> int:
             code = code or 1
     except KeyboardInterrupt:
         interrupted = True
+    except Exception as exc:
+        if not _interrupted_inside_rclpy(exc):
+            raise
+        interrupted = True
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         stop_code = launcher.stop(first=['recorder_node'], together=interrupted,
@@ -1372,7 +1381,7 @@ def main(argv=None) -> int:
     apply_ros_defaults()
     # Ctrl-C and SIGTERM both stop the runs in order (a shell's '&' starts us with SIGINT
     # ignored: take it back, the launcher must be stoppable).
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     if args.params_file is not None and not args.params_file.is_file():
         parser.error(f'params file {args.params_file} does not exist.')
@@ -1424,15 +1433,17 @@ def main(argv=None) -> int:
             code = run_ray(specs, args.jobs, args.ray_address)
         else:
             code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Exception) as exc:
+        if not isinstance(exc, KeyboardInterrupt) and not _interrupted_inside_rclpy(exc):
+            if isinstance(exc, RunFailed):
+                print(f'neony_launch: {exc}', file=sys.stderr)
+                return 1
+            raise
         bags = _unfinished_bags(specs)
         print('neony_launch: interrupted (Ctrl-C): every node stopped'
               + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
               file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
-    except RunFailed as exc:
-        print(f'neony_launch: {exc}', file=sys.stderr)
-        return 1
     done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
             .exists()]
     if not args.no_report and not args.no_record and done:
@@ -1447,8 +1458,24 @@ def main(argv=None) -> int:
     return code
 
 
+#: The stop signals (Ctrl-C, SIGTERM) this launcher received.
+STOP_SIGNALS: list = []
+
+
 def _interrupt(signum, frame):
+    STOP_SIGNALS.append(signum)
     raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _interrupted_inside_rclpy(exc: Exception) -> bool:
+    """Whether ``exc`` is a Ctrl-C that surfaced inside rclpy as another exception.
+
+    The KeyboardInterrupt of a signal can be raised while pybind11 converts an argument of an
+    rclpy call, which turns it into "RuntimeError: Unable to convert call argument" (seen
+    once in about 60 Ctrl-Cs of the quick look). After a stop signal, any exception is the
+    stop.
+    """
+    return bool(STOP_SIGNALS) and not isinstance(exc, KeyboardInterrupt)
 
 
 def _with_domain(spec: RunSpec, domain: int) -> RunSpec:

@@ -174,6 +174,13 @@ def test_a_node_whose_teardown_hangs_still_exits_within_the_bound_with_its_count
     assert 'destroy_node' in out, out           # the traceback says where it hung
 
 
+def test_an_unknown_executor_choice_exits_2_with_one_sentence():
+    proc = start_process(node_argv('affect_node'), env_extra={'NEONY_EXECUTOR': 'fast'})
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2, out
+    assert "NEONY_EXECUTOR='fast' is not an executor; allowed: lean, rclpy." in out
+
+
 def harness_argv(*extra):
     return [sys.executable, f'{REPO}/test/harness.py', '--reach-p', str(REACH_P),
             '--walk-p', str(WALK_P), *extra]

@@ -386,8 +386,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           'domain': domain})
         return callback
 
-    for topic in topics:
-        ifc.subscribe(node, topic, on(topic), depth=10000)
+    readers = {topic: ifc.subscribe(node, topic, on(topic), depth=10000) for topic in topics}
 
     def spin_until(predicate, timeout_s):
         deadline = time.monotonic() + timeout_s
@@ -422,6 +421,16 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
             missing = [t for t in to_record(node, params) if not recorder_listens(node, [t])]
             raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
                             f'{spec.timeout_s:g} s.')
+        # This node's readers of what the running nodes publish are matched before the first
+        # trial: a reader that matches a writer late gets the writer's first samples late or
+        # not at all (seen under --jobs 2: a run's first choice was counted in its second
+        # epoch). The experimenter's own topics are latched or follow its services' waits.
+        running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
+        if not spin_until(lambda: launcher.failed() or all(
+                readers[t].get_publisher_count() > 0 for t in running), spec.timeout_s):
+            late = [t.name for t in running if not readers[t].get_publisher_count()]
+            raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
+                            f'within {spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
         last_event[0] = time.monotonic()
         while data.done_value is None:

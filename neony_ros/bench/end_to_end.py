@@ -9,7 +9,8 @@ runs the same fixed-seed run of each condition (no_elation, elation), in interle
     :class:`neony_ros.executor.LeanExecutor`, and as (b0) on rclpy's own
     SingleThreadedExecutor, for the comparison;
 (c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
-    recorder writing the bag, ``use_sim_time`` everywhere.
+    recorder writing the bag, ``use_sim_time`` everywhere; timed from the first trial to
+    ``/experiment/done`` (the start-up before it is printed apart).
 
 It prints wall time, trials per second and the real-time factor of each form, the ratios
 (b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether (b) and (c) made the same choices trial for
@@ -97,6 +98,7 @@ def multi_process(a, condition: str, out: Path, k) -> dict:
     log = (folder / 'logs' / 'recorder.log').read_text(errors='replace')
     peak = re.search(r'at most (\d+) in one second of wall time', log)
     return {'wall_s': summary.get('experiment_wall_time_s') or wall, 'total_s': wall,
+            'startup_s': summary.get('startup_s'),
             'peak': int(peak.group(1)) if peak else None,
             'sim_s': summary.get('sim_time_s'), 'choices': list(run.data.choices),
             'cpu_s': summary.get('cpu_s', {}), 'folder': folder, 'bag': folder / 'bag'}
@@ -221,6 +223,12 @@ def main(argv=None) -> int:
         print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c) '
               f'chose alike in {sum(same[condition])} of {len(same[condition])} rounds; '
               f'floor median {floor:.2f} s')
+        startups = [r['startup_s'] for r in rec['c'] if r['startup_s'] is not None]
+        if startups:
+            print(f'{condition:<11} (c) before its first trial (processes, discovery, the '
+                  f'experimenter waiting for services): median {statistics.median(startups):.2f}'
+                  f' s; the whole neony_launch run: median '
+                  f'{statistics.median(r["total_s"] for r in rec["c"]):.2f} s')
         cpu = rec['c'][-1]['cpu_s']
         if cpu:
             print(f'{condition:<11} (c) CPU s per node: '

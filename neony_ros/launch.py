@@ -386,7 +386,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           'domain': domain})
         return callback
 
-    readers = {topic: ifc.subscribe(node, topic, on(topic), depth=10000) for topic in topics}
+    readers = {topic.name: ifc.subscribe(node, topic, on(topic), depth=10000)
+               for topic in topics}
 
     def spin_until(predicate, timeout_s):
         deadline = time.monotonic() + timeout_s
@@ -427,8 +428,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         # epoch). The experimenter's own topics are latched or follow its services' waits.
         running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
         if not spin_until(lambda: launcher.failed() or all(
-                readers[t].get_publisher_count() > 0 for t in running), spec.timeout_s):
-            late = [t.name for t in running if not readers[t].get_publisher_count()]
+                readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):
+            late = [t.name for t in running if not readers[t.name].get_publisher_count()]
             raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
                             f'within {spec.timeout_s:g} s.')
         _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)

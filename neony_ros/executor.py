@@ -86,6 +86,12 @@ def _copy_key(key: tuple) -> tuple:
     return tuple(list(part) for part in key)
 
 
+#: The kinds of entity a plan holds, with the wait set's method that adds one (rclpy's order).
+_ADD_ORDER = (('subscriptions', 'add_subscription'), ('clients', 'add_client'),
+              ('services', 'add_service'), ('timers', 'add_timer'),
+              ('guards', 'add_guard_condition'))
+
+
 #: Spare room of a new wait set, so that entities made and destroyed during a run (a
 #: timeout's timer, a service client) do not make a new one each time.
 _SPARE = 1.5
@@ -168,35 +174,23 @@ class LeanExecutor(SingleThreadedExecutor):
                                    if not t[0].done() and not t[0].cancelled()]
 
             plans = self._plan(nodes_to_use)
-            timers, subs, guards, clients, services, waitables = [], [], [], [], [], []
-            for plan in plans:
-                timers.extend(t for t, _ in plan.timers if _can_execute(t))
-                subs.extend(s for s, _ in plan.subscriptions if _can_execute(s))
-                clients.extend(c for c, _ in plan.clients if _can_execute(c))
-                services.extend(s for s, _ in plan.services if _can_execute(s))
-                for gc, _ in plan.guards:
-                    if _can_execute(gc):
-                        if gc._executor_triggered:  # triggered but not handled: again
-                            gc.trigger()
-                        guards.append(gc)
-                waitables.extend(w for w in plan.waitables if _can_execute(w))
+            waiting = {kind: [e for plan in plans for e, _ in getattr(plan, kind)
+                              if _can_execute(e)] for kind, _ in _ADD_ORDER}
+            for gc in waiting['guards']:
+                if gc._executor_triggered:  # triggered but not handled: again
+                    gc.trigger()
+            waitables = [w for plan in plans for w in plan.waitables if _can_execute(w)]
             if timeout_timer is not None:
-                timers.append(timeout_timer)
-            guards.append(self._guard)
-            guards.append(self._sigint_gc)
+                waiting['timers'].append(timeout_timer)
+            guards = waiting['guards']
+            guards += (self._guard, self._sigint_gc)
 
             wait_set = self._wait_set  # entries not added this turn stay empty
             wait_set.clear_entities()
-            for sub in subs:
-                wait_set.add_subscription(sub.handle)
-            for client in clients:
-                wait_set.add_client(client.handle)
-            for srv in services:
-                wait_set.add_service(srv.handle)
-            for tmr in timers:
-                wait_set.add_timer(tmr.handle)
-            for gc in guards:
-                wait_set.add_guard_condition(gc.handle)
+            for kind, add in _ADD_ORDER:
+                add = getattr(wait_set, add)
+                for entity in waiting[kind]:
+                    add(entity.handle)
             for waitable in waitables:
                 waitable.add_to_wait_set(wait_set)
 
@@ -208,52 +202,43 @@ class LeanExecutor(SingleThreadedExecutor):
             if not self._context.ok():
                 raise ExternalShutdownException()
 
-            subs_ready = set(wait_set.get_ready_entities('subscription'))
+            ready = {kind: set(wait_set.get_ready_entities(name))
+                     for kind, name in (('subscriptions', 'subscription'), ('timers', 'timer'),
+                                        ('clients', 'client'), ('services', 'service'))}
             guards_ready = set(wait_set.get_ready_entities('guard_condition'))
-            timers_ready = set(wait_set.get_ready_entities('timer'))
-            clients_ready = set(wait_set.get_ready_entities('client'))
-            services_ready = set(wait_set.get_ready_entities('service'))
             for gc in guards:  # guard conditions are taken by the wait
                 if gc.handle.pointer in guards_ready:
                     gc._executor_triggered = True
 
             # Waitables first (all nodes), then each node's timers, subscriptions, guard
             # conditions, clients and services: rclpy's order.
-            ready = {wt for wt in waitables if wt.is_ready(wait_set)}  # before any callback
+            # before any callback runs
+            ready_waitables = {wt for wt in waitables if wt.is_ready(wait_set)}
             for plan in plans:
                 for wt in plan.waitables:
-                    if wt in ready and wt.callback_group.can_execute(wt):
+                    if wt in ready_waitables and wt.callback_group.can_execute(wt):
                         yielded_work = True
                         yield self._make_handler(wt, plan.node, self._take_waitable), wt, \
                             plan.node
+            dispatch = (
+                # is_timer_ready: rcl reports a cancelled timer as ready
+                ('timers', lambda t, p: p in ready['timers'] and t.handle.is_timer_ready(),
+                 self._take_timer),
+                ('subscriptions', lambda _e, p: p in ready['subscriptions'],
+                 self._take_subscription),
+                ('guards', lambda g, _p: g._executor_triggered, self._take_guard_condition),
+                ('clients', lambda _e, p: p in ready['clients'], self._take_client),
+                ('services', lambda _e, p: p in ready['services'], self._take_service))
             for plan in plans:
-                node = plan.node
-                for tmr, pointer in plan.timers:
-                    # is_timer_ready: rcl reports a cancelled timer as ready
-                    if (pointer in timers_ready and tmr.handle.is_timer_ready() and
-                            tmr.callback_group.can_execute(tmr)):
-                        yielded_work = True
-                        yield self._make_handler(tmr, node, self._take_timer), tmr, node
-                for sub, pointer in plan.subscriptions:
-                    if pointer in subs_ready and sub.callback_group.can_execute(sub):
-                        yielded_work = True
-                        yield self._make_handler(sub, node, self._take_subscription), sub, node
-                for gc, _pointer in plan.guards:
-                    if gc._executor_triggered and gc.callback_group.can_execute(gc):
-                        yielded_work = True
-                        yield self._make_handler(gc, node, self._take_guard_condition), gc, node
-                for client, pointer in plan.clients:
-                    if pointer in clients_ready and client.callback_group.can_execute(client):
-                        yielded_work = True
-                        yield self._make_handler(client, node, self._take_client), client, node
-                for srv, pointer in plan.services:
-                    if pointer in services_ready and srv.callback_group.can_execute(srv):
-                        yielded_work = True
-                        yield self._make_handler(srv, node, self._take_service), srv, node
+                for kind, is_ready, take in dispatch:
+                    for entity, pointer in getattr(plan, kind):
+                        if is_ready(entity, pointer) and entity.callback_group.can_execute(entity):
+                            yielded_work = True
+                            yield self._make_handler(entity, plan.node, take), entity, plan.node
 
             if timeout_nsec == 0 or (
                     timeout_timer is not None and
-                    timeout_timer.handle.pointer in timers_ready):
+                    timeout_timer.handle.pointer in ready['timers']):
                 raise TimeoutException()
         if self._is_shutdown:
             raise ShutdownException()

@@ -470,8 +470,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     except KeyboardInterrupt:
         status['interrupted'] = True
         raise
-    except Exception as exc:
-        if not _interrupted_inside_rclpy(exc):
+    except Exception:
+        if not _interrupted_inside_rclpy():
             raise
         status['interrupted'] = True
         raise KeyboardInterrupt from None
@@ -1196,8 +1196,8 @@ def run_graph(args, extra, parser) -> int:
             code = code or 1
     except KeyboardInterrupt:
         interrupted = True
-    except Exception as exc:
-        if not _interrupted_inside_rclpy(exc):
+    except Exception:
+        if not _interrupted_inside_rclpy():
             raise
         interrupted = True
     finally:
@@ -1443,17 +1443,17 @@ def main(argv=None) -> int:
             code = run_ray(specs, args.jobs, args.ray_address)
         else:
             code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
-    except (KeyboardInterrupt, Exception) as exc:
-        if not isinstance(exc, KeyboardInterrupt) and not _interrupted_inside_rclpy(exc):
-            if isinstance(exc, RunFailed):
-                print(f'neony_launch: {exc}', file=sys.stderr)
-                return 1
+    except RunFailed as exc:
+        if not _interrupted_inside_rclpy():
+            print(f'neony_launch: {exc}', file=sys.stderr)
+            return 1
+        return _say_interrupted(specs)
+    except Exception:
+        if not _interrupted_inside_rclpy():
             raise
-        bags = _unfinished_bags(specs)
-        print('neony_launch: interrupted (Ctrl-C): every node stopped'
-              + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
-              file=sys.stderr, flush=True)
-        return EXIT_INTERRUPTED
+        return _say_interrupted(specs)
+    except KeyboardInterrupt:
+        return _say_interrupted(specs)
     done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
             .exists()]
     if not args.no_report and not args.no_record and done:
@@ -1472,20 +1472,28 @@ def main(argv=None) -> int:
 STOP_SIGNALS: list = []
 
 
+def _say_interrupted(specs) -> int:
+    bags = _unfinished_bags(specs)
+    print('neony_launch: interrupted (Ctrl-C): every node stopped'
+          + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
+          file=sys.stderr, flush=True)
+    return EXIT_INTERRUPTED
+
+
 def _interrupt(signum, frame):
     STOP_SIGNALS.append(signum)
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
-def _interrupted_inside_rclpy(exc: Exception) -> bool:
-    """Whether ``exc`` is a Ctrl-C that surfaced inside rclpy as another exception.
+def _interrupted_inside_rclpy() -> bool:
+    """Whether an exception being handled is a stop signal that surfaced as another one.
 
     The KeyboardInterrupt of a signal can be raised while pybind11 converts an argument of an
     rclpy call, which turns it into "RuntimeError: Unable to convert call argument" (seen
     once in about 60 Ctrl-Cs of the quick look). After a stop signal, any exception is the
     stop.
     """
-    return bool(STOP_SIGNALS) and not isinstance(exc, KeyboardInterrupt)
+    return bool(STOP_SIGNALS)
 
 
 def _with_domain(spec: RunSpec, domain: int) -> RunSpec:

@@ -176,6 +176,33 @@ def test_the_node_reproduces_robot_execute_bit_for_bit(sim):
     assert sim.node.robot.targets() == robot.targets()
 
 
+def test_every_state_sample_arrives_in_order_carrying_the_state_at_its_stamp(sim):
+    """Samples are sent in bursts per slice, yet each is the state at its own stamp.
+
+    A 9 s walk spans two slices of ``SLICE_STEPS``; the samples arrive in stamp order, one per
+    period, and each one's joint positions equal the Robot's at that step.
+    """
+    command = gait.cycle(3)
+    robot = Robot()
+    robot.place_object(0.4, 0.0, 0.375)
+    robot.start_motion(*as_sent(command))
+    steps_per_sample = sim.node.steps_per_state
+    assert robot.motion_table().shape[0] > sim_node.SLICE_STEPS
+    expected = []
+    while robot.motion_active:
+        robot.advance_steps(steps_per_sample)
+        expected.append(robot.joint_positions())
+    t0 = sim.now_ns()
+    count0 = len(sim.log.messages[ifc.JOINT_STATES.name])
+    sim.move(*command)
+    samples = sim.log.messages[ifc.JOINT_STATES.name][count0:count0 + len(expected)]
+    period_ns = steps_per_sample * sim.node.dt_ns
+    assert [ns(m.header.stamp) for m in samples] == [
+        t0 + (k + 1) * period_ns for k in range(len(expected))]
+    for got, want in zip(samples, expected):
+        assert np.array_equal(np.array(got.position), want)
+
+
 def test_queued_trajectories_run_in_order_from_the_previous_targets(sim):
     """A trajectory that arrives while another runs is queued, not a replacement.
 

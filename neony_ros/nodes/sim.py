@@ -54,7 +54,12 @@ applies or releases the maturity tie at once (walking onset).
 Execution: a motion runs in slices of at most ``SLICE_STEPS`` physics steps per executor
 callback (a guard condition re-arms itself), so services, placements and parameter changes are
 served between slices while lockstep determinism is untouched (slicing never changes the
-physics). The stepping itself is ``Robot.advance_steps`` (slice-at-once interpolation, cheap
+physics). In lockstep the state samples of a slice (``/clock``, ``/joint_states``) are encoded
+as they are stepped and sent together when the slice ends or the motion finishes, in the same
+order with the same stamps: a DDS send between two physics steps evicted the physics' working
+set from the caches (the sim node's speed went from 0.72 to about 0.78 of raw ``mj_step``;
+``bench/sim_throughput``). With ``odom_every_sample`` every sample goes out at once (the
+odometry message is reused). The stepping itself is ``Robot.advance_steps`` (slice-at-once interpolation, cheap
 per-step touch/fall watch), so a node motion is bit-identical to ``Robot.execute``.
 
 ``mode: realtime`` free-runs physics on a wall-clock (steady) timer at ``real_time_factor``,
@@ -167,6 +172,7 @@ class SimNode(Node):
         self._joint_state_wire = JointStateWire(self.robot.joint_names)
         self._clock_wire = ClockWire()
         self._joint_state_bytes = self._clock_bytes = b''
+        self._held: list | None = None  # a slice's state samples: (publisher, CDR bytes)
         self._clock_wall = -math.inf  # steady time of the last /clock of a motion's sample
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
@@ -323,8 +329,12 @@ class SimNode(Node):
     def _on_pump(self) -> None:
         """Run one slice of the current motion (lockstep); re-arm while work remains."""
         budget = SLICE_STEPS
-        while self.run is not None and budget > 0:
-            budget -= self._advance_run(budget)
+        self._held = None if self.config.odom_every_sample else []
+        try:
+            while self.run is not None and budget > 0:
+                budget -= self._advance_run(budget)
+        finally:
+            self._release_held()
         if self.run is not None:
             self._pump.trigger()
 
@@ -357,10 +367,31 @@ class SimNode(Node):
         run.done += n
         self.steps += n
         if run.done >= run.n_steps:
+            held = self._release_held()  # the samples before the final state, which goes now
             self._finish_run()
+            self._held = held
         elif run.done % self.steps_per_state == 0:
             self._publish_state(final=False)
         return n
+
+    def _release_held(self) -> list | None:
+        """Send the state samples held back in a slice, in order, and stop holding.
+
+        Returns the (emptied) holding list, or None when nothing was held.
+        """
+        held, self._held = self._held, None
+        if held:
+            for pub, data in held:
+                pub.publish(data)
+            held.clear()
+        return held
+
+    def _send(self, name: str, data: bytes) -> None:
+        """Publish CDR bytes now, or hold them until the slice ends when a slice runs."""
+        if self._held is None:
+            self._pub[name].publish(data)
+        else:
+            self._held.append((self._pub[name], data))
 
     def _finish_run(self) -> None:
         run, result = self.run, self.robot.motion_result
@@ -436,7 +467,7 @@ class SimNode(Node):
         r = self.robot
         if final or self._clock_due():
             self._clock_bytes = self._clock_wire.encode(sec, nanosec)
-            self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
+            self._send(ifc.CLOCK.name, self._clock_bytes)
         if final:
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
@@ -445,7 +476,7 @@ class SimNode(Node):
             self._publish_odom(Time(sec=sec, nanosec=nanosec))
         self._joint_state_bytes = self._joint_state_wire.encode(
             sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
-        self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
+        self._send(ifc.JOINT_STATES.name, self._joint_state_bytes)
 
     def _clock_due(self) -> bool:
         """Whether a motion's state sample also goes out on /clock (see clock_max_rate_hz)."""

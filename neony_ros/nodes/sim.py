@@ -59,8 +59,9 @@ as they are stepped and sent together when the slice ends or the motion finishes
 order with the same stamps: a DDS send between two physics steps evicted the physics' working
 set from the caches (the sim node's speed went from 0.72 to about 0.78 of raw ``mj_step``;
 ``bench/sim_throughput``). With ``odom_every_sample`` every sample goes out at once (the
-odometry message is reused). The stepping itself is ``Robot.advance_steps`` (slice-at-once interpolation, cheap
-per-step touch/fall watch), so a node motion is bit-identical to ``Robot.execute``.
+odometry message is reused). The stepping itself is ``Robot.advance_steps`` (slice-at-once
+interpolation, cheap per-step touch/fall watch), so a node motion is bit-identical to
+``Robot.execute``.
 
 ``mode: realtime`` free-runs physics on a wall-clock (steady) timer at ``real_time_factor``,
 holding the targets when no motion runs; the sim itself never uses sim time for its timers.

@@ -13,15 +13,31 @@ turns: the entities of every node with their handle pointers (rebuilt when any n
 loses an entity), and the wait set (rebuilt when the number of entities changes). A turn then
 adds the entities to the kept wait set, waits, and looks up the ready pointers.
 
+Two more differences in how the work runs, not in what runs:
+
+- A plain (not ``async``) callback runs at once, without rclpy's Task and coroutines around
+  it (a Task, a handler coroutine, an ``_execute`` coroutine and ``await_or_execute`` per
+  callback), and without triggering the executor's guard condition twice per callback, which
+  woke the next wait at once only to rebuild the wait set: with one thread, the next turn
+  rebuilds it anyway. Callback groups are honoured (``beginning_execution`` /
+  ``ending_execution``) and an exception reaches ``spin_once``'s caller as with rclpy.
+  ``async`` callbacks and waitables run as rclpy runs them.
+- rclpy resumes every task in progress at every turn, to find out whether the future it
+  awaits is done. Here a task whose coroutine is suspended in ``await`` on an rclpy Future
+  that is still pending is not resumed (resuming it would only suspend it again); when the
+  future is done, the next turn resumes it, and the wait before that turn does not block.
+
 What it gives up: rclpy holds each handle's "in use" guard during the wait so that another
 thread cannot destroy the entity under it. This executor is for one thread, whose callbacks
 create and destroy entities only between waits (every node of this package); an entity
 destroyed from another thread while it waits is not supported.
 """
 
+import inspect
 from typing import Callable, List, Optional, Union
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ConditionReachedException,
     ExternalShutdownException,
@@ -31,6 +47,8 @@ from rclpy.executors import (
     TimeoutObject,
 )
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
 from rclpy.waitable import NumberOfEntities
@@ -49,6 +67,130 @@ def _can_execute(entity) -> bool:
     return group.can_execute(entity)
 
 
+#: The code of the generator a coroutine suspended in ``await future`` waits in.
+_FUTURE_AWAIT = Future.__await__.__code__
+
+
+def _awaited_future(task) -> Optional[Future]:
+    """Return the rclpy Future a started task's coroutine is suspended on (None: unknown)."""
+    step = task._handler
+    if not inspect.iscoroutine(step):
+        return None
+    while True:
+        inner = getattr(step, 'cr_await', None)
+        if inner is None:
+            inner = getattr(step, 'gi_yieldfrom', None)
+        if inner is None:
+            break
+        step = inner
+    if getattr(step, 'gi_code', None) is not _FUTURE_AWAIT or step.gi_frame is None:
+        return None
+    return step.gi_frame.f_locals.get('self')
+
+
+def _waiting_on_pending(task) -> bool:
+    """Whether resuming ``task`` could only suspend it again (its future is still pending)."""
+    future = _awaited_future(task)
+    return future is not None and future._pending()
+
+
+def _run_subscription(_executor, sub) -> None:
+    try:
+        with sub.handle:
+            info = sub.handle.take_message(sub.msg_type, sub.raw)
+    except InvalidHandle:  # destroyed by an earlier callback of this turn
+        return
+    if info is None:
+        return
+    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+        sub.callback(info[0])
+    else:
+        sub.callback(*info)
+
+
+def _run_timer(_executor, timer) -> None:
+    try:
+        with timer.handle:
+            timer.handle.call_timer()
+    except InvalidHandle:
+        return
+    timer.callback()
+
+
+def _run_guard(_executor, guard) -> None:
+    guard._executor_triggered = False
+    guard.callback()
+
+
+def _run_client(executor, client) -> None:
+    try:
+        with client.handle:
+            header, response = client.handle.take_response(client.srv_type.Response)
+    except InvalidHandle:
+        return
+    if header is None:
+        return
+    try:
+        future = client.get_pending_request(header.request_id.sequence_number)
+    except KeyError:  # the request was cancelled
+        return
+    future._set_executor(executor)
+    future.set_result(response)
+
+
+def _run_service(_executor, service) -> None:
+    try:
+        with service.handle:
+            request, header = service.handle.service_take_request(service.srv_type.Request)
+    except InvalidHandle:
+        return
+    if header is None:
+        return
+    response = service.callback(request, service.srv_type.Response())
+    service.send_response(response, header)
+
+
+#: How a plain callback of each kind runs (see the module docstring).
+_RUN = {'timers': _run_timer, 'subscriptions': _run_subscription, 'guards': _run_guard,
+        'clients': _run_client, 'services': _run_service}
+
+
+class _Call:
+    """One ready entity's plain callback, run when called (what ``spin_once`` expects)."""
+
+    __slots__ = ('_executor', '_entity', '_run', '_exception')
+
+    def __init__(self, executor, entity, run):
+        self._executor, self._entity, self._run = executor, entity, run
+        self._exception = None
+
+    def __call__(self) -> None:
+        entity = self._entity
+        group = entity.callback_group
+        if not group.beginning_execution(entity):
+            return  # its group is busy: it stays ready for a later turn
+        try:
+            with self._executor._work_tracker:
+                self._run(self._executor, entity)
+        except Exception as exc:  # noqa: B902 - spin_once raises it, as rclpy's Task does
+            self._exception = exc
+        finally:
+            group.ending_execution(entity)
+
+    def exception(self):
+        return self._exception
+
+    def result(self) -> None:
+        if self._exception is not None:
+            raise self._exception
+
+
+def _plain(kind: str, entity) -> bool:
+    """Whether the entity's callback runs as a plain call (clients have no user callback)."""
+    return kind == 'clients' or (entity.callback is not None
+                                 and not inspect.iscoroutinefunction(entity.callback))
+
+
 class _NodePlan:
     """One node's entities, each with its handle pointer, in rclpy's order of dispatch."""
 
@@ -58,11 +200,11 @@ class _NodePlan:
     def __init__(self, node):
         self.node = node
         self.key = _copy_key(_entities_key(node))  # copies: the node's lists change
-        self.timers = [(t, t.handle.pointer) for t in node.timers]
-        self.subscriptions = [(s, s.handle.pointer) for s in node.subscriptions]
-        self.guards = [(g, g.handle.pointer) for g in node.guards]
-        self.clients = [(c, c.handle.pointer) for c in node.clients]
-        self.services = [(s, s.handle.pointer) for s in node.services]
+        # (entity, its handle pointer, whether its callback is a plain call)
+        for kind, entities in (('timers', node.timers), ('subscriptions', node.subscriptions),
+                               ('guards', node.guards), ('clients', node.clients),
+                               ('services', node.services)):
+            setattr(self, kind, [(e, e.handle.pointer, _plain(kind, e)) for e in entities])
         self.waitables = list(node.waitables)
         room = NumberOfEntities(len(self.subscriptions), len(self.guards), len(self.timers),
                                 len(self.clients), len(self.services))
@@ -138,6 +280,17 @@ class LeanExecutor(SingleThreadedExecutor):
                 self._wait_set = _rclpy.WaitSet(*self._room, self._context.handle)
         return plans
 
+    def _task_unblocked(self) -> bool:
+        """Whether a task in progress awaits a future that is no longer pending."""
+        with self._tasks_lock:
+            tasks = [t for t, _, _ in self._tasks]
+        for task in tasks:
+            if not task.executing() and not task.done():
+                future = _awaited_future(task)
+                if future is not None and not future._pending():
+                    return True
+        return False
+
     def _wait_for_ready_callbacks(
         self,
         timeout_sec: Optional[Union[float, TimeoutObject]] = None,
@@ -166,7 +319,8 @@ class LeanExecutor(SingleThreadedExecutor):
             if tasks:
                 for task, entity, node in reversed(tasks):
                     if (not task.executing() and not task.done() and
-                            (node is None or node in nodes_to_use)):
+                            (node is None or node in nodes_to_use) and
+                            not _waiting_on_pending(task)):
                         yielded_work = True
                         yield task, entity, node
                 with self._tasks_lock:
@@ -174,7 +328,7 @@ class LeanExecutor(SingleThreadedExecutor):
                                    if not t[0].done() and not t[0].cancelled()]
 
             plans = self._plan(nodes_to_use)
-            waiting = {kind: [e for plan in plans for e, _ in getattr(plan, kind)
+            waiting = {kind: [e for plan in plans for e, _, _ in getattr(plan, kind)
                               if _can_execute(e)] for kind, _ in _ADD_ORDER}
             for gc in waiting['guards']:
                 if gc._executor_triggered:  # triggered but not handled: again
@@ -196,7 +350,9 @@ class LeanExecutor(SingleThreadedExecutor):
 
             if not self._context.ok():  # the kept wait set belongs to a context now gone
                 raise ExternalShutdownException()
-            wait_set.wait(timeout_nsec)
+            # A task whose future completed during this turn's tasks (one task ending what
+            # another awaits) runs in the next turn: this wait only polls.
+            wait_set.wait(0 if self._task_unblocked() else timeout_nsec)
             if self._is_shutdown:
                 raise ShutdownException()
             if not self._context.ok():
@@ -231,10 +387,12 @@ class LeanExecutor(SingleThreadedExecutor):
                 ('services', lambda _e, p: p in ready['services'], self._take_service))
             for plan in plans:
                 for kind, is_ready, take in dispatch:
-                    for entity, pointer in getattr(plan, kind):
+                    run = _RUN[kind]
+                    for entity, pointer, plain in getattr(plan, kind):
                         if is_ready(entity, pointer) and entity.callback_group.can_execute(entity):
                             yielded_work = True
-                            yield self._make_handler(entity, plan.node, take), entity, plan.node
+                            yield (_Call(self, entity, run) if plain else
+                                   self._make_handler(entity, plan.node, take)), entity, plan.node
 
             if timeout_nsec == 0 or (
                     timeout_timer is not None and

@@ -199,3 +199,65 @@ def test_a_node_added_later_is_spun_and_a_removed_node_is_not(context):
         executor.shutdown()
         second.destroy_node()
         first.destroy_node()
+
+
+@pytest.mark.parametrize('executor_class', EXECUTORS, ids=lambda c: c.__name__)
+def test_an_exception_in_a_plain_callback_reaches_the_caller_of_spin_once(context,
+                                                                         executor_class):
+    executor = executor_class(context=context)
+    node = Node('raising', context=context)
+    executor.add_node(node)
+
+    def fail():
+        timer.cancel()
+        raise ValueError('the callback failed')
+    timer = node.create_timer(0.001, fail)
+    try:
+        with pytest.raises(ValueError, match='the callback failed'):
+            for _ in range(100):
+                executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+@pytest.mark.parametrize('executor_class', EXECUTORS, ids=lambda c: c.__name__)
+def test_a_coroutine_whose_future_another_coroutine_completes_goes_on_at_once(context,
+                                                                            executor_class):
+    """One task ending what another awaits is enough: no further message, timer or timeout.
+
+    The waiter is looked at before the task that completes its future, in the same turn.
+    rclpy's executor wakes again because the message's callback triggered its guard
+    condition; the lean executor, whose plain callbacks do not, polls instead of waiting
+    because a suspended task's future is done.
+    """
+    executor = executor_class(context=context)
+    node = Node('cascade', context=context)
+    executor.add_node(node)
+    pub = node.create_publisher(Int32, 'cascade_go', 10)
+    go, handoff, log = rclpy.task.Future(), rclpy.task.Future(), []
+    sub = node.create_subscription(Int32, 'cascade_go', lambda m: go.set_result(m.data), 10)
+
+    async def completer():
+        await go
+        log.append('completer')
+        handoff.set_result(True)
+
+    async def waiter():
+        await handoff
+        log.append('waiter')
+    executor.create_task(completer)
+    executor.create_task(waiter)  # newer: rclpy's order looks at it first
+    try:
+        assert spin_until(executor, lambda: sub.get_publisher_count() == 1)
+        for _ in range(5):  # both suspended, nothing pending
+            executor.spin_once(timeout_sec=0.01)
+        pub.publish(Int32(data=1))
+        t0 = time.monotonic()
+        while 'waiter' not in log and time.monotonic() - t0 < 10.0:
+            executor.spin_once(timeout_sec=2.0)
+        assert log == ['completer', 'waiter']
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        executor.shutdown()
+        node.destroy_node()

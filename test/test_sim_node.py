@@ -408,7 +408,7 @@ def test_step_advances_exactly_one_control_period_holding_the_targets(sim):
 
 def test_step_is_refused_while_a_motion_runs(sim):
     """A /sim/step arriving mid-motion is refused (deterministic: the motion runs unchanged)."""
-    sim.traj.publish(trajectory(*gait.cycle(2)))
+    sim.traj.publish(trajectory(*gait.cycle(4)))  # 12 s: more than two slices
     assert sim.graph.spin_until(lambda: sim.node.run is not None, 5.0)
     future = sim.step_client.call_async(Trigger.Request())
     assert sim.graph.spin_until(future.done, 10.0)

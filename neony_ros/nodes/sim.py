@@ -52,7 +52,8 @@ publishes like a motion's end; it is refused while a motion runs. Setting parame
 applies or releases the maturity tie at once (walking onset).
 
 Execution: a motion runs in slices of at most ``SLICE_STEPS`` physics steps per executor
-callback (a guard condition re-arms itself), so services, placements and parameter changes are
+callback (the first in the callback that starts the motion, the next ones on a guard
+condition that re-arms itself), so services, placements and parameter changes are
 served between slices while lockstep determinism is untouched (slicing never changes the
 physics). In lockstep the state samples of a slice (``/clock``, ``/joint_states``) are encoded
 as they are stepped and sent together when the slice ends or the motion finishes, in the same
@@ -178,8 +179,10 @@ class SimNode(Node):
         self._odom = Odometry()
         self._odom.header.frame_id = WORLD_FRAME
         self._odom.child_frame_id = rb.TORSO_BODY
-        ifc.subscribe(self, ifc.JOINT_TRAJECTORY, self._on_trajectory)
+        # Placements first: one that arrives with a trajectory moves the ball before the motion's
+        # first slice runs (in the trajectory's callback).
         ifc.subscribe(self, ifc.OBJECT_PLACE, self._on_place)
+        ifc.subscribe(self, ifc.JOINT_TRAJECTORY, self._on_trajectory)
         self.create_service(ifc.SIM_RESET.type, ifc.SIM_RESET.name, self._on_reset)
         self.create_service(ifc.SIM_STEP.type, ifc.SIM_STEP.name, self._on_step)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -261,7 +264,7 @@ class SimNode(Node):
         if self.run is None:
             self._start_next()
             if self.config.mode == 'lockstep':
-                self._pump.trigger()
+                self._on_pump()  # the first slice now: a wake-up less per motion
 
     def _start_next(self) -> None:
         names, times, positions, command_id = self.queue.popleft()

@@ -1,22 +1,31 @@
-"""Awaiting with timeouts (neony_ros.nodes.waiting) leaves nothing behind in the node."""
+"""Awaiting with timeouts (neony_ros.nodes.waiting): exact timeouts, nothing left behind."""
+
+import time
 
 import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from neony_ros.nodes.waiting import wait_for
+from neony_ros.executor import LeanExecutor
+from neony_ros.nodes.waiting import deadlines, sleep, wait_for
 
 
-def test_a_thousand_timed_waits_leave_no_entity_in_the_callback_group():
-    """A wait leaves no reference behind (rclpy 7.1 keeps one per entity: ros2/rclpy#1356).
-
-    A wait's timer is taken out of its group again, so a node that waits a few times per trial
-    does not grow with the trials (``make soak``).
-    """
+def _graph(name):
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('waiting_test', context=context)
+    node = rclpy.create_node(name, context=context)
+    return context, node
+
+
+def test_a_thousand_timed_waits_make_one_timer_and_leave_nothing_behind():
+    """Every wait of a node shares one deadline timer; the node does not grow with the waits.
+
+    (A timer per wait changed the node's entities twice per wait, and rclpy 7.1 keeps a
+    reference per entity in its callback group for good: ros2/rclpy#1356, ``make soak``.)
+    """
+    context, node = _graph('waiting_test')
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
@@ -28,15 +37,50 @@ def test_a_thousand_timed_waits_leave_no_entity_in_the_callback_group():
             for k in range(1000):
                 future = Future()
                 if k % 2:
-                    future.set_result(True)  # done at once: no timer at all
-                    results.append(await wait_for(node, future, 10.0, None))
-                else:  # the timer fires: the wait times out
-                    results.append(await wait_for(node, future, 1e-4, None))
+                    future.set_result(True)  # done at once: no deadline at all
+                    results.append(await wait_for(node, future, 10.0))
+                else:  # the deadline passes: the wait times out
+                    results.append(await wait_for(node, future, 1e-4))
         task = executor.create_task(waits())
         executor.spin_until_future_complete(task, timeout_sec=60.0)
         assert task.done() and results == [False, True] * 500
         assert len(group.entities) == before
-        assert not list(node.timers)
+        assert len(list(node.timers)) == 1
+        assert len(deadlines(node)) == 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_overlapping_waits_each_time_out_at_their_own_deadline():
+    """Three coroutines wait at once (the latest-made the shortest); each wakes on time.
+
+    One of them holds a mutually exclusive group: its timeout still fires.
+    """
+    context, node = _graph('deadline_test')
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    woke = {}
+    t0 = time.monotonic()
+
+    async def wait(name, seconds):
+        await sleep(node, seconds)
+        woke[name] = time.monotonic() - t0
+
+    async def held():  # a timer's coroutine: holds its mutually exclusive group meanwhile
+        starter.cancel()
+        await wait('held', 0.3)
+    try:
+        executor.create_task(wait('long', 0.6))
+        starter = node.create_timer(1e-6, held, callback_group=MutuallyExclusiveCallbackGroup())
+        executor.create_task(wait('short', 0.1))
+        deadline = time.monotonic() + 10.0
+        while len(woke) < 3 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=1.0)
+        assert sorted(woke, key=woke.get) == ['short', 'held', 'long']
+        for name, seconds in (('short', 0.1), ('held', 0.3), ('long', 0.6)):
+            assert seconds <= woke[name] < seconds + 0.25
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -50,7 +50,7 @@ class DecisionNode(Node):
         # Everything awaited inside the service callback lives in its own reentrant group: the
         # service's default (mutually exclusive) group stays held across its awaits.
         self._io = ReentrantCallbackGroup()
-        self._waiters = Waiters(self, self._io)
+        self._waiters = Waiters(self)
         ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, self._io)
         ifc.subscribe(self, ifc.AFFECT_STATE, self._on_affect, self._io)
         self._choice = ifc.advertise(self, ifc.CHOICE)
@@ -120,7 +120,7 @@ class DecisionNode(Node):
     async def _call(self, service: ifc.Service) -> bool:
         client = self._module_clients[service.name]
         response = await call_service(self, client, service.type.Request(),
-                                      self.module.config.module_timeout_s, self._io)
+                                      self.module.config.module_timeout_s)
         return bool(response.success)
 
     async def _act(self, request, response):

@@ -101,7 +101,7 @@ class ExperimenterNode(Node):
         self.sim_distance_m = None
         self._place_matched = False  # the first placement has waited for its readers
         self._io = ReentrantCallbackGroup()
-        self._waiters = Waiters(self, self._io)
+        self._waiters = Waiters(self)
         ifc.subscribe(self, ifc.DECISION_INPUTS, self._on_inputs, callback_group=self._io)
         ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, callback_group=self._io)
         self._pub = {t.name: ifc.advertise(self, t) for t in (
@@ -142,7 +142,7 @@ class ExperimenterNode(Node):
     async def _call(self, service: ifc.Service, request, timeout_s=None):
         try:
             return await call_service(self, self._peers[service.name], request,
-                                      timeout_s or self.config.service_timeout_s, self._io)
+                                      timeout_s or self.config.service_timeout_s)
         except TimeoutError as exc:
             raise ExperimentAborted(str(exc)) from exc
 
@@ -195,7 +195,7 @@ class ExperimenterNode(Node):
                         f'matched subscription(s) after {timeout:g} s; place_subscribers '
                         f'wants {wanted} (is sim_node running, and the recorder if one '
                         'was counted?).')
-                await sleep(self, min(0.005, left), self._io)
+                await sleep(self, min(0.005, left))
             self._place_matched = True
         ok = False
         # A placement sent before the sim has matched this publisher would be lost: send it

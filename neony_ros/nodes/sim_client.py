@@ -78,7 +78,7 @@ class SimClient:
     def __init__(self, node: Node):
         self._node = node
         self.group = ReentrantCallbackGroup()
-        self._waiters = Waiters(node, self.group)
+        self._waiters = Waiters(node)
         self._prefix = f'{node.get_fully_qualified_name()}/{uuid.uuid4().hex[:8]}'
         self._count = 0
         self._results = {}  # command id -> DiagnosticStatus (None while awaited)
@@ -124,7 +124,7 @@ class SimClient:
             if (STEADY.now().nanoseconds - start) * 1e-9 >= timeout_s:
                 raise SimError(f'no sim subscribes to {publisher.topic_name} within '
                                f'{timeout_s:g} s (is sim_node running?)')
-            await sleep(self._node, 0.005, self.group)
+            await sleep(self._node, 0.005)
 
     # --------------------------------------------------------------- motions
     def next_id(self) -> str:
@@ -213,6 +213,6 @@ class SimClient:
 
     async def _call(self, client, request, timeout_s: float):
         try:
-            return await call_service(self._node, client, request, timeout_s, self.group)
+            return await call_service(self._node, client, request, timeout_s)
         except TimeoutError as exc:
             raise SimError(str(exc)) from exc

@@ -1,7 +1,9 @@
 """Awaiting inside coroutine callbacks: conditions, futures and service calls, with timeouts."""
 
+import heapq
 import weakref
 
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
@@ -17,8 +19,8 @@ class Waiters:
     holds, or False after ``timeout_s`` of wall time. No polling, no sleeps.
     """
 
-    def __init__(self, node: Node, group):
-        self._node, self._group = node, group
+    def __init__(self, node: Node):
+        self._node = node
         self._items = []
 
     def check(self) -> None:
@@ -34,48 +36,95 @@ class Waiters:
             return True
         future = Future()
         self._items.append((predicate, future))
-        if await wait_for(self._node, future, timeout_s, self._group):
+        if await wait_for(self._node, future, timeout_s):
             return True
         self._items = [(p, f) for p, f in self._items if f is not future]
         return False
 
 
-async def wait_for(node: Node, future: Future, timeout_s: float, group) -> bool:
+class _Deadlines:
+    """Every timeout of one node's waits on one steady timer, armed for the earliest.
+
+    A timer per wait (created, then destroyed) changed the node's entities twice per wait:
+    rclpy woke the executor each time, the executor rebuilt its plan of the node, and rclpy
+    7.1 kept a reference per timer in its callback group for good (ros2/rclpy#1356). The timer
+    lives in a reentrant group of its own, so it fires while the awaiting coroutine holds its
+    own (maybe mutually exclusive) group.
+    """
+
+    def __init__(self, node: Node):
+        self._heap = []  # (deadline ns, sequence, waker future)
+        self._count = 0
+        self._armed_ns = None  # the deadline the timer is set for (None: cancelled)
+        self._timer = node.create_timer(3600.0, self._fire, clock=STEADY,
+                                        callback_group=ReentrantCallbackGroup())
+        self._timer.cancel()
+
+    def add(self, timeout_s: float, waker: Future) -> None:
+        """Set ``waker``'s result to False ``timeout_s`` from now, unless it is done by then."""
+        deadline = STEADY.now().nanoseconds + max(1, round(timeout_s * 1e9))
+        self._count += 1
+        heapq.heappush(self._heap, (deadline, self._count, waker))
+        if self._armed_ns is None or deadline < self._armed_ns:
+            self._arm(deadline)
+
+    def __len__(self) -> int:
+        return len(self._heap)
+
+    def _arm(self, deadline: int) -> None:
+        self._armed_ns = deadline
+        self._timer.timer_period_ns = max(1, deadline - STEADY.now().nanoseconds)
+        self._timer.reset()
+
+    def _fire(self) -> None:
+        now = STEADY.now().nanoseconds
+        heap = self._heap
+        # Expired wakers time out; those already woken by their future are dropped with them.
+        while heap and (heap[0][0] <= now or heap[0][2].done()):
+            _, _, waker = heapq.heappop(heap)
+            if not waker.done():
+                waker.set_result(False)
+        if len(heap) > 64 and sum(w.done() for _, _, w in heap) > len(heap) // 2:
+            heap[:] = [item for item in heap if not item[2].done()]  # long timeouts, done early
+            heapq.heapify(heap)
+        if heap:
+            self._arm(heap[0][0])
+        else:
+            self._armed_ns = None
+            self._timer.cancel()
+
+
+_deadlines: 'weakref.WeakKeyDictionary[Node, _Deadlines]' = weakref.WeakKeyDictionary()
+
+
+def deadlines(node: Node) -> _Deadlines:
+    """Return the node's deadline timer (made at its first timed wait)."""
+    found = _deadlines.get(node)
+    if found is None:
+        found = _deadlines[node] = _Deadlines(node)
+    return found
+
+
+async def wait_for(node: Node, future: Future, timeout_s: float) -> bool:
     """Await ``future`` for at most ``timeout_s`` of wall time; return whether it completed.
 
-    rclpy futures have no timeout of their own; a one-shot wall-clock timer in ``group``
-    wakes the awaiting coroutine instead.
+    rclpy futures have no timeout of their own: the node's deadline timer (one per node, see
+    :class:`_Deadlines`) wakes the awaiting coroutine instead.
     """
     if future.done():
         return True
     waker = Future()
     future.add_done_callback(lambda _f: waker.done() or waker.set_result(True))
-    timer = node.create_timer(timeout_s, lambda: waker.done() or waker.set_result(False),
-                              callback_group=group, clock=STEADY)
-    try:
-        return bool(await waker)
-    finally:
-        destroy_timer(node, timer)
+    deadlines(node).add(timeout_s, waker)
+    return bool(await waker)
 
 
-def destroy_timer(node: Node, timer) -> None:
-    """Destroy a timer and take it out of its callback group.
-
-    rclpy 7.1 keeps a weak reference to every entity ever added to a callback group and never
-    drops it (ros2/rclpy#1356): a timer per wait cost about 190 bytes for good, which was most
-    of the experimenter's memory growth in ``make soak`` (0.8 MiB per 1,000 trials).
-    """
-    group = timer.callback_group
-    node.destroy_timer(timer)
-    group.entities.discard(weakref.ref(timer))
-
-
-async def sleep(node: Node, duration_s: float, group) -> None:
+async def sleep(node: Node, duration_s: float) -> None:
     """Yield to the executor for ``duration_s`` of wall time (for polling what has no event)."""
-    await wait_for(node, Future(), duration_s, group)
+    await wait_for(node, Future(), duration_s)
 
 
-async def call_service(node: Node, client, request, timeout_s: float, group):
+async def call_service(node: Node, client, request, timeout_s: float):
     """Call ``client`` and await its response; raise TimeoutError with a sentence on failure.
 
     A request sent before the server is discovered would be lost, so readiness is awaited
@@ -87,11 +136,10 @@ async def call_service(node: Node, client, request, timeout_s: float, group):
         if left <= 0.0:
             raise TimeoutError(f'service {client.srv_name} is not available '
                                f'(waited {timeout_s:g} s).')
-        await sleep(node, min(0.005, left), group)
+        await sleep(node, min(0.005, left))
     left = timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
     future = client.call_async(request)
-    if not await wait_for(node, future, max(left, 1e-3), group):
+    if not await wait_for(node, future, max(left, 1e-3)):
         client.remove_pending_request(future)
         raise TimeoutError(f'service {client.srv_name} did not answer within {timeout_s:g} s.')
     return future.result()
-

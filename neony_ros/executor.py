@@ -34,9 +34,11 @@ destroyed from another thread while it waits is not supported.
 """
 
 import inspect
+import time
 from typing import Callable, List, Optional, Union
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ConditionReachedException,
@@ -191,24 +193,57 @@ def _plain(kind: str, entity) -> bool:
                                  and not inspect.iscoroutinefunction(entity.callback))
 
 
-class _NodePlan:
-    """One node's entities, each with its handle pointer, in rclpy's order of dispatch."""
+#: The kinds of entity in rclpy's order of dispatch, the wait set's method that adds one and
+#: the name of its ready entities.
+_KINDS = ('timers', 'subscriptions', 'guards', 'clients', 'services')
+_ADD = {'timers': 'add_timer', 'subscriptions': 'add_subscription',
+        'guards': 'add_guard_condition', 'clients': 'add_client', 'services': 'add_service'}
+_READY = {'timers': 'timer', 'subscriptions': 'subscription', 'guards': 'guard_condition',
+          'clients': 'client', 'services': 'service'}
+_TAKE = {'timers': '_take_timer', 'subscriptions': '_take_subscription',
+         'guards': '_take_guard_condition', 'clients': '_take_client',
+         'services': '_take_service'}
 
-    __slots__ = ('node', 'key', 'timers', 'subscriptions', 'guards', 'clients', 'services',
-                 'waitables', 'room')
+#: QoS events (incompatible QoS, lost messages, ...) are waited on at most this often (s): each
+#: subscription has an event handler, a third of every wait set, and they are rarely ready. A
+#: wait without them is cut short when they are due, so an event is seen within this time.
+EVENT_PERIOD_S = 0.1
+
+
+def _group_free(group) -> Optional[bool]:
+    """Whether a group's entities may run now; None: ask the group entity by entity."""
+    kind = type(group)
+    if kind is ReentrantCallbackGroup:
+        return True
+    if kind is MutuallyExclusiveCallbackGroup:
+        return group._active_entity is None
+    return None
+
+
+class _NodePlan:
+    """One node's entities: by callback group for the wait set, by handle for dispatch."""
+
+    __slots__ = ('node', 'key', 'groups', 'entries', 'guards', 'waitables', 'events', 'room')
 
     def __init__(self, node):
         self.node = node
         self.key = _copy_key(_entities_key(node))  # copies: the node's lists change
-        # (entity, its handle pointer, whether its callback is a plain call)
-        for kind, entities in (('timers', node.timers), ('subscriptions', node.subscriptions),
-                               ('guards', node.guards), ('clients', node.clients),
-                               ('services', node.services)):
-            setattr(self, kind, [(e, e.handle.pointer, _plain(kind, e)) for e in entities])
-        self.waitables = list(node.waitables)
-        room = NumberOfEntities(len(self.subscriptions), len(self.guards), len(self.timers),
-                                len(self.clients), len(self.services))
-        for waitable in self.waitables:
+        #: (kind, handle pointer) -> ((kind's place, entity's place), entity, plain call)
+        self.entries = {}
+        groups = {}  # callback group -> [(kind, handle, entity)], in rclpy's order
+        for k, kind in enumerate(_KINDS):
+            for i, entity in enumerate(getattr(node, kind)):
+                handle = entity.handle
+                self.entries[(kind, handle.pointer)] = ((k, i), entity, _plain(kind, entity))
+                groups.setdefault(entity.callback_group, []).append((kind, handle, entity))
+        self.groups = list(groups.items())
+        self.guards = list(enumerate(node.guards))
+        waitables = list(node.waitables)
+        self.events = [w for w in waitables if isinstance(w, EventHandler)]
+        self.waitables = [w for w in waitables if not isinstance(w, EventHandler)]
+        room = NumberOfEntities(len(node._subscriptions), len(node._guards), len(node._timers),
+                                len(node._clients), len(node._services))
+        for waitable in waitables:
             room += waitable.get_num_entities()
         self.room = (room.num_subscriptions, room.num_guard_conditions, room.num_timers,
                      room.num_clients, room.num_services, room.num_events)
@@ -221,17 +256,11 @@ class _NodePlan:
 def _entities_key(node) -> tuple:
     """Return the node's entity lists (rclpy's own; compared element by element, in C)."""
     return (node._timers, node._subscriptions, node._guards, node._clients, node._services,
-            list(node.waitables))
+            node._Node__waitables)  # rclpy keeps it private (name-mangled) behind a generator
 
 
 def _copy_key(key: tuple) -> tuple:
     return tuple(list(part) for part in key)
-
-
-#: The kinds of entity a plan holds, with the wait set's method that adds one (rclpy's order).
-_ADD_ORDER = (('subscriptions', 'add_subscription'), ('clients', 'add_client'),
-              ('services', 'add_service'), ('timers', 'add_timer'),
-              ('guards', 'add_guard_condition'))
 
 
 #: Spare room of a new wait set, so that entities made and destroyed during a run (a
@@ -244,9 +273,10 @@ class LeanExecutor(SingleThreadedExecutor):
 
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
-        self._plans = {}  # node -> (key, _NodePlan)
+        self._plans = {}  # node -> _NodePlan
         self._wait_set = None
         self._room = None
+        self._events_due = 0.0  # monotonic time the QoS events are next waited on
 
     def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
         """Shut down as rclpy's executor does, and free the kept wait set first."""
@@ -328,71 +358,88 @@ class LeanExecutor(SingleThreadedExecutor):
                                    if not t[0].done() and not t[0].cancelled()]
 
             plans = self._plan(nodes_to_use)
-            waiting = {kind: [e for plan in plans for e, _, _ in getattr(plan, kind)
-                              if _can_execute(e)] for kind, _ in _ADD_ORDER}
-            for gc in waiting['guards']:
-                if gc._executor_triggered:  # triggered but not handled: again
-                    gc.trigger()
-            waitables = [w for plan in plans for w in plan.waitables if _can_execute(w)]
-            if timeout_timer is not None:
-                waiting['timers'].append(timeout_timer)
-            guards = waiting['guards']
-            guards += (self._guard, self._sigint_gc)
-
             wait_set = self._wait_set  # entries not added this turn stay empty
             wait_set.clear_entities()
-            for kind, add in _ADD_ORDER:
-                add = getattr(wait_set, add)
-                for entity in waiting[kind]:
-                    add(entity.handle)
+            add = {kind: getattr(wait_set, name) for kind, name in _ADD.items()}
+            for plan in plans:
+                for group, items in plan.groups:
+                    free = _group_free(group)
+                    if free is False:
+                        continue
+                    for kind, handle, entity in items:
+                        if free is None and not group.can_execute(entity):
+                            continue
+                        if kind == 'guards' and entity._executor_triggered:
+                            entity.trigger()  # triggered but not handled: again
+                        add[kind](handle)
+            add['guards'](self._guard.handle)
+            add['guards'](self._sigint_gc.handle)
+            if timeout_timer is not None:
+                add['timers'](timeout_timer.handle)
+            now = time.monotonic()
+            events = now >= self._events_due
+            if events:
+                self._events_due = now + EVENT_PERIOD_S
+            waitables = [w for plan in plans
+                         for w in (plan.waitables + plan.events if events else plan.waitables)
+                         if _can_execute(w)]
             for waitable in waitables:
                 waitable.add_to_wait_set(wait_set)
 
             if not self._context.ok():  # the kept wait set belongs to a context now gone
                 raise ExternalShutdownException()
             # A task whose future completed during this turn's tasks (one task ending what
-            # another awaits) runs in the next turn: this wait only polls.
-            wait_set.wait(0 if self._task_unblocked() else timeout_nsec)
+            # another awaits) runs in the next turn: this wait only polls. Without the QoS
+            # events, the wait ends when they are due.
+            wait_ns = 0 if self._task_unblocked() else timeout_nsec
+            if not events:
+                due_ns = max(0, int((self._events_due - now) * 1e9))
+                if wait_ns < 0 or wait_ns > due_ns:
+                    wait_ns = due_ns
+            wait_set.wait(wait_ns)
             if self._is_shutdown:
                 raise ShutdownException()
             if not self._context.ok():
                 raise ExternalShutdownException()
 
-            ready = {kind: set(wait_set.get_ready_entities(name))
-                     for kind, name in (('subscriptions', 'subscription'), ('timers', 'timer'),
-                                        ('clients', 'client'), ('services', 'service'))}
-            guards_ready = set(wait_set.get_ready_entities('guard_condition'))
-            for gc in guards:  # guard conditions are taken by the wait
-                if gc.handle.pointer in guards_ready:
-                    gc._executor_triggered = True
+            ready = {kind: wait_set.get_ready_entities(name) for kind, name in _READY.items()}
+            for pointer in ready['guards']:  # guard conditions are taken by the wait
+                for plan in plans:
+                    entry = plan.entries.get(('guards', pointer))
+                    if entry is not None:
+                        entry[1]._executor_triggered = True
 
             # Waitables first (all nodes), then each node's timers, subscriptions, guard
             # conditions, clients and services: rclpy's order.
             # before any callback runs
-            ready_waitables = {wt for wt in waitables if wt.is_ready(wait_set)}
+            ready_waitables = [wt for wt in waitables if wt.is_ready(wait_set)]
             for plan in plans:
-                for wt in plan.waitables:
+                for wt in plan.waitables + plan.events:
                     if wt in ready_waitables and wt.callback_group.can_execute(wt):
                         yielded_work = True
                         yield self._make_handler(wt, plan.node, self._take_waitable), wt, \
                             plan.node
-            dispatch = (
+            hits = []
+            for place, plan in enumerate(plans):
+                entries = plan.entries
+                for kind in ('timers', 'subscriptions', 'clients', 'services'):
+                    for pointer in ready[kind]:
+                        entry = entries.get((kind, pointer))
+                        if entry is not None:
+                            hits.append(((place,) + entry[0], kind, entry[1], entry[2], plan))
+                for i, guard in plan.guards:
+                    if guard._executor_triggered:
+                        hits.append(((place, 2, i), 'guards', guard,
+                                     entries[('guards', guard.handle.pointer)][2], plan))
+            hits.sort(key=lambda hit: hit[0])
+            for _, kind, entity, plain, plan in hits:
                 # is_timer_ready: rcl reports a cancelled timer as ready
-                ('timers', lambda t, p: p in ready['timers'] and t.handle.is_timer_ready(),
-                 self._take_timer),
-                ('subscriptions', lambda _e, p: p in ready['subscriptions'],
-                 self._take_subscription),
-                ('guards', lambda g, _p: g._executor_triggered, self._take_guard_condition),
-                ('clients', lambda _e, p: p in ready['clients'], self._take_client),
-                ('services', lambda _e, p: p in ready['services'], self._take_service))
-            for plan in plans:
-                for kind, is_ready, take in dispatch:
-                    run = _RUN[kind]
-                    for entity, pointer, plain in getattr(plan, kind):
-                        if is_ready(entity, pointer) and entity.callback_group.can_execute(entity):
-                            yielded_work = True
-                            yield (_Call(self, entity, run) if plain else
-                                   self._make_handler(entity, plan.node, take)), entity, plan.node
+                if kind == 'timers' and not entity.handle.is_timer_ready():
+                    continue
+                if entity.callback_group.can_execute(entity):
+                    yielded_work = True
+                    yield (_Call(self, entity, _RUN[kind]) if plain else self._make_handler(
+                        entity, plan.node, getattr(self, _TAKE[kind]))), entity, plan.node
 
             if timeout_nsec == 0 or (
                     timeout_timer is not None and

@@ -49,22 +49,22 @@ class _Deadlines:
     rclpy woke the executor each time, the executor rebuilt its plan of the node, and rclpy
     7.1 kept a reference per timer in its callback group for good (ros2/rclpy#1356). The timer
     lives in a reentrant group of its own, so it fires while the awaiting coroutine holds its
-    own (maybe mutually exclusive) group.
+    own (maybe mutually exclusive) group. A wait that times out has its future cancelled.
     """
 
     def __init__(self, node: Node):
-        self._heap = []  # (deadline ns, sequence, waker future)
+        self._heap = []  # (deadline ns, sequence, awaited future)
         self._count = 0
         self._armed_ns = None  # the deadline the timer is set for (None: cancelled)
         self._timer = node.create_timer(3600.0, self._fire, clock=STEADY,
                                         callback_group=ReentrantCallbackGroup())
         self._timer.cancel()
 
-    def add(self, timeout_s: float, waker: Future) -> None:
-        """Set ``waker``'s result to False ``timeout_s`` from now, unless it is done by then."""
+    def add(self, timeout_s: float, future: Future) -> None:
+        """Cancel ``future`` ``timeout_s`` from now unless it is no longer pending by then."""
         deadline = STEADY.now().nanoseconds + max(1, round(timeout_s * 1e9))
         self._count += 1
-        heapq.heappush(self._heap, (deadline, self._count, waker))
+        heapq.heappush(self._heap, (deadline, self._count, future))
         if self._armed_ns is None or deadline < self._armed_ns:
             self._arm(deadline)
 
@@ -79,13 +79,13 @@ class _Deadlines:
     def _fire(self) -> None:
         now = STEADY.now().nanoseconds
         heap = self._heap
-        # Expired wakers time out; those already woken by their future are dropped with them.
-        while heap and (heap[0][0] <= now or heap[0][2].done()):
-            _, _, waker = heapq.heappop(heap)
-            if not waker.done():
-                waker.set_result(False)
-        if len(heap) > 64 and sum(w.done() for _, _, w in heap) > len(heap) // 2:
-            heap[:] = [item for item in heap if not item[2].done()]  # long timeouts, done early
+        # Expired waits time out; those whose future completed are dropped on the way.
+        while heap and (heap[0][0] <= now or not heap[0][2]._pending()):
+            _, _, future = heapq.heappop(heap)
+            if future._pending():
+                future.cancel()
+        if len(heap) > 64 and sum(not f._pending() for _, _, f in heap) > len(heap) // 2:
+            heap[:] = [item for item in heap if item[2]._pending()]  # long timeouts, done early
             heapq.heapify(heap)
         if heap:
             self._arm(heap[0][0])
@@ -109,14 +109,17 @@ async def wait_for(node: Node, future: Future, timeout_s: float) -> bool:
     """Await ``future`` for at most ``timeout_s`` of wall time; return whether it completed.
 
     rclpy futures have no timeout of their own: the node's deadline timer (one per node, see
-    :class:`_Deadlines`) wakes the awaiting coroutine instead.
+    :class:`_Deadlines`) cancels the future when the time is up, which ends the await. The
+    coroutine awaits the future itself (no second future completed from a done callback: rclpy
+    runs such a callback as a task of its own, with a wake-up of the executor).
     """
     if future.done():
         return True
-    waker = Future()
-    future.add_done_callback(lambda _f: waker.done() or waker.set_result(True))
-    deadlines(node).add(timeout_s, waker)
-    return bool(await waker)
+    if future.cancelled():
+        return False
+    deadlines(node).add(timeout_s, future)
+    await future
+    return not future.cancelled()
 
 
 async def sleep(node: Node, duration_s: float) -> None:

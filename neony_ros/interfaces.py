@@ -141,6 +141,21 @@ def subscribe(node, topic: Topic, callback, callback_group=None,
     return Subscriptions(node, topic, callback, callback_group, depth)
 
 
+def subscribe_in_order(node, topic: Topic, callback, depth: int):
+    """Subscribe with ONE reader of the writers' own QoS: each writer's samples in order.
+
+    The reader pair of :func:`subscribe` merges two streams: when the transient-local reader
+    matches a writer late, the history it then receives (samples the volatile reader was not
+    matched in time to hear) comes after later samples the volatile reader already
+    delivered, out of order. Whoever counts samples by their order (``neony_launch``'s
+    reading of a run: the k-th ``/experiment/trial`` tag is the k-th trial) reads with this.
+    It hears the package's nodes, not a default-QoS publisher of a latched topic.
+    """
+    qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                     reliability=topic.qos.reliability, durability=topic.qos.durability)
+    return node.create_subscription(topic.type, topic.name, callback, qos)
+
+
 def advertise(node, topic: Topic):
     """Create the node's publisher of ``topic`` with its QoS; return it.
 

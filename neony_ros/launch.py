@@ -386,7 +386,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                           'domain': domain})
         return callback
 
-    readers = {topic.name: ifc.subscribe(node, topic, on(topic), depth=10000)
+    readers = {topic.name: ifc.subscribe_in_order(node, topic, on(topic), depth=10000)
                for topic in topics}
 
     def spin_until(predicate, timeout_s):

@@ -128,3 +128,26 @@ def test_a_default_qos_publisher_draws_no_incompatible_qos_warning_from_our_subs
     said = []
     assert graph.spin_until(lambda: said.append(capfd.readouterr().err) or
                             any(warning in e for e in said), 5.0)
+
+
+def test_an_in_order_reader_that_matches_late_gets_the_history_then_the_rest_in_order(graph):
+    """neony_launch's reading of a run: the k-th /experiment/trial tag is the k-th trial.
+
+    Tags sent before the reader matched (they arrive as the writer's history) and those sent
+    while it matches all arrive, each once, in the order they were sent.
+    """
+    topic = ifc.EXPERIMENT_TRIAL
+    pub = graph.publisher_node.create_publisher(topic.type, topic.name, topic.qos)
+    sent = [[1, k] for k in range(1, 31)]
+    for tag in sent[:20]:
+        pub.publish(topic.type(data=tag))
+    got = []
+    reader = ifc.subscribe_in_order(graph.probe, topic, lambda m: got.append(list(m.data)),
+                                    depth=1000)
+    for tag in sent[20:]:  # while the reader is being matched
+        pub.publish(topic.type(data=tag))
+        graph.spin_until(lambda: False, 0.01)
+    assert graph.spin_until(lambda: len(got) >= len(sent), 5.0), len(got)
+    graph.spin_until(lambda: False, 0.2)
+    assert got == sent
+    assert reader.get_publisher_count() == 1

@@ -1017,8 +1017,9 @@ def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = Fa
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     states = []  # /affect/state, as {field: value}
-    ifc.subscribe(node, ifc.AFFECT_STATE,
-                  lambda m: states.append(dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))))
+    ifc.subscribe_in_order(node, ifc.AFFECT_STATE,
+                           lambda m: states.append(dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))),
+                           depth=1000)
     client = node.create_client(Trigger, ifc.DECISION_ACT.name)
 
     def spin_until(done, limit_s):

@@ -85,3 +85,24 @@ def test_overlapping_waits_each_time_out_at_their_own_deadline():
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_waits_that_end_early_do_not_pile_up_until_their_deadlines():
+    """Ten thousand waits answered at once, each with a long timeout, keep a small heap."""
+    context, node = _graph('prune_test')
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    try:
+        async def waits():
+            for _ in range(10_000):
+                future = Future()
+                executor.create_task(future.set_result, True)  # answered in the next turn
+                assert await wait_for(node, future, 60.0)
+        task = executor.create_task(waits())
+        executor.spin_until_future_complete(task, timeout_sec=60.0)
+        assert task.done() and task.exception() is None
+        assert len(deadlines(node)) <= 512
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

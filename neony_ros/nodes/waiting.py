@@ -55,6 +55,7 @@ class _Deadlines:
     def __init__(self, node: Node):
         self._heap = []  # (deadline ns, sequence, awaited future)
         self._count = 0
+        self._prune_at = 256  # size at which waits already over are dropped (then doubled)
         self._armed_ns = None  # the deadline the timer is set for (None: cancelled)
         self._timer = node.create_timer(3600.0, self._fire, clock=STEADY,
                                         callback_group=ReentrantCallbackGroup())
@@ -64,7 +65,12 @@ class _Deadlines:
         """Cancel ``future`` ``timeout_s`` from now unless it is no longer pending by then."""
         deadline = STEADY.now().nanoseconds + max(1, round(timeout_s * 1e9))
         self._count += 1
-        heapq.heappush(self._heap, (deadline, self._count, future))
+        heap = self._heap
+        if len(heap) >= self._prune_at:  # waits that ended early, long before their deadline
+            heap[:] = [item for item in heap if item[2]._pending()]
+            heapq.heapify(heap)
+            self._prune_at = max(256, 2 * len(heap))
+        heapq.heappush(heap, (deadline, self._count, future))
         if self._armed_ns is None or deadline < self._armed_ns:
             self._arm(deadline)
 
@@ -84,9 +90,6 @@ class _Deadlines:
             _, _, future = heapq.heappop(heap)
             if future._pending():
                 future.cancel()
-        if len(heap) > 64 and sum(not f._pending() for _, _, f in heap) > len(heap) // 2:
-            heap[:] = [item for item in heap if item[2]._pending()]  # long timeouts, done early
-            heapq.heapify(heap)
         if heap:
             self._arm(heap[0][0])
         else:

@@ -108,6 +108,7 @@ experimenter:
     exit_when_done: false   # true: exit 0 when the run is done
     start_timeout_s: 60.0
     place_subscribers: 1    # matched /object/place subscriptions before the first placement (2 with a recorder)
+    trial_subscribers: 0    # matched /experiment/trial subscriptions before the first trial (neony_launch: 1, 2 recording)
 
 recorder:
   ros__parameters:

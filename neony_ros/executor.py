@@ -13,7 +13,12 @@ turns: the entities of every node with their handle pointers (rebuilt when any n
 loses an entity), and the wait set (rebuilt when the number of entities changes). A turn then
 adds the entities to the kept wait set, waits, and looks up the ready pointers.
 
-Two more differences in how the work runs, not in what runs:
+A turn adds each node's entities to the wait set by callback group (one check per group, not
+per entity) and, after the wait, looks up only the handles that are ready and sorts them into
+rclpy's order, instead of testing every entity. A turn of the five-node graph (a guard
+condition and its callback): 103 us, 43 us after these changes (rclpy's executor: about 400).
+
+Three more differences in how the work runs, not in what runs:
 
 - A plain (not ``async``) callback runs at once, without rclpy's Task and coroutines around
   it (a Task, a handler coroutine, an ``_execute`` coroutine and ``await_or_execute`` per
@@ -26,6 +31,9 @@ Two more differences in how the work runs, not in what runs:
   awaits is done. Here a task whose coroutine is suspended in ``await`` on an rclpy Future
   that is still pending is not resumed (resuming it would only suspend it again); when the
   future is done, the next turn resumes it, and the wait before that turn does not block.
+- QoS event handlers (one per subscription: incompatible QoS, lost messages, ...) are in the
+  wait set at most every :data:`EVENT_PERIOD_S` (0.1 s); a wait without them ends when they
+  are due, so an event is handled within that time (rclpy: at the next wake-up).
 
 What it gives up: rclpy holds each handle's "in use" guard during the wait so that another
 thread cannot destroy the entity under it. This executor is for one thread, whose callbacks

@@ -306,6 +306,9 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
         if spec.group:
             exp['group'] = spec.group
     exp.update(spec.experimenter)
+    # This launcher's reader of /experiment/trial (and the recorder's) must hear the first trial
+    # live: the run's timing starts at it.
+    exp['trial_subscribers'] = max(int(exp.get('trial_subscribers', 0)), 1 + bool(spec.record))
     if spec.record:
         section('recorder')['output'] = str(bag_dir)
         # The sim and the recorder must both hear the first placement (none missing in the bag).

@@ -101,6 +101,24 @@ def test_fewer_place_subscribers_than_wanted_stop_the_run_with_one_sentence():
     assert not r['exp'].records
 
 
+def test_the_first_trial_waits_for_trial_subscribers_and_every_one_hears_every_tag():
+    # The probe's reader pair of /experiment/trial counts 2 (as the launcher's and a recorder's).
+    r = run({'epochs': 1, 'trials_per_epoch': 3, 'condition': 'no_elation',
+             'trial_subscribers': 2})
+    tags = [list(m.data) for m in r['log'][ifc.EXPERIMENT_TRIAL.name]]
+    assert tags == [[1, 1], [1, 2], [1, 3]]
+
+
+def test_more_trial_subscribers_than_subscribe_stop_the_run_with_one_sentence():
+    r = run({'epochs': 1, 'trials_per_epoch': 2, 'condition': 'no_elation',
+             'trial_subscribers': 5, 'start_timeout_s': 1.0}, fails=True)
+    assert r['exp'].failure.startswith('/experiment/trial has ')
+    assert r['exp'].failure.endswith(
+        'matched subscription(s) after 1 s; trial_subscribers wants 5 (is the launcher or '
+        'recorder that was counted running?).')
+    assert not r['exp'].records
+
+
 def test_trials_leave_no_dead_entity_in_any_callback_group():
     """Each wait's timer leaves its group again (rclpy 7.1 would keep it: ros2/rclpy#1356).
 

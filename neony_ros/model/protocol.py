@@ -146,6 +146,12 @@ class ExperimenterConfig:
         'placement is missing from the bag (a writer new to the graph is matched by each '
         'reader in its own time; what goes out before is lost to that reader).', low=1,
         high=1000, read_only=True)
+    trial_subscribers: int = param(
+        0, 'Subscriptions that must have matched /experiment/trial before the first trial '
+        '(neony_launch sets 1 for its own reader, 2 when it records): a reader that matches '
+        "the experimenter's new writer late gets the first trial tags late, as the latched "
+        "history, and a run's timing from them is wrong; 0 = do not wait.", low=0,
+        high=1000, read_only=True)
 
 
 @dataclass(frozen=True)

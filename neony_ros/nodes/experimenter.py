@@ -160,6 +160,18 @@ class ExperimenterNode(Node):
         await self._set(ifc.WALKING_SET_PARAMETERS, 'mature', mature)
         await self._set(ifc.SIM_SET_PARAMETERS, 'mature', mature)
 
+    async def _matched(self, publisher, parameter: str, hint: str, deadline: float) -> None:
+        """Await as many matched subscriptions of ``publisher`` as ``parameter`` wants."""
+        wanted = getattr(self.config, parameter)
+        while publisher.get_subscription_count() < wanted:
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                raise ExperimentAborted(
+                    f'{publisher.topic_name} has {publisher.get_subscription_count()} matched '
+                    f'subscription(s) after {self.config.start_timeout_s:g} s; {parameter} '
+                    f'wants {wanted} ({hint}).')
+            await sleep(self, min(0.005, left))
+
     async def _place(self, trial: proto.Trial, expected_elated) -> None:
         """Reset the robot, place the ball, await the decision's acknowledgement."""
         response = await self._call(ifc.SIM_RESET, ifc.SIM_RESET.type.Request())
@@ -184,18 +196,14 @@ class ExperimenterNode(Node):
         publisher = self._pub[ifc.OBJECT_PLACE.name]
         deadline = time.monotonic() + timeout
         if not self._place_matched:
-            # The first placement waits for every expected reader (the sim's, a recorder's):
-            # this publisher is new to the graph and each reader matches it in its own time.
-            wanted = self.config.place_subscribers
-            while publisher.get_subscription_count() < wanted:
-                left = deadline - time.monotonic()
-                if left <= 0.0:
-                    raise ExperimentAborted(
-                        f'{ifc.OBJECT_PLACE.name} has {publisher.get_subscription_count()} '
-                        f'matched subscription(s) after {timeout:g} s; place_subscribers '
-                        f'wants {wanted} (is sim_node running, and the recorder if one '
-                        'was counted?).')
-                await sleep(self, min(0.005, left))
+            # The first placement (and trial) waits for every expected reader (the sim's, a
+            # recorder's, the launcher's): these publishers are new to the graph and each
+            # reader matches them in its own time.
+            await self._matched(publisher, 'place_subscribers', 'is sim_node running, and the '
+                                'recorder if one was counted?', deadline)
+            await self._matched(self._pub[ifc.EXPERIMENT_TRIAL.name], 'trial_subscribers',
+                                'is the launcher or recorder that was counted running?',
+                                deadline)
             self._place_matched = True
         ok = False
         # A placement sent before the sim has matched this publisher would be lost: send it

@@ -97,7 +97,10 @@ def multi_process(a, condition: str, out: Path, k) -> dict:
     run = read_run(folder)
     log = (folder / 'logs' / 'recorder.log').read_text(errors='replace')
     peak = re.search(r'at most (\d+) in one second of wall time', log)
-    return {'wall_s': summary.get('experiment_wall_time_s') or wall, 'total_s': wall,
+    if not summary.get('experiment_wall_time_s'):
+        raise RuntimeError(f'{folder}: neony_launch did not time the experiment (it heard no '
+                           '/experiment/trial before /experiment/done).')
+    return {'wall_s': summary['experiment_wall_time_s'], 'total_s': wall,
             'startup_s': summary.get('startup_s'),
             'peak': int(peak.group(1)) if peak else None,
             'sim_s': summary.get('sim_time_s'), 'choices': list(run.data.choices),

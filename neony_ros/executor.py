@@ -16,7 +16,8 @@ adds the entities to the kept wait set, waits, and looks up the ready pointers.
 A turn adds each node's entities to the wait set by callback group (one check per group, not
 per entity) and, after the wait, looks up only the handles that are ready and sorts them into
 rclpy's order, instead of testing every entity. A turn of the five-node graph (a guard
-condition and its callback): 103 us, 43 us after these changes (rclpy's executor: about 400).
+condition and its callback): 103 us, 43 us after these changes (rclpy's: about 400 us of
+CPU, measured earlier).
 
 Three more differences in how the work runs, not in what runs:
 

@@ -44,7 +44,7 @@ from typing import Callable, Dict, Optional, Sequence
 import yaml
 
 from neony_ros.paths import default_params_file
-from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV
+from neony_ros.rosenv import apply_ros_defaults
 
 # (executable, node name, seeded, what it is) in start order; the names are public.
 GRAPH = (
@@ -150,67 +150,21 @@ class Launcher:
         self.procs: Dict[str, subprocess.Popen] = {}
         self.cpu_s: Dict[str, float] = {}
         self._logs = []
-        self._gated: Dict[str, tuple] = {}  # exe -> (argv, process waiting at its start gate)
 
-    def _argv(self, exe: str, node: str, seeded: bool) -> list:
+    def start(self, exe: str, node: str, seeded: bool = False) -> None:
+        """Start one node from its executable with the params file (and the seed)."""
         argv = [executable_path(exe), '--ros-args', '--params-file', str(self.params_file)]
         if seeded and self.seed is not None:
             argv += ['-p', f'{node}:seed:={self.seed}']
-        return argv + self.extra_args
-
-    def _spawn(self, argv: list, node: str, gated: bool) -> subprocess.Popen:
+        argv += self.extra_args
         out = None
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out = open(self.log_dir / f'{node}.log', 'w')
             self._logs.append(out)
-        env = dict(self.env, **{START_GATE_ENV: '1'}) if gated else self.env
-        return subprocess.Popen(argv, env=env, stdout=out,
-                                stderr=subprocess.STDOUT if out else None,
-                                stdin=subprocess.PIPE if gated else None,
-                                preexec_fn=_node_preexec)
-
-    def prestart(self, exes: Sequence[str]) -> None:
-        """Start node processes that do their imports, then wait to be let in by start().
-
-        They join no DDS domain before :meth:`start` (``nodes/process.py`` START_GATE_ENV), so
-        the launcher can still refuse a busy domain; :meth:`stop` ends those never let in.
-        """
-        for exe in exes:
-            node = NODE_OF.get(exe, exe)
-            argv = self._argv(exe, node, False)
-            self._gated[exe] = (argv, self._spawn(argv, node, gated=True))
-
-    def start(self, exe: str, node: str, seeded: bool = False) -> None:
-        """Start one node from its executable with the params file (and the seed)."""
-        argv = self._argv(exe, node, seeded)
-        early, proc = self._gated.pop(exe, (None, None))
-        if proc is not None and early == argv:
-            try:
-                proc.stdin.write(b'go\n')
-                proc.stdin.close()
-            except OSError:  # it ended during its imports: failed() says how
-                pass
-            self.procs[exe] = proc
-            return
-        if proc is not None:  # started early with other arguments: not this one
-            self._end_gated({exe: (early, proc)})
-        self.procs[exe] = self._spawn(argv, node, gated=False)
-
-    @staticmethod
-    def _end_gated(gated: dict) -> None:
-        """End processes waiting at their start gate (end of input: they exit, code 0)."""
-        for _, proc in gated.values():
-            try:
-                proc.stdin.close()
-            except OSError:
-                pass
-        for _, proc in gated.values():
-            try:
-                proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        self.procs[exe] = subprocess.Popen(argv, env=self.env, stdout=out,
+                                           stderr=subprocess.STDOUT if out else None,
+                                           preexec_fn=_node_preexec)
 
     def failed(self) -> Optional[str]:
         """Return a sentence for the first node that has exited, if any."""
@@ -254,8 +208,6 @@ class Launcher:
         node that ended on Ctrl-C counts as clean). The CPU time each node used is kept in
         ``cpu_s`` (the run's summary.json reports it).
         """
-        self._end_gated(self._gated)
-        self._gated.clear()
         self.cpu_s = self.cpu_seconds()
         deadline = time.monotonic() + grace_s
         worst = 0
@@ -447,8 +399,6 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         return predicate()
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
-    # Their imports meanwhile; they join the domain only when started below.
-    launcher.prestart(wanted)
     status = {'ok': False}
     # The experiment's own wall time: from its first trial (/experiment/trial) to
     # /experiment/done. Before it is start-up (the processes, DDS discovery, the experimenter

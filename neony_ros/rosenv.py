@@ -2,11 +2,6 @@
 
 import os
 
-#: Set (to 1) by ``neony_launch`` for a node process it starts early, while it still checks
-#: the domain: the process does its imports (0.25-0.4 s of CPU each), then waits for the
-#: line ``go`` on its stdin before it joins DDS (``nodes/process.py``).
-START_GATE_ENV = 'NEONY_START_GATE'
-
 
 def apply_ros_defaults(environ=os.environ, own_domain: bool = False) -> None:
     """Keep DDS discovery on loopback unless the user chose otherwise (set it explicitly).

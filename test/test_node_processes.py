@@ -1,7 +1,5 @@
 """The decision scenario with each node in its own process, started from its executable."""
 
-import os
-import subprocess
 import sys
 import time
 
@@ -19,7 +17,6 @@ from harness import (
     replay_choices,
     REPO,
     start_process,
-    STARTED,
     stop_process,
 )
 from neony_ros import interfaces as ifc
@@ -316,43 +313,3 @@ def test_a_misspelt_p_argument_still_exits_2():
     out, _ = proc.communicate(timeout=30.0)
     assert proc.returncode == 2, out
     assert "node 'affect' has no parameter(s) leak_rat" in out, out
-
-
-def _gated(exe):
-    """Start a node the way neony_launch starts one early: imports done, waiting for 'go'."""
-    env = dict(os.environ, PYTHONUNBUFFERED='1', NEONY_START_GATE='1')
-    proc = subprocess.Popen(node_argv(exe), env=env, stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    STARTED.append(proc)
-    return proc
-
-
-def test_a_node_waiting_at_its_start_gate_joins_no_domain_and_ends_on_end_of_input():
-    proc = _gated('affect_node')
-    graph = Graph()
-    try:
-        # Long enough for its imports and, were it not waiting, to join and be seen.
-        assert not graph.spin_until(lambda: 'affect' in graph.probe.get_node_names(), 3.0)
-        proc.stdin.close()
-        proc.stdin = None  # closed: communicate() must not flush it
-        out, _ = proc.communicate(timeout=10.0)
-        assert proc.returncode == 0, out
-        assert 'ready' not in out and 'Traceback' not in out
-    finally:
-        graph.close()
-        stop_process(proc)
-
-
-def test_a_node_let_through_its_start_gate_runs_as_usual():
-    proc = _gated('affect_node')
-    graph = Graph()
-    try:
-        proc.stdin.write('go\n')
-        proc.stdin.close()
-        proc.stdin = None
-        assert graph.spin_until(lambda: 'affect' in graph.probe.get_node_names(), 15.0)
-        out = stop_process(proc)
-        assert proc.returncode == 0, out
-        assert 'ready' in out and 'published per topic' in out
-    finally:
-        graph.close()

@@ -17,7 +17,7 @@ from rclpy.signals import uninstall_signal_handlers
 
 from neony_ros.executor import LeanExecutor
 from neony_ros.nodes.parameters import ConfigError, remember_args
-from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV
+from neony_ros.rosenv import apply_ros_defaults
 
 #: The line a node prints when it stops spinning: this prefix, then JSON {topic: messages}.
 PUBLISHED_PREFIX = 'published per topic: '
@@ -109,19 +109,6 @@ EXECUTORS = {'lean': LeanExecutor, 'rclpy': SingleThreadedExecutor}
 #: Longest the DDS teardown of a stopping node may take before the process is cut short.
 TEARDOWN_S = 3.0
 
-def _through_start_gate() -> bool:
-    """Return whether the node may start: always without a gate, else when told ``go``.
-
-    The gate (``rosenv.START_GATE_ENV``): the process has done its imports and joins DDS only
-    when let in; end of input or anything else ends it (code 0).
-    """
-    if os.environ.get(START_GATE_ENV) != '1':
-        return True
-    try:
-        return sys.stdin.readline().strip() == 'go'
-    except KeyboardInterrupt:  # stopped before it was let in
-        return False
-
 
 @contextmanager
 def _bounded_teardown(limit_s: float = TEARDOWN_S):
@@ -197,8 +184,6 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     A node that ran prints, once spinning ended, how many messages it published on each topic
     (:func:`published_line`), so a bag can be checked against its publishers.
     """
-    if not _through_start_gate():
-        return 0
     apply_ros_defaults()
     choice = os.environ.get(EXECUTOR_ENV, 'lean')
     if choice not in EXECUTORS:

@@ -65,17 +65,22 @@ from rclpy.utilities import timeout_sec_to_nsec
 from rclpy.waitable import NumberOfEntities
 
 
-def _can_execute(entity) -> bool:
-    """``Executor.can_execute`` without the membership assertion of rclpy's groups."""
-    if entity._executor_event:
-        return False
-    group = entity.callback_group
+def _group_free(group) -> Optional[bool]:
+    """Whether a group's entities may run now; None: ask the group entity by entity."""
     kind = type(group)
     if kind is ReentrantCallbackGroup:
         return True
     if kind is MutuallyExclusiveCallbackGroup:
         return group._active_entity is None
-    return group.can_execute(entity)
+    return None
+
+
+def _can_execute(entity) -> bool:
+    """``Executor.can_execute`` without the membership assertion of rclpy's groups."""
+    if entity._executor_event:
+        return False
+    free = _group_free(entity.callback_group)
+    return entity.callback_group.can_execute(entity) if free is None else free
 
 
 #: The code of the generator a coroutine suspended in ``await future`` waits in.
@@ -219,16 +224,6 @@ _TAKE = {'timers': '_take_timer', 'subscriptions': '_take_subscription',
 EVENT_PERIOD_S = 0.1
 
 
-def _group_free(group) -> Optional[bool]:
-    """Whether a group's entities may run now; None: ask the group entity by entity."""
-    kind = type(group)
-    if kind is ReentrantCallbackGroup:
-        return True
-    if kind is MutuallyExclusiveCallbackGroup:
-        return group._active_entity is None
-    return None
-
-
 class _NodePlan:
     """One node's entities: by callback group for the wait set, by handle for dispatch."""
 
@@ -246,7 +241,8 @@ class _NodePlan:
                 self.entries[(kind, handle.pointer)] = ((k, i), entity, _plain(kind, entity))
                 groups.setdefault(entity.callback_group, []).append((kind, handle, entity))
         self.groups = list(groups.items())
-        self.guards = list(enumerate(node.guards))
+        #: (place, guard, plain call): guards are dispatched by their flag, not by pointer
+        self.guards = [(i, g, _plain('guards', g)) for i, g in enumerate(node.guards)]
         waitables = list(node.waitables)
         self.events = [w for w in waitables if isinstance(w, EventHandler)]
         self.waitables = [w for w in waitables if not isinstance(w, EventHandler)]
@@ -436,10 +432,10 @@ class LeanExecutor(SingleThreadedExecutor):
                         entry = entries.get((kind, pointer))
                         if entry is not None:
                             hits.append(((place,) + entry[0], kind, entry[1], entry[2], plan))
-                for i, guard in plan.guards:
+                for i, guard, plain in plan.guards:
                     if guard._executor_triggered:
-                        hits.append(((place, 2, i), 'guards', guard,
-                                     entries[('guards', guard.handle.pointer)][2], plan))
+                        hits.append(((place, _KINDS.index('guards'), i), 'guards', guard,
+                                     plain, plan))
             hits.sort(key=lambda hit: hit[0])
             for _, kind, entity, plain, plan in hits:
                 # is_timer_ready: rcl reports a cancelled timer as ready

@@ -428,7 +428,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         # This node's readers of what the running nodes publish are matched before the first
         # trial: a reader that matches a writer late gets the writer's first samples late or
         # not at all (seen under --jobs 2: a run's first choice was counted in its second
-        # epoch). The experimenter's own topics are latched or follow its services' waits.
+        # epoch). The experimenter's first trial waits for the readers of its /experiment/trial
+        # itself (trial_subscribers).
         running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
         if not spin_until(lambda: launcher.failed() or all(
                 readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):

@@ -338,7 +338,8 @@ class SimNode(Node):
             while self.run is not None and budget > 0:
                 budget -= self._advance_run(budget)
         finally:
-            self._release_held()
+            self._send_held()
+            self._held = None
         if self.run is not None:
             self._pump.trigger()
 
@@ -371,31 +372,25 @@ class SimNode(Node):
         run.done += n
         self.steps += n
         if run.done >= run.n_steps:
-            held = self._release_held()  # the samples before the final state, which goes now
+            self._send_held()  # the samples before the final state, which goes out at once
             self._finish_run()
-            self._held = held
         elif run.done % self.steps_per_state == 0:
             self._publish_state(final=False)
         return n
 
-    def _release_held(self) -> list | None:
-        """Send the state samples held back in a slice, in order, and stop holding.
-
-        Returns the (emptied) holding list, or None when nothing was held.
-        """
-        held, self._held = self._held, None
-        if held:
-            for pub, data in held:
+    def _send_held(self) -> None:
+        """Send the state samples held back in this slice so far, in order."""
+        if self._held:
+            for pub, data in self._held:
                 pub.publish(data)
-            held.clear()
-        return held
+            self._held.clear()
 
-    def _send(self, name: str, data: bytes) -> None:
-        """Publish CDR bytes now, or hold them until the slice ends when a slice runs."""
-        if self._held is None:
-            self._pub[name].publish(data)
-        else:
+    def _send(self, name: str, data: bytes, hold: bool) -> None:
+        """Publish CDR bytes, or hold a sample until the slice ends while a slice runs."""
+        if hold and self._held is not None:
             self._held.append((self._pub[name], data))
+        else:
+            self._pub[name].publish(data)
 
     def _finish_run(self) -> None:
         run, result = self.run, self.robot.motion_result
@@ -471,7 +466,7 @@ class SimNode(Node):
         r = self.robot
         if final or self._clock_due():
             self._clock_bytes = self._clock_wire.encode(sec, nanosec)
-            self._send(ifc.CLOCK.name, self._clock_bytes)
+            self._send(ifc.CLOCK.name, self._clock_bytes, hold=not final)
         if final:
             self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
             self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
@@ -480,7 +475,7 @@ class SimNode(Node):
             self._publish_odom(Time(sec=sec, nanosec=nanosec))
         self._joint_state_bytes = self._joint_state_wire.encode(
             sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
-        self._send(ifc.JOINT_STATES.name, self._joint_state_bytes)
+        self._send(ifc.JOINT_STATES.name, self._joint_state_bytes, hold=not final)
 
     def _clock_due(self) -> bool:
         """Whether a motion's state sample also goes out on /clock (see clock_max_rate_hz)."""

@@ -24,6 +24,7 @@ decision:
     initial_q: 0.0
     tau_min: 1.0            # tau = tau_min + tau_gain * frustration
     tau_gain: 20.0
+    interest: 0.0           # raise 'reach' by this in a distance state met for the first time
     distance_bin_edges_m: [0.16, 0.20, 0.24, 0.28, 0.32]
     module_timeout_s: 30.0
     input_timeout_s: 5.0
@@ -104,6 +105,7 @@ experimenter:
     infant_jitter_m: 0.002  # infant: +- jitter, small so each distance keeps one decision state
     infant_repetitions: 3   # "time" 1..3
     infant_prior_trials: 30 # prior experience before the infant test
+    infant_interest: 20.0   # infant: decision 'interest' of the groups GROUPS marks interested
     service_timeout_s: 600.0
     exit_when_done: false   # true: exit 0 when the run is done
     start_timeout_s: 60.0

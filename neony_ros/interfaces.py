@@ -259,6 +259,7 @@ WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
 # parameter services the experimenter sets (walking onset, elation condition)
 WALKING_SET_PARAMETERS = Service('/walking/set_parameters', SetParameters)
 AFFECT_SET_PARAMETERS = Service('/affect/set_parameters', SetParameters)
+DECISION_SET_PARAMETERS = Service('/decision/set_parameters', SetParameters)
 
 # experimenter node
 # Traces, not volatile events: the experimenter publishes its first epoch and trial within

@@ -276,3 +276,48 @@ def test_setting_a_read_only_parameter_at_run_time_is_refused(graph_factory):
     assert not refused.successful
     assert refused.reason == 'Trying to set a read-only parameter: seed.'
     assert graph.decision.module.config.seed == 0
+
+
+def test_dynamic_elation_arises_from_a_frustrated_spell_overcome_and_blocks_negative_learning(
+        graph_factory):
+    # The paper's mechanism end to end on the nodes: failures build a frustrated spell, one
+    # success ends it with a sudden drop, the affect node's detector makes the robot elated
+    # for duration_trials outcomes, and during them the decision learns no failure.
+    duration = 5
+    graph = graph_factory(['-p', 'affect:elation_mode:=dynamic', '-p', 'affect:spell_trials:=3',
+                           '-p', f'affect:duration_trials:={duration}',
+                           '-p', 'affect:input_none:=1.0', '-p', 'decision:reward_none:=-1000.0'],
+                          reach_p=0.0, walk_p=0.0)
+    log = Recorder(graph.probe, ifc.AFFECT_STATE)
+    state = graph.decision.module.state_of(0.10)
+    q = graph.decision.module.q.values
+
+    def trial(p):
+        graph.modules.p = {'reach': p, 'walk': p}
+        before = q[state].copy()
+        response = run_trials(graph, 1)[0]
+        return response, before, q[state].copy()
+
+    spell = [trial(0.0) for _ in range(6)]
+    assert not any(r.success for r, _, _ in spell)
+    assert graph.affect.affect.frustration > 0.9
+    assert not graph.affect.affect.elated  # a spell alone is not elation
+    success, _, _ = trial(1.0)
+    assert success.success
+    assert graph.affect.affect.elated  # the drop that ended the spell
+    elated = [trial(0.0) for _ in range(duration)]
+    tried = [(r, b, a) for r, b, a in elated if r.message != 'none']
+    assert tried and not any(r.success for r, _, _ in tried)
+    for _, before, after in elated:  # failures while elated are not learned
+        assert (after[:2] >= before[:2]).all(), (before, after)
+    assert not graph.affect.affect.elated  # it lasted duration_trials outcomes
+    sober = [trial(0.0) for _ in range(4)]
+    assert any((a[:2] < b[:2]).any() for _, b, a in sober)  # failures are learned again
+
+    def by_trial():
+        states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
+                  for m in log.messages[ifc.AFFECT_STATE.name]]
+        return {int(s['trial']): s['elation'] for s in states if s['run'] == graph.decision.run}
+    assert graph.spin_until(lambda: 16 in by_trial(), 5.0)
+    by_trial = by_trial()
+    assert [by_trial[k] for k in range(1, 17)] == [0.0] * 6 + [1.0] * duration + [0.0] * 5

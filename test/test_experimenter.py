@@ -39,7 +39,8 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
         walk = graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, 'step_budget': 4, **(walking or {})})))
         affect = graph.add(AffectNode(context=ctx))
-        graph.add(DecisionNode(context=ctx, parameter_overrides=overrides({'seed': seed})))
+        decision = graph.add(DecisionNode(context=ctx,
+                                          parameter_overrides=overrides({'seed': seed})))
         log = Recorder(graph.probe, *TOPICS, *also)
         exp = graph.add(ExperimenterNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, **experimenter})))
@@ -58,7 +59,7 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
             inspect(graph)
         return {'exp': exp, 'log': log.messages, 'sim_mature': sim.robot.mature,
                 'walking_mature': walk.config.mature, 'elation_mode':
-                affect.affect.config.elation_mode}
+                affect.affect.config.elation_mode, 'interest': decision.module.config.interest}
     finally:
         graph.close()
 
@@ -81,6 +82,7 @@ def test_a_short_robot_run_publishes_epochs_trials_and_done_and_sets_the_onset()
     assert r['walking_mature'] and r['sim_mature']
     assert [t.label for t, _, _ in exp.records][3:] == ['far'] * 3
     assert r['elation_mode'] == 'on'
+    assert r['interest'] == 0.0  # the robot protocol leaves the decision's interest alone
 
 
 def test_the_first_placement_waits_for_place_subscribers_and_every_one_hears_it():
@@ -169,6 +171,7 @@ def test_an_infant_run_publishes_reach_rates_per_distance_and_time():
         assert rates[row, 0] == pytest.approx(100.0 * shown.count('reach') / len(shown))
     assert not r['walking_mature'] and not r['sim_mature']  # seated: the tie stays on
     assert r['elation_mode'] == 'on'
+    assert r['interest'] == exp.config.infant_interest > 0  # a 12-month-old's interest
 
 
 def test_the_infant_distances_scale_by_the_arm_length_read_from_the_mjcf():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from neony_ros.model.affect import Outcome
-from neony_ros.model.decision import DecisionConfig, DecisionModule, distance_state
+from neony_ros.model.decision import DecisionConfig, DecisionModule, distance_state, OPTIONS
 from neony_ros.model.learning import choose, QTable, softmax, steady_state_q, temperature
 
 q_vectors = st.lists(st.floats(min_value=-1e3, max_value=1e3), min_size=1, max_size=8)
@@ -107,3 +107,33 @@ def test_none_gets_its_own_reward_and_outcome():
     assert module.outcome_of('none', None) == Outcome.NONE
     assert module.reward('none', Outcome.NONE) == 0.0
     assert module.reward('walk', Outcome.FAILURE) == -30.0
+
+
+def test_interest_raises_reach_once_in_a_state_never_met():
+    module = DecisionModule(DecisionConfig(interest=20.0))
+    far = module.state_of(0.30)
+    module.choose(far, 0.0)
+    assert module.q.values[far].tolist() == [20.0, 0.0, 0.0]
+    module.learn(far, 'reach', Outcome.FAILURE, elated=False)
+    module.choose(far, 0.0)  # met before: no second raise
+    assert module.q.values[far, 0] == pytest.approx(20.0 + 0.1 * (-30.0 - 20.0))
+    assert module.q.values[module.state_of(0.10)].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_interest_zero_gives_the_choices_of_plain_softmax():
+    module = DecisionModule(DecisionConfig(seed=3))
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        state = k % 6
+        expected = OPTIONS[choose(module.q.values[state], module.temperature(0.2), rng)]
+        option = module.choose(state, 0.2)
+        assert option == expected
+        module.learn(state, option, Outcome.SUCCESS if k % 3 else Outcome.FAILURE, False)
+
+
+def test_an_interested_first_choice_is_mostly_a_reach():
+    picks = [DecisionModule(DecisionConfig(seed=s, interest=20.0)).choose(4, 0.0)
+             for s in range(200)]
+    assert picks.count('reach') > 190
+    plain = [DecisionModule(DecisionConfig(seed=s)).choose(4, 0.0) for s in range(200)]
+    assert 40 < plain.count('reach') < 95

@@ -112,6 +112,14 @@ def test_each_group_has_its_prior_distances_and_elation():
     assert GROUPS['walker_without_help'].elation_mode == 'on'
 
 
+def test_only_the_12_month_old_groups_bring_the_interest_to_every_presentation():
+    for name, group in GROUPS.items():
+        c = ExperimenterConfig(protocol='infant', group=name, infant_interest=15.0)
+        expected = 15.0 if name != 'nine_month' else 0.0
+        assert {t.interest for t in infant_schedule(c, ARM_M)} == {expected}, name
+    assert {t.interest for t in robot_schedule(ExperimenterConfig(epochs=3))} == {None}
+
+
 def test_an_unknown_group_or_protocol_is_refused_with_one_sentence():
     with pytest.raises(ValueError, match="parameter 'group' is 'toddler'"):
         params.build(ExperimenterConfig, {'group': 'toddler'})

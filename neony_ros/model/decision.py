@@ -5,6 +5,13 @@ Options: ``reach``, ``walk`` (then reach), ``none`` (no response). Reward: ``rew
 when the chosen action succeeds, ``reward_failure`` when it fails, ``reward_none`` for ``none``.
 Each trial is a one-step episode, so the update is the paper's eq. 3, ``Q <- Q + alpha*delta``
 with ``delta = R - Q``. While elated, negative prediction errors are not learned.
+
+Interest (``interest``): the paper explains why 12-month-olds reach for a far ball at all by a
+heightened interest in distal objects (its Sec. II, after Zelazo). It is modelled as an
+optimistic value: the first time the robot meets an object in a distance state, ``reach`` in
+that state is raised by ``interest`` above what it holds (``initial_q`` in a state never met),
+and learning takes it from there. Only ``reach``: the infant study scored reaching movements,
+and a seated infant's urge to approach is the reach. With ``interest`` 0 nothing changes.
 """
 
 from dataclasses import dataclass
@@ -42,6 +49,11 @@ class DecisionConfig:
     tau_gain: float = param(
         20.0, 'Softmax temperature per unit of frustration: tau = tau_min + tau_gain * f.',
         low=0.0, high=1e4)
+    interest: float = param(
+        0.0, "Interest in an object met in a distance state for the first time (the paper's "
+        "heightened interest in distal objects): 'reach' in that state is raised by this much "
+        'at the first meeting, then learned from; 0 = no interest term.',
+        low=0.0, high=1000.0)
     distance_bin_edges_m: tuple = param(
         [0.16, 0.20, 0.24, 0.28, 0.32],
         'Edges (m) splitting the torso-object distance into 6 decision states; state i is '
@@ -71,6 +83,7 @@ class DecisionModule:
         self.config = config
         self.q = QTable(N_DISTANCE_STATES, len(OPTIONS), config.initial_q)
         self.rng = np.random.default_rng(config.seed)
+        self.met = np.zeros(N_DISTANCE_STATES, dtype=bool)  # states an object was met in
 
     def reconfigure(self, config: DecisionConfig) -> None:
         """Apply new run-time parameters; Q-values and the random generator are kept."""
@@ -84,8 +97,18 @@ class DecisionModule:
         """Softmax temperature for the given frustration."""
         return temperature(frustration, self.config.tau_min, self.config.tau_gain)
 
+    def meet(self, state: int) -> None:
+        """Note an object in ``state``; the first time, add ``interest`` to its reach."""
+        if not self.met[state]:
+            self.met[state] = True
+            self.q.values[state, OPTIONS.index('reach')] += self.config.interest
+
     def choose(self, state: int, frustration: float) -> str:
-        """Pick an option name for ``state`` by softmax at the frustration's temperature."""
+        """Pick an option for ``state`` by softmax at the frustration's temperature.
+
+        Meeting the object comes first (see :meth:`meet`), so interest shapes the first choice.
+        """
+        self.meet(state)
         return OPTIONS[choose(self.q.values[state], self.temperature(frustration), self.rng)]
 
     def reward(self, option: str, outcome: Outcome) -> float:

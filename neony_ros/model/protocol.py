@@ -26,7 +26,7 @@ how each group maps onto the model and why.
 """
 
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -47,23 +47,25 @@ class Group:
 
     elation_mode: str          # the affect node's elation_mode during prior and test
     prior_distances_cm: Tuple[int, ...]  # where the prior presentations are drawn from
+    interested: bool           # heightened interest in distal objects: decision 'interest'
     description: str
 
 
 GROUPS: Dict[str, Group] = {
     'nine_month': Group(
-        'off', INFANT_DISTANCES_CM,
-        '9-month-old: seated experience at every distance, failures learned from'),
+        'off', INFANT_DISTANCES_CM, False,
+        '9-month-old: seated experience at every distance, no heightened interest in distal '
+        'objects, failures learned from'),
     'non_walker': Group(
-        'off', INFANT_CLOSE_CM,
-        '12-month-old non-walker: far objects newly interesting (no prior at far '
+        'off', INFANT_CLOSE_CM, True,
+        '12-month-old non-walker: far objects newly interesting (interest, no prior at far '
         'distances), failures learned from'),
     'walker_with_help': Group(
-        'dynamic', INFANT_CLOSE_CM,
+        'dynamic', INFANT_CLOSE_CM, True,
         '12-month-old walking with help: as the non-walker, elation when the detector '
         'finds a frustrated spell overcome'),
     'walker_without_help': Group(
-        'on', INFANT_CLOSE_CM,
+        'on', INFANT_CLOSE_CM, True,
         '12-month-old walking alone: as the non-walker, elated (failures ignored) '
         'throughout'),
 }
@@ -124,6 +126,11 @@ class ExperimenterConfig:
     infant_repetitions: int = param(
         3, 'Infant protocol: how often the 9-presentation sequence is repeated (paper: up to '
         '3).', low=1, high=100, read_only=True)
+    infant_interest: float = param(
+        20.0, "Infant protocol: the decision node's 'interest' for the groups with a heightened "
+        'interest in distal objects (the 12-month-olds, see GROUPS); the others get 0. Set on '
+        'the decision node before the first presentation.', low=0.0, high=1000.0,
+        read_only=True)
     infant_prior_trials: int = param(
         30, "Infant protocol: presentations of prior experience before the test, at the "
         "group's prior distances (0 = a naive decision layer).", low=0, high=100000,
@@ -166,6 +173,7 @@ class Trial:
     dy_m: float           # jittered offset to the left (m)
     mature: bool          # the walking node's 'mature' during this trial
     elation_mode: str     # the affect node's 'elation_mode' during this trial
+    interest: Optional[float] = None  # the decision node's 'interest' (None: left as set)
 
     @property
     def placed_distance_m(self) -> float:
@@ -236,6 +244,7 @@ def infant_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Tria
     c = config
     group = GROUPS[c.group]
     scale = infant_scale(robot_arm_m, c.infant_arm_m)
+    interest = c.infant_interest if group.interested else 0.0
     rng = np.random.default_rng([c.seed, 2])
     trials = []
 
@@ -243,7 +252,7 @@ def infant_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Tria
         nominal = cm / 100.0 * scale
         jx, jy = _jitter(rng, c.infant_jitter_m)
         trials.append(Trial(epoch, index, str(cm), nominal, nominal + jx, jy, False,
-                            group.elation_mode))
+                            group.elation_mode, interest))
 
     prior = rng.choice(group.prior_distances_cm, size=c.infant_prior_trials)
     for i, cm in enumerate(prior, start=1):

@@ -16,8 +16,9 @@ trial's placement and elation, never the previous one's.
 
 Onset and conditions are parameters of other nodes, set through their parameter services:
 ``mature`` of the walking node (and the sim's, so the maturity tie changes at once even before
-the next walk) and ``elation_mode`` of the affect node. Publishes ``/experiment/epoch`` at
-every epoch start, ``/experiment/condition`` and ``/experiment/protocol`` (latched),
+the next walk), ``elation_mode`` of the affect node and, in the infant protocol, ``interest``
+of the decision node (the group's heightened interest in distal objects). Publishes
+``/experiment/epoch`` at every epoch start, ``/experiment/condition`` and ``/experiment/protocol`` (latched),
 ``/experiment/done`` (latched; true at the end, false when a run stopped on an error) and, for
 the infant protocol, ``/experiment/reach_rates`` (latched, percent, dims ``distance_cm`` x
 ``time``). One log line per epoch gives its choice shares and those so far.
@@ -110,7 +111,8 @@ class ExperimenterNode(Node):
             ifc.OBJECT_PLACE)}
         self._peers = {s.name: self.create_client(s.type, s.name, callback_group=self._io)
                        for s in (ifc.SIM_RESET, ifc.DECISION_ACT, ifc.SIM_SET_PARAMETERS,
-                                 ifc.WALKING_SET_PARAMETERS, ifc.AFFECT_SET_PARAMETERS)}
+                                 ifc.WALKING_SET_PARAMETERS, ifc.AFFECT_SET_PARAMETERS,
+                                 ifc.DECISION_SET_PARAMETERS)}
         self._pub[ifc.EXPERIMENT_PROTOCOL.name].publish(String(data=c.protocol))
         self._pub[ifc.EXPERIMENT_CONDITION.name].publish(String(data=self.condition_name))
         self._start = self.create_timer(0.0, self._run, clock=STEADY,
@@ -239,7 +241,7 @@ class ExperimenterNode(Node):
 
     async def _protocol(self) -> None:
         c = self.config
-        mature = elation = None
+        mature = elation = interest = None
         epoch = None
         n_epochs = len({t.epoch for t in self.trials})
         epoch_start = time.monotonic()
@@ -257,6 +259,9 @@ class ExperimenterNode(Node):
                     await self._set(ifc.AFFECT_SET_PARAMETERS, 'elation_mode',
                                     trial.elation_mode)
                     elation = trial.elation_mode
+                if trial.interest is not None and trial.interest != interest:
+                    await self._set(ifc.DECISION_SET_PARAMETERS, 'interest', trial.interest)
+                    interest = trial.interest
                 self._pub[ifc.EXPERIMENT_EPOCH.name].publish(Int32(data=epoch))
             expected = {'on': True, 'off': False}.get(elation)
             await self._place(trial, expected)

@@ -18,7 +18,8 @@ Onset and conditions are parameters of other nodes, set through their parameter 
 ``mature`` of the walking node (and the sim's, so the maturity tie changes at once even before
 the next walk), ``elation_mode`` of the affect node and, in the infant protocol, ``interest``
 of the decision node (the group's heightened interest in distal objects). Publishes
-``/experiment/epoch`` at every epoch start, ``/experiment/condition`` and ``/experiment/protocol`` (latched),
+``/experiment/epoch`` at every epoch start, ``/experiment/condition`` and
+``/experiment/protocol`` (latched),
 ``/experiment/done`` (latched; true at the end, false when a run stopped on an error) and, for
 the infant protocol, ``/experiment/reach_rates`` (latched, percent, dims ``distance_cm`` x
 ``time``). One log line per epoch gives its choice shares and those so far.

@@ -24,7 +24,6 @@ in one line and exits with 130.
 import argparse
 import ctypes
 from dataclasses import asdict, dataclass, field, replace
-import fcntl
 from importlib import metadata
 import itertools
 import json
@@ -37,14 +36,13 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from typing import Callable, Dict, Optional, Sequence
 
 import yaml
 
 from neony_ros.paths import default_params_file
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.rosenv import apply_ros_defaults, DOMAIN_RANGE, lock_domain
 
 # (executable, node name, seeded, what it is) in start order; the names are public.
 GRAPH = (
@@ -69,7 +67,6 @@ DISCOVERY_S = 1.5       # how long to look for a graph already on the domain
 EXIT_INTERRUPTED = 130
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
 # Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
-DOMAIN_RANGE = range(1, 102)
 SEED_MAX = 2**31 - 1  # the nodes' seed parameters: [0, 2147483647]
 
 
@@ -648,22 +645,7 @@ def pick_domains(n: int, avoid: int) -> list:
                     f'{DOMAIN_RANGE.stop - 1}.')
 
 
-# Runs on one host claim their domain with a lock file per domain (flock: released when the
-# holder exits, however it ends); the folder is per host because /tmp is.
-DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'neony_ros-domains'
 _HELD_DOMAINS: list = []  # the local pool's claims, held until the launcher exits
-
-
-def lock_domain(domain: int):
-    """Return an open lock file that claims ``domain`` on this host, or None if it is taken."""
-    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    lock = open(DOMAIN_LOCK_DIR / f'domain-{domain}.lock', 'a')
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        lock.close()
-        return None
-    return lock
 
 
 def claim_domain(avoid=()) -> tuple:

@@ -11,6 +11,10 @@
   reached its goal and the reach after it touched the ball);
 - ``q_values.png``: the decision Q-values at the end of the runs;
 - ``fig2_infant.png``: the infant protocol's reach rates per distance and time (Fig. 2);
+- the paper's own forms and the claims' statistics (:mod:`neony_ros.paper_figures`):
+  ``choices_after_onset.png`` (Fig. 6/7 after the onset, with the switch epoch),
+  ``fig2_paper.png`` (Fig. 2: time 1-3 at 60 cm, one line per group), and over a sweep's grid
+  ``sensitivity_robot.png`` / ``sensitivity_infant.png``; ``claims`` in ``summary.json``;
 - ``summary.csv`` (one row per run) and ``summary.json`` (runs and per-condition figures).
 
 The figure logic is pure (numpy, matplotlib; no rclpy): :class:`RunData` takes messages as
@@ -529,6 +533,13 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
     return rows
 
 
+def _json_number(value):
+    """JSON for what json cannot write itself: numpy numbers."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f'{type(value).__name__} is not JSON serialisable')
+
+
 def _num(value):
     if value is None:
         return None
@@ -667,6 +678,8 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
         written.append(plot_q_values(robot_shown, out / 'q_values.png'))
     if infant:
         written.append(plot_infant(infant_shown, out / 'fig2_infant.png'))
+    from neony_ros.paper_figures import claims_summary, write_paper_figures
+    written.extend(write_paper_figures(robot, infant, out))
     rows = summary_rows(runs)
     with open(out / 'summary.csv', 'w', newline='') as stream:
         writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ['run'])
@@ -674,7 +687,8 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
         writer.writerows(rows)
     written.append(out / 'summary.csv')
     (out / 'summary.json').write_text(json.dumps(
-        {'runs': rows, 'groups': group_summary({**robot, **infant})}, indent=1) + '\n')
+        {'runs': rows, 'groups': group_summary({**robot, **infant}),
+         'claims': claims_summary(robot, infant)}, indent=1, default=_json_number) + '\n')
     written.append(out / 'summary.json')
     return written
 

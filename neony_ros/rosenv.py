@@ -1,14 +1,61 @@
-"""Environment defaults every process of the project applies before rclpy starts DDS."""
+"""Environment defaults every process of the project applies before rclpy starts DDS.
 
+ROS domains on one host are claimed with a lock file per domain (``flock``: released when the
+holder exits, however it ends), by the launcher's runs and by every process that asks for a
+domain of its own here (the suite, benchmarks, experiments), so none of them ever shares a
+domain with another: a suite started while ``neony_launch --jobs 2`` runs used to pick
+``20 + pid % 80`` blindly, landed on a run's domain, and its experimenter's ``/experiment/done``
+ended that run early.
+"""
+
+import fcntl
 import os
+from pathlib import Path
+import tempfile
+
+#: The ROS domains the project's processes use on one host.
+DOMAIN_RANGE = range(1, 102)
+#: Where the per-domain lock files live (per host, because /tmp is).
+DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'neony_ros-domains'
+_OWN_DOMAIN_LOCKS: list = []  # this process's claim, held until it exits
+
+
+def lock_domain(domain: int):
+    """Return an open lock file that claims ``domain`` on this host, or None if it is taken."""
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    lock = open(DOMAIN_LOCK_DIR / f'domain-{domain}.lock', 'a')
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        return None
+    return lock
+
+
+def claim_own_domain() -> int:
+    """Claim a domain no other process of the project holds on this host, for this process.
+
+    The search starts at a place that depends on the pid (20-99), as before locks existed.
+    """
+    start = (20 + os.getpid() % 80) - DOMAIN_RANGE.start
+    for i in range(len(DOMAIN_RANGE)):
+        domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
+        lock = lock_domain(domain)
+        if lock is not None:
+            _OWN_DOMAIN_LOCKS.append(lock)
+            return domain
+    raise RuntimeError(f'every ROS domain {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1} is '
+                       f'claimed on this host (lock files in {DOMAIN_LOCK_DIR}); set '
+                       'ROS_DOMAIN_ID yourself.')
 
 
 def apply_ros_defaults(environ=os.environ, own_domain: bool = False) -> None:
     """Keep DDS discovery on loopback unless the user chose otherwise (set it explicitly).
 
-    ``own_domain``: also pick a ROS domain of this process's own (20-99, from the pid) unless
-    ``ROS_DOMAIN_ID`` is set, so a benchmark, experiment or test run never meets another's nodes.
+    ``own_domain``: also claim a ROS domain of this process's own (:func:`claim_own_domain`)
+    unless ``ROS_DOMAIN_ID`` is set, so a benchmark, experiment or test run never meets
+    another's nodes; child processes inherit it through the environment.
     """
     environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if own_domain:
-        environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
+    if own_domain and 'ROS_DOMAIN_ID' not in environ:
+        environ['ROS_DOMAIN_ID'] = str(claim_own_domain())

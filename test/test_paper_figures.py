@@ -12,7 +12,7 @@ from neony_ros.report import Run, RunData, write_figures
 
 
 def robot_run(after_onset, seed=0, condition='dynamic', grid=None):
-    """A robot run whose after-onset epochs choose as ``after_onset`` says (one word each)."""
+    """Build a robot run whose after-onset epochs choose as ``after_onset`` says (a word each)."""
     onset, trials = 2, 4
     data = RunData(name=f'robot-{condition}-seed{seed}', seed=seed)
     data.add('/experiment/protocol', Msg(data='robot'), 0)
@@ -49,7 +49,7 @@ def test_robot_claims_count_the_seeds_that_meet_each_claim_and_give_the_switch_i
 
 
 def infant_run(group, time_rates_60, seed=0, grid=None):
-    """An infant run with reach rates at 60 cm per time (percent); 30 cm always reached."""
+    """Build an infant run with reach rates at 60 cm per time (percent); 30 cm always 100."""
     data = RunData(name=f'infant-{group}-seed{seed}')
     data.add('/experiment/trial', Msg(data=[1, 1]), 0)  # one trial: the run is not empty
     data.add('/decision/outcome', Msg(data=[1, 1]), 0)

@@ -9,7 +9,7 @@ STAMP := $(VENV)/.neony-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper test lint bench soak experiments facts setup clean
+.PHONY: run paper sensitivity test lint bench soak experiments facts setup clean
 
 setup: $(STAMP)
 
@@ -19,31 +19,51 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-# `make run` = the paper in at most 15 minutes on 2 cores: both robot conditions (5 seeds, 30
-# epochs of 10 trials, walking onset after epoch 15), the infant protocol (4 groups x 3 seeds),
-# then the report in runs/make-run/report. `make paper` is the full study (hours).
+# `make run` = the paper's mechanism in at most 15 minutes on 2 cores: the three robot conditions
+# (no_elation, dynamic: elation when the affect node detects a frustrated spell overcome,
+# elation: forced on; 5 seeds, 30 epochs of 10 trials, walking onset after epoch 15), the infant
+# protocol (4 groups x 10 seeds), then the report in runs/make-run/report. `make paper` is the
+# full study at the paper's size (hours), `make sensitivity` the robustness grids.
 RUN_OUT ?= runs/make-run
 PAPER_OUT ?= runs/paper
+SENS_OUT ?= runs/sensitivity
+ENGINE ?= local
 LAUNCH := $(VENV)/bin/neony_launch
+GROUPS := --group nine_month --group non_walker --group walker_with_help --group walker_without_help
 run: $(STAMP)
 	@start=$$(date +%s); rm -rf $(RUN_OUT) && \
-	$(LAUNCH) --protocol robot --condition elation --condition no_elation --seeds 5 \
-	  --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 3 --no-report --out $(RUN_OUT) && \
-	$(LAUNCH) --protocol infant --group nine_month --group non_walker --group walker_with_help \
-	  --group walker_without_help --seeds 3 --jobs 3 --no-report --out $(RUN_OUT) && \
+	$(LAUNCH) --protocol robot --condition no_elation --condition dynamic --condition elation \
+	  --seeds 5 --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 3 --no-report \
+	  --out $(RUN_OUT) && \
+	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 3 --no-report --out $(RUN_OUT) && \
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
 	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report"
 
 paper: $(STAMP)
 	rm -rf $(PAPER_OUT)
-	$(LAUNCH) --protocol robot --condition elation --condition dynamic --condition no_elation \
+	$(LAUNCH) --protocol robot --condition no_elation --condition dynamic --condition elation \
 	  --seeds 10 --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)
 	$(LAUNCH) --protocol robot --condition elation --elation-from-epoch 40 --seeds 10 \
 	  --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)/elation_from_40
-	$(LAUNCH) --protocol infant --group nine_month --group non_walker --group walker_with_help \
-	  --group walker_without_help --seeds 10 --jobs 2 --no-report --out $(PAPER_OUT)
+	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 2 --no-report --out $(PAPER_OUT)
 	$(VENV)/bin/neony_report $(PAPER_OUT)/robot-* $(PAPER_OUT)/elation_from_40/robot-* \
 	  $(PAPER_OUT)/infant-* --out $(PAPER_OUT)/report
+	$(MAKE) sensitivity SENS_OUT=$(PAPER_OUT)/sensitivity
+
+# The robustness of the claims (hours on 2 cores): the after-onset walk share of both robot
+# conditions over learning_rate x tau_gain at the paper's size, and Fig. 2's ratios over
+# learning_rate x infant_interest, 5 seeds a point; `make sensitivity ENGINE=ray` runs them as
+# Ray tasks. Heat maps in $(SENS_OUT)/report-robot and report-infant (sensitivity_*.png).
+sensitivity: $(STAMP)
+	rm -rf $(SENS_OUT)
+	$(LAUNCH) --protocol robot --condition dynamic --condition no_elation --seeds 5 \
+	  --epochs 100 --sweep decision.learning_rate=0.1,0.3 --sweep decision.tau_gain=4,6,10 \
+	  --engine $(ENGINE) --jobs 2 --no-report --out $(SENS_OUT)
+	$(LAUNCH) --protocol infant $(GROUPS) --seeds 5 --sweep decision.learning_rate=0.1,0.3,0.5 \
+	  --sweep experimenter.infant_interest=10,30 --engine $(ENGINE) --jobs 2 --no-report \
+	  --out $(SENS_OUT)
+	$(VENV)/bin/neony_report $(SENS_OUT)/robot-* --out $(SENS_OUT)/report-robot
+	$(VENV)/bin/neony_report $(SENS_OUT)/infant-* --out $(SENS_OUT)/report-infant
 
 test: $(STAMP)
 	$(PY) -m pytest

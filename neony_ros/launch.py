@@ -414,11 +414,13 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         _start_and_wait(launcher, [e for e in TRIAL_NEEDS], node, spin_until, spec.timeout_s)
         if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
                           spec.timeout_s):
+            _raise_if_a_node_died(launcher, 'at start-up')
             raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
                             f'{spec.timeout_s:g} s.')
         if spec.record and not spin_until(
                 lambda: launcher.failed() or recorder_listens(node, to_record(node, params)),
                 spec.timeout_s):
+            _raise_if_a_node_died(launcher, 'at start-up')
             missing = [t for t in to_record(node, params) if not recorder_listens(node, [t])]
             raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
                             f'{spec.timeout_s:g} s.')
@@ -430,6 +432,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
         running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
         if not spin_until(lambda: launcher.failed() or all(
                 readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):
+            _raise_if_a_node_died(launcher, 'at start-up')
             late = [t.name for t in running if not readers[t.name].get_publisher_count()]
             raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
                             f'within {spec.timeout_s:g} s.')
@@ -568,6 +571,19 @@ def _has_service(node, name: str) -> bool:
     return any(n == name for n, _ in node.get_service_names_and_types())
 
 
+def _raise_if_a_node_died(launcher, when: str) -> None:
+    """RunFailed naming the first node that exited and its last output, if one did.
+
+    A wait that ends because a node died must say so, not that something did not appear in
+    time (a start-up once said 'the recorder did not subscribe ... within 60 s' after 8 s).
+    """
+    why = launcher.failed()
+    if why:
+        dead = next(exe for exe, p in launcher.procs.items() if p.poll() is not None)
+        tail = launcher.log_tail(dead)
+        raise RunFailed(f'{why} {when}' + (f'; its last output:\n{tail}' if tail else '.'))
+
+
 def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
     """Start nodes and wait until each is visible on the graph; RunFailed if one is not."""
     for exe, name, seeded, _ in GRAPH:
@@ -575,11 +591,7 @@ def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
             launcher.start(exe, name)
     names = {NODE_OF[exe] for exe in exes}
     up = spin_until(lambda: launcher.failed() or names <= set(_graph_nodes(node)), timeout_s)
-    why = launcher.failed()
-    if why:
-        dead = next(exe for exe, p in launcher.procs.items() if p.poll() is not None)
-        tail = launcher.log_tail(dead)
-        raise RunFailed(f'{why} at start-up' + (f'; its last output:\n{tail}' if tail else '.'))
+    _raise_if_a_node_died(launcher, 'at start-up')
     if not up:
         raise RunFailed(f'node(s) {", ".join(sorted(names - set(_graph_nodes(node))))} not up '
                         f'within {timeout_s:g} s.')

@@ -49,11 +49,16 @@ def node_parameters() -> Dict[str, dict]:
     from neony_ros.model.walking import WalkingConfig
     from neony_ros.physics.config import SimConfig
 
-    path = params.Spec('a file path; empty for none', words='a file path or empty')
+    # The two the nodes declare themselves, with the descriptions of their descriptors.
+    model = params.Spec('MJCF model file; empty = the package default models/neony.xml.',
+                        words='a file path or empty', read_only=True)
+    q_table = params.Spec('JSON file of the Q-table: loaded at start-up when it exists, saved '
+                          'after every episode; empty = no file.',
+                          words='a file path or empty', read_only=True)
     sim_time = params.Spec('follow /clock (ROS)')
-    configs = {'sim': (SimConfig, {'model': ('', path)}),
+    configs = {'sim': (SimConfig, {'model': ('', model)}),
                'reaching': (ReachingConfig, {}),
-               'walking': (WalkingConfig, {'q_table_file': ('', path)}),
+               'walking': (WalkingConfig, {'q_table_file': ('', q_table)}),
                'affect': (AffectConfig, {}),
                'decision': (DecisionConfig, {}),
                'experimenter': (ExperimenterConfig, {}),

@@ -1,8 +1,8 @@
 """Bad command lines of neony_launch and neony_report: one sentence and exit code 2, at once.
 
 Each is refused before any node process starts (the launcher's checks run in this process,
-in milliseconds). The README's bad-input table names the test of each of its rows; the last
-test here keeps that table honest.
+in milliseconds). The bad-input table of docs/bad-input.md names the test of each of its rows;
+the last test here keeps that table honest.
 """
 
 import ast
@@ -157,12 +157,12 @@ def test_neony_report_refuses_a_missing_path_a_non_bag_and_an_out_that_is_a_file
            'figures and tables.')
 
 
-# ------------------------------------------------------------------ the README's table
+# ------------------------------------------------------------- docs/bad-input.md's table
 
-def readme_bad_input_rows() -> list:
-    """Return (bad input, sentence, test reference) for every row of the README's table."""
-    text = (Path(REPO) / 'README.md').read_text()
-    section = text.split('\n## Bad input\n', 1)[1].split('\n## ', 1)[0]
+def documented_bad_input_rows() -> list:
+    """Return (bad input, sentence, test reference) for every row of docs/bad-input.md's table."""
+    text = (Path(REPO) / 'docs' / 'bad-input.md').read_text()
+    section = text.split('# Bad input\n', 1)[1].split('\n## ', 1)[0]
     rows = []
     for line in section.splitlines():
         cells = [c.strip() for c in re.split(r'(?<!\\)\|', line.strip())[1:-1]]
@@ -179,9 +179,9 @@ def defined_tests(path: Path) -> set:
             and n.name.startswith('test_')}
 
 
-def test_every_test_the_readme_bad_input_table_names_exists():
-    rows = readme_bad_input_rows()
-    assert len(rows) >= 40, 'the README bad-input table is missing or short'
+def test_every_test_the_bad_input_table_names_exists():
+    rows = documented_bad_input_rows()
+    assert len(rows) >= 40, 'the bad-input table of docs/bad-input.md is missing or short'
     for bad, sentence, refs in rows:
         names = re.findall(r'`(test/[\w/]+\.py)::(test_\w+)`', refs)
         assert names, f'row {bad!r} names no test as test/<file>.py::<test>'

@@ -55,18 +55,20 @@ def test_elation_mode_must_be_a_known_mode():
         params.build(AffectConfig, {'elation_mode': 'sometimes'})
 
 
-def readme_parameter_tables() -> dict:
-    """Return ``{node: {parameter: documented default (text)}}`` from the README's tables.
+def documented_parameter_tables() -> dict:
+    """Return ``{node: {parameter: documented default (text)}}`` from docs/nodes.md's tables.
 
-    A node's section starts at its heading (``### sim_node (node `sim`)``); a row of its
-    ``| parameter | default | ...`` table names one parameter or several (then the default
-    cell lists as many values, comma-separated, or points at ``config/neony.yaml``).
+    A node's section starts at its heading (``## sim_node (node `sim`)``) and ends at the next
+    heading of its level; a row of its ``| parameter | default | ...`` table names one
+    parameter or several (then the default cell lists as many values, comma-separated, or
+    points at ``config/neony.yaml``). The tables are generated from the specs
+    (``neony_ros.docs_params``); this reads them as a reader does.
     """
-    with open(os.path.join(REPO, 'README.md')) as f:
+    with open(os.path.join(REPO, 'docs', 'nodes.md')) as f:
         lines = f.read().splitlines()
     tables, node, in_table = {}, None, False
     for line in lines:
-        heading = re.match(r'^###\s+\S+\s+\(node `(\w+)`\)', line)
+        heading = re.match(r'^##\s+\S+\s+\(node `(\w+)`\)', line)
         if heading or line.startswith('## '):
             node, in_table = (heading.group(1) if heading else None), False
             continue
@@ -115,8 +117,8 @@ def _documented(text: str):
         return text
 
 
-def test_the_readme_documents_every_parameter_of_every_node_with_its_default():
-    tables = readme_parameter_tables()
+def test_docs_nodes_md_documents_every_parameter_of_every_node_with_its_default():
+    tables = documented_parameter_tables()
     missing, wrong = [], []
     for node, cls in NODES.items():
         documented = tables.get(node, {})
@@ -135,7 +137,7 @@ def test_the_readme_documents_every_parameter_of_every_node_with_its_default():
                     value == pytest.approx(float(default))
                     if isinstance(default, (int, float)) else value == default)
             if not same:
-                wrong.append(f'{node}.{name}: README {text}, code {default!r}')
+                wrong.append(f'{node}.{name}: docs/nodes.md {text}, code {default!r}')
     assert not missing, missing
     assert not wrong, wrong
 

@@ -179,13 +179,14 @@ def test_the_infant_distances_scale_by_the_arm_length_read_from_the_mjcf():
     assert robot_arm_length_m(Robot().model) == pytest.approx(0.165)
 
 
-def test_the_yaml_section_mirrors_the_defaults_and_the_readme_documents_each_parameter():
+def test_the_yaml_section_mirrors_the_defaults_and_the_docs_document_each_parameter():
     with open(CONFIG) as f:
         section = yaml.safe_load(f)['experimenter']['ros__parameters']
     assert section == params.defaults(ExperimenterConfig)
-    with open(f'{REPO}/README.md') as f:
-        readme = f.read()
-    assert [n for n in params.specs(ExperimenterConfig) if f'`{n}`' not in readme] == []
+    with open(f'{REPO}/docs/nodes.md') as f:  # the experimenter's section of the node reference
+        page = f.read().split('\n## experimenter_node (node `experimenter`)\n', 1)[1]
+    page = page.split('\n## ', 1)[0]
+    assert [n for n in params.specs(ExperimenterConfig) if f'| `{n}` |' not in page] == []
 
 
 def test_the_protocol_study_prints_its_figures_for_a_tiny_budget():

@@ -1,7 +1,8 @@
-"""The README's physical facts are what ``make facts`` prints (720 orders apart: too slow here).
+"""The docs' physical facts are what ``make facts`` prints (720 orders apart: too slow here).
 
 The script runs with ``--orders 6`` (a few seconds); every other figure it prints must appear,
-with the same digits, in the README's physics paragraph or reach ranges.
+with the same digits, in the physics paragraph of docs/results.md or the reach ranges of
+docs/nodes.md (the reaching node's section).
 """
 
 import contextlib
@@ -23,33 +24,37 @@ def printed():
     return out.getvalue()
 
 
-def readme() -> str:
-    with open(os.path.join(REPO, 'README.md')) as f:
-        return ' '.join(f.read().split())
+def docs() -> str:
+    """Return docs/results.md and docs/nodes.md, whitespace collapsed."""
+    text = ''
+    for page in ('results.md', 'nodes.md'):
+        with open(os.path.join(REPO, 'docs', page)) as f:
+            text += ' '.join(f.read().split()) + ' '
+    return text
 
 
-def test_the_designed_gait_walks_and_the_readme_says_what_the_script_prints(printed):
+def test_the_designed_gait_walks_and_the_docs_say_what_the_script_prints(printed):
     line = re.search(r'designed gait, 10 cycles: ([\d.]+) m, no fall, torso tilt at most '
                      r'([\d.]+) deg, leg torque at most ([\d.]+) N m', printed)
     assert line, printed
     distance, tilt, torque = line.groups()
-    text = readme()
+    text = docs()
     assert f'walks {distance} m in 10 cycles without falling' in text
     assert f'torso tilt at most {tilt} deg and leg torque at most {torque} N m' in text
     mass = re.search(r'robot mass: ([\d.]+) kg', printed).group(1)
     assert f'robot {mass} kg' in text
 
 
-def test_the_reversed_cycle_and_the_young_robot_figures_are_the_readme_s(printed):
-    text = readme()
+def test_the_reversed_cycle_and_the_young_robot_figures_are_the_docs(printed):
+    text = docs()
     reversed_m = re.search(r'reversed cycle, 10 cycles: (-[\d.]+) m, no fall', printed)
     assert reversed_m and f'walks backwards ({reversed_m.group(1)} m)' in text, printed
     young = re.search(r'young robot \(tie on\), 10 cycles: ([\d.]+) mm, no fall', printed)
     assert young and f'moves {young.group(1)} mm in 10 cycles' in text, printed
 
 
-def test_the_falling_transitions_and_reach_ranges_are_the_readme_s(printed):
-    text = readme()
+def test_the_falling_transitions_and_reach_ranges_are_the_docs(printed):
+    text = docs()
     falls = re.search(r'single transitions from settled postures: (\d+) of 30 fall', printed)
     assert falls and f'{falls.group(1)} of the 30 single transitions' in text, printed
     ranges = dict(re.findall(r'reach, (.+?): touches at ([\d.]+-[\d.]+ m), no fall', printed))

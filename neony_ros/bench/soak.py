@@ -41,7 +41,7 @@ import time
 from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
 from neony_ros.paths import default_params_file
 
-#: The bound on memory growth (MiB per 1,000 trials), per node process; see README "Soak":
+#: The bound on memory growth (MiB per 1,000 trials), per node process; see docs/performance.md:
 #: measured at most 0.37 (the experimenter, which keeps a record of every trial by design);
 #: the timer references rclpy 7.1 kept (three per trial, 0.81 in the experimenter) fail it.
 BOUND_MIB_PER_1000 = 0.5

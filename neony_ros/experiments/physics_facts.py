@@ -1,4 +1,4 @@
-"""Print the physical facts the README states, measured on the model: ``make facts``.
+"""Print the physical facts the docs state, measured on the model: ``make facts``.
 
 ``python -m neony_ros.experiments.physics_facts [--orders N]`` measures, through the public
 methods of :class:`neony_ros.physics.Robot` only:

@@ -1,6 +1,8 @@
 """docs/nodes.md's parameter tables are the typed specs, regenerated: they cannot drift."""
 
+import glob
 import os
+import re
 
 import pytest
 
@@ -60,3 +62,33 @@ def test_a_page_without_a_node_s_markers_is_refused_and_check_mode_reports_drift
     assert docs_params.main(['--page', str(stale)]) == 0
     assert stale.read_text() == text
     assert docs_params.main(['--page', str(stale), '--check']) == 0
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r'[^\w\- ]', '', heading.strip().lower()).replace(' ', '-')
+
+
+def _headings(path: str) -> set:
+    with open(path) as f:
+        text = re.sub(r'```.*?```', '', f.read(), flags=re.DOTALL)
+    return {_anchor(m) for m in re.findall(r'^#+ (.+)$', text, flags=re.MULTILINE)}
+
+
+def test_every_relative_link_of_the_readme_and_the_docs_resolves():
+    pages = [os.path.join(REPO, 'README.md')] + sorted(glob.glob(os.path.join(REPO, 'docs',
+                                                                             '*.md')))
+    broken = []
+    for page in pages:
+        with open(page) as f:
+            text = re.sub(r'```.*?```', '', f.read(), flags=re.DOTALL)
+        for target in re.findall(r'\]\(([^)\s]+)\)', text):
+            if re.match(r'[a-z]+:', target):
+                continue
+            path, _, anchor = target.partition('#')
+            full = os.path.normpath(os.path.join(os.path.dirname(page), path)) if path else page
+            if not full.startswith(REPO + os.sep) or not os.path.exists(full):
+                broken.append(f'{os.path.relpath(page, REPO)}: {target}')
+            elif anchor and full.endswith('.md') and anchor not in _headings(full):
+                broken.append(f'{os.path.relpath(page, REPO)}: {target} (no such heading)')
+    assert not broken, broken

@@ -30,11 +30,13 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
+  <!-- rosbags (PyPI rosbags==0.11.9, requirements.txt): decodes bag messages of types that are
+       not installed from the bag's own definitions; also used by the tests. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>

@@ -36,7 +36,9 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/models', glob(f'{PACKAGE}/physics/models/*.xml')),
     ],
-    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    # rosbags: neony_bag export / neony_report decode types that are not installed from the
+    # bag's own definitions (pinned as in requirements.txt).
+    install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags==0.11.9'],
     # `pip install .[ray]`: neony_launch --engine ray (the default install stays without it).
     extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0']},
     zip_safe=True,

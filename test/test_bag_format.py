@@ -583,10 +583,8 @@ w.close()
 r = BagReader(sys.argv[1] + '/run_bag')
 new = BagReader(sys.argv[1] + '/new')
 print(r.message_count, r.start_ns, len(list(r.messages())), len(new.topics))
-try:
-    next(r.deserialized())
-except Exception as exc:
-    print(type(exc).__name__, exc)
+topic, msg, t = next(r.deserialized(['/affect/frustration']))
+print(topic, type(msg).__module__.split('.')[0], msg.data, t)
 """
 
 
@@ -596,8 +594,8 @@ def test_bags_are_written_and_read_without_rclpy(bag, stream):
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].split() == [str(len(stream)), str(T0), str(len(stream)), '1']
-    assert lines[1] == ('BagError Deserialising needs rclpy; without it read raw bytes with '
-                        'messages().')
+    # without rclpy every type is decoded from the definition the bag carries (rosbags)
+    assert lines[1] == f'/affect/frustration rosbags 0.0 {T0}'
 
 
 # -- the benchmark's messages ------------------------------------------------------------------

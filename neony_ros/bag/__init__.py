@@ -7,9 +7,9 @@ rosbag2 MCAP bag), also when its writer was killed. See docs/bag_format.md.
 
 from neony_ros.bag.errors import BagError
 from neony_ros.bag.qos import DURATION_INFINITE_NS, DURATION_UNSPECIFIED_NS, QosRecord
-from neony_ros.bag.reader import BagReader, message_class, TopicInfo
+from neony_ros.bag.reader import BagReader, installed_class, message_class, TopicInfo
 from neony_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
 
 __all__ = ['BagError', 'BagReader', 'BagWriter', 'COMPRESSIONS', 'DEFAULT_CHUNK_SIZE',
            'DURATION_INFINITE_NS', 'DURATION_UNSPECIFIED_NS', 'QosRecord', 'TopicInfo',
-           'message_class']
+           'installed_class', 'message_class']

@@ -1,7 +1,8 @@
 """``neony_bag``: the verbs of ``ros2 bag`` for this project's bags (info, export, record, play).
 
 ``info``, ``export`` and ``recover`` (copy a killed recorder's bag into a finished one) work on
-bags here (``info`` and ``recover`` need no ROS at all); ``record`` and ``play``
+bags here (``info`` and ``recover`` need no ROS at all; ``export`` decodes a type that is not
+installed from the definition the bag carries); ``record`` and ``play``
 run the recorder and player nodes' ``main`` with the matching ROS parameters, so
 ``neony_bag record -o out /a`` is ``recorder_node --ros-args -p output:=out -p topics:=['/a']``.
 Bad input (not a bag, a truncated file, an unknown topic) gets one sentence on stderr and
@@ -10,12 +11,13 @@ exit code 2.
 
 import argparse
 import csv
+import dataclasses
 from pathlib import Path
 import sys
 import time
 
 from neony_ros.bag.errors import BagError
-from neony_ros.bag.reader import BagReader, message_class
+from neony_ros.bag.reader import BagReader
 
 USAGE_ERROR = 2
 
@@ -43,9 +45,27 @@ def _time_point(ns: int) -> str:
             f'({_seconds(ns)})')
 
 
+SERVICE_EVENT_SUFFIX = '/_service_event'
+
+
+def is_service_event_topic(topic: str, type_name: str) -> bool:
+    """rosbag2's test: the topic ends in ``/_service_event``, the type is ``*/srv/*_Event``."""
+    return (len(topic) > len(SERVICE_EVENT_SUFFIX) and topic.endswith(SERVICE_EVENT_SUFFIX)
+            and len(type_name) > len('_Event') and '/srv/' in type_name
+            and type_name.endswith('_Event'))
+
+
 def format_info(reader: BagReader, names: list[str]) -> str:
-    """Return what ``ros2 bag info`` prints for this bag (Jazzy's layout, 19-column labels)."""
+    """Return what ``ros2 bag info`` prints for this bag (Jazzy's layout, 19-column labels).
+
+    Service event topics (``/<service>/_service_event``) are listed as rosbag2 lists them:
+    not among the topics nor in the message count, but under "Service information", each
+    with its service name, service type and event count.
+    """
     pad = ' ' * 19
+    services = [t for t in reader.topics.values()
+                if is_service_event_topic(t.name, t.type_name)]
+    plain = [t for t in reader.topics.values() if t.name not in {s.name for s in services}]
     lines = ['', 'Files:             ' + (names[0] if names else '')]
     lines += [pad + name for name in names[1:]]
     lines += [
@@ -55,14 +75,18 @@ def format_info(reader: BagReader, names: list[str]) -> str:
         f'Duration:          {_seconds(reader.duration_ns)}s',
         f'Start:             {_time_point(reader.start_ns)}',
         f'End:               {_time_point(reader.end_ns)}',
-        f'Messages:          {reader.message_count}',
+        f'Messages:          {sum(t.message_count for t in plain)}',
     ]
     topics = [f'Topic: {t.name} | Type: {t.type_name} | Count: {t.message_count} | '
-              f'Serialization Format: {t.serialization_format}'
-              for t in reader.topics.values()]
+              f'Serialization Format: {t.serialization_format}' for t in plain]
     lines.append('Topic information: ' + (topics[0] if topics else ''))
     lines += [pad + t for t in topics[1:]]
-    lines += ['Service:           0', 'Service information: ']
+    events = [f'Service: {t.name[:-len(SERVICE_EVENT_SUFFIX)]} | '
+              f'Type: {t.type_name[:-len("_Event")]} | Event Count: {t.message_count} | '
+              f'Serialization Format: {t.serialization_format}' for t in services]
+    lines += [f'Service:           {len(services)}',
+              'Service information: ' + (events[0] if events else '')]
+    lines += [pad + '  ' + e for e in events[1:]]  # rosbag2 indents these two more
     if reader.notice:
         lines += ['', reader.notice]
     return '\n'.join(lines) + '\n'
@@ -99,6 +123,13 @@ def flatten(msg, prefix: str = '') -> dict:
     if hasattr(msg, 'get_fields_and_field_types'):
         for name in msg.get_fields_and_field_types():
             out.update(flatten(getattr(msg, name), f'{prefix}{name}.'))
+        return out
+    if dataclasses.is_dataclass(msg) and not isinstance(msg, type):  # decoded from the bag
+        for f in dataclasses.fields(msg):
+            # rosbags annotates constants and __msgtype__ as 'ClassVar[...]' strings, which
+            # dataclasses takes for fields: they are not (rclpy lists no constants either)
+            if 'ClassVar' not in str(f.type):
+                out.update(flatten(getattr(msg, f.name), f'{prefix}{f.name}.'))
         return out
     key = prefix[:-1]
     if isinstance(msg, (bytes, bytearray)):
@@ -143,9 +174,9 @@ def csv_paths(out: Path, topics: list[str]) -> dict[str, Path]:
 def cmd_export(args) -> int:
     reader = BagReader([Path(b) for b in args.bag])
     topics = list(dict.fromkeys(args.topics))
-    reader.messages(topics)  # an unknown topic is refused before anything is written
-    for topic in topics:
-        message_class(reader.topics[topic].type_name)  # installed, or one sentence now
+    # An unknown topic, or a type neither installed nor defined in the bag (or whose
+    # definition does not parse), is refused before anything is written.
+    reader.decoders(topics)
     paths = csv_paths(Path(args.csv), topics)
     for path in paths.values():  # a path that cannot be written is refused before any is
         if path.is_dir():

@@ -2,7 +2,9 @@
 
 A finished file is read through its summary (seeking). A file without one (its writer was
 killed) is read by a forward scan of its complete chunks; what follows the last complete chunk
-is lost, and ``notice`` says so in one sentence. Only ``deserialized`` needs rclpy.
+is lost, and ``notice`` says so in one sentence. ``deserialized`` decodes a type that is
+installed here with rclpy and any other from the ``ros2msg`` definition the bag carries
+(:mod:`neony_ros.bag.decode`), so a bag from another recorder, with its own types, is read too.
 """
 
 from dataclasses import dataclass, field
@@ -18,6 +20,7 @@ from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 import yaml
 
+from neony_ros.bag.decode import decode_error, SchemaDecoders
 from neony_ros.bag.errors import BagError
 from neony_ros.bag.metadata import BagMetadata, parse_qos_yaml
 from neony_ros.bag.qos import QosRecord
@@ -39,6 +42,7 @@ class TopicInfo:
     type_hash: str
     message_count: int
     definition: str = field(default='', repr=False)  # the schema text (ros2msg)
+    definition_encoding: str = ''  # the schema's encoding: 'ros2msg' ('' without a schema)
 
 
 @dataclass
@@ -190,6 +194,7 @@ class BagReader:
         self.notice = (f'This bag was not finished by its writer: {"; ".join(problems)}.'
                        if problems else None)
         self.topics = self._merge_topics()
+        self._schemas = SchemaDecoders()
         starts = [ix.start_ns for ix in self._index if ix.start_ns is not None]
         ends = [ix.end_ns for ix in self._index if ix.end_ns is not None]
         self.start_ns = min(starts) if starts else 0
@@ -254,7 +259,8 @@ class BagReader:
                         'type_hash': channel.metadata.get('topic_type_hash') or
                         (recorded.type_hash if recorded else ''),
                         'message_count': 0,
-                        'definition': schema.data.decode() if schema else '',
+                        'definition': schema.data.decode(errors='replace') if schema else '',
+                        'definition_encoding': schema.encoding if schema else '',
                     }
                 entry['message_count'] += index.counts.get(channel_id, 0)
         return {name: TopicInfo(**entry) for name, entry in sorted(merged.items())}
@@ -316,18 +322,49 @@ class BagReader:
         merged = self._merged(topics, start_ns)
         return ((topic, data, log_time, pub) for log_time, topic, data, pub in merged)
 
-    def deserialized(self, topics=None, start_ns: int | None = None):
-        """Return an iterator of ``(topic, message, log_time_ns)`` (rclpy deserialisation)."""
+    def decoders(self, topics=None) -> dict:
+        """Return ``{topic: decode(cdr_bytes) -> message}``, checking every topic now.
+
+        A type installed here is deserialised by rclpy into its message class; any other (or
+        every one, without rclpy) is decoded from the definition the bag carries. A type that
+        is neither installed nor defined in the bag, or whose definition does not parse, is a
+        BagError (one sentence) here, before any message is read.
+        """
+        wanted = self._check_topics(topics)
         try:
             from rclpy.serialization import deserialize_message
         except ImportError:
-            raise BagError('Deserialising needs rclpy; without it read raw bytes with '
-                           'messages().') from None
-        wanted = self._check_topics(topics)
-        classes = {name: message_class(info.type_name) for name, info in self.topics.items()
-                   if wanted is None or name in wanted}
-        return ((topic, deserialize_message(data, classes[topic]), log_time)
-                for topic, data, log_time in self.messages(wanted, start_ns))
+            deserialize_message = None
+        out = {}
+        for name, info in self.topics.items():
+            if wanted is not None and name not in wanted:
+                continue
+            try:
+                cls = installed_class(info.type_name) if deserialize_message else None
+            except BagError:  # a name of another form: only the bag's definition can say
+                cls = None
+            if cls is not None:
+                out[name] = (lambda c: lambda data: deserialize_message(data, c))(cls)
+            else:
+                out[name] = self._schemas.decoder(info.type_name, info.definition,
+                                                  info.definition_encoding)
+        return out
+
+    def deserialized(self, topics=None, start_ns: int | None = None):
+        """Return an iterator of ``(topic, message, log_time_ns)`` (see :meth:`decoders`)."""
+        decoders = self.decoders(topics)
+
+        def decoded():
+            for topic, data, log_time in self.messages(list(decoders), start_ns):
+                try:
+                    message = decoders[topic](data)
+                except BagError:
+                    raise
+                except Exception as exc:  # bytes that do not match the definition
+                    raise decode_error(topic, self.topics[topic].type_name, log_time,
+                                       exc) from None
+                yield topic, message, log_time
+        return decoded()
 
     def close(self) -> None:
         """Nothing stays open between calls; present for ``with`` symmetry."""
@@ -339,13 +376,31 @@ class BagReader:
         self.close()
 
 
-def message_class(type_name: str):
-    """Import the Python class of ``pkg/msg/Type``."""
-    match = re.fullmatch(r'([a-zA-Z0-9_]+)/msg/([a-zA-Z0-9_]+)', type_name)
+# pkg/msg/Type (rosbag2 since Galactic), pkg/Type (Foxy and earlier), pkg/srv/Type_Event
+# (service introspection).
+_TYPE_NAME = re.compile(r'([a-zA-Z0-9_]+)/(?:(msg|srv)/)?([a-zA-Z0-9_]+)')
+
+
+def installed_class(type_name: str):
+    """Return the Python class of ``pkg/msg/Type`` (or ``pkg/Type``), None if not installed.
+
+    A name of neither form is a BagError.
+    """
+    match = _TYPE_NAME.fullmatch(type_name)
     if not match:
-        raise BagError(f'Message type {type_name!r} is not of the form pkg/msg/Type.')
+        raise BagError(f'Message type {type_name!r} is not of the form pkg/msg/Type '
+                       '(or pkg/Type).')
+    package, kind, name = match.group(1), match.group(2) or 'msg', match.group(3)
     try:
-        return getattr(importlib.import_module(f'{match.group(1)}.msg'), match.group(2))
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
     except (ImportError, AttributeError):
+        return None
+
+
+def message_class(type_name: str):
+    """Import the Python class of ``pkg/msg/Type`` (or ``pkg/Type``); BagError if absent."""
+    cls = installed_class(type_name)
+    if cls is None:
         raise BagError(f'The message type {type_name} is not installed, so its messages can '
-                       'only be read as bytes.') from None
+                       'only be read as bytes.')
+    return cls

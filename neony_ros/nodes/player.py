@@ -16,6 +16,11 @@ acknowledged every message, then exits with code 0, or starts again with ``loop`
 ``clock``: ``/clock`` carries the bag time, published before each message
 with that message's log time and at ``clock_rate_hz`` in between, never passing a message
 not yet published.
+
+Publishing needs each topic's message type installed here, as with ``ros2 bag play`` (a bag's
+own definitions are enough to read it, not to publish it): a topic whose type is not installed
+is skipped with one warning sentence (in :attr:`PlayerNode.skipped`) and the others play; one
+named in ``topics`` is refused.
 """
 
 import time
@@ -26,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from neony_ros import interfaces as ifc
-from neony_ros.bag import BagError, BagReader, message_class
+from neony_ros.bag import BagError, BagReader, installed_class, message_class
 from neony_ros.bag.config import PlayerConfig
 from neony_ros.nodes.bag_ros import offer_for_records
 from neony_ros.nodes.parameters import ConfigError, declare_config
@@ -111,6 +116,7 @@ class PlayerNode(Node):
         self.exit_at_end = exit_at_end
         self.finished = False
         self.published = 0
+        self.skipped: dict[str, str] = {}  # topic -> the sentence that says why it is not played
         self.reader = self._open(self.config)
         self.topics = self._choose_topics()
         self._replaying = {}
@@ -171,12 +177,18 @@ class PlayerNode(Node):
             chosen.remove(ifc.CLOCK.name)  # the replay's own /clock stands for it
         playable = []
         for name in chosen:
+            type_name = available[name].type_name
             try:
-                message_class(available[name].type_name)
-            except BagError as exc:
+                installed = installed_class(type_name) is not None
+            except BagError:  # a type name of no ROS 2 form cannot be installed either
+                installed = False
+            if not installed:
+                reason = (f'{name} is not replayed: its type {type_name} is not installed here, '
+                          'and publishing needs the installed type (as ros2 bag play does).')
                 if self.config.topics:
-                    raise ConfigError(str(exc)) from None
-                self.get_logger().warning(f'{name} is not replayed: {exc}')
+                    raise ConfigError(reason)
+                self.skipped[name] = reason
+                self.get_logger().warning(reason)
                 continue
             playable.append(name)
         if not any(available[t].message_count for t in playable):

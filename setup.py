@@ -39,8 +39,10 @@ setup(
     # rosbags: neony_bag export / neony_report decode types that are not installed from the
     # bag's own definitions (pinned as in requirements.txt).
     install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags==0.11.9'],
-    # `pip install .[ray]`: neony_launch --engine ray (the default install stays without it).
-    extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0']},
+    # `pip install .[ray]`: neony_launch --engine ray; `pip install .[gym]`: the Gymnasium env
+    # neony_ros.gym (the default install stays without them).
+    extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0'],
+                    'gym': ['gymnasium==1.4.0']},
     zip_safe=True,
     maintainer='neony_ros developers',
     maintainer_email='neony@example.com',

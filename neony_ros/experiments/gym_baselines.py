@@ -1,0 +1,88 @@
+"""The walking task through the Gymnasium env: the walking module's own Q-learner vs random.
+
+For each seed, ``neony/Walk-v0`` (``gymnasium.make``, TimeLimit = the walking node's step
+budget) runs ``--episodes`` episodes with each policy:
+
+- ``q``: :class:`neony_ros.model.walking.WalkingLearner` (seed = the seed), exactly as the
+  walking node drives it: choose the next posture by softmax over Q(posture, .), step, learn
+  with ``next_state=None`` when the step terminated (goal, fall, passed the reach); a
+  truncation (stall rule or step budget) still bootstraps.
+- ``random``: uniform over the 5 postures the module may choose
+  (``action_space.sample(mask=info['action_mask'])``), i.e. the Q-learner before it learns.
+
+Episode ``e`` of seed ``s`` starts from ``reset(seed=1000 * s + e)``, the same starts for both
+policies. Prints the success rate (goal reached, no fall) per block of 20 episodes, mean over
+seeds, and the falls::
+
+    python -m neony_ros.experiments.gym_baselines [--seeds 5] [--episodes 100]
+"""
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+BLOCK = 20
+
+
+def run_policy(policy: str, seed: int, episodes: int) -> list:
+    """Run one policy's episodes for one seed; return (success, fell, steps, return) each."""
+    import gymnasium as gym
+
+    import neony_ros.gym  # noqa: F401 (registers neony/Walk-v0)
+    from neony_ros.model.walking import WalkingConfig, WalkingLearner
+    env = gym.make('neony/Walk-v0')
+    env.action_space.seed(seed)
+    learner = WalkingLearner(WalkingConfig(seed=seed))
+    out = []
+    try:
+        for e in range(episodes):
+            _, info = env.reset(seed=1000 * seed + e)
+            state = env.unwrapped.posture
+            done, total = False, 0.0
+            while not done:
+                if policy == 'q':
+                    action = learner.choose(state)
+                else:
+                    action = int(env.action_space.sample(mask=info['action_mask']))
+                _, reward, terminated, truncated, info = env.step(action)
+                if policy == 'q':
+                    learner.learn(state, action, reward, None if terminated else action)
+                state, total, done = action, total + reward, terminated or truncated
+            out.append((info['is_success'], info['fell'], info['steps'], total))
+    finally:
+        env.close()
+    return out
+
+
+def main(argv=None) -> int:
+    """Run both policies over the seeds and print success per block of 20 episodes."""
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--seeds', type=int, default=5)
+    p.add_argument('--episodes', type=int, default=100)
+    a = p.parse_args(argv)
+    if a.seeds < 1 or a.episodes < BLOCK or a.episodes % BLOCK:
+        p.error(f'--seeds must be at least 1 and --episodes a multiple of {BLOCK}, '
+                f'got {a.seeds} and {a.episodes}.')
+    t0 = time.process_time()
+    blocks = a.episodes // BLOCK
+    header = ' '.join(f'{BLOCK * b + 1:>3}-{BLOCK * (b + 1):<3}' for b in range(blocks))
+    print(f'success rate per {BLOCK} episodes, mean of {a.seeds} seeds '
+          f'(neony/Walk-v0, gymnasium)')
+    print(f'{"policy":<8} {header}  falls/seed  steps/ep (last {BLOCK})')
+    for policy in ('q', 'random'):
+        runs = [run_policy(policy, s, a.episodes) for s in range(a.seeds)]
+        success = np.array([[r[0] for r in run] for run in runs], dtype=float)
+        falls = np.array([[r[1] for r in run] for run in runs], dtype=float)
+        steps = np.array([[r[2] for r in run] for run in runs], dtype=float)
+        rates = success.reshape(a.seeds, blocks, BLOCK).mean(axis=(0, 2))
+        print(f'{policy:<8} ' + ' '.join(f'{r:^7.2f}' for r in rates)
+              + f'  {falls.sum(axis=1).mean():^10.1f}  {steps[:, -BLOCK:].mean():.1f}',
+              flush=True)
+    print(f'CPU time {time.process_time() - t0:.0f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

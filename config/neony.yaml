@@ -7,12 +7,12 @@ affect:
     dt: 1.0                 # integration step per outcome (s)
     input_failure: 1.0      # A_o of a failure
     input_success: 0.0      # A_o of a success
-    input_none: 0.0         # A_o of 'none' (no response)
+    input_none: 1.0         # A_o of 'none' (no response; 0 before 2026-12-18, docs/mechanism.md)
     elation_mode: "off"     # off | on | dynamic
     spell_threshold: 0.6    # dynamic: frustration counted as a frustrated spell
-    spell_trials: 5         # dynamic: minimum spell length (outcomes)
+    spell_trials: 2         # dynamic: minimum spell length (outcomes; was 5)
     drop: 0.4               # dynamic: one-step fall that ends a spell in elation
-    duration_trials: 20     # dynamic: outcomes that elation lasts
+    duration_trials: 200    # dynamic: outcomes that elation lasts (was 20)
 
 decision:
   ros__parameters:
@@ -23,7 +23,7 @@ decision:
     reward_none: 0.0
     initial_q: 0.0
     tau_min: 1.0            # tau = tau_min + tau_gain * frustration
-    tau_gain: 20.0
+    tau_gain: 4.0           # (was 20; docs/mechanism.md)
     interest: 0.0           # raise 'reach' by this in a distance state met for the first time
     distance_bin_edges_m: [0.16, 0.20, 0.24, 0.28, 0.32]
     module_timeout_s: 30.0

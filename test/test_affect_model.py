@@ -44,8 +44,10 @@ def test_frustration_rises_under_failure_and_decays_under_success():
 
 
 def test_no_response_input_is_configuration():
-    assert Affect(AffectConfig()).update(Outcome.NONE) == 0.0
-    assert Affect(AffectConfig(input_none=1.0)).update(Outcome.NONE) > 0.0
+    assert Affect(AffectConfig(input_none=0.0)).update(Outcome.NONE) == 0.0
+    # The default: an object the robot wants and does not get frustrates like a failure.
+    assert Affect(AffectConfig()).update(Outcome.NONE) == \
+        Affect(AffectConfig()).update(Outcome.FAILURE) > 0.0
 
 
 @given(f=st.floats(min_value=0.0, max_value=1e6), g=st.floats(min_value=0.0, max_value=1e6))
@@ -79,10 +81,13 @@ def test_dynamic_elation_follows_a_sudden_drop_after_a_frustrated_spell():
 
 
 def test_dynamic_elation_needs_a_long_enough_spell():
-    assert not any(_elated_after([Outcome.FAILURE] * 2 + [Outcome.SUCCESS] * 5))
+    short = [Outcome.FAILURE] * 2 + [Outcome.SUCCESS] * 5
+    assert not any(_elated_after(short, spell_trials=5))
+    assert any(_elated_after(short, spell_trials=2))
 
 
 def test_dynamic_elation_needs_a_sudden_drop():
     # A slow leak (small dt) lets frustration ebb below the threshold without a big step.
-    trace = _elated_after([Outcome.FAILURE] * 60 + [Outcome.NONE] * 60, dt=0.1, drop=0.4)
+    trace = _elated_after([Outcome.FAILURE] * 60 + [Outcome.NONE] * 60, dt=0.1, drop=0.4,
+                          input_none=0.0)
     assert not any(trace)

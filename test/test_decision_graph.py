@@ -296,6 +296,8 @@ def test_dynamic_elation_arises_from_a_frustrated_spell_overcome_and_blocks_nega
         graph.modules.p = {'reach': p, 'walk': p}
         before = q[state].copy()
         response = run_trials(graph, 1)[0]
+        # The affect node integrates the outcome after the answer: wait for it.
+        assert graph.spin_until(lambda: graph.affect.trial == graph.decision.trial, 5.0)
         return response, before, q[state].copy()
 
     spell = [trial(0.0) for _ in range(6)]

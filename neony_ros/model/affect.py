@@ -55,7 +55,9 @@ class AffectConfig:
     input_success: float = param(
         0.0, 'Frustration input A_o for a successful action.', low=0.0, high=100.0)
     input_none: float = param(
-        0.0, "Frustration input A_o for the 'none' (no response) option.", low=0.0, high=100.0)
+        1.0, "Frustration input A_o for the 'none' (no response) option: an object the robot "
+        'wants and does not get frustrates like a failure (docs/mechanism.md; 0 before '
+        '2026-12-18).', low=0.0, high=100.0)
     elation_mode: str = param(
         'off', "Elation: 'off' never, 'on' elated now (the paper's with-elation condition), "
         "'dynamic' the detector decides.", choices=ELATION_MODES)
@@ -63,14 +65,14 @@ class AffectConfig:
         0.6, 'Dynamic elation: frustration at or above this counts as a frustrated spell.',
         low=0.0, high=100.0)
     spell_trials: int = param(
-        5, 'Dynamic elation: minimum length of the frustrated spell (outcomes).',
-        low=1, high=100000)
+        2, 'Dynamic elation: minimum length of the frustrated spell (outcomes; 5 before '
+        '2026-12-18, docs/mechanism.md).', low=1, high=100000)
     drop: float = param(
         0.4, 'Dynamic elation: minimum one-step fall of frustration that ends a spell in elation.',
         low=0.0, high=100.0)
     duration_trials: int = param(
-        20, 'Dynamic elation: how many outcomes elation lasts once triggered.',
-        low=1, high=100000)
+        200, 'Dynamic elation: how many outcomes elation lasts once triggered (20 before '
+        '2026-12-18, docs/mechanism.md).', low=1, high=100000)
 
 
 def leaky_step(f: float, a_o: float, leak_rate: float, dt: float) -> float:

@@ -193,3 +193,13 @@ def test_the_package_imports_without_gymnasium():
                          timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'no gym'
+
+
+def test_gym_baselines_prints_success_per_block(capsys):
+    """The docs' example runs: the module's Q-learner and random, success per 20 episodes."""
+    from neony_ros.experiments import gym_baselines
+    assert gym_baselines.main(['--seeds', '1', '--episodes', '20']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:4]}
+    assert set(rows) == {'q', 'random'}
+    assert all(0.0 <= float(r[0]) <= 1.0 for r in rows.values())

@@ -390,10 +390,15 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                for topic in topics}
 
     def spin_until(predicate, timeout_s):
+        # The value that ended the wait, not a second evaluation: a predicate over the graph
+        # can flip back (a topic that appeared meanwhile is not yet recorded), and a wait that
+        # was met said 'the recorder did not subscribe ... within 60 s' 5 s into a loaded run.
         deadline = time.monotonic() + timeout_s
-        while not predicate() and time.monotonic() < deadline:
+        while True:
+            value = predicate()
+            if value or time.monotonic() >= deadline:
+                return value
             executor.spin_once(timeout_sec=0.05)
-        return predicate()
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
@@ -1020,11 +1025,13 @@ def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = Fa
                            depth=1000)
     client = node.create_client(Trigger, ifc.DECISION_ACT.name)
 
-    def spin_until(done, limit_s):
+    def spin_until(done, limit_s):  # the value that ended the wait (see run_one's)
         deadline = time.monotonic() + limit_s
-        while not done() and time.monotonic() < deadline and not launcher.failed():
+        while True:
+            value = done()
+            if value or time.monotonic() >= deadline or launcher.failed():
+                return value
             executor.spin_once(timeout_sec=0.05)
-        return done()
 
     try:
         if not spin_until(client.service_is_ready, timeout_s):

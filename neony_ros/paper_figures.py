@@ -32,18 +32,22 @@ WALKERS = ('walker_with_help', 'walker_without_help')
 TWELVE_MONTHS = ('non_walker', *WALKERS)
 # Epochs in a row with walk chosen more than none that make the switch.
 SWITCH_RUN = 3
+SHARE = (0.0, 1.0)  # what a share's interval is clipped to
 
 
-def mean_ci(values: Sequence[float]) -> dict:
-    """Mean and 95 % t-interval of finite values (``n`` of them); all None when there are none."""
+def mean_ci(values: Sequence[float], bounds=(-math.inf, math.inf)) -> dict:
+    """Mean and 95 % t-interval of finite values (``n`` of them); all None when there are none.
+
+    ``bounds`` clips the interval to what the quantity can be (a share: 0-1), as the figures do.
+    """
     from neony_ros.report import t95
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     if v.size == 0:
         return {'mean': None, 'ci95': [None, None], 'n': 0}
     m = float(v.mean())
     half = t95(v.size) * float(v.std(ddof=1)) / math.sqrt(v.size) if v.size > 1 else 0.0
-    return {'mean': round(m, 4), 'ci95': [round(m - half, 4), round(m + half, 4)],
-            'n': int(v.size)}
+    lo, hi = max(m - half, bounds[0]), min(m + half, bounds[1])
+    return {'mean': round(m, 4), 'ci95': [round(lo, 4), round(hi, 4)], 'n': int(v.size)}
 
 
 def after_onset(run) -> np.ndarray:
@@ -71,6 +75,8 @@ def robot_claims(runs) -> dict:
     switch = [overtake_epoch(r) for r in runs]
     return {
         'seeds': len(runs),
+        'walk': mean_ci([s['walk'] for s in shares], SHARE),
+        'none': mean_ci([s['none'] for s in shares], SHARE),
         'walk_per_seed': [round(s['walk'], 3) for s in shares],
         'none_per_seed': [round(s['none'], 3) for s in shares],
         'seeds_walk_at_least_0.6': sum(s['walk'] >= 0.6 for s in shares),
@@ -105,8 +111,8 @@ def infant_claims(pools: Dict[str, list]) -> dict:
         return [float(np.nanmean([infant_values(r, distances, t) for t in times]))
                 for r in runs]
 
-    time1 = {g: mean_ci(per_seed(runs, (1,))) for g, runs in pools.items()}
-    later = {g: mean_ci(per_seed(runs, (2, 3))) for g, runs in pools.items()}
+    time1 = {g: mean_ci(per_seed(runs, (1,)), SHARE) for g, runs in pools.items()}
+    later = {g: mean_ci(per_seed(runs, (2, 3)), SHARE) for g, runs in pools.items()}
 
     def pooled(stats, groups):
         values = [stats[g]['mean'] for g in groups if g in stats and stats[g]['mean'] is not None]
@@ -170,7 +176,8 @@ def plot_fig2_paper(pools: Dict[str, list], path) -> object:
                                  (axes[1], FAR_CM, 'far distances pooled (47, 60, 70 cm)')):
         for k, (group, runs) in enumerate(pools.items()):
             times = sorted({t for r in runs for (_, t) in _rates(r)})
-            stats = [mean_ci([infant_values(r, distances, t) for r in runs]) for t in times]
+            stats = [mean_ci([infant_values(r, distances, t) for r in runs], SHARE)
+                     for t in times]
             mean = np.array([100 * (s['mean'] if s['mean'] is not None else math.nan)
                              for s in stats])
             lo = np.array([100 * (s['ci95'][0] if s['mean'] is not None else math.nan)
@@ -247,7 +254,7 @@ def sensitivity_robot(groups: Dict[str, list], path) -> Optional[object]:
         point = runs[0].grid
         _, _, _, row_label = _grid_axes([point])
         claims = robot_claims(runs)
-        walk = mean_ci(claims['walk_per_seed'])
+        walk = claims['walk']
         label = (f"{walk['mean']:.2f}\n{claims['seeds_walk_at_least_0.6']}/{len(runs)} >=0.6"
                  if runs[0].condition != 'no_elation' else
                  f"{walk['mean']:.2f}\n{claims['seeds_none_at_least_0.8']}/{len(runs)} "

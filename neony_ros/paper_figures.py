@@ -68,6 +68,15 @@ def overtake_epoch(run) -> Optional[int]:
     return None
 
 
+def elated_share(run, after: bool) -> float:
+    """Share of a robot run's trials decided while elated, before or after the onset."""
+    tags = run.data.trial_epochs()
+    # The elation a trial is decided (and learned) with is the state after the trial before.
+    elated = np.concatenate([[0.0], run.data.elated()])[:len(tags)]
+    mask = tags > run.onset_epoch if after else tags <= run.onset_epoch
+    return float(elated[mask].mean()) if mask.any() else math.nan
+
+
 def robot_claims(runs) -> dict:
     """Return a condition's after-onset walk and none shares per seed and its switch epoch."""
     from neony_ros.report import after_onset_shares
@@ -77,6 +86,8 @@ def robot_claims(runs) -> dict:
         'seeds': len(runs),
         'walk': mean_ci([s['walk'] for s in shares], SHARE),
         'none': mean_ci([s['none'] for s in shares], SHARE),
+        'elated_before_onset': mean_ci([elated_share(r, False) for r in runs], SHARE),
+        'elated_after_onset': mean_ci([elated_share(r, True) for r in runs], SHARE),
         'walk_per_seed': [round(s['walk'], 3) for s in shares],
         'none_per_seed': [round(s['none'], 3) for s in shares],
         'seeds_walk_at_least_0.6': sum(s['walk'] >= 0.6 for s in shares),

@@ -42,6 +42,7 @@ def test_robot_claims_count_the_seeds_that_meet_each_claim_and_give_the_switch_i
     runs = [robot_run(['none'] * k + ['walk'] * (10 - k), seed=k) for k in (1, 2, 3)]
     claims = robot_claims(runs)
     assert claims['walk_per_seed'] == [0.9, 0.8, 0.7]
+    assert claims['elated_after_onset']['mean'] == 0.0  # robot_run's affect is never elated
     assert claims['seeds_walk_at_least_0.6'] == 3 and claims['seeds_none_at_least_0.8'] == 0
     switch = claims['walk_overtakes_none_after_epochs']
     assert switch['mean'] == 3.0 and switch['seeds_switched'] == 3

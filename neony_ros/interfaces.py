@@ -1,4 +1,4 @@
-"""Every topic and service name, its type and its QoS, in one place.
+"""Every topic and service: its name (from :mod:`neony_ros.names`), its type and its QoS.
 
 Only standard interfaces are used, so any ROS 2 tool can read every topic and every bag.
 State-like topics (the object's distance) are *latched*: reliable, transient-local, depth 1,
@@ -33,6 +33,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32, Int32MultiArray, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+
+from neony_ros import names
+
+# The field layouts of the array messages, importable from here as before.
+from neony_ros.names import (  # noqa: F401
+    AFFECT_STATE_FIELDS,
+    DECISION_INPUTS_FIELDS,
+    EXPERIMENT_TRIAL_FIELDS,
+    MOTION_RESULT_KEYS,
+    OUTCOME_FIELDS,
+    WALKING_EPISODE_FIELDS,
+    WALKING_REWARD_TERMS,
+    WALKING_TRANSITION_FIELDS,
+)
 
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -182,108 +196,95 @@ class Service:
 
 
 # affect node
-FRUSTRATION = Topic('/affect/frustration', Float64, TRACE)
-ELATION = Topic('/affect/elation', Bool, TRACE)
-SENSE_OF_CONTROL = Topic('/affect/sense_of_control', Float64, TRACE)
+FRUSTRATION = Topic(names.FRUSTRATION, Float64, TRACE)
+ELATION = Topic(names.ELATION, Bool, TRACE)
+SENSE_OF_CONTROL = Topic(names.SENSE_OF_CONTROL, Float64, TRACE)
 # [trial, frustration, elation (0/1), sense_of_control, run]: the same values as the three
 # topics above, bundled with the (run, trial) of the outcome they follow (0, 0 before any), so
 # the decision node can tell the update caused by its own last trial from a stale one or from
 # a restarted affect node's (plain Float64 carries no stamp).
-AFFECT_STATE = Topic('/affect/state', Float64MultiArray, TRACE)
-AFFECT_STATE_FIELDS = ('trial', 'frustration', 'elation', 'sense_of_control', 'run')
+AFFECT_STATE = Topic(names.AFFECT_STATE, Float64MultiArray, TRACE)
 
 # decision node
-DECISION_ACT = Service('/decision/act', Trigger)
-CHOICE = Topic('/decision/choice', String, EVENTS)
-REWARD = Topic('/decision/reward', Float64, EVENTS)
-Q_VALUES = Topic('/decision/q_values', Float64MultiArray, TRACE)
+DECISION_ACT = Service(names.DECISION_ACT, Trigger)
+CHOICE = Topic(names.CHOICE, String, EVENTS)
+REWARD = Topic(names.REWARD, Float64, EVENTS)
+Q_VALUES = Topic(names.Q_VALUES, Float64MultiArray, TRACE)
 # [trial, outcome, run]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none,
 # 1 success); run is a positive id the decision node draws at start-up, so a restarted
 # decision node's trial 1 is not taken for the previous run's. The decision node sends its
 # last outcome again until the affect node echoes (run, trial): see nodes/decision.py.
-OUTCOME = Topic('/decision/outcome', Int32MultiArray, EVENTS)
-OUTCOME_FIELDS = ('trial', 'outcome', 'run')
+OUTCOME = Topic(names.OUTCOME, Int32MultiArray, EVENTS)
 # The inputs the decision node holds, republished whenever one changes: [distance_m,
 # affect_trial, frustration, elation (0/1)]. An acknowledgement: the experimenter waits until
 # the decision holds a new placement's distance (and the elation it set) before /decision/act.
 # A trace: the experimenter counts every message, and a bag must hold each (a depth-1 writer
 # may overwrite one a reader has not yet acknowledged when two changes come together).
-DECISION_INPUTS = Topic('/decision/inputs', Float64MultiArray, TRACE)
-DECISION_INPUTS_FIELDS = ('distance_m', 'affect_trial', 'frustration', 'elation')
+DECISION_INPUTS = Topic(names.DECISION_INPUTS, Float64MultiArray, TRACE)
 
 # modules the decision node calls
-REACH = Service('/reaching/reach', Trigger)
-WALK = Service('/walking/walk', Trigger)
+REACH = Service(names.REACH, Trigger)
+WALK = Service(names.WALK, Trigger)
 
 # sim node
-CLOCK = Topic('/clock', Clock, STREAM)
-JOINT_STATES = Topic('/joint_states', JointState, STREAM)
-ODOM = Topic('/neony/odom', Odometry, STREAM)
-TOUCH = Topic('/neony/touch', Bool, LATCHED)
-FALLEN = Topic('/neony/fallen', Bool, LATCHED)
-OBJECT_POSE = Topic('/object/pose', PointStamped, LATCHED)
-OBJECT_DISTANCE = Topic('/object/distance', Float64, LATCHED)
-REAL_TIME_FACTOR = Topic('/sim/real_time_factor', Float64, STREAM)
-JOINT_TRAJECTORY = Topic('/neony/joint_trajectory', JointTrajectory, EVENTS)
-OBJECT_PLACE = Topic('/object/place', PointStamped, EVENTS)
+CLOCK = Topic(names.CLOCK, Clock, STREAM)
+JOINT_STATES = Topic(names.JOINT_STATES, JointState, STREAM)
+ODOM = Topic(names.ODOM, Odometry, STREAM)
+TOUCH = Topic(names.TOUCH, Bool, LATCHED)
+FALLEN = Topic(names.FALLEN, Bool, LATCHED)
+OBJECT_POSE = Topic(names.OBJECT_POSE, PointStamped, LATCHED)
+OBJECT_DISTANCE = Topic(names.OBJECT_DISTANCE, Float64, LATCHED)
+REAL_TIME_FACTOR = Topic(names.REAL_TIME_FACTOR, Float64, STREAM)
+JOINT_TRAJECTORY = Topic(names.JOINT_TRAJECTORY, JointTrajectory, EVENTS)
+OBJECT_PLACE = Topic(names.OBJECT_PLACE, PointStamped, EVENTS)
 # The joint targets in force (the commanded posture every motion starts from), latched:
 # published at start-up, after every motion and on reset. Motions are built from these, never
 # from the measured /joint_states (a settling trunk would shift every motion a little).
-JOINT_TARGETS = Topic('/neony/joint_targets', JointState, LATCHED)
+JOINT_TARGETS = Topic(names.JOINT_TARGETS, JointState, LATCHED)
 # One result per /neony/joint_trajectory message: name = the trajectory's header.frame_id
 # (the command id its sender chose), level OK (done) / WARN (cancelled) / ERROR (rejected),
 # message = one sentence, values = MOTION_RESULT_KEYS as strings.
-MOTION_RESULT = Topic('/neony/motion_result', DiagnosticStatus, EVENTS)
-MOTION_RESULT_KEYS = ('status', 'touched', 'fell', 'advance_m', 'start_x_m', 'start_y_m',
-                      'end_x_m', 'end_y_m', 'end_yaw_rad', 'object_x_m', 'object_y_m',
-                      'start_stamp_ns', 'end_stamp_ns')
-SIM_RESET = Service('/sim/reset', Trigger)
-SIM_STEP = Service('/sim/step', Trigger)
+MOTION_RESULT = Topic(names.MOTION_RESULT, DiagnosticStatus, EVENTS)
+SIM_RESET = Service(names.SIM_RESET, Trigger)
+SIM_STEP = Service(names.SIM_STEP, Trigger)
 # The sim node's own parameter service (node name ``sim``): the walking node forwards ``mature``.
-SIM_SET_PARAMETERS = Service('/sim/set_parameters', SetParameters)
+SIM_SET_PARAMETERS = Service(names.SIM_SET_PARAMETERS, SetParameters)
 
 # walking node
-WALKING_REWARD = Topic('/walking/reward', Float64, EVENTS)
-WALKING_Q_TABLE = Topic('/walking/q_table', Float64MultiArray, TRACE)
+WALKING_REWARD = Topic(names.WALKING_REWARD, Float64, EVENTS)
+WALKING_Q_TABLE = Topic(names.WALKING_Q_TABLE, Float64MultiArray, TRACE)
 # One per transition and one per episode, as data: a labelled Float64MultiArray (one
 # dimension, label = the fields joined by commas) with the values in this order.
-WALKING_REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
-WALKING_TRANSITION = Topic('/walking/transition', Float64MultiArray, EVENTS)
-WALKING_TRANSITION_FIELDS = ('episode', 'step', 'posture', 'next_posture', *WALKING_REWARD_TERMS,
-                             'reward', 'advance_m', 'distance_m', 'lateral_m')
-WALKING_EPISODE = Topic('/walking/episode', Float64MultiArray, EVENTS)
-WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
-                          'start_distance_m', 'end_distance_m', 'end_lateral_m', 'stalled',
-                          'return')
+WALKING_TRANSITION = Topic(names.WALKING_TRANSITION, Float64MultiArray, EVENTS)
+WALKING_EPISODE = Topic(names.WALKING_EPISODE, Float64MultiArray, EVENTS)
 
 # parameter services the experimenter sets (walking onset, elation condition)
-WALKING_SET_PARAMETERS = Service('/walking/set_parameters', SetParameters)
-AFFECT_SET_PARAMETERS = Service('/affect/set_parameters', SetParameters)
-DECISION_SET_PARAMETERS = Service('/decision/set_parameters', SetParameters)
+WALKING_SET_PARAMETERS = Service(names.WALKING_SET_PARAMETERS, SetParameters)
+AFFECT_SET_PARAMETERS = Service(names.AFFECT_SET_PARAMETERS, SetParameters)
+DECISION_SET_PARAMETERS = Service(names.DECISION_SET_PARAMETERS, SetParameters)
 
 # experimenter node
 # Traces, not volatile events: the experimenter publishes its first epoch and trial within
 # milliseconds of starting, before a recorder or launcher has matched its new publishers; a
 # transient-local history hands them the ones they missed (measured: the first 2 of 3 trials
 # of a run were lost to a volatile subscriber started before the experimenter).
-EXPERIMENT_EPOCH = Topic('/experiment/epoch', Int32, TRACE)
+EXPERIMENT_EPOCH = Topic(names.EXPERIMENT_EPOCH, Int32, TRACE)
 # [epoch, trial]: published before the trial's /decision/act.
-EXPERIMENT_TRIAL = Topic('/experiment/trial', Int32MultiArray, TRACE)
-EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
-EXPERIMENT_CONDITION = Topic('/experiment/condition', String, LATCHED)
-EXPERIMENT_PROTOCOL = Topic('/experiment/protocol', String, LATCHED)
-EXPERIMENT_DONE = Topic('/experiment/done', Bool, LATCHED)
+EXPERIMENT_TRIAL = Topic(names.EXPERIMENT_TRIAL, Int32MultiArray, TRACE)
+EXPERIMENT_CONDITION = Topic(names.EXPERIMENT_CONDITION, String, LATCHED)
+EXPERIMENT_PROTOCOL = Topic(names.EXPERIMENT_PROTOCOL, String, LATCHED)
+EXPERIMENT_DONE = Topic(names.EXPERIMENT_DONE, Bool, LATCHED)
 # Infant protocol result: percentage of presentations with a reach, dims distance_cm x time.
-EXPERIMENT_REACH_RATES = Topic('/experiment/reach_rates', Float64MultiArray, LATCHED)
+EXPERIMENT_REACH_RATES = Topic(names.EXPERIMENT_REACH_RATES, Float64MultiArray, LATCHED)
 
 # recorder node: the controls of rosbag2's recorder (its Pause, Resume and SplitBagfile have
 # empty requests and responses; Trigger has the same empty request and answers with a sentence)
-RECORDER_PAUSE = Service('/recorder/pause', Trigger)
-RECORDER_RESUME = Service('/recorder/resume', Trigger)
-RECORDER_SPLIT = Service('/recorder/split', Trigger)
+RECORDER_PAUSE = Service(names.RECORDER_PAUSE, Trigger)
+RECORDER_RESUME = Service(names.RECORDER_RESUME, Trigger)
+RECORDER_SPLIT = Service(names.RECORDER_SPLIT, Trigger)
 
 # player node: the controls of rosbag2's player (Pause, Resume, PlayNext; PlayNext answers a
 # bool success, as Trigger does)
-PLAYER_PAUSE = Service('/player/pause', Trigger)
-PLAYER_RESUME = Service('/player/resume', Trigger)
-PLAYER_STEP = Service('/player/step', Trigger)
+PLAYER_PAUSE = Service(names.PLAYER_PAUSE, Trigger)
+PLAYER_RESUME = Service(names.PLAYER_RESUME, Trigger)
+PLAYER_STEP = Service(names.PLAYER_STEP, Trigger)

@@ -41,33 +41,27 @@ from typing import Callable, Dict, Optional, Sequence
 
 import yaml
 
+from neony_ros.names import (
+    CONDITIONS,
+    EXPERIMENT_TOPICS,
+    GRAPH,
+    GRAPH_NAMES,
+    NODE_OF,
+    PROTOCOLS,
+    RECORDED_EVENTS,
+    SEED_MAX,
+)
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import apply_ros_defaults, DOMAIN_RANGE, lock_domain
 
-# (executable, node name, seeded, what it is) in start order; the names are public.
-GRAPH = (
-    ('sim_node', 'sim', True, 'MuJoCo physics, sim time, the object'),
-    ('reaching_node', 'reaching', False, 'the predefined arm reach'),
-    ('walking_node', 'walking', True, 'the walking Q-module'),
-    ('affect_node', 'affect', False, 'frustration, elation, sense of control'),
-    ('decision_node', 'decision', True, 'the decision Q-module'),
-    ('experimenter_node', 'experimenter', True, "the paper's protocols"),
-    ('recorder_node', 'recorder', False, 'the MCAP bag of the run'),
-)
-NODE_OF = {exe: node for exe, node, *_ in GRAPH}
-GRAPH_NAMES = tuple(node for _, node, *_ in GRAPH)
 # A decision trial needs the object's distance (sim) and the modules it calls.
 TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
-PROTOCOLS = ('robot', 'infant')
 ENGINES = ('local', 'ray')  # what runs a run set: the process pool here, or Ray tasks
-CONDITIONS = ('no_elation', 'elation', 'dynamic')
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
 DISCOVERY_S = 1.5       # how long to look for a graph already on the domain
 EXIT_INTERRUPTED = 130
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
-# Domains the launcher picks for concurrent runs (the range ROS documents as safe on Linux).
-SEED_MAX = 2**31 - 1  # the nodes' seed parameters: [0, 2147483647]
 
 
 class RunFailed(RuntimeError):
@@ -529,14 +523,6 @@ def _graph_nodes(node) -> list:
     """Names of the graph's nodes visible on the node's domain (in any namespace)."""
     return sorted({name for name, _ns in node.get_node_names_and_namespaces()
                    if name in GRAPH_NAMES})
-
-
-# Volatile event topics of a trial: the recorder must subscribe to them before trials start
-# (it finds topics by polling the graph; what is published before it subscribes is lost).
-RECORDED_EVENTS = ('/decision/choice', '/decision/outcome', '/decision/reward')
-# The experimenter's topics: transient-local, so a recorder that subscribes late still gets
-# their history; it must subscribe before it is stopped.
-EXPERIMENT_TOPICS = ('/experiment/epoch', '/experiment/trial', '/experiment/done')
 
 
 def to_record(node, params: dict) -> list:

@@ -32,13 +32,26 @@ import warnings
 
 import numpy as np
 
-OPTIONS = ('reach', 'walk', 'none')
-OUTCOME_SUCCESS, OUTCOME_NONE, OUTCOME_FAILURE = 1, 0, -1
-DEFAULT_ONSET_EPOCH = 40
+from neony_ros import names
+
+# Importable from here as before (tests and paper_figures read them from the report).
+from neony_ros.names import (  # noqa: F401
+    DEFAULT_ONSET_EPOCH,
+    OPTIONS,
+    OUTCOME_FAILURE,
+    OUTCOME_NONE,
+    OUTCOME_SUCCESS,
+)
+
 # The topics a run's trials are rebuilt from (read from a bag, or subscribed to live).
-TOPICS = ('/experiment/protocol', '/experiment/condition', '/experiment/epoch',
-          '/experiment/trial', '/experiment/done', '/decision/choice', '/decision/outcome',
-          '/affect/state', '/decision/q_values', '/experiment/reach_rates')
+TOPICS = names.RUN_TOPICS
+# Where each value sits in its array message.
+_TRIAL_EPOCH = names.EXPERIMENT_TRIAL_FIELDS.index('epoch')
+_OUTCOME_TRIAL = names.OUTCOME_FIELDS.index('trial')
+_OUTCOME_CODE = names.OUTCOME_FIELDS.index('outcome')
+_AFFECT_TRIAL = names.AFFECT_STATE_FIELDS.index('trial')
+_AFFECT_FRUSTRATION = names.AFFECT_STATE_FIELDS.index('frustration')
+_AFFECT_ELATION = names.AFFECT_STATE_FIELDS.index('elation')
 # Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom (beyond: normal).
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
@@ -75,30 +88,31 @@ class RunData:
     def add(self, topic: str, msg, t_ns: int = 0) -> None:
         """Take one message of a run (any topic; those not used are ignored)."""
         self.end_ns = max(self.end_ns, int(t_ns))
-        if topic == '/experiment/protocol':
+        if topic == names.EXPERIMENT_PROTOCOL:
             self.protocol = msg.data
-        elif topic == '/experiment/condition':
+        elif topic == names.EXPERIMENT_CONDITION:
             self.condition = msg.data
-        elif topic == '/experiment/epoch':
+        elif topic == names.EXPERIMENT_EPOCH:
             self.epoch = int(msg.data)
             self.epochs_started.append(self.epoch)
-        elif topic == '/experiment/trial':
+        elif topic == names.EXPERIMENT_TRIAL:
             self.trial_tags.append([int(v) for v in msg.data])
-            self.epoch = max(self.epoch, int(msg.data[0]))
-        elif topic == '/experiment/done':
+            self.epoch = max(self.epoch, int(msg.data[_TRIAL_EPOCH]))
+        elif topic == names.EXPERIMENT_DONE:
             self.done_value = bool(msg.data)
-        elif topic == '/decision/choice':
+        elif topic == names.CHOICE:
             self.choices.append(msg.data)
-        elif topic == '/decision/outcome':
-            self.outcomes[int(msg.data[0])] = int(msg.data[1])
-        elif topic == '/affect/state':
-            self.affect[int(msg.data[0])] = (float(msg.data[1]), bool(msg.data[2]))
-        elif topic == '/decision/q_values':
+        elif topic == names.OUTCOME:
+            self.outcomes[int(msg.data[_OUTCOME_TRIAL])] = int(msg.data[_OUTCOME_CODE])
+        elif topic == names.AFFECT_STATE:
+            self.affect[int(msg.data[_AFFECT_TRIAL])] = (float(msg.data[_AFFECT_FRUSTRATION]),
+                                                   bool(msg.data[_AFFECT_ELATION]))
+        elif topic == names.Q_VALUES:
             dims = [d.size for d in msg.layout.dim] or [len(msg.data)]
             self.q_values = np.asarray(msg.data, dtype=float).reshape(dims)
             if len(msg.layout.dim) > 1:
                 self.q_labels = [d.label for d in msg.layout.dim]
-        elif topic == '/experiment/reach_rates':
+        elif topic == names.EXPERIMENT_REACH_RATES:
             dims = [d.size for d in msg.layout.dim]
             self.reach_rates = np.asarray(msg.data, dtype=float).reshape(dims)
             label = msg.layout.dim[0].label if msg.layout.dim else ''
@@ -653,7 +667,7 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
-    order = ('no_elation', 'elation', 'dynamic')  # the paper's order, then the variants
+    order = names.CONDITIONS  # the paper's order, then the variants
     points = list(dict.fromkeys(r.grid_label for r in runs))  # a sweep's grid points, in order
     robot = dict(sorted(robot.items(), key=lambda kv: (
         points.index(kv[1][0].grid_label), order.index(kv[1][0].condition_group)

@@ -20,6 +20,7 @@ import time
 
 from neony_ros.bag import BagWriter, QosRecord
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
+from neony_ros.names import JOINT_STATES
 
 JOINTS = LEG_JOINT_NAMES + ARM_JOINT_NAMES
 COMPRESSIONS = ('none', 'zstd', 'lz4')
@@ -56,9 +57,9 @@ def write_once(folder: Path, compression: str, stream: list[tuple[bytes, int]]) 
     """Write ``stream`` into a new bag; return the wall seconds it took."""
     start = time.perf_counter()
     writer = BagWriter(folder, compression=compression)
-    writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [QosRecord(depth=100)])
+    writer.add_topic(JOINT_STATES, 'sensor_msgs/msg/JointState', [QosRecord(depth=100)])
     for data, t in stream:
-        writer.write('/joint_states', data, t)
+        writer.write(JOINT_STATES, data, t)
     writer.close()
     return time.perf_counter() - start
 

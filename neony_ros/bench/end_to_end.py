@@ -32,7 +32,9 @@ import sys
 import tempfile
 import time
 
-CONDITIONS = ('no_elation', 'elation')
+from neony_ros import names
+
+CONDITIONS = names.CONDITIONS[:2]  # no_elation and elation: the two the paper compares
 
 
 def _experimenter(a, condition: str) -> dict:

@@ -18,6 +18,8 @@ import statistics
 import sys
 import time
 
+from neony_ros.names import JOINT_STATES
+
 ARRAYS = 'bench_msgs/msg/Arrays'
 ARRAYS_DEFINITION = """\
 bool[3] bool_values
@@ -95,9 +97,9 @@ def write_bag(messages: int) -> bytes:
     out = io.BytesIO()
     writer = Writer(out)
     schemas = {'/arrays': writer.register_msgdef(ARRAYS, ARRAYS_DEFINITION),
-               '/joint_states': writer.register_msgdef(JOINT_STATE, JOINT_STATE_DEFINITION)}
+               JOINT_STATES: writer.register_msgdef(JOINT_STATE, JOINT_STATE_DEFINITION)}
     for i in range(messages):
-        topic = '/arrays' if i % 2 else '/joint_states'
+        topic = '/arrays' if i % 2 else JOINT_STATES
         body = _arrays(i) if i % 2 else _joint_state(i)
         writer.write_message(topic, schemas[topic], body, log_time=i * 1000,
                              publish_time=i * 1000)

@@ -39,6 +39,7 @@ import threading
 import time
 
 from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
+from neony_ros.names import ROS_SYSTEM_TOPICS
 from neony_ros.paths import default_params_file
 
 #: The bound on memory growth (MiB per 1,000 trials), per node process; see docs/performance.md:
@@ -49,7 +50,7 @@ LAUNCHER = 'neony_launch (this process)'
 # rclpy's own topics: /parameter_events is published from Python (counted) by every node from
 # its first parameter on, before the recorder has matched the new node (as with rosbag2);
 # /rosout is published by rcl (not counted). Neither is the project's data.
-SYSTEM_TOPICS = ('/parameter_events', '/rosout')
+SYSTEM_TOPICS = ROS_SYSTEM_TOPICS
 
 
 def rss_kib(pid: int):

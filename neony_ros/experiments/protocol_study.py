@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from neony_ros.names import CONDITIONS, GROUP_NAMES, OPTIONS, PROTOCOLS
 from neony_ros.rosenv import apply_ros_defaults
 
 
@@ -90,7 +91,7 @@ def run_one(experimenter: dict, nodes: dict, timeout_s: float, executor_class=No
 def _shares(choices):
     from neony_ros.model.protocol import choice_shares
     s = choice_shares(choices)
-    return ' '.join(f'{o} {s[o]:.2f}' for o in ('reach', 'walk', 'none'))
+    return ' '.join(f'{o} {s[o]:.2f}' for o in OPTIONS)
 
 
 def _walk_leads_from(records, onset: int, epochs: int):
@@ -149,9 +150,9 @@ def robot_study(a, nodes) -> None:
     print('\nsummary (mean over seeds; share = fraction of trials)')
     for condition, rows in summary.items():
         after = {o: [np.mean([c == o for c in r['after']]) for r in rows]
-                 for o in ('reach', 'walk', 'none')}
+                 for o in OPTIONS}
         late = {o: [np.mean([c == o for c in r['late']]) for r in rows]
-                for o in ('reach', 'walk', 'none')}
+                for o in OPTIONS}
         qf = np.mean([r['q'][far_state] for r in rows], axis=0)
         qc = np.mean([r['q'][close_state] for r in rows], axis=0)
         young_epochs = [w for r in rows for e, w in r['epoch_wall'].items() if e <= a.onset]
@@ -186,9 +187,8 @@ def infant_study(a, nodes) -> None:
 
 def main(argv=None) -> int:
     """Parse the options, run the study, print the figures."""
-    from neony_ros.model.protocol import CONDITIONS, GROUP_NAMES
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    p.add_argument('--protocol', choices=('robot', 'infant'), default='robot')
+    p.add_argument('--protocol', choices=PROTOCOLS, default='robot')
     p.add_argument('--conditions', nargs='+', choices=CONDITIONS,
                    default=['no_elation', 'elation'])
     p.add_argument('--groups', nargs='+', choices=GROUP_NAMES, default=list(GROUP_NAMES))

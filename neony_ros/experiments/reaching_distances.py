@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from neony_ros import names
 from neony_ros.experiments._graph import Graph, overrides
 from neony_ros.rosenv import apply_ros_defaults
 
@@ -56,12 +57,12 @@ def main(argv=None) -> int:
         order = [cm for cm in INFANT_CM for _ in range(a.presentations)]
         rng.shuffle(order)
         for cm in order:
-            graph.trigger('/sim/reset')
+            graph.trigger(names.SIM_RESET)
             torso = sim.robot.torso_position()
             dx = cm / 100.0 * scale + rng.uniform(-a.jitter, a.jitter)
             dy = rng.uniform(-a.jitter, a.jitter)
             graph.place_object(torso[0] + dx, torso[1] + dy, 0.375, float(np.hypot(dx, dy)))
-            response = graph.trigger('/reaching/reach')
+            response = graph.trigger(names.REACH)
             if 'aborted' in response.message:
                 raise RuntimeError(response.message)
             touched[cm].append(bool(response.success))

@@ -23,19 +23,10 @@ elated: the paper's "with elation" condition, set by the experimenter) override 
 """
 
 from dataclasses import dataclass
-import enum
 import math
 
+from neony_ros.names import Outcome  # noqa: F401 (the model's name for it)
 from neony_ros.params import param
-
-
-class Outcome(enum.IntEnum):
-    """The outcome of one decision trial, as carried on ``/decision/outcome``."""
-
-    FAILURE = -1
-    NONE = 0
-    SUCCESS = 1
-
 
 ELATION_MODES = ('off', 'on', 'dynamic')
 

@@ -21,9 +21,9 @@ import numpy as np
 
 from neony_ros.model.affect import Outcome
 from neony_ros.model.learning import choose, QTable, temperature
+from neony_ros.names import OPTIONS, SEED_MAX
 from neony_ros.params import param
 
-OPTIONS = ('reach', 'walk', 'none')
 N_DISTANCE_STATES = 6
 
 
@@ -32,7 +32,7 @@ class DecisionConfig:
     """Parameters of the decision module; ``config/neony.yaml`` mirrors these defaults."""
 
     seed: int = param(0, 'Seed of the random generator that draws the softmax choices.',
-                      low=0, high=2**31 - 1, read_only=True)
+                      low=0, high=SEED_MAX, read_only=True)
     learning_rate: float = param(
         0.1, 'Learning rate alpha of Q <- Q + alpha*delta.', low=0.0, high=1.0)
     reward_success: float = param(60.0, 'Reward R when the chosen option succeeds (paper: 60).',

@@ -30,15 +30,20 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from neony_ros.names import (  # noqa: F401 (OPTIONS: importable from here as before)
+    CONDITIONS,
+    DEFAULT_ONSET_EPOCH,
+    GROUP_NAMES,
+    OPTIONS,
+    PROTOCOLS,
+    SEED_MAX,
+)
 from neony_ros.params import param
 
-PROTOCOLS = ('robot', 'infant')
-CONDITIONS = ('no_elation', 'elation', 'dynamic')
 #: The infant study's distances (cm) and which of them the infants could reach.
 INFANT_DISTANCES_CM = (30, 37, 47, 60, 70)
 INFANT_CLOSE_CM = (30, 37)
 INFANT_SEQUENCE_LENGTH = 9
-OPTIONS = ('reach', 'walk', 'none')
 
 
 @dataclass(frozen=True)
@@ -69,7 +74,7 @@ GROUPS: Dict[str, Group] = {
         '12-month-old walking alone: as the non-walker, elated (failures ignored) '
         'throughout'),
 }
-GROUP_NAMES = tuple(GROUPS)
+assert tuple(GROUPS) == GROUP_NAMES, 'neony_ros.names.GROUP_NAMES lists the groups'
 
 
 @dataclass(frozen=True)
@@ -87,14 +92,15 @@ class ExperimenterConfig:
         'non_walker', 'Infant protocol: the simulated group (see docs/experiment.md).',
         choices=GROUP_NAMES, read_only=True)
     seed: int = param(0, 'Seed of the schedule (close/far switches, infant orders) and of '
-                      'the placement jitter.', low=0, high=2**31 - 1, read_only=True)
+                      'the placement jitter.', low=0, high=SEED_MAX, read_only=True)
     epochs: int = param(100, 'Robot protocol: number of epochs.', low=1, high=100000,
                         read_only=True)
     trials_per_epoch: int = param(10, 'Robot protocol: trials (one /decision/act each) per '
                                   'epoch.', low=1, high=10000, read_only=True)
     onset_epoch: int = param(
-        40, 'Robot protocol: walking onset once this many epochs are complete (paper: 40); '
-        "the walking node's 'mature' is set true then and only the far object is shown.",
+        DEFAULT_ONSET_EPOCH, 'Robot protocol: walking onset once this many epochs are complete '
+        "(paper: 40); the walking node's 'mature' is set true then and only the far object is "
+        'shown.',
         low=0, high=100000, read_only=True)
     switch_probability: float = param(
         0.4, 'Robot protocol: probability that the object switches between close and far '

@@ -42,6 +42,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from neony_ros.model.learning import choose, QTable
+from neony_ros.names import SEED_MAX
 from neony_ros.params import param
 from neony_ros.physics.gait import POSTURES_DEG
 
@@ -66,7 +67,7 @@ class WalkingConfig:
     """Parameters of the walking module; ``config/neony.yaml`` mirrors these defaults."""
 
     seed: int = param(0, 'Seed of the random generator that draws the softmax choices.',
-                      low=0, high=2**31 - 1, read_only=True)
+                      low=0, high=SEED_MAX, read_only=True)
     posture_p1_deg: tuple = _posture('P1', 'weight shifted onto the left leg')
     posture_p2_deg: tuple = _posture('P2', 'right leg lifted')
     posture_p3_deg: tuple = _posture('P3', 'right foot placed ahead')

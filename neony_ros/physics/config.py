@@ -6,6 +6,7 @@ itself (empty = the package's ``models/neony.xml``) as a read-only start-up para
 
 from dataclasses import dataclass
 
+from neony_ros.names import SEED_MAX
 from neony_ros.params import param
 from neony_ros.physics.robot import DEFAULT_FALL_HEIGHT_M, DEFAULT_FALL_TILT_RAD
 
@@ -29,7 +30,7 @@ class SimConfig:
         'motion is always published; 10 Hz costs about 0.3 of raw physics speed, 20 Hz 0.4.',
         low=1.0, high=1000.0, read_only=True)
     seed: int = param(
-        0, 'Seed of the reset-noise generator (numpy default_rng).', low=0, high=2**31 - 1,
+        0, 'Seed of the reset-noise generator (numpy default_rng).', low=0, high=SEED_MAX,
         read_only=True)
     reset_noise_deg: float = param(
         0.0, 'Uniform noise added to every actuated joint angle on /sim/reset (deg); keep it '

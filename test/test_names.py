@@ -1,0 +1,33 @@
+"""neony_ros.names holds the graph's names as plain data: importable without rclpy."""
+
+import subprocess
+import sys
+
+import pytest
+
+from neony_ros import names
+
+
+@pytest.mark.parametrize('module', ['neony_ros.names', 'neony_ros.report'])
+def test_module_imports_without_rclpy(module):
+    """A fresh interpreter that imports the module has no rclpy in sys.modules."""
+    code = f'import sys, {module}; print("rclpy" in sys.modules)'
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == 'False'
+
+
+def test_interfaces_take_their_names_from_names():
+    """Every Topic and Service of interfaces has the name names.py gives it."""
+    from neony_ros import interfaces as ifc
+    for key in dir(ifc):
+        value = getattr(ifc, key)
+        if isinstance(value, (ifc.Topic, ifc.Service)):
+            assert getattr(names, key) == value.name, key
+    assert ifc.AFFECT_STATE_FIELDS is names.AFFECT_STATE_FIELDS
+    assert ifc.OUTCOME_FIELDS is names.OUTCOME_FIELDS
+
+
+def test_the_groups_are_the_modelled_ones():
+    from neony_ros.model.protocol import GROUPS
+    assert tuple(GROUPS) == names.GROUP_NAMES

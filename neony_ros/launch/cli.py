@@ -1,0 +1,292 @@
+"""neony_launch: run the paper's experiments as whole node graphs (no ``launch``/``ros2`` CLI).
+
+``neony_launch --protocol robot --condition no_elation --condition elation --seeds 3
+--epochs 20 --out runs`` runs every (condition, seed) as one run of the whole graph: each node
+its own process, ``use_sim_time``, the recorder on, in a DDS domain of its own. Each run writes
+``OUT/<protocol>-<condition>-seed<k>/`` with its bag (``bag/``), the effective params file
+(``params.yaml``), the nodes' output (``logs/``) and ``summary.json``; at the end the launcher
+writes the report (``OUT/report/``, see ``neony_report``).
+
+``--sweep NODE.PARAM=V1,V2,...`` (repeatable) runs every condition and seed at every point of
+the grid (the product of the sweeps); a run's folder names its point
+(``robot-elation-tau_min=0.5,tau_gain=10-seed0``). ``--engine ray`` runs each run as a Ray task
+calling the same :func:`run_one` (a local instance on loopback, or ``--ray-address``).
+
+With ``--trials N`` it starts the graph without the experimenter instead and drives N decision
+trials itself (a quick look). With neither it starts every node and supervises them until
+Ctrl-C.
+
+A run ends in order: the recorder first (its bag is finalised), then every other node. A node
+that dies stops the run the same way and is named; Ctrl-C stops everything within 5 s, says so
+in one line and exits with 130.
+"""
+
+import argparse
+from dataclasses import replace
+import itertools
+import os
+from pathlib import Path
+import signal
+import sys
+from typing import Sequence
+
+from neony_ros.launch.domains import pick_domains
+from neony_ros.launch.pool import run_all
+from neony_ros.launch.processes import _interrupt, _interrupted_inside_rclpy, _say_interrupted
+from neony_ros.launch.quicklook import run_graph
+from neony_ros.launch.ray_engine import import_ray, RAY_INSTALL, run_ray
+from neony_ros.launch.spec import _with_domain, ENGINES, RunFailed, RunSpec
+from neony_ros.names import CONDITIONS, PROTOCOLS, SEED_MAX
+from neony_ros.paths import default_params_file
+from neony_ros.rosenv import apply_ros_defaults
+
+
+def _parse_set(values: Sequence[str], parser) -> dict:
+    """``--set node.param=value`` (YAML value) into ``{node: {param: value}}``, each checked."""
+    from neony_ros.sweep import parse_set
+    try:
+        return parse_set(values)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
+    """``--sweep node.param=v1,v2`` into the grid points, in run order (none: ``[{}]``)."""
+    from neony_ros.sweep import grid_points, parse_sweeps
+    try:
+        return grid_points(parse_sweeps(values, fixed)) or [{}]
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _check_experimenter(values: dict, parser) -> None:
+    """Refuse (parser error) an experimenter value from the options the node would refuse."""
+    from neony_ros.sweep import check
+    for name, value in values.items():
+        try:
+            check('experimenter', name, value, 'the experimenter would refuse',
+                  f'{name}={value}')
+        except ValueError as exc:
+            parser.error(str(exc))
+# Options of one mode only: given in the other they would be ignored, so they are refused.
+TRIALS_ONLY = ('trials', 'seed', 'nodes')
+PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
+                 'elation_from_epoch', 'set')
+ROBOT_ONLY = ('condition', 'trials_per_epoch', 'onset_epoch', 'elation_from_epoch')
+
+
+def _belong(options) -> str:
+    return f'{options[0]} belongs' if len(options) == 1 else f'{", ".join(options)} belong'
+
+
+def _option(name: str) -> str:
+    return '--' + name.replace('_', '-')
+
+
+def _given(args, names) -> list:
+    """Return the options among ``names`` that were given (not None, False or --trials 0)."""
+    return [_option(n) for n in names
+            if getattr(args, n, None) not in (None, False, [])
+            and not (n == 'trials' and args.trials == 0)]
+
+
+def build_specs(args, parser) -> list:
+    """Return the run specs of the command line in run order (bad values: a parser error)."""
+    if args.protocol not in PROTOCOLS:
+        parser.error(f"--protocol is '{args.protocol}'; allowed: {', '.join(PROTOCOLS)}.")
+    wrong = _given(args, TRIALS_ONLY)
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the quick look without --protocol; '
+                     'experiment runs take --seeds and --seed0.')
+    wrong = _given(args, ROBOT_ONLY) if args.protocol == 'infant' else []
+    if wrong:
+        parser.error(f'{_belong(wrong)} to the robot protocol; the infant '
+                     'protocol takes --group and --epochs (its repetitions).')
+    conditions = args.condition or (['no_elation'] if args.protocol == 'robot' else ['elation'])
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad:
+        parser.error(f"--condition '{bad[0]}' is not a condition; allowed: "
+                     f"{', '.join(CONDITIONS)}.")
+    if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
+        parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    if args.seed0 < 0 or args.seed0 + args.seeds - 1 > SEED_MAX:
+        parser.error(f'seeds {args.seed0}..{args.seed0 + args.seeds - 1} are outside '
+                     f'[0, {SEED_MAX}] (--seed0 and --seeds).')
+    if not args.timeout > 0:
+        parser.error(f'--timeout must be a positive number of seconds, got {args.timeout:g}.')
+    params_file = Path(args.params_file or default_params_file())
+    if not params_file.is_file():
+        parser.error(f'params file {params_file} does not exist.')
+    experimenter = {}
+    if args.trials_per_epoch is not None:
+        experimenter['trials_per_epoch'] = args.trials_per_epoch
+    for name in ('onset_epoch', 'elation_from_epoch'):
+        if getattr(args, name) is not None:
+            experimenter[name] = getattr(args, name)
+    overrides = _parse_set(args.set or [], parser)
+    grid = _parse_sweeps(args.sweep or [], overrides, parser)
+    groups = args.group or [None]
+    if args.protocol == 'robot' and args.group:
+        parser.error('--group belongs to the infant protocol (--protocol infant).')
+    epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
+                                                          else 100)
+    _check_experimenter({**experimenter, ('epochs' if args.protocol == 'robot'
+                                          else 'infant_repetitions'): epochs}, parser)
+    specs = []
+    # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
+    # robot keeps walking) so that the short runs fill the gaps at the end. A sweep's grid
+    # points vary within each condition, before the seeds.
+    for condition, group, point, k in itertools.product(
+            conditions, groups, grid, range(args.seed0, args.seed0 + args.seeds)):
+        specs.append(RunSpec(protocol=args.protocol, condition=condition, seed=k,
+                             epochs=epochs, out=str(args.out), params_file=str(params_file),
+                             record=not args.no_record, experimenter=experimenter,
+                             overrides=overrides, group=group, timeout_s=args.timeout,
+                             force=args.force, grid=point))
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        parser.error('two runs would share a folder; give each condition or group once.')
+    taken = [str(Path(s.out) / s.name) for s in specs if (Path(s.out) / s.name).exists()]
+    if taken and not args.force:  # before any run: a set must not stop half-way for this
+        more = f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''
+        parser.error(f'{taken[0]} already exists{more}; remove it, choose another --out, or '
+                     'pass --force to replace it.')
+    return specs
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """Return the command line of ``neony_launch`` (tests build run specs from it)."""
+    parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--protocol', default=None,
+                        help='run experiments: robot (paper Sec. V) or infant (Sec. II)')
+    parser.add_argument('--condition', action='append',
+                        help='no_elation, elation or dynamic; repeat for several')
+    parser.add_argument('--group', action='append',
+                        help='infant protocol: the simulated group; repeat for several')
+    parser.add_argument('--seeds', type=int, default=1, help='seeds per condition (default 1)')
+    parser.add_argument('--seed0', type=int, default=0, help='first seed (default 0)')
+    parser.add_argument('--epochs', type=int, default=None,
+                        help='epochs per run (default: 100 robot, 3 infant)')
+    parser.add_argument('--trials-per-epoch', type=int, default=None,
+                        help="trials per epoch (default: the experimenter's)")
+    parser.add_argument('--onset-epoch', type=int, default=None, help='walking onset epoch')
+    parser.add_argument('--elation-from-epoch', type=int, default=None,
+                        help='condition elation: ignore failures from this epoch on')
+    parser.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                        help='override a parameter of one node in every run')
+    parser.add_argument('--sweep', action='append', metavar='NODE.PARAM=V1,V2,...',
+                        help='run every condition and seed at each of these values; repeat '
+                             'for a grid (the product)')
+    parser.add_argument('--jobs', type=int, default=1,
+                        help="runs at once (default 1; --engine ray: the local instance's "
+                             'CPUs)')
+    parser.add_argument('--engine', default='local',
+                        help="local (a process pool, default) or ray (Ray tasks; pip install "
+                             "'.[ray]')")
+    parser.add_argument('--ray-address', default=None, metavar='ADDR',
+                        help='--engine ray: the Ray cluster to use (default: start a local '
+                             'instance on loopback)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='folder of the run folders and the report (default runs); '
+                             '--trials mode: record the trials into OUT/trials-seed<k>/bag')
+    parser.add_argument('--force', action='store_true', help='replace existing run folders')
+    parser.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    parser.add_argument('--no-report', action='store_true', help='do not write the report')
+    parser.add_argument('--params-file', type=Path, default=None,
+                        help='ROS params file for every node (default: the shipped '
+                             'config/neony.yaml)')
+    parser.add_argument('--seed', type=int, default=None,
+                        help='--trials mode: seed for every seeded node')
+    parser.add_argument('--nodes', default=None,
+                        help='--trials mode: comma-separated executables to start')
+    parser.add_argument('--trials', type=int, default=0,
+                        help='start the graph without the experimenter, run this many '
+                             '/decision/act trials, then stop')
+    parser.add_argument('--timeout', type=float, default=60.0,
+                        help='seconds to wait for a node, a service or a trial (default 60)')
+    return parser
+
+
+def main(argv=None) -> int:
+    """Console script ``neony_launch``."""
+    parser = make_parser()
+    args, extra = parser.parse_known_args(argv)
+    apply_ros_defaults()
+    # Ctrl-C and SIGTERM both stop the runs in order (a shell's '&' starts us with SIGINT
+    # ignored: take it back, the launcher must be stoppable).
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    if args.params_file is not None and not args.params_file.is_file():
+        parser.error(f'params file {args.params_file} does not exist.')
+    if args.trials < 0:
+        parser.error(f'--trials must be >= 0, got {args.trials}.')
+    if args.protocol is None:
+        wrong = _given(args, PROTOCOL_ONLY + ('sweep', 'ray_address')) + (
+            ['--engine'] if args.engine != 'local' else [])
+        if wrong:
+            parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '
+                         'infant); the quick look (--trials) takes --seed and --nodes.')
+        if not args.timeout > 0:
+            parser.error(f'--timeout must be a positive number of seconds, got '
+                         f'{args.timeout:g}.')
+        if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
+            parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
+        return run_graph(args, extra, parser)
+    if args.engine not in ENGINES:
+        parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
+    if args.ray_address and args.engine != 'ray':
+        parser.error('--ray-address belongs to --engine ray.')
+    if args.engine == 'ray' and import_ray(local=args.ray_address is None) is None:
+        parser.error(f'--engine ray needs Ray, which is not installed: {RAY_INSTALL}.')
+    if extra:
+        parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '
+                     'node parameters.')
+    args.out = args.out or Path('runs')
+    specs = build_specs(args, parser)
+    caller = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    try:
+        if args.engine == 'ray':  # a worker elsewhere has another working directory
+            specs = [replace(s, out=str(Path(s.out).resolve()),
+                             params_file=str(Path(s.params_file).resolve())) for s in specs]
+            where = args.ray_address or f'a local Ray instance (127.0.0.1, {args.jobs} CPUs)'
+            print(f'neony_launch: {len(specs)} run(s) as Ray tasks on {where}, each in a ROS '
+                  'domain free on its host', flush=True)
+        elif args.jobs == 1:
+            specs = [_with_domain(s, caller) for s in specs]
+            print(f'neony_launch: {len(specs)} run(s) in ROS_DOMAIN_ID={caller}, one at a time',
+                  flush=True)
+        else:
+            domains = pick_domains(min(args.jobs, len(specs)), avoid=caller)
+            print(f'neony_launch: {len(specs)} run(s), {args.jobs} at a time, in ROS domains '
+                  f'{", ".join(map(str, domains))} (one each while it runs)', flush=True)
+        for s in specs:
+            where = f' (ROS_DOMAIN_ID={s.domain_id})' if s.domain_id is not None else ''
+            print(f'neony_launch: {s.name} -> {Path(s.out) / s.name}{where}', flush=True)
+        if args.engine == 'ray':
+            code = run_ray(specs, args.jobs, args.ray_address)
+        else:
+            code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
+    except RunFailed as exc:
+        if not _interrupted_inside_rclpy():
+            print(f'neony_launch: {exc}', file=sys.stderr)
+            return 1
+        return _say_interrupted(specs)
+    except Exception:
+        if not _interrupted_inside_rclpy():
+            raise
+        return _say_interrupted(specs)
+    except KeyboardInterrupt:
+        return _say_interrupted(specs)
+    done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
+            .exists()]
+    if not args.no_report and not args.no_record and done:
+        from neony_ros.report import write_report
+        report_dir = Path(args.out) / 'report'
+        try:
+            written = write_report(done, report_dir)
+            print(f'neony_launch: report: {report_dir} ({len(written)} files)', flush=True)
+        except Exception as exc:
+            print(f'neony_launch: the report failed: {exc}', file=sys.stderr)
+            code = code or 1
+    return code

@@ -1,0 +1,159 @@
+"""The local engine: runs one after another, or ``--jobs`` at a time in spawned processes."""
+
+import multiprocessing
+import os
+from pathlib import Path
+import queue as queue_module
+import signal
+import sys
+import time
+from typing import Sequence
+
+from neony_ros.launch.processes import _die_with_parent, INTERRUPT_GRACE_S
+from neony_ros.launch.run import _end, _say_bag, run_one
+from neony_ros.launch.spec import _with_domain, DomainBusy, RunFailed, RunSpec
+
+
+def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
+    """Run one spec in a pool process, report its end on the queue."""
+    _die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
+    try:
+        folder = run_one(spec, progress=events.put)
+        events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
+    except KeyboardInterrupt:
+        events.put({'run': spec.name, 'end': 'interrupted'})
+    except (RunFailed, DomainBusy) as exc:
+        events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
+    except Exception as exc:
+        events.put({'run': spec.name, 'end': 'failed', 'why': f'{type(exc).__name__}: {exc}'})
+
+
+class Progress:
+    """Runs done, the current epochs and an ETA: a bar on a terminal, else a line per epoch."""
+
+    def __init__(self, specs: Sequence[RunSpec], stream=sys.stdout):
+        self.total = sum(s.epochs for s in specs)
+        self.runs = len(specs)
+        self.done_runs = 0
+        self.epochs = {s.name: 0 for s in specs}
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.t0 = time.monotonic()
+
+    def event(self, ev: dict) -> None:
+        """Take an event of a run (an epoch started, or a run ended) and show it."""
+        if ev.get('end'):
+            self.done_runs += 1
+            spec_epochs = self.epochs.get(ev['run'], 0)
+            self.epochs[ev['run']] = max(spec_epochs, ev.get('epochs', spec_epochs))
+            if self.tty:
+                self.stream.write('\r\033[K')
+            return
+        self.epochs[ev['run']] = max(ev['epoch'] - 1, 0)  # the epoch has just started
+        done = sum(self.epochs.values())
+        elapsed = time.monotonic() - self.t0
+        eta = (self.total - done) * elapsed / done if done else float('nan')
+        text = (f'runs {self.done_runs}/{self.runs} | {ev["run"]} epoch {ev["epoch"]}/'
+                f'{ev["epochs"]} | ETA {_duration(eta)}')
+        if self.tty:
+            width = 24
+            fill = int(width * done / max(self.total, 1))
+            self.stream.write(f'\r\033[K[{"#" * fill}{"." * (width - fill)}] {text}')
+        else:
+            self.stream.write(f'neony_launch: {text}\n')
+        self.stream.flush()
+
+    def finish_run(self, name: str, epochs: int) -> None:
+        """Count a run as done (all its epochs)."""
+        self.epochs[name] = epochs
+        self.event({'run': name, 'end': True, 'epochs': epochs})
+
+
+def _duration(seconds: float) -> str:
+    if seconds != seconds:  # NaN: no rate yet
+        return '--'
+    seconds = int(round(seconds))
+    return f'{seconds // 60}m{seconds % 60:02d}s' if seconds >= 60 else f'{seconds}s'
+
+
+def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) -> int:
+    """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
+
+    With ``jobs`` > 1 each run takes one of ``domains`` while it runs and gives it back at its
+    end: two runs never share a domain at the same time.
+    """
+    progress = Progress(specs)
+    failures, folders = [], []
+
+    def finished(spec, folder):
+        progress.finish_run(spec.name, spec.epochs)
+        folders.append(folder)
+        bag = ' (bag ' + str(folder / 'bag') + ')' if spec.record else ''
+        print(f'neony_launch: {spec.name} done in domain {spec.domain_id}: {folder}{bag}',
+              flush=True)
+
+    if jobs == 1:
+        for spec in specs:
+            try:
+                finished(spec, run_one(spec, progress=progress.event))
+            except DomainBusy as exc:
+                print(f'neony_launch: {exc}', file=sys.stderr)
+                return 2
+            except RunFailed as exc:
+                progress.finish_run(spec.name, spec.epochs)
+                failures.append(str(exc))
+                print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+                _say_bag(spec)
+                return _end(failures, folders, specs)
+        return _end(failures, folders, specs)
+    ctx = multiprocessing.get_context('spawn')
+    events = ctx.Queue()
+    pending = list(specs)
+    free = list(domains)
+    running = {}  # name -> (worker process, its spec with the domain it holds)
+    try:
+        while pending or running:
+            while pending and len(running) < jobs and free and not failures:
+                spec = _with_domain(pending.pop(0), free.pop(0))
+                print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
+                      flush=True)
+                proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)
+                proc.start()
+                running[spec.name] = (proc, spec)
+            try:
+                ev = events.get(timeout=0.2)
+            except queue_module.Empty:
+                for name, (proc, spec) in list(running.items()):
+                    if not proc.is_alive() and events.empty():
+                        failures.append(f'{name}: its worker process exited with code '
+                                        f'{proc.exitcode}.')
+                        running.pop(name)
+                        free.append(spec.domain_id)
+                continue
+            if 'end' not in ev:
+                progress.event(ev)
+                continue
+            proc, spec = running.pop(ev['run'])
+            proc.join()
+            free.append(spec.domain_id)
+            if ev['end'] == 'done':
+                finished(spec, Path(ev['folder']))
+            else:
+                progress.finish_run(spec.name, spec.epochs)
+                failures.append(ev.get('why', f'{spec.name} was interrupted.'))
+                print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
+                _say_bag(spec)
+                pending.clear()  # a failure stops the set: the rest would be incomplete
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        procs = [proc for proc, _ in running.values()]
+        for proc in procs:
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + INTERRUPT_GRACE_S + 0.5
+        for proc in procs:
+            proc.join(max(deadline - time.monotonic(), 0.1))
+            if proc.is_alive():
+                proc.kill()
+        raise
+    return _end(failures, folders, specs)

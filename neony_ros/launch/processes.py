@@ -1,0 +1,208 @@
+"""The node processes of one graph: start, watch and stop them; the launcher's stop signals."""
+
+import ctypes
+from importlib import metadata
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, Optional, Sequence
+
+from neony_ros.launch.spec import _unfinished_bags
+from neony_ros.names import NODE_OF
+from neony_ros.rosenv import apply_ros_defaults
+
+GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
+INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
+EXIT_INTERRUPTED = 130
+
+
+def installed_executables() -> set:
+    """Names of this package's console scripts that are installed."""
+    names = set()
+    for ep in metadata.entry_points(group='console_scripts'):
+        dist = getattr(ep, 'dist', None)
+        if dist is not None and dist.metadata['Name'].replace('-', '_') == 'neony_ros':
+            names.add(ep.name)
+    return names
+
+
+def executable_path(name: str) -> str:
+    """Where the executable ``name`` is: next to this interpreter, or on PATH."""
+    beside = Path(sys.executable).parent / name
+    if beside.exists():
+        return str(beside)
+    lib = Path(__file__).resolve().parents[4] / 'neony_ros' / name  # colcon: lib/neony_ros
+    if lib.exists():
+        return str(lib)
+    return name
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Put the child in its own process group and have it get SIGTERM when the launcher dies.
+
+    Ctrl-C then reaches only the launcher, which stops the nodes in order, and no node
+    outlives a launcher that was killed.
+    """
+    os.setpgid(0, 0)
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def _node_preexec() -> None:  # pragma: no cover - runs in the child between fork and exec
+    """Prepare a node's process: :func:`_die_with_parent`, and Ctrl-C and SIGTERM delivered.
+
+    A Ray worker blocks SIGINT, and a blocked signal stays blocked across exec: a node started
+    from it would never see the launcher's Ctrl-C and would have to be killed.
+    """
+    _die_with_parent()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+def node_env(domain_id: Optional[int]) -> dict:
+    """Return the environment of a node process: the run's domain, DDS on loopback by default."""
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    apply_ros_defaults(env)
+    return env
+
+
+class Launcher:
+    """Start, watch and stop the node processes of one graph."""
+
+    def __init__(self, params_file: Path, seed: Optional[int] = None,
+                 extra_args: Sequence[str] = (), domain_id: Optional[int] = None,
+                 log_dir: Optional[Path] = None):
+        self.params_file = params_file
+        self.seed = seed
+        self.extra_args = list(extra_args)
+        self.env = node_env(domain_id)
+        self.log_dir = log_dir
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self.cpu_s: Dict[str, float] = {}
+        self._logs = []
+
+    def start(self, exe: str, node: str, seeded: bool = False) -> None:
+        """Start one node from its executable with the params file (and the seed)."""
+        argv = [executable_path(exe), '--ros-args', '--params-file', str(self.params_file)]
+        if seeded and self.seed is not None:
+            argv += ['-p', f'{node}:seed:={self.seed}']
+        argv += self.extra_args
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = open(self.log_dir / f'{node}.log', 'w')
+            self._logs.append(out)
+        self.procs[exe] = subprocess.Popen(argv, env=self.env, stdout=out,
+                                           stderr=subprocess.STDOUT if out else None,
+                                           preexec_fn=_node_preexec)
+
+    def failed(self) -> Optional[str]:
+        """Return a sentence for the first node that has exited, if any."""
+        for exe, proc in self.procs.items():
+            if proc.poll() is not None:
+                return f'{exe} (node {NODE_OF.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
+        return None
+
+    def log_tail(self, exe: str, lines: int = 5) -> str:
+        """Return the last lines a node printed (when its output goes to a log file)."""
+        if self.log_dir is None:
+            return ''
+        path = self.log_dir / f'{NODE_OF.get(exe, exe)}.log'
+        try:
+            return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
+        except OSError:
+            return ''
+
+    def cpu_seconds(self) -> Dict[str, float]:
+        """CPU time (user + system, s) each running node process has used so far (Linux)."""
+        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
+        used = {}
+        for exe, proc in self.procs.items():
+            try:
+                fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
+            except (OSError, IndexError):
+                continue  # exited, or no /proc on this system
+            used[NODE_OF.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
+        return used
+
+    def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,
+             together: bool = False) -> int:
+        """Stop the nodes: those in ``first``, then the rest in reverse start order.
+
+        Each gets SIGINT (a node's clean Ctrl-C) and is awaited before the next one gets its
+        signal: a node deleting its DDS participant while other participants leave is what
+        can livelock Fast DDS 2.14 (``neony_ros.nodes.process._bounded_teardown``; 2 of 25
+        runs stopped all at once hung a node). ``together`` signals the rest at once instead
+        (the launcher's own Ctrl-C, where being gone quickly matters more). A node still
+        running at the end of the grace period gets SIGKILL. Returns the worst exit code (a
+        node that ended on Ctrl-C counts as clean). The CPU time each node used is kept in
+        ``cpu_s`` (the run's summary.json reports it).
+        """
+        self.cpu_s = self.cpu_seconds()
+        deadline = time.monotonic() + grace_s
+        worst = 0
+        ordered = [exe for exe in first if exe in self.procs]
+        rest = [exe for exe in reversed(list(self.procs)) if exe not in ordered]
+        groups = [[exe] for exe in ordered] + ([rest] if together else [[exe] for exe in rest])
+        for group in groups:
+            for exe in group:
+                if self.procs[exe].poll() is None:
+                    self.procs[exe].send_signal(signal.SIGINT)
+            for exe in group:
+                worst = self._reap(exe, deadline) or worst
+        for log in self._logs:
+            log.close()
+        self._logs.clear()
+        return worst
+
+    def _reap(self, exe: str, deadline: float) -> int:
+        proc = self.procs[exe]
+        try:
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            print(f'neony_launch: {exe} ignored Ctrl-C; killing it.', file=sys.stderr)
+            proc.kill()
+            proc.wait()
+        code = proc.returncode
+        return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
+
+
+def _how_it_ended(code: int) -> str:
+    if code < 0:
+        try:
+            return f'was killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'was killed by signal {-code}'
+    return f'exited with code {code}'
+#: The stop signals (Ctrl-C, SIGTERM) this launcher received.
+STOP_SIGNALS: list = []
+
+
+def _say_interrupted(specs) -> int:
+    bags = _unfinished_bags(specs)
+    print('neony_launch: interrupted (Ctrl-C): every node stopped'
+          + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
+          file=sys.stderr, flush=True)
+    return EXIT_INTERRUPTED
+
+
+def _interrupt(signum, frame):
+    STOP_SIGNALS.append(signum)
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _interrupted_inside_rclpy() -> bool:
+    """Whether an exception being handled is a stop signal that surfaced as another one.
+
+    The KeyboardInterrupt of a signal can be raised while pybind11 converts an argument of an
+    rclpy call, which turns it into "RuntimeError: Unable to convert call argument" (seen
+    once in about 60 Ctrl-Cs of the quick look). After a stop signal, any exception is the
+    stop.
+    """
+    return bool(STOP_SIGNALS)

@@ -1,0 +1,323 @@
+"""One run of the whole graph: start it, watch the experiment, summarise it (:func:`run_one`)."""
+
+from dataclasses import asdict
+import json
+import os
+from pathlib import Path
+import shutil
+import signal
+import socket
+import sys
+import time
+from typing import Callable, Optional, Sequence
+
+import yaml
+
+from neony_ros.launch.probe import probe
+from neony_ros.launch.processes import (
+    _how_it_ended,
+    _interrupt,
+    _interrupted_inside_rclpy,
+    GRACE_S,
+    installed_executables,
+    INTERRUPT_GRACE_S,
+    Launcher,
+)
+from neony_ros.launch.spec import (
+    _graph_nodes,
+    busy_sentence,
+    DISCOVERY_S,
+    DomainBusy,
+    effective_params,
+    params_header,
+    RunFailed,
+    RunSpec,
+    TRIAL_NEEDS,
+)
+from neony_ros.names import EXPERIMENT_TOPICS, GRAPH, GRAPH_NAMES, NODE_OF, RECORDED_EVENTS
+from neony_ros.rosenv import apply_ros_defaults
+
+RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
+
+
+def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) -> Path:
+    """Run one (protocol, condition, seed) as a whole graph; return its folder.
+
+    No state is shared with the caller: everything comes from ``spec`` and goes to the folder
+    (and the optional ``progress`` callback, which gets plain dicts). Raises
+    :class:`DomainBusy` when the domain already has nodes of the graph, :class:`RunFailed`
+    naming the node when one dies, and lets KeyboardInterrupt through after the same ordered
+    stop (the bag is finalised either way).
+    """
+    folder = Path(spec.out) / spec.name
+    if folder.exists():
+        if not spec.force:
+            raise RunFailed(f'{folder} already exists; remove it, choose another --out, or '
+                            'pass --force to replace it.')
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    bag_dir = folder / 'bag'
+    params_path = folder / 'params.yaml'
+    params = effective_params(spec, bag_dir)
+    params_path.write_text(params_header(spec) + yaml.safe_dump(params, sort_keys=False))
+    domain = spec.domain_id if spec.domain_id is not None else int(
+        os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    installed = installed_executables()
+    wanted = [exe for exe, *_ in GRAPH if spec.record or exe != 'recorder_node']
+    missing = [exe for exe in wanted if exe not in installed]
+    if missing:
+        raise RunFailed(f'{", ".join(missing)} not installed (not part of this build): a run '
+                        'needs the whole graph.')
+
+    apply_ros_defaults()
+    with probe('neony_launch', domain) as p:
+        return _run(spec, progress, p, folder, bag_dir, params_path, params, domain)
+
+
+def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Path:
+    """:func:`run_one` on the probe ``p``: start the graph, watch the experiment, summarise."""
+    from neony_ros import interfaces as ifc
+    from neony_ros.report import RunData
+
+    node, spin_until = p.node, p.spin_until
+    data = RunData(name=spec.name, seed=spec.seed)
+    t0 = time.monotonic()
+    topics = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_DONE,
+              ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_CONDITION, ifc.CHOICE, ifc.OUTCOME,
+              ifc.AFFECT_STATE, ifc.Q_VALUES, ifc.EXPERIMENT_REACH_RATES)
+    last_event = [time.monotonic()]
+
+    def on(topic):
+        def callback(msg):
+            data.add(topic.name, msg, 0)
+            last_event[0] = time.monotonic()
+            if topic is ifc.EXPERIMENT_EPOCH and progress is not None:
+                progress({'run': spec.name, 'epoch': int(msg.data), 'epochs': spec.epochs,
+                          'domain': domain})
+        return callback
+
+    readers = {topic.name: ifc.subscribe_in_order(node, topic, on(topic), depth=10000)
+               for topic in topics}
+
+    launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
+    status = {'ok': False}
+    # The experiment's own wall time: from its first trial (/experiment/trial) to
+    # /experiment/done. Before it is start-up (the processes, DDS discovery, the experimenter
+    # waiting for its services: summary.json's startup_s); the recorder's settling and the
+    # stops after it are not the experiment's either.
+    t_experiment = t_done = None
+    try:
+        _start(spec, p, launcher, readers, params, domain)
+        last_event[0] = time.monotonic()
+        while data.done_value is None:
+            p.spin_once(timeout_sec=0.1)
+            if t_experiment is None and data.trial_tags:
+                t_experiment = time.monotonic()
+            why = launcher.failed()
+            if why:
+                spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
+                if not data.done:
+                    dead = next(exe for exe, proc in launcher.procs.items()
+                                if proc.poll() is not None)
+                    if spec.record and dead != 'recorder_node':  # its bag should say how far
+                        spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 2.0)
+                    tail = launcher.log_tail(dead)
+                    raise RunFailed(f'{spec.name}: {why} during epoch {data.epoch or 0} of '
+                                    f'{spec.epochs}' + (f'; its last output:\n{tail}'
+                                                        if tail else '.'))
+            if time.monotonic() - last_event[0] > max(spec.timeout_s, 300.0):
+                raise RunFailed(f'{spec.name}: no experiment progress for '
+                                f'{max(spec.timeout_s, 300.0):g} s (epoch {data.epoch}).')
+        t_done = time.monotonic()
+        # /experiment/done can overtake the last trial's messages in the executor's queue:
+        # take what is still pending until every topic agrees (bounded).
+        spin_until(data.consistent, 2.0)
+        if spec.record:  # a recorder starved by a busy machine may not have found them yet
+            spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
+        # The recorder is another reader of the same messages and has no acknowledgement to
+        # await: give it a moment to take the last ones before it is stopped (measured: the
+        # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
+        spin_until(lambda: False, RECORDER_SETTLE_S)
+        if not data.done:
+            tail = launcher.log_tail('experimenter_node')
+            raise RunFailed(f'{spec.name}: the experimenter stopped the run during epoch '
+                            f'{data.epoch}' + (f'; its last output:\n{tail}' if tail else '.'))
+        status['ok'] = True
+    except KeyboardInterrupt:
+        status['interrupted'] = True
+        raise
+    except Exception:
+        if not _interrupted_inside_rclpy():
+            raise
+        status['interrupted'] = True
+        raise KeyboardInterrupt from None
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
+        try:
+            grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
+            code = launcher.stop(first=['recorder_node'], grace_s=grace,
+                                 together=bool(status.get('interrupted')))
+            p.close()
+            _write_summary(spec, folder, bag_dir, domain, data, launcher, status['ok'],
+                           (t0, t_experiment, t_done))
+            recorder = launcher.procs.get('recorder_node')
+            if status['ok'] and recorder is not None and recorder.returncode not in (
+                    0, -signal.SIGINT, -signal.SIGTERM):
+                raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
+                                f'{_how_it_ended(recorder.returncode)}): its bag is not '
+                                'finalised.')
+            if status['ok'] and code:  # the data is complete: say so, do not fail the run
+                print(f'neony_launch: {spec.name}: a node did not stop cleanly (exit code '
+                      f'{code}; its log in {folder / "logs"} says why); the run and its bag '
+                      'are complete.', file=sys.stderr)
+        finally:
+            signal.signal(signal.SIGINT, _interrupt)
+    return folder
+
+
+def _start(spec, p, launcher, readers, params, domain) -> None:
+    """Start the graph in order and wait until it is ready for the first trial.
+
+    RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
+    """
+    from neony_ros import interfaces as ifc
+
+    node, spin_until = p.node, p.spin_until
+    seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
+    if seen:
+        raise DomainBusy(busy_sentence(domain, seen))
+    if spec.record:  # first, so that it hears the whole run
+        _start_and_wait(launcher, ['recorder_node'], node, spin_until, spec.timeout_s)
+    _start_and_wait(launcher, [e for e in TRIAL_NEEDS], node, spin_until, spec.timeout_s)
+    if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
+                      spec.timeout_s):
+        _raise_if_a_node_died(launcher, 'at start-up')
+        raise RunFailed(f'{ifc.DECISION_ACT.name} did not appear within '
+                        f'{spec.timeout_s:g} s.')
+    if spec.record and not spin_until(
+            lambda: launcher.failed() or recorder_listens(node, to_record(node, params)),
+            spec.timeout_s):
+        _raise_if_a_node_died(launcher, 'at start-up')
+        missing = [t for t in to_record(node, params) if not recorder_listens(node, [t])]
+        raise RunFailed(f'the recorder did not subscribe to {", ".join(missing)} within '
+                        f'{spec.timeout_s:g} s.')
+    # This node's readers of what the running nodes publish are matched before the first
+    # trial: a reader that matches a writer late gets the writer's first samples late or
+    # not at all (seen under --jobs 2: a run's first choice was counted in its second
+    # epoch). The experimenter's first trial waits for the readers of its /experiment/trial
+    # itself (trial_subscribers).
+    running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
+    if not spin_until(lambda: launcher.failed() or all(
+            readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):
+        _raise_if_a_node_died(launcher, 'at start-up')
+        late = [t.name for t in running if not readers[t.name].get_publisher_count()]
+        raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
+                        f'within {spec.timeout_s:g} s.')
+    _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
+
+
+def _write_summary(spec, folder, bag_dir, domain, data, launcher, ok, times) -> None:
+    """Write the run's summary.json; ``times``: (start, first trial, done) monotonic."""
+    t0, t_experiment, t_done = times
+    wall_s = time.monotonic() - t0
+    experiment_s = (None if t_experiment is None else
+                    (t_done or time.monotonic()) - t_experiment)
+    summary = data.summary()
+    summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
+                   group=spec.group, seed=spec.seed, domain_id=domain,
+                   grid=spec.grid, host=socket.gethostname(),
+                   wall_time_s=round(wall_s, 3), finished=ok,
+                   experiment_wall_time_s=experiment_s and round(experiment_s, 3),
+                   startup_s=t_experiment and round(t_experiment - t0, 3),
+                   bag=str(bag_dir) if spec.record else None, spec=asdict(spec),
+                   cpu_s=launcher.cpu_s)
+    if spec.record and bag_dir.exists():
+        summary.update(_bag_facts(bag_dir))
+    if summary.get('sim_time_s') and experiment_s:  # sim time per wall second
+        summary['real_time_factor'] = round(summary['sim_time_s'] / experiment_s, 3)
+    (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+
+
+def to_record(node, params: dict) -> list:
+    """Return the topics the recorder must have subscribed to before the experiment starts.
+
+    Every topic the running nodes of the graph publish and the run's recorder is set to
+    record (its ``topics`` and ``exclude``), and the trial events. A subscription on the graph
+    shows the recorder has discovered the publishers' endpoints; before that, what a volatile
+    publisher sends is lost to the bag (measured in the suite on a loaded machine: the walking
+    node's 12 trajectories, rewards and transitions of a short run were all missing).
+    """
+    import re
+
+    from neony_ros.nodes.bag_ros import selects
+
+    rec = (params.get('recorder') or {}).get('ros__parameters') or {}
+    topics = list(rec.get('topics') or [])
+    exclude = [re.compile(p) for p in rec.get('exclude') or []]
+    names = set(RECORDED_EVENTS)
+    for name, namespace in node.get_node_names_and_namespaces():
+        if name in GRAPH_NAMES and name != 'recorder':
+            try:
+                names |= {t for t, _ in node.get_publisher_names_and_types_by_node(name,
+                                                                                   namespace)}
+            except Exception:  # the node went away meanwhile: launcher.failed() says so
+                continue
+    return sorted(t for t in names if selects(t, topics, exclude))
+
+
+def recorder_listens(node, topics: Sequence[str] = RECORDED_EVENTS) -> bool:
+    """Whether the recorder node has subscribed to every one of ``topics``."""
+    return all(any(info.node_name == 'recorder' for info in
+                   node.get_subscriptions_info_by_topic(topic)) for topic in topics)
+
+
+def _has_service(node, name: str) -> bool:
+    return any(n == name for n, _ in node.get_service_names_and_types())
+
+
+def _raise_if_a_node_died(launcher, when: str) -> None:
+    """RunFailed naming the first node that exited and its last output, if one did.
+
+    A wait that ends because a node died must say so, not that something did not appear in
+    time (a start-up once said 'the recorder did not subscribe ... within 60 s' after 8 s).
+    """
+    why = launcher.failed()
+    if why:
+        dead = next(exe for exe, proc in launcher.procs.items()
+                                if proc.poll() is not None)
+        tail = launcher.log_tail(dead)
+        raise RunFailed(f'{why} {when}' + (f'; its last output:\n{tail}' if tail else '.'))
+
+
+def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
+    """Start nodes and wait until each is visible on the graph; RunFailed if one is not."""
+    for exe, name, seeded, _ in GRAPH:
+        if exe in exes:
+            launcher.start(exe, name)
+    names = {NODE_OF[exe] for exe in exes}
+    up = spin_until(lambda: launcher.failed() or names <= set(_graph_nodes(node)), timeout_s)
+    _raise_if_a_node_died(launcher, 'at start-up')
+    if not up:
+        raise RunFailed(f'node(s) {", ".join(sorted(names - set(_graph_nodes(node))))} not up '
+                        f'within {timeout_s:g} s.')
+
+
+def _bag_facts(bag_dir: Path) -> dict:
+    """Sim time and completeness of a run's bag (read with the project's reader)."""
+    try:
+        from neony_ros.report import read_bag_facts
+        return read_bag_facts(bag_dir)
+    except Exception as exc:  # a bag that cannot be read is reported, not fatal for the run
+        return {'bag_error': str(exc)}
+
+
+def _say_bag(spec: RunSpec) -> None:
+    bag = Path(spec.out) / spec.name / 'bag'
+    if spec.record and bag.exists():
+        print(f'neony_launch: the bag of {spec.name} is at {bag}', file=sys.stderr, flush=True)
+
+
+def _end(failures, folders, specs) -> int:
+    if failures:
+        return 1
+    return 0

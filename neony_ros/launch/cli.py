@@ -35,7 +35,7 @@ from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import _interrupt, _interrupted_inside_rclpy, _say_interrupted
 from neony_ros.launch.quicklook import run_graph
 from neony_ros.launch.ray_engine import import_ray, RAY_INSTALL, run_ray
-from neony_ros.launch.spec import _with_domain, ENGINES, RunFailed, RunSpec
+from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
 from neony_ros.names import CONDITIONS, PROTOCOLS, SEED_MAX
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import apply_ros_defaults
@@ -253,7 +253,7 @@ def main(argv=None) -> int:
             print(f'neony_launch: {len(specs)} run(s) as Ray tasks on {where}, each in a ROS '
                   'domain free on its host', flush=True)
         elif args.jobs == 1:
-            specs = [_with_domain(s, caller) for s in specs]
+            specs = [replace(s, domain_id=caller) for s in specs]
             print(f'neony_launch: {len(specs)} run(s) in ROS_DOMAIN_ID={caller}, one at a time',
                   flush=True)
         else:

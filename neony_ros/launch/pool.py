@@ -1,5 +1,6 @@
 """The local engine: runs one after another, or ``--jobs`` at a time in spawned processes."""
 
+from dataclasses import replace
 import multiprocessing
 import os
 from pathlib import Path
@@ -11,7 +12,7 @@ from typing import Sequence
 
 from neony_ros.launch.processes import _die_with_parent, INTERRUPT_GRACE_S
 from neony_ros.launch.run import _end, _say_bag, run_one
-from neony_ros.launch.spec import _with_domain, DomainBusy, RunFailed, RunSpec
+from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
 
 
 def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
@@ -83,11 +84,10 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     end: two runs never share a domain at the same time.
     """
     progress = Progress(specs)
-    failures, folders = [], []
+    failures = []
 
     def finished(spec, folder):
         progress.finish_run(spec.name, spec.epochs)
-        folders.append(folder)
         bag = ' (bag ' + str(folder / 'bag') + ')' if spec.record else ''
         print(f'neony_launch: {spec.name} done in domain {spec.domain_id}: {folder}{bag}',
               flush=True)
@@ -104,8 +104,8 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
                 failures.append(str(exc))
                 print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
                 _say_bag(spec)
-                return _end(failures, folders, specs)
-        return _end(failures, folders, specs)
+                return _end(failures)
+        return _end(failures)
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
     pending = list(specs)
@@ -114,7 +114,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     try:
         while pending or running:
             while pending and len(running) < jobs and free and not failures:
-                spec = _with_domain(pending.pop(0), free.pop(0))
+                spec = replace(pending.pop(0), domain_id=free.pop(0))
                 print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
                       flush=True)
                 proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)
@@ -156,4 +156,4 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
             if proc.is_alive():
                 proc.kill()
         raise
-    return _end(failures, folders, specs)
+    return _end(failures)

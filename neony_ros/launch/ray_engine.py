@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 from neony_ros.launch.domains import claim_domain
 from neony_ros.launch.processes import _interrupt
 from neony_ros.launch.run import _end, _say_bag, run_one
-from neony_ros.launch.spec import _with_domain, DomainBusy, RunFailed, RunSpec
+from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
 
 RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
 # A local Ray instance stays on this machine: loopback only, no usage reports, no dashboard.
@@ -56,8 +56,7 @@ def ray_run(spec: RunSpec) -> dict:
         for attempt in range(3):
             domain, lock = claim_domain(avoid)
             try:  # a retry replaces the folder the refused attempt made
-                folder = run_one(_with_domain(replace(spec, force=spec.force or attempt > 0),
-                                              domain))
+                folder = run_one(replace(spec, force=spec.force or attempt > 0, domain_id=domain))
                 break
             except DomainBusy:  # a program without locks took it since the probe
                 avoid.add(domain)
@@ -140,7 +139,7 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
     finally:
         ray.shutdown()
         signal.signal(signal.SIGINT, _interrupt)
-    return _end(failures, [], specs)
+    return _end(failures)
 
 
 def _cancel(ray, refs, specs) -> None:

@@ -77,7 +77,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Path:
     """:func:`run_one` on the probe ``p``: start the graph, watch the experiment, summarise."""
     from neony_ros import interfaces as ifc
-    from neony_ros.report import RunData
+    from neony_ros.run_data import RunData
 
     node, spin_until = p.node, p.spin_until
     data = RunData(name=spec.name, seed=spec.seed)
@@ -317,7 +317,6 @@ def _say_bag(spec: RunSpec) -> None:
         print(f'neony_launch: the bag of {spec.name} is at {bag}', file=sys.stderr, flush=True)
 
 
-def _end(failures, folders, specs) -> int:
-    if failures:
-        return 1
-    return 0
+def _end(failures) -> int:
+    """Return the exit code of a run set: 1 when a run failed."""
+    return 1 if failures else 0

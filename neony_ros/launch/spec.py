@@ -1,6 +1,6 @@
 """What one run is: its RunSpec (plain data), its effective params and the launcher's errors."""
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 import json
 from pathlib import Path
 from typing import Optional, Sequence
@@ -105,9 +105,6 @@ def params_header(spec: RunSpec) -> str:
     return (f'# neony_launch --sweep grid point: {point_label(spec.grid)} '
             f'({", ".join(f"{k}={v!r}" for k, v in spec.grid.items())})\n')
 
-
-def _with_domain(spec: RunSpec, domain: int) -> RunSpec:
-    return RunSpec(**{**asdict(spec), 'domain_id': domain})
 
 
 def busy_sentence(domain: int, seen: Sequence[str]) -> str:

@@ -43,7 +43,6 @@ from neony_ros.params import param
 #: The infant study's distances (cm) and which of them the infants could reach.
 INFANT_DISTANCES_CM = (30, 37, 47, 60, 70)
 INFANT_CLOSE_CM = (30, 37)
-INFANT_SEQUENCE_LENGTH = 9
 
 
 @dataclass(frozen=True)

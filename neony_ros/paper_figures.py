@@ -221,8 +221,11 @@ def _grid_axes(points: List[dict]):
     keys = list(points[0])
     col_key = keys[-1]
     cols = list(dict.fromkeys(p[col_key] for p in points))
+    if all(isinstance(c, (int, float)) for c in cols):
+        cols.sort()  # a numeric axis reads in order, whatever order the runs came in
+    order = sorted(range(len(points)), key=lambda i: [points[i][k] for k in keys[:-1]])
     row_label = [','.join(f'{k.split(".")[-1]}={p[k]}' for k in keys[:-1]) for p in points]
-    rows = list(dict.fromkeys(row_label))
+    rows = list(dict.fromkeys(row_label[i] for i in order))
     return col_key, cols, rows, row_label
 
 

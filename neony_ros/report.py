@@ -424,13 +424,10 @@ def group_summary(groups: Dict[str, List[Run]]) -> dict:
                 for d, t in keys}}
             continue
         entry = {**out.get(name, {}), 'seeds': len(runs), 'onset_epoch': runs[0].onset_epoch}
+        from neony_ros.paper_figures import mean_ci  # one t-interval for every table
         for option in OPTIONS:
-            values = [after_onset_shares(r)[option] for r in runs]
-            m = _nanmean(values)
-            s = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-            half = t95(len(values)) * s / math.sqrt(len(values)) if len(values) > 1 else 0.0
-            entry[f'after_onset_{option}'] = {'mean': _num(m), 'ci95': [_num(m - half),
-                                                                         _num(m + half)]}
+            stats = mean_ci([after_onset_shares(r)[option] for r in runs])
+            entry[f'after_onset_{option}'] = {'mean': stats['mean'], 'ci95': stats['ci95']}
         out[name] = entry
     return out
 

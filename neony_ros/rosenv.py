@@ -49,13 +49,42 @@ def claim_own_domain() -> int:
                        'ROS_DOMAIN_ID yourself.')
 
 
+#: The Fast DDS profile that binds every DDS socket to 127.0.0.1 (neony_ros/dds/loopback.xml).
+LOOPBACK_PROFILE = Path(__file__).resolve().parent / 'dds' / 'loopback.xml'
+#: The environment variables through which Fast DDS 2 and 3 take a user's XML profile.
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
 def apply_ros_defaults(environ=os.environ, own_domain: bool = False) -> None:
-    """Keep DDS discovery on loopback unless the user chose otherwise (set it explicitly).
+    """Keep DDS on loopback unless the user chose otherwise; idempotent, before rclpy starts.
+
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone limits whom discovery talks to, but Fast
+    DDS still binds sockets on every interface (``0.0.0.0`` and the machine's external address).
+    So unless the user set a profile of their own (:data:`PROFILE_VARIABLES`) or asked for the
+    network (``ROS_AUTOMATIC_DISCOVERY_RANGE`` ``SUBNET``, ``OFF`` or ``SYSTEM_DEFAULT``), the
+    project's :data:`LOOPBACK_PROFILE` is used and the range is set to ``SYSTEM_DEFAULT``, which
+    leaves the transports to the profile (with ``LOCALHOST`` rmw adds sockets of its own on every
+    interface). Otherwise the range defaults to ``LOCALHOST`` as before.
 
     ``own_domain``: also claim a ROS domain of this process's own (:func:`claim_own_domain`)
     unless ``ROS_DOMAIN_ID`` is set, so a benchmark, experiment or test run never meets
     another's nodes; child processes inherit it through the environment.
     """
+    own_profile = any(environ.get(name) for name in PROFILE_VARIABLES)
+    scope = environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not own_profile and scope == 'LOCALHOST':
+        environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(LOOPBACK_PROFILE)
+        environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
     environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if own_domain and 'ROS_DOMAIN_ID' not in environ:
         environ['ROS_DOMAIN_ID'] = str(claim_own_domain())
+
+
+def dds_scope(environ=os.environ) -> str:
+    """Return in a few words where this process's DDS traffic may go, for start-up lines."""
+    if environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') == str(LOOPBACK_PROFILE):
+        return 'DDS on loopback only'
+    profile = next((environ[n] for n in PROFILE_VARIABLES if environ.get(n)), None)
+    if profile:
+        return f'DDS profile {profile}'
+    return f'discovery {environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")}'

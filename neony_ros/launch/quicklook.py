@@ -24,6 +24,7 @@ from neony_ros.launch.run import recorder_listens
 from neony_ros.launch.spec import _graph_nodes, TRIAL_NEEDS
 from neony_ros.names import GRAPH, NODE_OF, RECORDED_EVENTS
 from neony_ros.paths import default_params_file
+from neony_ros.rosenv import dds_scope
 
 
 def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = False) -> int:
@@ -149,7 +150,7 @@ def run_graph(args, extra, parser) -> int:
                 launcher.start(exe, node, seeded)
         print(f'neony_launch: started {", ".join(launcher.procs) or "nothing"} '
               f'(ROS_DOMAIN_ID={domain}, '
-              f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})', flush=True)
+              f'{dds_scope()})', flush=True)
         if bag_dir is not None:
             print(f'neony_launch: recording to {bag_dir}', flush=True)
         needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]

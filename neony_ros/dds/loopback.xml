@@ -1,0 +1,53 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!--
+  neony_ros's Fast DDS profile: every DDS socket of the project's processes on 127.0.0.1.
+
+  neony_ros.rosenv.apply_ros_defaults points FASTRTPS_DEFAULT_PROFILES_FILE here unless the
+  user set a profile of their own or asked for the network (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET);
+  docs/known-issues.md says why ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone is not enough
+  and how to open a graph to several machines.
+
+  - one UDPv4 transport restricted to the loopback interface, plus shared memory; the builtin
+    transports (UDP on every interface) off;
+  - discovery by unicast to 127.0.0.1 only (initial peers), no multicast locator, for up to
+    maxInitialPeersRange participants per domain (a run's graph, its probes and a viewer);
+  - user data on 127.0.0.1 (or shared memory between processes).
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>neony_udp_loopback</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>neony_shm</transport_id>
+        <type>SHM</type>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="neony_loopback" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>neony_udp_loopback</transport_id>
+          <transport_id>neony_shm</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <defaultUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </defaultUnicastLocatorList>
+        <builtin>
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>

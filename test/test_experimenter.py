@@ -14,7 +14,7 @@ from neony_ros.experiments._graph import overrides
 from neony_ros.model.protocol import ExperimenterConfig, INFANT_DISTANCES_CM, robot_schedule
 from neony_ros.nodes.affect import AffectNode
 from neony_ros.nodes.decision import DecisionNode
-from neony_ros.nodes.experimenter import ExperimenterNode, robot_arm_length_m
+from neony_ros.nodes.experimenter import ExperimenterNode
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
 from neony_ros.nodes.walking import WalkingNode
@@ -175,8 +175,8 @@ def test_an_infant_run_publishes_reach_rates_per_distance_and_time():
 
 
 def test_the_infant_distances_scale_by_the_arm_length_read_from_the_mjcf():
-    from neony_ros.physics.robot import Robot
-    assert robot_arm_length_m(Robot().model) == pytest.approx(0.165)
+    from neony_ros.physics.robot import arm_length_m, Robot
+    assert arm_length_m(Robot().model) == pytest.approx(0.165)
 
 
 def test_the_yaml_section_mirrors_the_defaults_and_the_docs_document_each_parameter():

@@ -1,11 +1,12 @@
 """Reaching at the infant study's distances, scaled to the robot, through the real nodes.
 
 The infant study (paper Sec. II) showed a ball at 30, 37, 47, 60 and 70 cm. Scaling: by arm
-length, robot distance = infant distance x (robot arm / infant arm) = d x 0.165 / 0.32 (the
-robot's shoulder-to-hand-tip length, 0.165 m, read from the MJCF by ``Robot.arm_length_m``; a
-12-month-old's shoulder-to-fingertip about 0.32 m), measured for the robot as
-``/object/distance`` does (horizontal, from the torso centre). So 30, 37, 47, 60, 70 cm
-become 0.155, 0.191, 0.242, 0.309, 0.361 m.
+length, robot distance = infant distance x (robot arm / infant arm) (the robot's
+shoulder-to-hand-tip length, 0.165 m, read from the MJCF by
+:func:`neony_ros.physics.robot.arm_length_m`; the infant's arm ``--infant-arm-m``, by default
+the infant protocol's ``infant_arm_m``, 0.35 m), measured for the robot as ``/object/distance``
+does (horizontal, from the torso centre). With a typical 12-month-old's 0.32 m arm
+(``--infant-arm-m 0.32``) 30, 37, 47, 60, 70 cm become 0.155, 0.191, 0.242, 0.309, 0.361 m.
 
 A sim node and a reaching node on one in-process executor; ``--presentations`` times per
 distance, in a seeded shuffled order: ``/sim/reset`` (reset noise ``--reset-noise-deg``), place
@@ -23,10 +24,11 @@ import numpy as np
 
 from neony_ros import names
 from neony_ros.experiments._graph import Graph, overrides
+from neony_ros.model.protocol import ExperimenterConfig, infant_scale
+from neony_ros.params import build
 from neony_ros.rosenv import apply_ros_defaults
 
 INFANT_CM = (30, 37, 47, 60, 70)
-INFANT_ARM_M = 0.32
 
 
 def main(argv=None) -> int:
@@ -37,14 +39,21 @@ def main(argv=None) -> int:
     p.add_argument('--jitter', type=float, default=0.005, help='+- placement jitter (m)')
     p.add_argument('--reset-noise-deg', type=float, default=0.3)
     p.add_argument('--lean-deg', type=float, default=None, help='override reaching lean_deg')
+    p.add_argument('--infant-arm-m', type=float, default=ExperimenterConfig().infant_arm_m,
+                   help="the infant's shoulder-to-fingertip length (m); default: the infant "
+                        "protocol's infant_arm_m")
     a = p.parse_args(argv)
+    try:  # the protocol's own range for its infant_arm_m
+        build(ExperimenterConfig, {'infant_arm_m': a.infant_arm_m})
+    except ValueError as e:
+        p.error(f'--infant-arm-m: {e}')
     apply_ros_defaults(own_domain=True)
     from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     t0 = time.monotonic()
     from neony_ros.physics.robot import Robot
     robot_arm_m = Robot().arm_length_m()
-    scale = robot_arm_m / INFANT_ARM_M
+    scale = infant_scale(robot_arm_m, a.infant_arm_m)
     graph = Graph()
     rng = np.random.default_rng(a.seed)
     touched = {cm: [] for cm in INFANT_CM}
@@ -70,7 +79,7 @@ def main(argv=None) -> int:
                 print(f'fell reaching at {cm} cm', flush=True)
     finally:
         graph.close()
-    print(f'scale {scale:.3f} (robot arm {robot_arm_m:.3f} m / infant arm {INFANT_ARM_M} m), '
+    print(f'scale {scale:.3f} (robot arm {robot_arm_m:.3f} m / infant arm {a.infant_arm_m:g} m), '
           f'jitter +-{a.jitter} m, reset noise {a.reset_noise_deg} deg')
     print('infant distance (cm) | robot distance (m) | touched | success rate')
     for cm in INFANT_CM:

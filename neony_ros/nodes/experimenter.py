@@ -29,8 +29,6 @@ import math
 import time
 
 from geometry_msgs.msg import Point, PointStamped
-import mujoco
-import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -43,30 +41,11 @@ from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
-from neony_ros.physics.robot import Robot
+from neony_ros.physics.robot import arm_length_m, Robot
 
 #: A placement is acknowledged when the decision holds its distance to within this (m).
 DISTANCE_MATCH_M = 1e-9
 WORLD_FRAME = 'world'
-
-
-def robot_arm_length_m(model: mujoco.MjModel, side: str = 'left') -> float:
-    """Shoulder to hand tip (m), from the MJCF: upper arm + forearm to the hand + its radius.
-
-    The arm is a chain ``<side>_upper_arm`` (shoulder) -> ``<side>_forearm`` (elbow) -> the
-    ``<side>_hand`` sphere; with the arm straight the tip is the elbow offset plus the hand
-    centre's offset plus the sphere's radius (0.08 + 0.07 + 0.015 = 0.165 m in neony.xml).
-    """
-    def body(name):
-        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        if i < 0:
-            raise ValueError(f'the model has no body {name!r}.')
-        return i
-    hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f'{side}_hand')
-    if hand < 0:
-        raise ValueError(f"the model has no geom '{side}_hand'.")
-    elbow = float(np.linalg.norm(model.body_pos[body(f'{side}_forearm')]))
-    return elbow + float(np.linalg.norm(model.geom_pos[hand])) + float(model.geom_size[hand][0])
 
 
 def _param_message(name: str, value):
@@ -84,7 +63,7 @@ class ExperimenterNode(Node):
         super().__init__('experimenter', **node_kwargs)
         self.config = c = declare_config(self, proto.ExperimenterConfig)
         robot = Robot()  # the package's model, in its stand pose: where a reset puts the torso
-        self.robot_arm_m = robot_arm_length_m(robot.model)
+        self.robot_arm_m = arm_length_m(robot.model)
         self.torso_xy = tuple(float(v) for v in robot.torso_position()[:2])
         self.scale = proto.infant_scale(self.robot_arm_m, c.infant_arm_m)
         self.trials = proto.schedule(c, self.robot_arm_m)

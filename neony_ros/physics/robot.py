@@ -37,6 +37,27 @@ STAND_KEYFRAME = 'stand'
 OBJECT_TOUCH_SENSOR = 'object_touch'
 
 
+def arm_length_m(model: mujoco.MjModel, hand_geom: str = HAND_GEOMS[0]) -> float:
+    """Return the shoulder-to-hand-tip length of an arm (m), read from the model.
+
+    The links from the shoulder (the arm's body below the torso) to the hand, plus the hand's
+    radius (0.08 + 0.07 + 0.015 = 0.165 m in neony.xml): what the infant study's distances
+    are scaled by. The one place this length is computed.
+    """
+    hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, hand_geom)
+    torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
+    if hand < 0 or torso < 0:
+        raise ValueError(f'The model has no geom {hand_geom!r} or no body {TORSO_BODY!r}.')
+    length = float(np.linalg.norm(model.geom_pos[hand])) + float(model.geom_size[hand][0])
+    body = int(model.geom_bodyid[hand])
+    while int(model.body_parentid[body]) != torso:
+        if body == 0:
+            raise ValueError(f'The geom {hand_geom!r} is not on a limb of {TORSO_BODY!r}.')
+        length += float(np.linalg.norm(model.body_pos[body]))
+        body = int(model.body_parentid[body])
+    return length
+
+
 @dataclasses.dataclass(frozen=True)
 class MotionResult:
     """Outcome of one executed motion: what the walking and reaching modules reward."""
@@ -491,19 +512,8 @@ class Robot:
         return float(np.hypot(d[0], d[1]))
 
     def arm_length_m(self) -> float:
-        """Return the shoulder-to-hand-tip length of the left arm, read from the model.
-
-        The links from the shoulder (the arm's body below the torso) to the hand, plus the
-        hand's radius: what the infant study's distances are scaled by.
-        """
-        m = self.model
-        hand = int(self._hands[0])
-        length = float(np.linalg.norm(m.geom_pos[hand])) + float(m.geom_size[hand][0])
-        body = int(m.geom_bodyid[hand])
-        while int(m.body_parentid[body]) != self._torso:
-            length += float(np.linalg.norm(m.body_pos[body]))
-            body = int(m.body_parentid[body])
-        return length
+        """Return the shoulder-to-hand-tip length of the left arm (:func:`arm_length_m`)."""
+        return arm_length_m(self.model)
 
     def motion_table(self) -> np.ndarray:
         """Return the armed motion's target rows, one per physics step (all joints, rad).

@@ -40,9 +40,18 @@ What it gives up: rclpy holds each handle's "in use" guard during the wait so th
 thread cannot destroy the entity under it. This executor is for one thread, whose callbacks
 create and destroy entities only between waits (every node of this package); an entity
 destroyed from another thread while it waits is not supported.
+
+It uses about 30 private names of rclpy 7.1 (Jazzy) and reads coroutine frames, so it is used
+only on the rclpy it was written for (:data:`WRITTEN_FOR`); on any other, or when the version
+cannot be read, :func:`executor_class` says so in one line and returns rclpy's executor.
 """
 
+from importlib import metadata
 import inspect
+import os
+from pathlib import Path
+import re
+import sys
 import time
 from typing import Callable, List, Optional, Union
 
@@ -454,3 +463,52 @@ class LeanExecutor(SingleThreadedExecutor):
             raise ShutdownException()
         if condition():
             raise ConditionReachedException()
+
+
+#: The rclpy release line (major, minor) LeanExecutor was written and tested against: Jazzy's.
+WRITTEN_FOR = (7, 1)
+_WARNED = []  # the fallback's line is printed once per process
+
+
+def rclpy_version() -> Optional[str]:
+    """Return the version of the rclpy in use (its dist metadata, or a colcon/apt install's)."""
+    try:
+        return metadata.version('rclpy')
+    except metadata.PackageNotFoundError:
+        pass
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        manifest = Path(prefix) / 'share' / 'rclpy' / 'package.xml' if prefix else None
+        if manifest is not None and manifest.is_file():
+            found = re.search(r'<version>\s*([^<\s]+)\s*</version>', manifest.read_text())
+            if found:
+                return found.group(1)
+    return None
+
+
+def lean_unsupported(version: Optional[str]) -> Optional[str]:
+    """Return why LeanExecutor must not run on rclpy ``version``, or None when it may."""
+    if version is None:
+        return 'the version of rclpy cannot be read'
+    try:
+        line = tuple(int(part) for part in version.split('.')[:2])
+    except ValueError:
+        return f'rclpy {version} is not a version it knows'
+    if line != WRITTEN_FOR:
+        return f'rclpy {version} is not the {WRITTEN_FOR[0]}.{WRITTEN_FOR[1]} it was written for'
+    return None
+
+
+def executor_class(version: Optional[str] = None, stream=None):
+    """Return LeanExecutor on the rclpy it was written for, else rclpy's executor, with a line.
+
+    ``version``: the rclpy version to judge (default: the one in use, :func:`rclpy_version`).
+    """
+    why = lean_unsupported(rclpy_version() if version is None else version)
+    if why is None:
+        return LeanExecutor
+    if not _WARNED:
+        _WARNED.append(why)
+        print(f"neony_ros: warning: LeanExecutor not used ({why}); spinning on rclpy's "
+              'SingleThreadedExecutor instead, which is correct but slower.',
+              file=stream or sys.stderr, flush=True)
+    return SingleThreadedExecutor

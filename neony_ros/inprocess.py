@@ -10,7 +10,7 @@ import rclpy
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from neony_ros.executor import LeanExecutor
+from neony_ros import executor as executors
 from neony_ros.nodes.parameters import remember_args
 from neony_ros.nodes.waiting import STEADY
 from neony_ros.rosenv import apply_ros_defaults
@@ -22,11 +22,13 @@ SPIN_STEP_S = 0.05
 class InProcessGraph:
     """Nodes in one rclpy Context on one executor, plus a ``probe`` node for the caller."""
 
-    def __init__(self, args=None, probe_name: str = 'probe', executor_class=LeanExecutor):
+    def __init__(self, args=None, probe_name: str = 'probe', executor_class=None):
         apply_ros_defaults()
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context)
         remember_args(self.context, args)
+        if executor_class is None:  # LeanExecutor on the rclpy it was written for
+            executor_class = executors.executor_class()
         self.executor = executor_class(context=self.context)
         self.nodes = []
         self._clients = {}

@@ -5,14 +5,14 @@ import sys
 
 import pytest
 
-MODEL_CODE = '''
+MODEL_CODE = """
 import pkgutil, sys
 import neony_ros.model
 for info in pkgutil.iter_modules(neony_ros.model.__path__, 'neony_ros.model.'):
     __import__(info.name)
 print(sorted(m for m in ('mujoco', 'rclpy') if m in sys.modules))
 print(len([m for m in sys.modules if m.startswith('neony_ros.model.')]))
-'''
+"""
 
 
 def test_every_model_module_imports_without_mujoco_or_rclpy():

@@ -10,7 +10,8 @@ runs the same fixed-seed run of each condition (no_elation, elation), in interle
     SingleThreadedExecutor, for the comparison;
 (c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
     recorder writing the bag, ``use_sim_time`` everywhere; timed from the first trial to
-    ``/experiment/done`` (the start-up before it is printed apart).
+    ``/experiment/done`` (the start-up before it is printed apart); and as (c0) with every
+    node process on rclpy's executor (``NEONY_EXECUTOR=rclpy``), for the comparison.
 
 It prints wall time, trials per second and the real-time factor of each form, the ratios
 (b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether (b) and (c) made the same choices trial for
@@ -81,19 +82,28 @@ def in_process(a, condition: str, profile: cProfile.Profile = None,
             'choices': [ch for _, ch, _ in r['records']]}
 
 
-def multi_process(a, condition: str, out: Path, k) -> dict:
-    """(c): the run through neony_launch (a process per node, recording)."""
+def multi_process(a, condition: str, out: Path, k, executor: str = 'lean') -> dict:
+    """(c): the run through neony_launch (a process per node, recording), on ``executor``."""
     import json
 
     from neony_ros.launch import run_one, RunSpec
+    from neony_ros.nodes.process import EXECUTOR_ENV
     from neony_ros.paths import default_params_file
     from neony_ros.report import read_run
     spec = RunSpec(protocol='robot', condition=condition, seed=a.seed, epochs=a.epochs,
                    out=str(out / f'r{k}'), params_file=str(default_params_file()),
                    record=True, experimenter={'trials_per_epoch': a.trials,
                                               'onset_epoch': a.onset})
+    before = os.environ.get(EXECUTOR_ENV)
+    os.environ[EXECUTOR_ENV] = executor  # the node processes inherit it
     start = time.perf_counter()
-    folder = run_one(spec)
+    try:
+        folder = run_one(spec)
+    finally:
+        if before is None:
+            del os.environ[EXECUTOR_ENV]
+        else:
+            os.environ[EXECUTOR_ENV] = before
     wall = time.perf_counter() - start
     summary = json.loads((folder / 'summary.json').read_text())
     run = read_run(folder)
@@ -174,7 +184,7 @@ def main(argv=None) -> int:
     apply_ros_defaults(own_domain=True)
 
     from rclpy.executors import SingleThreadedExecutor
-    results = {c: {'a': [], 'b0': [], 'b': [], 'c': []} for c in a.conditions}
+    results = {c: {'a': [], 'b0': [], 'b': [], 'c0': [], 'c': []} for c in a.conditions}
     same = {c: [] for c in a.conditions}
     profile = cProfile.Profile() if a.profile else None
     with tempfile.TemporaryDirectory(prefix='neony-e2e-') as tmp:
@@ -184,14 +194,17 @@ def main(argv=None) -> int:
                 b0 = in_process(a, condition, executor_class=SingleThreadedExecutor)
                 b = in_process(a, condition)
                 rec['a'].append(physics_floor_s(b['steps']))
+                c0 = multi_process(a, condition, Path(tmp), f'{k}-rclpy', executor='rclpy')
                 c = multi_process(a, condition, Path(tmp), k)
                 rec['b0'].append(b0)
                 rec['b'].append(b)
+                rec['c0'].append(c0)
                 rec['c'].append(c)
-                same[condition].append(b['choices'] == c['choices'] == b0['choices'])
+                same[condition].append(
+                    b['choices'] == c['choices'] == b0['choices'] == c0['choices'])
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
                       f'(b0) {b0["wall_s"]:.2f} s, (b) {b["wall_s"]:.2f} s, '
-                      f'(c) {c["wall_s"]:.2f} s', flush=True)
+                      f'(c0) {c0["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
         node_profiles, node_table = [], []
         if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
@@ -219,13 +232,17 @@ def main(argv=None) -> int:
         forms = [('(a) raw mj_step, same steps', rec['a']),
                  ('(b0) one process, rclpy executor', [r['wall_s'] for r in rec['b0']]),
                  ('(b) one process, LeanExecutor', [r['wall_s'] for r in rec['b']]),
+                 ('(c0) process per node, rclpy exec.', [r['wall_s'] for r in rec['c0']]),
                  ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']])]
         for label, walls in forms:
             w = statistics.median(walls)
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
             print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
                   f'{statistics.median(ratios):6.2f}')
-        print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c) '
+        gain = statistics.median(x['wall_s'] / y['wall_s'] for x, y in zip(rec['c0'], rec['c']))
+        print(f'{condition:<11} (c0) / (c): {gain:.2f} (what LeanExecutor saves per process)')
+        print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c0), '
+              '(c) '
               f'chose alike in {sum(same[condition])} of {len(same[condition])} rounds; '
               f'floor median {floor:.2f} s')
         startups = [r['startup_s'] for r in rec['c'] if r['startup_s'] is not None]

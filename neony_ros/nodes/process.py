@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
 
-from neony_ros.executor import LeanExecutor
+from neony_ros.executor import executor_class
 from neony_ros.nodes.parameters import ConfigError, remember_args
 from neony_ros.rosenv import apply_ros_defaults
 
@@ -101,10 +101,11 @@ def _profiled(name: str):
         profile.dump_stats(os.path.join(folder, f'{name}.prof'))
 
 
-#: Chooses the executor of every node process: ``lean`` (default, LeanExecutor) or ``rclpy``
-#: (rclpy's SingleThreadedExecutor: for comparisons, or to rule the LeanExecutor out).
+#: Chooses the executor of every node process: ``lean`` (default, LeanExecutor, only on the
+#: rclpy it was written for: :func:`neony_ros.executor.executor_class`) or ``rclpy`` (rclpy's
+#: SingleThreadedExecutor: for comparisons, or to rule the LeanExecutor out).
 EXECUTOR_ENV = 'NEONY_EXECUTOR'
-EXECUTORS = {'lean': LeanExecutor, 'rclpy': SingleThreadedExecutor}
+EXECUTORS = {'lean': executor_class, 'rclpy': lambda: SingleThreadedExecutor}
 
 #: Longest the DDS teardown of a stopping node may take before the process is cut short.
 TEARDOWN_S = 3.0
@@ -202,7 +203,7 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
     ran = False
     try:
         with _signals_held():
-            executor = EXECUTORS[choice]()
+            executor = EXECUTORS[choice]()()
         node = make_node()
         ran = True  # it may have published already (latched values in its constructor)
         stopping.wake = node.create_guard_condition(lambda: None).trigger

@@ -3,7 +3,9 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
+# Two installs: what running needs (`make run`), and the suite's tools and the extras on top.
 STAMP := $(VENV)/.neony-installed
+TEST_STAMP := $(VENV)/.neony-test-installed
 
 # DDS stays on this machine unless the caller chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
@@ -11,13 +13,17 @@ export MUJOCO_GL ?= egl
 
 .PHONY: run paper sensitivity test lint bench soak experiments facts setup clean
 
-setup: $(STAMP)
+setup: $(TEST_STAMP)
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
+
+$(TEST_STAMP): $(STAMP) requirements-test.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements-test.txt
+	@touch $(TEST_STAMP)
 
 # `make run` = the paper's mechanism in at most 15 minutes on 2 cores: the three robot conditions
 # (no_elation, dynamic: elation when the affect node detects a frustrated spell overcome,
@@ -39,7 +45,7 @@ run: $(STAMP)
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
 	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report"
 
-paper: $(STAMP)
+paper: $(TEST_STAMP)
 	rm -rf $(PAPER_OUT)
 	$(LAUNCH) --protocol robot --condition no_elation --condition dynamic --condition elation \
 	  --seeds 10 --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)
@@ -54,7 +60,7 @@ paper: $(STAMP)
 # conditions over learning_rate x tau_gain at the paper's size, and Fig. 2's ratios over
 # learning_rate x infant_interest, 5 seeds a point; `make sensitivity ENGINE=ray` runs them as
 # Ray tasks. Heat maps in $(SENS_OUT)/report-robot and report-infant (sensitivity_*.png).
-sensitivity: $(STAMP)
+sensitivity: $(TEST_STAMP)
 	rm -rf $(SENS_OUT)
 	$(LAUNCH) --protocol robot --condition dynamic --condition no_elation --seeds 5 \
 	  --epochs 100 --sweep decision.learning_rate=0.1,0.3 --sweep decision.tau_gain=4,6,10 \
@@ -65,13 +71,13 @@ sensitivity: $(STAMP)
 	$(VENV)/bin/neony_report $(SENS_OUT)/robot-* --out $(SENS_OUT)/report-robot
 	$(VENV)/bin/neony_report $(SENS_OUT)/infant-* --out $(SENS_OUT)/report-infant
 
-test: $(STAMP)
+test: $(TEST_STAMP)
 	$(PY) -m pytest
 
-lint: $(STAMP)
+lint: $(TEST_STAMP)
 	$(PY) -m ruff check neony_ros test setup.py
 
-bench: $(STAMP)
+bench: $(TEST_STAMP)
 	$(PY) -m neony_ros.bench.end_to_end --profile
 	$(PY) -m neony_ros.bench.jobs_scaling
 	$(PY) -m neony_ros.bench.sim_throughput --rounds 7
@@ -83,15 +89,15 @@ bench: $(STAMP)
 # 10,000 trials through the multi-process graph with recording: memory growth of every node
 # process and lost messages (published counts against the bag); 15-40 minutes. SOAK_ARGS adds
 # options, e.g. `make soak SOAK_ARGS="--trials 500"`.
-soak: $(STAMP)
+soak: $(TEST_STAMP)
 	$(PY) -m neony_ros.bench.soak $(SOAK_ARGS)
 
 # The physical facts the README states, measured on the model (about a minute).
-facts: $(STAMP)
+facts: $(TEST_STAMP)
 	$(PY) -m neony_ros.experiments.physics_facts
 
 # Long experiments (minutes): they print their figures and write the PNGs under docs/.
-experiments: $(STAMP)
+experiments: $(TEST_STAMP)
 	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
 	$(PY) -m neony_ros.experiments.reaching_distances
 	$(PY) -m neony_ros.experiments.walk_then_reach

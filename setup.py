@@ -1,10 +1,33 @@
 """ament_python package setup: installs executables where `ros2 run` looks for them."""
 
 from glob import glob
+from pathlib import Path
+import re
 
 from setuptools import find_packages, setup
 
 PACKAGE = 'neony_ros'
+HERE = Path(__file__).resolve().parent
+
+
+def pins(filename: str) -> dict:
+    """Return {distribution: 'name==version'} of a requirements file (its own lines only)."""
+    found = {}
+    for line in (HERE / filename).read_text().splitlines():
+        line = line.split('#', 1)[0].strip()
+        if line and not line.startswith('-'):
+            found[re.split(r'[\[=<>~ ]', line, maxsplit=1)[0].lower()] = line
+    return found
+
+
+RUN = pins('requirements.txt')
+TEST = pins('requirements-test.txt')
+# The ROS 2 wheels are PyPI's way to a Jazzy rclpy; a colcon build uses the system's (package.xml).
+# wheel only builds the editable install.
+INSTALL_REQUIRES = [pin for name, pin in RUN.items()
+                    if not name.startswith('ros-jazzy-') and name != 'wheel']
+EXTRAS = {'gym': [TEST['gymnasium']], 'ray': [TEST['ray']],
+          'test': [pin for name, pin in TEST.items() if name not in ('gymnasium', 'ray')]}
 
 # Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`).
 NODES = {
@@ -36,13 +59,10 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/models', glob(f'{PACKAGE}/physics/models/*.xml')),
     ],
-    # rosbags: neony_bag export / neony_report decode types that are not installed from the
-    # bag's own definitions (pinned as in requirements.txt).
-    install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags==0.11.9'],
-    # `pip install .[ray]`: neony_launch --engine ray; `pip install .[gym]`: the Gymnasium env
-    # neony_ros.gym (the default install stays without them).
-    extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0'],
-                    'gym': ['gymnasium==1.4.0']},
+    # Pinned as in requirements.txt; `pip install .[gym]` (the Gymnasium env neony_ros.gym),
+    # `.[ray]` (neony_launch --engine ray), `.[test]` (the suite's tools): requirements-test.txt.
+    install_requires=INSTALL_REQUIRES,
+    extras_require=EXTRAS,
     zip_safe=True,
     maintainer='neony_ros developers',
     maintainer_email='neony@example.com',

@@ -1,6 +1,7 @@
 """neony_launch --sweep: the grid's runs, their names and params, the report's pools, bad input."""
 
 import csv
+import io
 import json
 from pathlib import Path
 import signal
@@ -194,3 +195,34 @@ def test_a_sweep_of_many_points_keeps_every_point_in_the_tables_and_says_what_fi
                     'summary.json.']
     assert len(list(tmp_path.glob('choices_*.png'))) == 13
     assert len(json.loads((tmp_path / 'summary.json').read_text())['groups']) == 13
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def _two_runs(progress):
+    progress.event({'run': 'a', 'epoch': 1, 'epochs': 2})
+    progress.event({'run': 'a', 'epoch': 2, 'epochs': 2})
+    progress.finish_run('a', 2)
+    progress.event({'run': 'b', 'epoch': 1, 'epochs': 2})
+    progress.finish_run('b', 2)
+
+
+def test_progress_is_a_line_per_epoch_in_a_log_and_a_bar_on_a_terminal():
+    from types import SimpleNamespace
+
+    from neony_ros.launch.pool import Progress
+    specs = [SimpleNamespace(name='a', epochs=2), SimpleNamespace(name='b', epochs=2)]
+    log = io.StringIO()
+    _two_runs(Progress(specs, stream=log))
+    lines = log.getvalue().splitlines()
+    assert [line.split(' | ETA')[0] for line in lines] == [
+        'neony_launch: runs 0/2 | a epoch 1/2', 'neony_launch: runs 0/2 | a epoch 2/2',
+        'neony_launch: runs 1/2 | b epoch 1/2']
+    terminal = _Terminal()
+    _two_runs(Progress(specs, stream=terminal))
+    shown = terminal.getvalue()
+    assert '1/4 epochs | runs 0/2 | a epoch 2/2' in shown
+    assert shown.rstrip().endswith('4/4 epochs | runs 1/2 | b epoch 1/2 | ETA 00:00')

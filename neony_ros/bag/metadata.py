@@ -5,7 +5,7 @@ emitter, so a diff against a bag from ``ros2 bag record`` shows only the values.
 """
 
 from dataclasses import dataclass, field
-import json
+import math
 import re
 
 import yaml
@@ -160,56 +160,28 @@ def parse_qos_yaml(text: str) -> list[QosRecord]:
 
 
 # ---------------------------------------------------------------------------------------------
-# A small block-style YAML emitter in yaml-cpp's layout (2-space indent, sequences indented
-# under their key, empty string as "", null as ~, empty list as []).
+# PyYAML in yaml-cpp's block layout: sequences indented under their key, null as ~, a string
+# plain when it reads back as itself, else double-quoted (empty as ""), no line folding.
 
 _PLAIN = re.compile(r'[A-Za-z0-9_./][A-Za-z0-9_./\-]*')
 
 
-def _scalar(value) -> str:
-    if value is None:
-        return '~'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, int):
-        return str(value)
-    text = str(value)
-    if _PLAIN.fullmatch(text) and yaml.safe_load(text) == text:
-        return text
-    return json.dumps(text)  # a double-quoted YAML scalar
+class _YamlCppDumper(yaml.SafeDumper):
+    def increase_indent(self, flow=False, indentless=False):
+        return super().increase_indent(flow, False)
 
 
-def _emit(value, indent: int, lines: list[str]) -> None:
-    pad = ' ' * indent
-    if isinstance(value, dict):
-        for key, item in value.items():
-            if isinstance(item, dict) and item:
-                lines.append(f'{pad}{key}:')
-                _emit(item, indent + 2, lines)
-            elif isinstance(item, list) and item:
-                lines.append(f'{pad}{key}:')
-                _emit(item, indent + 2, lines)
-            else:
-                lines.append(f'{pad}{key}: {_empty_or_scalar(item)}')
-    elif isinstance(value, list):
-        for item in value:
-            if isinstance(item, (dict, list)) and item:
-                sub: list[str] = []
-                _emit(item, indent + 2, sub)
-                sub[0] = f'{pad}- {sub[0][indent + 2:]}'
-                lines.extend(sub)
-            else:
-                lines.append(f'{pad}- {_empty_or_scalar(item)}')
-    else:
-        lines.append(pad + _scalar(value))
+def _represent_none(dumper, _):
+    return dumper.represent_scalar('tag:yaml.org,2002:null', '~')
 
 
-def _empty_or_scalar(item) -> str:
-    if isinstance(item, dict):
-        return '{}'
-    if isinstance(item, list):
-        return '[]'
-    return _scalar(item)
+def _represent_str(dumper, text):
+    plain = _PLAIN.fullmatch(text) and yaml.safe_load(text) == text
+    return dumper.represent_scalar('tag:yaml.org,2002:str', text, style=None if plain else '"')
+
+
+_YamlCppDumper.add_representer(type(None), _represent_none)
+_YamlCppDumper.add_representer(str, _represent_str)
 
 
 def dump_yaml(value) -> str:
@@ -218,6 +190,5 @@ def dump_yaml(value) -> str:
     Like yaml-cpp's emitter (and so rosbag2's metadata.yaml and MCAP strings), the text has
     no newline after its last line.
     """
-    lines: list[str] = []
-    _emit(value, 0, lines)
-    return '\n'.join(lines)
+    return yaml.dump(value, Dumper=_YamlCppDumper, default_flow_style=False, sort_keys=False,
+                     width=math.inf, allow_unicode=True).rstrip('\n')

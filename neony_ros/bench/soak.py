@@ -38,6 +38,8 @@ import sys
 import threading
 import time
 
+import psutil
+
 from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
 from neony_ros.names import ROS_SYSTEM_TOPICS
 from neony_ros.paths import default_params_file
@@ -54,37 +56,29 @@ SYSTEM_TOPICS = ROS_SYSTEM_TOPICS
 
 
 def rss_kib(pid: int):
-    """Return the resident memory of a process (kB, /proc/<pid>/status); None once gone."""
+    """Return the resident memory of a process (KiB); None once gone."""
     try:
-        with open(f'/proc/{pid}/status') as f:
-            for line in f:
-                if line.startswith('VmRSS:'):
-                    return int(line.split()[1])
-    except OSError:
+        return psutil.Process(pid).memory_info().rss // 1024
+    except psutil.Error:
         return None
-    return None
 
 
 def node_children(parent: int) -> dict:
     """Return ``{executable: pid}`` of the node processes that are children of ``parent``."""
     found = {}
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
+    try:
+        children = psutil.Process(parent).children()
+    except psutil.Error:
+        return found
+    for child in children:
         try:
-            with open(f'/proc/{entry}/stat') as f:
-                stat = f.read()
-            ppid = int(stat[stat.rindex(')') + 2:].split()[1])
-            if ppid != parent:
-                continue
-            with open(f'/proc/{entry}/cmdline', 'rb') as f:
-                argv = f.read().split(b'\0')
-        except (OSError, ValueError):
-            continue
+            argv = child.cmdline()
+        except psutil.Error:
+            continue  # gone meanwhile
         for arg in argv:
-            name = os.path.basename(arg.decode(errors='replace'))
+            name = os.path.basename(arg)
             if name in NODE_OF:
-                found[name] = int(entry)
+                found[name] = child.pid
                 break
     return found
 

@@ -10,6 +10,8 @@ import sys
 import time
 from typing import Sequence
 
+from tqdm import tqdm
+
 from neony_ros.launch.processes import _die_with_parent, INTERRUPT_GRACE_S
 from neony_ros.launch.run import _end, _say_bag, run_one
 from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
@@ -30,7 +32,7 @@ def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a chil
 
 
 class Progress:
-    """Runs done, the current epochs and an ETA: a bar on a terminal, else a line per epoch."""
+    """Runs done, the current epochs and an ETA: a tqdm bar on a terminal, else epoch lines."""
 
     def __init__(self, specs: Sequence[RunSpec], stream=sys.stdout):
         self.total = sum(s.epochs for s in specs)
@@ -38,8 +40,12 @@ class Progress:
         self.done_runs = 0
         self.epochs = {s.name: 0 for s in specs}
         self.stream = stream
-        self.tty = stream.isatty()
         self.t0 = time.monotonic()
+        self.bar = None
+        if stream.isatty():
+            self.bar = tqdm(total=self.total, unit='epoch', file=stream, dynamic_ncols=True,
+                            bar_format='{bar:24} {n_fmt}/{total_fmt} epochs | {desc} | '
+                                       'ETA {remaining}')
 
     def event(self, ev: dict) -> None:
         """Take an event of a run (an epoch started, or a run ended) and show it."""
@@ -47,22 +53,29 @@ class Progress:
             self.done_runs += 1
             spec_epochs = self.epochs.get(ev['run'], 0)
             self.epochs[ev['run']] = max(spec_epochs, ev.get('epochs', spec_epochs))
-            if self.tty:
-                self.stream.write('\r\033[K')
+            if self.bar is not None:  # the launcher's line about the run comes next
+                self.bar.n = sum(self.epochs.values())
+                if self.done_runs == self.runs:
+                    self.bar.close()
+                else:
+                    self.bar.clear()
             return
         self.epochs[ev['run']] = max(ev['epoch'] - 1, 0)  # the epoch has just started
+        text = (f'runs {self.done_runs}/{self.runs} | {ev["run"]} epoch '
+                f'{ev["epoch"]}/{ev["epochs"]}')
+        if self.bar is not None:
+            self._show(text)
+            return
         done = sum(self.epochs.values())
         elapsed = time.monotonic() - self.t0
         eta = (self.total - done) * elapsed / done if done else float('nan')
-        text = (f'runs {self.done_runs}/{self.runs} | {ev["run"]} epoch {ev["epoch"]}/'
-                f'{ev["epochs"]} | ETA {_duration(eta)}')
-        if self.tty:
-            width = 24
-            fill = int(width * done / max(self.total, 1))
-            self.stream.write(f'\r\033[K[{"#" * fill}{"." * (width - fill)}] {text}')
-        else:
-            self.stream.write(f'neony_launch: {text}\n')
+        self.stream.write(f'neony_launch: {text} | ETA {_duration(eta)}\n')
         self.stream.flush()
+
+    def _show(self, text: str) -> None:
+        self.bar.n = sum(self.epochs.values())
+        self.bar.set_description_str(text, refresh=False)
+        self.bar.refresh()
 
     def finish_run(self, name: str, epochs: int) -> None:
         """Count a run as done (all its epochs)."""

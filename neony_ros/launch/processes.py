@@ -10,6 +10,8 @@ import sys
 import time
 from typing import Dict, Optional, Sequence
 
+import psutil
+
 from neony_ros.launch.spec import _unfinished_bags
 from neony_ros.names import NODE_OF
 from neony_ros.rosenv import apply_ros_defaults
@@ -120,15 +122,14 @@ class Launcher:
             return ''
 
     def cpu_seconds(self) -> Dict[str, float]:
-        """CPU time (user + system, s) each running node process has used so far (Linux)."""
-        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
+        """CPU time (user + system, s) each running node process has used so far."""
         used = {}
         for exe, proc in self.procs.items():
             try:
-                fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
-            except (OSError, IndexError):
-                continue  # exited, or no /proc on this system
-            used[NODE_OF.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
+                times = psutil.Process(proc.pid).cpu_times()
+            except psutil.Error:
+                continue  # exited (or not ours to read)
+            used[NODE_OF.get(exe, exe)] = round(times.user + times.system, 2)
         return used
 
     def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,

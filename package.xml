@@ -11,7 +11,11 @@
   <maintainer email="neony@example.com">neony_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Declared alike in requirements.txt (PyPI, pinned), setup.py (read from it) and here
+       (ROS packages and rosdep keys); test/test_dependencies.py checks the three agree with
+       what the code imports. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -26,6 +30,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-mujoco-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
@@ -34,7 +40,11 @@
        not installed from the bag's own definitions; also used by the tests. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
 
+  <!-- Optional extras (setup.py gym, ray), pinned in requirements-test.txt. -->
+  <test_depend>python3-gymnasium-pip</test_depend>
+  <test_depend>python3-ray-pip</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>

@@ -6,7 +6,6 @@ Run as a script it serves ``/reaching/reach`` and ``/walking/walk`` in a process
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 
@@ -20,6 +19,7 @@ from std_srvs.srv import Trigger
 
 from neony_ros import interfaces as ifc
 from neony_ros.inprocess import InProcessGraph
+from neony_ros.launch.processes import stop_and_read
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -149,14 +149,24 @@ def kill_stragglers() -> list:
 
 def stop_process(proc, timeout_s: float = 10.0) -> str:
     """Ctrl-C a child process, wait for it, and return its output."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    return out
+    return stop_and_read(proc, timeout_s=timeout_s)
+
+
+def started_processes(check_exit: bool):
+    """Yield ``start(argv)``, which starts a process; stop them all, last first, after.
+
+    ``check_exit``: each must then have exited with code 0 (a clean Ctrl-C).
+    """
+    started = []
+
+    def start(argv):
+        started.append(start_process(argv))
+        return started[-1]
+    yield start
+    for proc in reversed(started):
+        out = stop_process(proc)
+        if check_exit:
+            assert proc.returncode == 0, out
 
 
 def executable(name: str) -> str:

@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 from std_msgs.msg import Float64
 
-from harness import CONFIG, executable, Graph, Recorder, start_process, stop_process
+from harness import (
+    CONFIG,
+    executable,
+    Graph,
+    Recorder,
+    start_process,
+    started_processes,
+    stop_process,
+)
 from neony_ros import interfaces as ifc
 from neony_ros.model.decision import DecisionConfig, distance_state
 from neony_ros.model.protocol import ExperimenterConfig, robot_schedule
@@ -26,14 +34,7 @@ def node_argv(exe, *params):
 
 @pytest.fixture
 def processes():
-    started = []
-
-    def start(argv):
-        started.append(start_process(argv))
-        return started[-1]
-    yield start
-    for proc in reversed(started):
-        stop_process(proc)
+    yield from started_processes(check_exit=False)
 
 
 class DelayedRelay:

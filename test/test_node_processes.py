@@ -17,6 +17,7 @@ from harness import (
     replay_choices,
     REPO,
     start_process,
+    started_processes,
     stop_process,
 )
 from neony_ros import interfaces as ifc
@@ -31,15 +32,7 @@ N_TRIALS = 3000
 
 @pytest.fixture
 def processes():
-    started = []
-
-    def start(argv):
-        started.append(start_process(argv))
-        return started[-1]
-    yield start
-    for proc in reversed(started):
-        out = stop_process(proc)
-        assert proc.returncode == 0, out
+    yield from started_processes(check_exit=True)
 
 
 def node_argv(exe, *params):

@@ -12,13 +12,13 @@ Usage: ``python -m neony_ros.bench.recorder_throughput [--seconds 2] [--sizes 8,
 
 import argparse
 import os
-import signal
 import struct
 import subprocess
 import sys
 import tempfile
 import time
 
+from neony_ros.launch.processes import stop_and_read
 from neony_ros.rosenv import apply_ros_defaults
 
 RATES_HZ = (1000, 2000, 5000, 10000, 20000, 40000)
@@ -98,18 +98,6 @@ def start_recorder(folder: str, *params: str) -> subprocess.Popen:
                             env=dict(os.environ, PYTHONUNBUFFERED='1'))
 
 
-def stop(proc: subprocess.Popen, sig=signal.SIGINT, timeout_s: float = 30.0) -> str:
-    """Signal a process, wait for it and return its output."""
-    if proc.poll() is None:
-        proc.send_signal(sig)
-    try:
-        out, _ = proc.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    return out
-
-
 def measure(seconds: float, sizes) -> list:
     """Publish every (size, rate) step; return (size, rate, count, seconds, lost) rows."""
     import rclpy
@@ -136,7 +124,7 @@ def measure(seconds: float, sizes) -> list:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        out = stop(recorder)
+        out = stop_and_read(recorder, timeout_s=30.0)
     if recorder.returncode != 0:
         raise RuntimeError(f'recorder_node exited with {recorder.returncode}:\n{out}')
     reader = BagReader(folder)

@@ -74,6 +74,21 @@ def node_env(domain_id: Optional[int]) -> dict:
     return env
 
 
+def stop_and_read(proc: subprocess.Popen, sig=signal.SIGINT, timeout_s: float = 10.0) -> str:
+    """Signal a child process (Ctrl-C by default), wait for it and return its output.
+
+    Killed when it has not ended within ``timeout_s``.
+    """
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out
+
+
 class Launcher:
     """Start, watch and stop the node processes of one graph."""
 

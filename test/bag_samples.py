@@ -122,3 +122,12 @@ def _plain(msg):
     return msg
 
 
+def write_bag(folder, sample_list, stream, **kwargs):
+    """Write ``stream`` of ``sample_list``'s topics as a bag in ``folder``; return the writer."""
+    from neony_ros.bag import BagWriter
+    with BagWriter(folder, **kwargs) as writer:
+        for s in sample_list:
+            writer.add_topic(s.topic, s.type_name, s.qos)
+        for topic, data, t in stream:
+            writer.write(topic, data, t)
+    return writer

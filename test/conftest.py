@@ -21,3 +21,31 @@ def no_child_outlives_its_test():
     yield
     from harness import kill_stragglers
     kill_stragglers()
+
+
+# The sample bag of the bag-format suites (test_bag_format, test_bag_recovery): one message of
+# every kind the graph publishes, serialised by rclpy (bag_samples.py).
+@pytest.fixture(scope='module')
+def sample_list():
+    from bag_samples import samples
+    return samples()
+
+
+@pytest.fixture(scope='module')
+def wire(sample_list):
+    from bag_samples import wire_bytes
+    return wire_bytes(sample_list)
+
+
+@pytest.fixture(scope='module')
+def stream(sample_list, wire):
+    from bag_samples import interleaved
+    return interleaved(sample_list, wire)
+
+
+@pytest.fixture
+def bag(tmp_path, sample_list, stream):
+    from bag_samples import write_bag
+    folder = tmp_path / 'run_bag'
+    write_bag(folder, sample_list, stream)
+    return folder

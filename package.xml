@@ -33,11 +33,16 @@
   <!-- rosbags (PyPI rosbags==0.11.9, requirements.txt): decodes bag messages of types that are
        not installed from the bag's own definitions; also used by the tests. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- visualization_msgs: the sim's /neony/scene (MarkerArray). foxglove-sdk (PyPI
+       foxglove-sdk==0.30.3): viewer_node's Foxglove WebSocket server. -->
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest-rerunfailures</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -16,6 +16,7 @@ NODES = {
     'experimenter_node': 'neony_ros.nodes.experimenter:main',
     'recorder_node': 'neony_ros.nodes.recorder:main',
     'player_node': 'neony_ros.nodes.player:main',
+    'viewer_node': 'neony_ros.nodes.viewer:main',
 }
 
 TOOLS = {
@@ -38,10 +39,13 @@ setup(
     ],
     # rosbags: neony_bag export / neony_report decode types that are not installed from the
     # bag's own definitions (pinned as in requirements.txt).
-    install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags==0.11.9'],
+    # foxglove-sdk: viewer_node's Foxglove WebSocket server (one wheel, no dependencies; a
+    # required dependency so that `neony_launch --view` works in every install).
+    install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags==0.11.9',
+                      'foxglove-sdk==0.30.3'],
     # `pip install .[ray]`: neony_launch --engine ray; `pip install .[gym]`: the Gymnasium env
     # neony_ros.gym (the default install stays without them).
-    extras_require={'test': ['pytest', 'hypothesis'], 'ray': ['ray==2.61.0'],
+    extras_require={'test': ['pytest', 'hypothesis', 'websockets'], 'ray': ['ray==2.61.0'],
                     'gym': ['gymnasium==1.4.0']},
     zip_safe=True,
     maintainer='neony_ros developers',

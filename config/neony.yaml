@@ -46,6 +46,7 @@ sim:
     clock_max_rate_hz: 100.0  # lockstep: /clock at most this often (wall Hz) during a motion; 0 = every sample
     odom_every_sample: false  # lockstep: odom with every state sample (else at motion ends)
     idle_rate_hz: 2.0       # lockstep: republish the held state while idle (wall Hz; 0 = off)
+    scene_rate_hz: 30.0     # /neony/scene (markers) at most this often in sim time; 0 = off
 
 walking:
   ros__parameters:
@@ -137,3 +138,10 @@ player:
     wait_for_subscribers: 0 # also wait until this many subscriptions are matched (0 = no)
     queue_depth: 1000       # history depth of each replay publisher
     wait_acked_s: 5.0       # at the end, wait this long at most for reliable acknowledgements
+
+viewer:
+  ros__parameters:
+    address: "127.0.0.1"    # bind address of the WebSocket server (loopback: this machine only)
+    port: 8765              # ws://address:port (Foxglove's default); 0 = any free port
+    topics: []              # [] = every topic, including ones appearing later
+    polling_interval_s: 0.2 # how often the graph is searched for topics that came or went

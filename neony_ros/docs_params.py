@@ -24,7 +24,7 @@ from neony_ros import params
 
 #: The nodes in the order of docs/nodes.md.
 NODES = ('sim', 'walking', 'reaching', 'affect', 'decision', 'experimenter', 'recorder',
-         'player')
+         'player', 'viewer')
 
 #: The page, in the source tree.
 PAGE = Path(__file__).resolve().parents[1] / 'docs' / 'nodes.md'

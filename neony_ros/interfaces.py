@@ -33,6 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, Int32, Int32MultiArray, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from neony_ros import names
 
@@ -245,6 +246,9 @@ JOINT_TARGETS = Topic(names.JOINT_TARGETS, JointState, LATCHED)
 # (the command id its sender chose), level OK (done) / WARN (cancelled) / ERROR (rejected),
 # message = one sentence, values = MOTION_RESULT_KEYS as strings.
 MOTION_RESULT = Topic(names.MOTION_RESULT, DiagnosticStatus, EVENTS)
+# The robot, the ball and the floor as markers, one or more per MJCF geom (frame world), at
+# most scene_rate_hz in sim time, with every final state and while idle (as /joint_states).
+SCENE = Topic(names.SCENE, MarkerArray, STREAM)
 SIM_RESET = Service(names.SIM_RESET, Trigger)
 SIM_STEP = Service(names.SIM_STEP, Trigger)
 # The sim node's own parameter service (node name ``sim``): the walking node forwards ``mature``.

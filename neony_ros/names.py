@@ -49,6 +49,11 @@ GRAPH = (
 )
 NODE_OF = {exe: node for exe, node, *_ in GRAPH}
 GRAPH_NAMES = tuple(node for _, node, *_ in GRAPH)
+#: The live view (a Foxglove WebSocket server): started beside a graph on request
+#: (``neony_launch --view``, ``neony_bag play --view``), not part of a run's graph.
+VIEWER = ('viewer_node', 'viewer', False, 'the Foxglove WebSocket live view')
+#: The node name of every executable the launcher may start: the graph's and the viewer's.
+EXE_NODES = {**NODE_OF, VIEWER[0]: VIEWER[1]}
 
 # ---------------------------------------------------------------------------- topics, services
 
@@ -86,6 +91,7 @@ JOINT_TRAJECTORY = '/neony/joint_trajectory'
 OBJECT_PLACE = '/object/place'
 JOINT_TARGETS = '/neony/joint_targets'
 MOTION_RESULT = '/neony/motion_result'
+SCENE = '/neony/scene'
 MOTION_RESULT_KEYS = ('status', 'touched', 'fell', 'advance_m', 'start_x_m', 'start_y_m',
                       'end_x_m', 'end_y_m', 'end_yaw_rad', 'object_x_m', 'object_y_m',
                       'start_stamp_ns', 'end_stamp_ns')

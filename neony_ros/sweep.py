@@ -42,6 +42,7 @@ def node_parameters() -> Dict[str, dict]:
     ``q_table_file``) and ROS's own ``use_sim_time``.
     """
     from neony_ros.bag.config import RecorderConfig
+    from neony_ros.live import ViewerConfig
     from neony_ros.model.affect import AffectConfig
     from neony_ros.model.decision import DecisionConfig
     from neony_ros.model.protocol import ExperimenterConfig
@@ -62,7 +63,8 @@ def node_parameters() -> Dict[str, dict]:
                'affect': (AffectConfig, {}),
                'decision': (DecisionConfig, {}),
                'experimenter': (ExperimenterConfig, {}),
-               'recorder': (RecorderConfig, {})}
+               'recorder': (RecorderConfig, {}),
+               'viewer': (ViewerConfig, {})}
     return {node: {**params.specs(cls), **extra, 'use_sim_time': (False, sim_time)}
             for node, (cls, extra) in configs.items()}
 

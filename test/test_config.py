@@ -9,6 +9,7 @@ import yaml
 from harness import CONFIG, REPO
 from neony_ros import params
 from neony_ros.bag.config import PlayerConfig, RecorderConfig
+from neony_ros.live import ViewerConfig
 from neony_ros.model.affect import AffectConfig
 from neony_ros.model.decision import DecisionConfig
 from neony_ros.model.reaching import ReachingConfig
@@ -17,7 +18,7 @@ from neony_ros.physics.config import SimConfig
 
 NODES = {'affect': AffectConfig, 'decision': DecisionConfig, 'sim': SimConfig,
          'walking': WalkingConfig, 'reaching': ReachingConfig, 'recorder': RecorderConfig,
-         'player': PlayerConfig}
+         'player': PlayerConfig, 'viewer': ViewerConfig}
 
 
 def test_yaml_mirrors_the_typed_defaults():

@@ -11,7 +11,7 @@ import time
 from typing import Dict, Optional, Sequence
 
 from neony_ros.launch.spec import _unfinished_bags
-from neony_ros.names import NODE_OF
+from neony_ros.names import EXE_NODES
 from neony_ros.rosenv import apply_ros_defaults
 
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
@@ -106,14 +106,14 @@ class Launcher:
         """Return a sentence for the first node that has exited, if any."""
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
-                return f'{exe} (node {NODE_OF.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
+                return f'{exe} (node {EXE_NODES.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
         return None
 
     def log_tail(self, exe: str, lines: int = 5) -> str:
         """Return the last lines a node printed (when its output goes to a log file)."""
         if self.log_dir is None:
             return ''
-        path = self.log_dir / f'{NODE_OF.get(exe, exe)}.log'
+        path = self.log_dir / f'{EXE_NODES.get(exe, exe)}.log'
         try:
             return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
         except OSError:
@@ -128,7 +128,7 @@ class Launcher:
                 fields = Path(f'/proc/{proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
             except (OSError, IndexError):
                 continue  # exited, or no /proc on this system
-            used[NODE_OF.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
+            used[EXE_NODES.get(exe, exe)] = round((int(fields[11]) + int(fields[12])) / tick, 2)
         return used
 
     def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,

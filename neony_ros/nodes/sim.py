@@ -27,6 +27,13 @@ Publishing during a motion, all stamped with sim time = whole physics steps x ti
   start + duration, ``/neony/joint_targets`` (latched: the targets now in force), the motion's
   ``/neony/motion_result``, then ``/sim/real_time_factor`` (sim s / wall s of that motion).
 
+``/neony/scene`` (visualization_msgs/MarkerArray, frame ``world``): the robot, the ball and
+the floor as markers (:mod:`neony_ros.physics.scene`: one per MJCF geom, a capsule as a
+cylinder and two spheres) at the geom poses MuJoCo computed in its last step, every
+``ceil(1/(scene_rate_hz * timestep_s))`` physics steps of a motion (at most ``scene_rate_hz``
+in sim time, held and sent with the slice's state samples), with every final state and while
+idle; realtime mode: at most that often, with the state samples.
+
 ``/neony/touch`` and ``/neony/fallen`` (latched) published at a motion's end report the
 motion as a whole: true if a hand touched the ball / the robot was fallen at ANY physics step
 of it (the semantics of ``Robot.execute``'s ``MotionResult``), not just at its last step.
@@ -87,9 +94,11 @@ from std_msgs.msg import Bool, Float64
 from neony_ros import interfaces as ifc
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
+from neony_ros.nodes.scene import SceneWire
 from neony_ros.nodes.wire import ClockWire, JointStateWire
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
+from neony_ros.physics.scene import scene_shapes, ScenePoses
 
 #: Trajectories waiting behind the running one; more are rejected.
 QUEUE_LIMIT = 100
@@ -169,6 +178,17 @@ class SimNode(Node):
         self._pub = {t.name: ifc.advertise(self, t) for t in (
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
             ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS, ifc.MOTION_RESULT)}
+        self._scene = None  # /neony/scene: the shapes' wire and poses, its period in steps
+        if c.scene_rate_hz > 0:
+            shapes = scene_shapes(self.robot.model)
+            self._scene = SceneWire(shapes, WORLD_FRAME)
+            self._scene_poses_of = ScenePoses(shapes)
+            self._scene_poses = np.empty((len(shapes), 7))
+            # a whole number of steps, rounded up: at most scene_rate_hz
+            self.steps_per_scene = max(1, math.ceil(1.0 / (c.scene_rate_hz * c.timestep_s)
+                                                    - 1e-9))
+            self._scene_bytes, self._scene_step = b'', 0
+            self._pub[ifc.SCENE.name] = ifc.advertise(self, ifc.SCENE)
         # /clock and /joint_states go out as CDR bytes (see neony_ros/nodes/wire.py); the last
         # ones are kept for the idle republishing.
         self._joint_state_wire = JointStateWire(self.robot.joint_names)
@@ -351,6 +371,8 @@ class SimNode(Node):
             self.robot.step(self.steps_per_state)
             self.steps += self.steps_per_state
             self._publish_state(final=False)
+            if self._scene is not None and self.steps - self._scene_step >= self.steps_per_scene:
+                self._publish_scene(hold=False)
         now = time.monotonic()
         wall0, steps0 = self._rt_last
         if now - wall0 >= 1.0:
@@ -368,14 +390,19 @@ class SimNode(Node):
         """
         run = self.run
         to_sample = self.steps_per_state - run.done % self.steps_per_state
+        if self._scene is not None:  # scene samples on whole multiples of its period
+            to_sample = min(to_sample, self.steps_per_scene - self.steps % self.steps_per_scene)
         n = self.robot.advance_steps(min(budget, to_sample, run.n_steps - run.done))
         run.done += n
         self.steps += n
         if run.done >= run.n_steps:
             self._send_held()  # the samples before the final state, which goes out at once
             self._finish_run()
-        elif run.done % self.steps_per_state == 0:
+            return n
+        if run.done % self.steps_per_state == 0:
             self._publish_state(final=False)
+        if self._scene is not None and self.steps % self.steps_per_scene == 0:
+            self._publish_scene(hold=True)
         return n
 
     def _send_held(self) -> None:
@@ -420,6 +447,18 @@ class SimNode(Node):
         self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
         self._pub[ifc.ODOM.name].publish(self._odom)
         self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
+        if self._scene is not None:
+            self._pub[ifc.SCENE.name].publish(self._scene_bytes)
+
+    def _publish_scene(self, hold: bool) -> None:
+        """Publish the scene's markers at the poses MuJoCo computed, stamped with sim time."""
+        if self._scene is None:
+            return
+        sec, nanosec = divmod(self.steps * self.dt_ns, 1_000_000_000)
+        poses = self._scene_poses_of(self.robot.data, self._scene_poses)
+        self._scene_bytes = self._scene.encode(sec, nanosec, poses)
+        self._scene_step = self.steps
+        self._send(ifc.SCENE.name, self._scene_bytes, hold=hold)
 
     def _publish_targets(self) -> None:
         """Publish the joint targets in force (latched), stamped with the sim time now."""
@@ -476,6 +515,8 @@ class SimNode(Node):
         self._joint_state_bytes = self._joint_state_wire.encode(
             sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
         self._send(ifc.JOINT_STATES.name, self._joint_state_bytes, hold=not final)
+        if final:
+            self._publish_scene(hold=False)
 
     def _clock_due(self) -> bool:
         """Whether a motion's state sample also goes out on /clock (see clock_max_rate_hz)."""

@@ -1,0 +1,86 @@
+"""``/neony/scene`` as CDR bytes: the scene's MarkerArray laid out once, poses patched in.
+
+The shapes and their poses come from :mod:`neony_ros.physics.scene` (no rclpy); this module
+only translates them into a ``visualization_msgs/MarkerArray``: one marker per shape (``ns`` =
+the geom's name, ``id`` = the shape's index, ``action`` ADD, ``frame_locked`` false, lifetime 0
+= until replaced), every marker stamped with the sim time. rclpy serialises the message once
+with a unique sentinel pose and stamp in each marker; where those sentinels land in the bytes
+is where every later publish writes the stamp and the pose (``struct.pack_into``), so a scene
+costs a few microseconds instead of converting 34 Python messages on every sample (the same
+idea as :mod:`neony_ros.nodes.wire`). test_scene decodes the bytes with rclpy's deserializer.
+"""
+
+import struct
+from typing import Sequence
+
+import numpy as np
+from rclpy.serialization import serialize_message
+from visualization_msgs.msg import Marker, MarkerArray
+
+from neony_ros.physics.scene import Shape
+
+_POSE = struct.Struct('<7d')
+_STAMP = struct.Struct('<iI')
+_SENTINEL_SEC = 1_234_567  # stamps and poses no real marker has
+_SENTINEL_NSEC = 987_654_321
+
+
+def marker_array(shapes: Sequence[Shape], frame_id: str) -> MarkerArray:
+    """Return the scene's MarkerArray with every fixed field set (poses at the origin)."""
+    msg = MarkerArray()
+    for k, shape in enumerate(shapes):
+        m = Marker(ns=shape.name, id=k, type=shape.kind, action=Marker.ADD)
+        m.header.frame_id = frame_id
+        m.scale.x, m.scale.y, m.scale.z = (float(v) for v in shape.scale)
+        m.color.r, m.color.g, m.color.b, m.color.a = (float(v) for v in shape.rgba)
+        m.pose.orientation.w = 1.0
+        msg.markers.append(m)
+    return msg
+
+
+def _sentinel_pose(k: int) -> tuple:
+    return tuple(-1e6 - 7 * k - j - 0.5 for j in range(7))
+
+
+def _find_once(data: bytes, needle: bytes, what: str) -> int:
+    at = data.find(needle)
+    if at < 0 or data.find(needle, at + 1) >= 0:
+        raise ValueError(f'the scene template does not hold {what} exactly once.')
+    return at
+
+
+class SceneWire:
+    """The scene of fixed shapes as CDR bytes; :meth:`encode` writes the stamp and the poses."""
+
+    def __init__(self, shapes: Sequence[Shape], frame_id: str):
+        if not shapes:
+            raise ValueError('a scene needs at least one shape.')
+        self.n = len(shapes)
+        msg = marker_array(shapes, frame_id)
+        for k, m in enumerate(msg.markers):
+            m.header.stamp.sec, m.header.stamp.nanosec = _SENTINEL_SEC + k, _SENTINEL_NSEC
+            p = _sentinel_pose(k)
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = p[0:3]
+            (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+             m.pose.orientation.w) = p[3:7]
+        data = serialize_message(msg)
+        self._stamp_at = [_find_once(data, _STAMP.pack(_SENTINEL_SEC + k, _SENTINEL_NSEC),
+                                     f'the stamp of marker {k}') for k in range(self.n)]
+        self._pose_at = [_find_once(data, _POSE.pack(*_sentinel_pose(k)),
+                                    f'the pose of marker {k}') for k in range(self.n)]
+        self._buf = bytearray(data)
+        for k in range(self.n):  # a valid message even before the first encode
+            _STAMP.pack_into(self._buf, self._stamp_at[k], 0, 0)
+            _POSE.pack_into(self._buf, self._pose_at[k], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+    def encode(self, sec: int, nanosec: int, poses: np.ndarray) -> bytes:
+        """Return the serialised MarkerArray; ``poses`` rows are [x, y, z, qx, qy, qz, qw]."""
+        if poses.shape != (self.n, 7):
+            raise ValueError(f'the scene has {self.n} markers, got poses of shape '
+                             f'{poses.shape}.')
+        buf = self._buf
+        rows = poses.tolist()
+        for stamp_at, pose_at, row in zip(self._stamp_at, self._pose_at, rows):
+            _STAMP.pack_into(buf, stamp_at, sec, nanosec)
+            _POSE.pack_into(buf, pose_at, *row)
+        return bytes(buf)

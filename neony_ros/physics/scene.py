@@ -1,0 +1,119 @@
+"""The robot's scene as plain shapes, one or more per MJCF geom (no rclpy).
+
+:func:`scene_shapes` reads the geoms of a MuJoCo model once: each visible geom becomes the
+shapes an RViz/Foxglove marker can draw (``CUBE``, ``SPHERE``, ``CYLINDER``): a box is a cube, a
+sphere a sphere, an ellipsoid a scaled sphere, a cylinder a cylinder, a capsule a cylinder and
+two spheres at its ends, a plane a flat cube (a plane of size 0, MuJoCo's infinite plane, is
+drawn ``INFINITE_PLANE_HALF_M`` wide). Meshes, height fields and geoms in a group MuJoCo does
+not show by default (groups 3-5) are left out. :func:`scene_poses` gives every shape's pose
+from the poses MuJoCo computed (``data.geom_xpos``, ``data.geom_xmat``; quaternions by
+``mujoco.mju_mat2Quat``), as one array (:class:`ScenePoses` for repeated calls): the sim node
+writes them into its MarkerArray.
+"""
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+#: The marker types of visualization_msgs/Marker that the shapes use (its constants).
+CUBE, SPHERE, CYLINDER = 1, 2, 3
+#: Half-width drawn for a plane MuJoCo makes infinite (size 0): the floor seen around the robot.
+INFINITE_PLANE_HALF_M = 5.0
+#: Thickness of a plane drawn as a flat cube (m).
+PLANE_THICKNESS_M = 0.002
+#: Geom groups MuJoCo's viewer shows by default; the others are usually collision-only.
+VISIBLE_GROUPS = (0, 1, 2)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """One drawable part of a geom: its marker type, size and colour (fixed for a model)."""
+
+    geom: int            # geom id in the model
+    name: str            # the geom's name ('' if none), with ':end0'/':end1' for capsule ends
+    kind: int            # CUBE, SPHERE or CYLINDER
+    scale: tuple         # marker scale (m): full extents along the shape's x, y, z
+    rgba: tuple          # colour, 0..1 (the geom's material colour if it has one)
+    offset_z: float = 0.0  # centre along the geom's local z (m): a capsule's end spheres
+
+
+def _rgba(model, geom: int) -> tuple:
+    mat = int(model.geom_matid[geom])
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]
+    return tuple(float(v) for v in rgba)
+
+
+def scene_shapes(model) -> list:
+    """Return the shapes of every visible geom of ``model`` in geom order (capsule: 3)."""
+    shapes = []
+    g = mujoco.mjtGeom
+    for i in range(model.ngeom):
+        if int(model.geom_group[i]) not in VISIBLE_GROUPS:
+            continue
+        kind = int(model.geom_type[i])
+        size = [float(v) for v in model.geom_size[i]]
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or ''
+        rgba = _rgba(model, i)
+        if kind == g.mjGEOM_PLANE:
+            hx = size[0] if size[0] > 0 else INFINITE_PLANE_HALF_M
+            hy = size[1] if size[1] > 0 else INFINITE_PLANE_HALF_M
+            # Its top face is the plane itself: the cube's centre half a thickness below.
+            shapes.append(Shape(i, name, CUBE, (2 * hx, 2 * hy, PLANE_THICKNESS_M), rgba,
+                                -PLANE_THICKNESS_M / 2))
+        elif kind == g.mjGEOM_BOX:
+            shapes.append(Shape(i, name, CUBE, tuple(2 * s for s in size), rgba))
+        elif kind == g.mjGEOM_SPHERE:
+            shapes.append(Shape(i, name, SPHERE, (2 * size[0],) * 3, rgba))
+        elif kind == g.mjGEOM_ELLIPSOID:
+            shapes.append(Shape(i, name, SPHERE, tuple(2 * s for s in size), rgba))
+        elif kind == g.mjGEOM_CYLINDER:
+            shapes.append(Shape(i, name, CYLINDER, (2 * size[0], 2 * size[0], 2 * size[1]),
+                                rgba))
+        elif kind == g.mjGEOM_CAPSULE:
+            r, half = size[0], size[1]
+            shapes.append(Shape(i, name, CYLINDER, (2 * r, 2 * r, 2 * half), rgba))
+            for end, z in ((0, -half), (1, half)):
+                shapes.append(Shape(i, f'{name}:end{end}', SPHERE, (2 * r,) * 3, rgba, z))
+    return shapes
+
+
+class ScenePoses:
+    """Computes the poses of a fixed list of shapes from MuJoCo's data (see :func:`scene_poses`).
+
+    The layout (which geom each shape belongs to, its offset) is worked out once, so one call
+    costs about 30 us for the 34 shapes of the robot's model.
+    """
+
+    def __init__(self, shapes):
+        self.shapes = tuple(shapes)
+        geoms = list(dict.fromkeys(s.geom for s in self.shapes))
+        self._geoms = np.array(geoms, dtype=int)
+        self._rows_of = np.array([geoms.index(s.geom) for s in self.shapes], dtype=int)
+        self._offset = np.array([s.offset_z for s in self.shapes])[:, None]
+        self._quat = np.empty((len(geoms), 4))
+
+    def __call__(self, data, out: np.ndarray = None) -> np.ndarray:
+        """Return (or fill ``out`` with) the rows ``[x, y, z, qx, qy, qz, qw]``."""
+        out = np.empty((len(self.shapes), 7)) if out is None else out
+        xmat = data.geom_xmat[self._geoms]  # one row-major 3x3 per distinct geom
+        quat = self._quat
+        for k in range(len(self._geoms)):
+            mujoco.mju_mat2Quat(quat[k], xmat[k])
+        rows = self._rows_of
+        out[:, 3:6] = quat[rows, 1:4]
+        out[:, 6] = quat[rows, 0]
+        # the third column of a row-major rotation matrix is the geom's local z axis
+        out[:, 0:3] = data.geom_xpos[self._geoms][rows] + self._offset * xmat[rows][:, 2::3]
+        return out
+
+
+def scene_poses(shapes, data, out: np.ndarray = None) -> np.ndarray:
+    """Return every shape's pose as rows ``[x, y, z, qx, qy, qz, qw]`` (world frame).
+
+    The quaternion is ``mju_mat2Quat`` of the geom's ``geom_xmat`` (MuJoCo's w-first order
+    rearranged to the message's x, y, z, w); a capsule end sits ``offset_z`` along the geom's
+    local z axis. ``out`` (len(shapes) x 7) is filled in place when given. A caller that
+    computes them often builds one :class:`ScenePoses` instead.
+    """
+    return ScenePoses(shapes)(data, out)

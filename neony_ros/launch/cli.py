@@ -71,7 +71,7 @@ def _check_experimenter(values: dict, parser) -> None:
 # Options of one mode only: given in the other they would be ignored, so they are refused.
 TRIALS_ONLY = ('trials', 'seed', 'nodes')
 PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
-                 'elation_from_epoch', 'set')
+                 'elation_from_epoch')
 ROBOT_ONLY = ('condition', 'trials_per_epoch', 'onset_epoch', 'elation_from_epoch')
 
 
@@ -142,7 +142,7 @@ def build_specs(args, parser) -> list:
                              epochs=epochs, out=str(args.out), params_file=str(params_file),
                              record=not args.no_record, experimenter=experimenter,
                              overrides=overrides, group=group, timeout_s=args.timeout,
-                             force=args.force, grid=point))
+                             force=args.force, grid=point, view=args.view))
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
@@ -174,7 +174,8 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument('--elation-from-epoch', type=int, default=None,
                         help='condition elation: ignore failures from this epoch on')
     parser.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
-                        help='override a parameter of one node in every run')
+                        help='override a parameter of one node in every run (and in the '
+                             'quick look)')
     parser.add_argument('--sweep', action='append', metavar='NODE.PARAM=V1,V2,...',
                         help='run every condition and seed at each of these values; repeat '
                              'for a grid (the product)')
@@ -192,6 +193,10 @@ def make_parser() -> argparse.ArgumentParser:
                              '--trials mode: record the trials into OUT/trials-seed<k>/bag')
     parser.add_argument('--force', action='store_true', help='replace existing run folders')
     parser.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    parser.add_argument('--view', action='store_true',
+                        help='start viewer_node with each run: the graph live in Foxglove or '
+                             'Lichtblick at ws://127.0.0.1:8765 (--set viewer.port=N; with '
+                             '--jobs, each run the next free port; docs/viewer.md)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--params-file', type=Path, default=None,
                         help='ROS params file for every node (default: the shipped '
@@ -232,7 +237,8 @@ def main(argv=None) -> int:
                          f'{args.timeout:g}.')
         if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
             parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
-        return run_graph(args, extra, parser)
+        overrides = _parse_set(args.set or [], parser)
+        return run_graph(args, extra, parser, overrides)
     if args.engine not in ENGINES:
         parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
     if args.ray_address and args.engine != 'ray':

@@ -12,7 +12,13 @@ from typing import Sequence
 
 from neony_ros.launch.processes import _die_with_parent, INTERRUPT_GRACE_S
 from neony_ros.launch.run import _end, _say_bag, run_one
-from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
+from neony_ros.launch.spec import (
+    DomainBusy,
+    effective_params,
+    RunFailed,
+    RunSpec,
+    viewer_endpoint,
+)
 
 
 def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
@@ -77,6 +83,25 @@ def _duration(seconds: float) -> str:
     return f'{seconds // 60}m{seconds % 60:02d}s' if seconds >= 60 else f'{seconds}s'
 
 
+def with_viewer_port(spec: RunSpec, taken: Sequence[int]) -> RunSpec:
+    """Give a ``--view`` run's viewer the first free port from its ``viewer.port`` on.
+
+    Ports in ``taken`` (the other running runs' viewers) are skipped, as are ports another
+    program listens on; port 0 (any free port) is left to the viewer. RunFailed (one
+    sentence) when no port is free.
+    """
+    if not spec.view:
+        return spec
+    address, start = viewer_endpoint(effective_params(spec, Path(spec.out) / spec.name / 'bag'))
+    if start == 0:
+        return spec
+    from neony_ros.live import free_port
+    try:
+        return replace(spec, viewer_port=free_port(address, start, taken))
+    except ValueError as exc:
+        raise RunFailed(f'{spec.name}: {exc}') from None
+
+
 def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) -> int:
     """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
 
@@ -114,7 +139,9 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     try:
         while pending or running:
             while pending and len(running) < jobs and free and not failures:
-                spec = replace(pending.pop(0), domain_id=free.pop(0))
+                spec = with_viewer_port(
+                    replace(pending.pop(0), domain_id=free.pop(0)),
+                    [s.viewer_port for _, s in running.values() if s.viewer_port])
                 print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
                       flush=True)
                 proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)

@@ -5,6 +5,7 @@ from pathlib import Path
 import shutil
 import signal
 import sys
+import tempfile
 import time
 from typing import Sequence
 
@@ -21,8 +22,8 @@ from neony_ros.launch.processes import (
     Launcher,
 )
 from neony_ros.launch.run import recorder_listens
-from neony_ros.launch.spec import _graph_nodes, TRIAL_NEEDS
-from neony_ros.names import GRAPH, NODE_OF, RECORDED_EVENTS
+from neony_ros.launch.spec import nodes_up, TRIAL_NEEDS, viewer_line
+from neony_ros.names import EXE_NODES, GRAPH, RECORDED_EVENTS, VIEWER
 from neony_ros.paths import default_params_file
 
 
@@ -84,20 +85,24 @@ def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher,
                    quiet: bool = False) -> int:
     """Wait until the started nodes are visible on the graph; return an exit code."""
     with probe('neony_launch') as p:
-        if p.spin_until(lambda: not launcher.failed() and set(names) <= set(
-                _graph_nodes(p.node)), timeout_s, period_s=0.1, stop=launcher.failed):
+        if p.spin_until(lambda: not launcher.failed() and set(names) <= nodes_up(p.node),
+                        timeout_s, period_s=0.1, stop=launcher.failed):
             if not quiet:
                 print(f'neony_launch: up: {", ".join(sorted(names))}', flush=True)
             return 0
         if not launcher.failed():
             print(f'neony_launch: not up within {timeout_s:g} s: '
-                  f'{", ".join(sorted(set(names) - set(_graph_nodes(p.node))))}',
+                  f'{", ".join(sorted(set(names) - nodes_up(p.node)))}',
                   file=sys.stderr)
         return 1
 
 
-def run_graph(args, extra, parser) -> int:
-    """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment."""
+def run_graph(args, extra, parser, overrides=None) -> int:
+    """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment.
+
+    ``overrides`` (``--set``, checked): ``{node: {param: value}}`` written into the session's
+    params file over the base one.
+    """
     params_file = args.params_file or default_params_file()
     installed = installed_executables()
     known = [exe for exe, *_ in GRAPH]
@@ -122,6 +127,11 @@ def run_graph(args, extra, parser) -> int:
     bag_dir = None
     if args.out is None:  # a quick look records only when asked where to
         wanted = [exe for exe in wanted if exe != 'recorder_node']
+    params = yaml.safe_load(Path(params_file).read_text()) or {}
+    for node, values in (overrides or {}).items():
+        params.setdefault(node, {}).setdefault('ros__parameters', {}).update(values)
+    if args.view:  # the viewer follows sim time as the other nodes do
+        params.setdefault('viewer', {}).setdefault('ros__parameters', {})['use_sim_time'] = True
     if 'recorder_node' in wanted and 'recorder_node' in installed:
         folder = Path(args.out) / f'trials-seed{args.seed if args.seed is not None else 0}'
         if folder.exists() and not args.force:
@@ -129,10 +139,13 @@ def run_graph(args, extra, parser) -> int:
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
         bag_dir = folder / 'bag'
-        params = yaml.safe_load(Path(params_file).read_text()) or {}
         params.setdefault('recorder', {}).setdefault('ros__parameters', {})['output'] = \
             str(bag_dir)
         run_params = folder / 'params.yaml'
+        run_params.write_text(yaml.safe_dump(params, sort_keys=False))
+    elif overrides or args.view:  # the session's own params file, gone with the session
+        scratch = tempfile.TemporaryDirectory(prefix='neony_launch-')
+        run_params = Path(scratch.name) / 'params.yaml'
         run_params.write_text(yaml.safe_dump(params, sort_keys=False))
     launcher = Launcher(run_params, args.seed, extra)
     code = 0
@@ -144,6 +157,13 @@ def run_graph(args, extra, parser) -> int:
                 why = launcher.failed() or 'not up in time'
                 print(f'neony_launch: recorder_node {why}.', file=sys.stderr)
                 return 1
+        if args.view:  # next, so that a client sees the graph come up
+            launcher.start(VIEWER[0], VIEWER[1])
+            if wait_for_nodes([VIEWER[1]], args.timeout, launcher, quiet=True):
+                print(f'neony_launch: {launcher.failed() or "viewer_node not up in time"}.',
+                      file=sys.stderr)
+                return 2 if launcher.procs[VIEWER[0]].returncode == 2 else 1
+            print(f'neony_launch: {viewer_line(params)}', flush=True)
         for exe, node, seeded, _ in GRAPH:
             if exe in wanted and exe in installed and exe not in launcher.procs:
                 launcher.start(exe, node, seeded)
@@ -156,7 +176,7 @@ def run_graph(args, extra, parser) -> int:
         if args.trials and needed:
             print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
                   'that the started nodes come up, then stopping.', flush=True)
-            code = wait_for_nodes([NODE_OF[exe] for exe in launcher.procs], args.timeout,
+            code = wait_for_nodes([EXE_NODES[exe] for exe in launcher.procs], args.timeout,
                                   launcher)
         elif args.trials:
             code = run_trials(args.trials, args.timeout, launcher,
@@ -176,7 +196,7 @@ def run_graph(args, extra, parser) -> int:
         interrupted = True
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        stop_code = launcher.stop(first=['recorder_node'], together=interrupted,
+        stop_code = launcher.stop(first=['recorder_node', VIEWER[0]], together=interrupted,
                                   grace_s=INTERRUPT_GRACE_S if interrupted else GRACE_S)
         code = code or stop_code
     if bag_dir is not None:

@@ -29,12 +29,21 @@ from neony_ros.launch.spec import (
     DISCOVERY_S,
     DomainBusy,
     effective_params,
+    nodes_up,
     params_header,
     RunFailed,
     RunSpec,
     TRIAL_NEEDS,
+    viewer_line,
 )
-from neony_ros.names import EXPERIMENT_TOPICS, GRAPH, GRAPH_NAMES, NODE_OF, RECORDED_EVENTS
+from neony_ros.names import (
+    EXE_NODES,
+    EXPERIMENT_TOPICS,
+    GRAPH,
+    GRAPH_NAMES,
+    RECORDED_EVENTS,
+    VIEWER,
+)
 from neony_ros.rosenv import apply_ros_defaults
 
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
@@ -63,7 +72,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     domain = spec.domain_id if spec.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     installed = installed_executables()
-    wanted = [exe for exe, *_ in GRAPH if spec.record or exe != 'recorder_node']
+    wanted = [exe for exe, *_ in GRAPH if spec.record or exe != 'recorder_node'] + (
+        [VIEWER[0]] if spec.view else [])
     missing = [exe for exe in wanted if exe not in installed]
     if missing:
         raise RunFailed(f'{", ".join(missing)} not installed (not part of this build): a run '
@@ -155,7 +165,7 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
         try:
             grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
-            code = launcher.stop(first=['recorder_node'], grace_s=grace,
+            code = launcher.stop(first=['recorder_node', VIEWER[0]], grace_s=grace,
                                  together=bool(status.get('interrupted')))
             p.close()
             _write_summary(spec, folder, bag_dir, domain, data, launcher, status['ok'],
@@ -188,6 +198,9 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
         raise DomainBusy(busy_sentence(domain, seen))
     if spec.record:  # first, so that it hears the whole run
         _start_and_wait(launcher, ['recorder_node'], node, spin_until, spec.timeout_s)
+    if spec.view:  # next, so that a client sees the graph come up
+        _start_and_wait(launcher, [VIEWER[0]], node, spin_until, spec.timeout_s)
+        print(f'neony_launch: {spec.name}: {viewer_line(params)}', flush=True)
     _start_and_wait(launcher, [e for e in TRIAL_NEEDS], node, spin_until, spec.timeout_s)
     if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
                       spec.timeout_s):
@@ -291,15 +304,16 @@ def _raise_if_a_node_died(launcher, when: str) -> None:
 
 def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
     """Start nodes and wait until each is visible on the graph; RunFailed if one is not."""
-    for exe, name, seeded, _ in GRAPH:
+    for exe, name, seeded, _ in GRAPH + (VIEWER,):
         if exe in exes:
             launcher.start(exe, name)
-    names = {NODE_OF[exe] for exe in exes}
-    up = spin_until(lambda: launcher.failed() or names <= set(_graph_nodes(node)), timeout_s)
+    names = {EXE_NODES[exe] for exe in exes}
+    up = spin_until(lambda: launcher.failed() or names <= nodes_up(node), timeout_s)
     _raise_if_a_node_died(launcher, 'at start-up')
     if not up:
-        raise RunFailed(f'node(s) {", ".join(sorted(names - set(_graph_nodes(node))))} not up '
+        raise RunFailed(f'node(s) {", ".join(sorted(names - nodes_up(node)))} not up '
                         f'within {timeout_s:g} s.')
+
 
 
 def _bag_facts(bag_dir: Path) -> dict:

@@ -7,7 +7,7 @@ from typing import Optional, Sequence
 
 import yaml
 
-from neony_ros.names import GRAPH, GRAPH_NAMES
+from neony_ros.names import GRAPH, GRAPH_NAMES, VIEWER
 
 # A decision trial needs the object's distance (sim) and the modules it calls.
 TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
@@ -41,6 +41,8 @@ class RunSpec:
     timeout_s: float = 60.0              # a node coming up; no progress for this long
     force: bool = False                  # replace an existing run folder
     grid: dict = field(default_factory=dict)  # --sweep: {'node.param': value} of this run
+    view: bool = False                   # --view: start viewer_node beside the graph
+    viewer_port: Optional[int] = None    # the port the launcher chose for it (--jobs > 1)
 
     @property
     def name(self) -> str:
@@ -94,7 +96,27 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
         from neony_ros.sweep import point_overrides
         for node, values in point_overrides(spec.grid).items():
             section(node).update(values)
+    if spec.view:  # the viewer's log times and clients follow sim time like every node
+        section('viewer')['use_sim_time'] = True
+        if spec.viewer_port is not None:
+            section('viewer')['port'] = spec.viewer_port
     return base
+
+
+def viewer_endpoint(params: dict) -> tuple:
+    """Return the viewer's (address, port) in a run's params (the defaults where unset)."""
+    from neony_ros.live import ViewerConfig
+    own = (params.get('viewer') or {}).get('ros__parameters') or {}
+    return (str(own.get('address', ViewerConfig.address)),
+            int(own.get('port', ViewerConfig.port)))
+
+
+def viewer_line(params: dict) -> str:
+    """Return the line that says where a run's viewer is: ``viewer: ws://ADDRESS:PORT``."""
+    address, port = viewer_endpoint(params)
+    host = f'[{address}]' if ':' in address else address
+    return f'viewer: ws://{host}:{port}' + (' (any free port: see the viewer log)'
+                                            if port == 0 else '')
 
 
 def params_header(spec: RunSpec) -> str:
@@ -118,6 +140,12 @@ def _graph_nodes(node) -> list:
     """Names of the graph's nodes visible on the node's domain (in any namespace)."""
     return sorted({name for name, _ns in node.get_node_names_and_namespaces()
                    if name in GRAPH_NAMES})
+
+
+def nodes_up(node) -> set:
+    """Names of the graph's nodes and of the viewer visible on the node's domain."""
+    return {name for name, _ns in node.get_node_names_and_namespaces()
+            if name in GRAPH_NAMES or name == VIEWER[1]}
 
 
 def _unfinished_bags(specs) -> list:

@@ -8,6 +8,7 @@ the protocol (subprotocol ``foxglove.sdk.v1``: JSON ``serverInfo``/``advertise``
 """
 
 from contextlib import ExitStack
+from dataclasses import replace
 import json
 import socket
 import struct
@@ -18,6 +19,7 @@ import rclpy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
+from visualization_msgs.msg import MarkerArray
 from websockets.sync.client import connect
 
 from harness import executable, start_process, stop_process
@@ -270,3 +272,62 @@ def test_a_port_in_use_is_one_sentence_and_exit_2():
     assert 'Traceback' not in out
     assert f'error: {port_in_use("127.0.0.1", port)}' in out
     assert f'port {port} on 127.0.0.1 is in use' in out and '--set viewer.port=N' in out
+
+
+def test_each_view_run_gets_the_next_free_port_skipping_taken_and_held_ones(tmp_path):
+    from neony_ros.launch.pool import with_viewer_port
+    from neony_ros.launch.spec import effective_params, RunSpec, viewer_endpoint
+    from neony_ros.paths import default_params_file
+    with socket.socket() as held:  # another program on a port of the range
+        held.bind(('127.0.0.1', 0))
+        held.listen()
+        base = held.getsockname()[1] - 1
+        spec = RunSpec(protocol='robot', condition='elation', seed=0, epochs=1,
+                       out=str(tmp_path), params_file=str(default_params_file()), view=True,
+                       overrides={'viewer': {'port': base}})
+        first = with_viewer_port(spec, taken=[])
+        assert first.viewer_port in (base, base + 2)  # base itself, unless something holds it
+        second = with_viewer_port(spec, taken=[base])
+        assert second.viewer_port >= base + 2  # base taken by a run, base + 1 held
+    params = effective_params(second, tmp_path / 'bag')
+    assert viewer_endpoint(params) == ('127.0.0.1', second.viewer_port)
+    assert params['viewer']['ros__parameters']['use_sim_time'] is True
+    assert with_viewer_port(replace(spec, view=False), taken=[]).viewer_port is None
+
+
+def test_the_quick_look_with_view_serves_the_scene_and_says_where(tmp_path):
+    port = free_port()
+    proc = start_process([executable('neony_launch'), '--trials', '3', '--view', '--timeout',
+                          '60', '--set', f'viewer.port={port}', '--set',
+                          'viewer.polling_interval_s=0.05'])
+    try:
+        client = Client(port, timeout_s=60.0)
+        deadline = time.monotonic() + 60.0
+        while client.channel(ifc.SCENE.name) is None and time.monotonic() < deadline:
+            client.pump(0.1)
+        scene = client.channel(ifc.SCENE.name)
+        assert scene is not None and scene['schemaName'] == 'visualization_msgs/msg/MarkerArray'
+        sub = client.subscribe(scene['id'])
+        while not client.messages.get(sub) and time.monotonic() < deadline:
+            client.pump(0.1)
+        assert client.messages.get(sub), 'no scene within 60 s'
+        markers = deserialize_message(client.messages[sub][0][1], MarkerArray).markers
+        assert len(markers) == 34 and {m.header.frame_id for m in markers} == {'world'}
+        client.close()
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, out
+    assert f'neony_launch: viewer: ws://127.0.0.1:{port}\n' in out
+
+
+def test_the_launcher_with_a_viewer_port_in_use_exits_2_with_the_sentence():
+    with socket.socket() as held:
+        held.bind(('127.0.0.1', 0))
+        held.listen()
+        port = held.getsockname()[1]
+        proc = start_process([executable('neony_launch'), '--trials', '1', '--view',
+                              '--set', f'viewer.port={port}', '--timeout', '30'])
+        out, _ = proc.communicate(timeout=90)
+    assert proc.returncode == 2, out
+    assert port_in_use('127.0.0.1', port) in out and 'Traceback' not in out

@@ -88,6 +88,8 @@ def main(argv=None) -> int:
     parser.add_argument('--rounds', type=int, default=5, help='interleaved raw/node rounds')
     parser.add_argument('--state-rate-hz', type=float, default=None,
                         help="override the sim node's state_rate_hz (default: its default)")
+    parser.add_argument('--scene-rate-hz', type=float, default=None,
+                        help="override the sim node's scene_rate_hz (/neony/scene; 0 = off)")
     parser.add_argument('--odom-every-sample', action='store_true',
                         help="set the sim node's odom_every_sample (odometry with every sample)")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
@@ -116,6 +118,8 @@ def main(argv=None) -> int:
     executor = LeanExecutor(context=context)
     overrides = [] if a.state_rate_hz is None else [
         rclpy.parameter.Parameter('state_rate_hz', value=a.state_rate_hz)]
+    if a.scene_rate_hz is not None:
+        overrides.append(rclpy.parameter.Parameter('scene_rate_hz', value=a.scene_rate_hz))
     if a.odom_every_sample:
         overrides.append(rclpy.parameter.Parameter('odom_every_sample', value=True))
     sim = SimNode(context=context, parameter_overrides=overrides)

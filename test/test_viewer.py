@@ -20,6 +20,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 from visualization_msgs.msg import MarkerArray
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from harness import executable, start_process, stop_process
@@ -59,13 +60,19 @@ class Client:
         self.unadvertised = []  # channel ids
         self.messages = {}      # subscription id -> [(log time, payload)]
         self.times = []
+        self.closed = False
         self._next_sub = 1
 
     def pump(self, timeout_s: float = 0.05) -> None:
         """Take what the server sent within ``timeout_s``."""
+        if self.closed:
+            return
         try:
             frame = self.ws.recv(timeout=timeout_s)
         except TimeoutError:
+            return
+        except ConnectionClosed:  # the server stopped (the end of a replay)
+            self.closed = True
             return
         if isinstance(frame, str):
             msg = json.loads(frame)
@@ -331,3 +338,36 @@ def test_the_launcher_with_a_viewer_port_in_use_exits_2_with_the_sentence():
         out, _ = proc.communicate(timeout=90)
     assert proc.returncode == 2, out
     assert port_in_use('127.0.0.1', port) in out and 'Traceback' not in out
+
+
+def test_bag_play_with_view_serves_the_replay(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from neony_ros.bag import BagWriter, QosRecord
+    words = [String(data=f'choice {k}') for k in range(12)]
+    writer = BagWriter(tmp_path / 'bag')
+    writer.add_topic(ifc.CHOICE.name, 'std_msgs/msg/String', [QosRecord()])
+    for k, msg in enumerate(words):
+        writer.write(ifc.CHOICE.name, serialize_message(msg), (k + 1) * 400_000_000)
+    writer.close()
+    port = free_port()
+    proc = start_process([executable('neony_bag'), 'play', str(tmp_path / 'bag'), '--view',
+                          '--view-port', str(port)])
+    try:
+        client = Client(port, timeout_s=30.0)
+        deadline = time.monotonic() + 30.0
+        while client.channel(ifc.CHOICE.name) is None and time.monotonic() < deadline:
+            client.pump(0.05)
+        channel = client.channel(ifc.CHOICE.name)
+        assert channel is not None and channel['schemaName'] == 'std_msgs/msg/String'
+        sub = client.subscribe(channel['id'])
+        while not client.closed and time.monotonic() < deadline:
+            client.pump(0.05)
+        client.close()
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, out
+    assert f'neony_bag play: viewer: ws://127.0.0.1:{port}' in out
+    got = [deserialize_message(p, String) for _, p in client.messages.get(sub, [])]
+    assert got and got == words[len(words) - len(got):]  # the replay from where it was joined

@@ -293,7 +293,59 @@ def cmd_record(args) -> int:
 
 
 def cmd_play(args) -> int:
-    return _run_node('neony_ros.nodes.player', play_ros_args(args))
+    if not args.view:
+        return _run_node('neony_ros.nodes.player', play_ros_args(args))
+    viewer = _start_viewer(args)
+    if isinstance(viewer, int):
+        return viewer
+    try:
+        return _run_node('neony_ros.nodes.player', play_ros_args(args))
+    finally:
+        _stop_viewer(viewer)
+
+
+#: How long ``play --view`` waits for its viewer to listen (s).
+VIEWER_START_S = 20.0
+
+
+def _start_viewer(args):
+    """Start viewer_node beside the player; return its process, or an exit code (2: port)."""
+    import socket
+    import subprocess
+    import time
+
+    from neony_ros.launch.processes import executable_path, node_env
+    from neony_ros.names import VIEWER
+    argv = [executable_path(VIEWER[0]), '--ros-args', '-p', f'port:={args.view_port}']
+    if args.clock:  # log times and the clients' time follow the bag's /clock
+        argv += ['-p', 'use_sim_time:=true']
+    proc = subprocess.Popen(argv, env=node_env(None))
+    deadline = time.monotonic() + VIEWER_START_S
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            with socket.create_connection(('127.0.0.1', args.view_port), timeout=0.5):
+                print(f'neony_bag play: viewer: ws://127.0.0.1:{args.view_port}', flush=True)
+                return proc
+        except OSError:
+            time.sleep(0.1)  # not listening yet: nothing to await but the port
+    if proc.poll() is None:
+        _stop_viewer(proc)
+        print(f'neony_bag play: the viewer did not listen on port {args.view_port} within '
+              f'{VIEWER_START_S:g} s.', file=sys.stderr)
+        return 1
+    return 2 if proc.returncode == 2 else 1  # it said why (a port in use: one sentence)
+
+
+def _stop_viewer(proc) -> None:
+    import signal
+    import subprocess
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 # -- the command line ----------------------------------------------------------------------------
@@ -380,6 +432,11 @@ def build_parser() -> argparse.ArgumentParser:
                       help='publish /clock from the bag log times')
     play.add_argument('--paused', action='store_true',
                       help='start paused (/player/resume, /player/step)')
+    play.add_argument('--view', action='store_true',
+                      help='start viewer_node beside the player: the replay live in Foxglove '
+                           'or Lichtblick (docs/viewer.md)')
+    play.add_argument('--view-port', type=int, default=8765, metavar='PORT',
+                      help='--view: the viewer port on 127.0.0.1 (default 8765)')
     play.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[],
                       help='further ROS arguments for the node')
     play.set_defaults(run=cmd_play)

@@ -46,7 +46,7 @@ sim:
     clock_max_rate_hz: 100.0  # lockstep: /clock at most this often (wall Hz) during a motion; 0 = every sample
     odom_every_sample: false  # lockstep: odom with every state sample (else at motion ends)
     idle_rate_hz: 2.0       # lockstep: republish the held state while idle (wall Hz; 0 = off)
-    scene_rate_hz: 30.0     # /neony/scene (markers) at most this often in sim time; 0 = off
+    scene_rate_hz: 10.0     # /neony/scene (markers) at most this often in sim time; 0 = off
 
 walking:
   ros__parameters:

@@ -106,7 +106,7 @@ def test_the_wire_bytes_decode_to_the_markers():
 
 @pytest.fixture
 def sim():
-    s = Sim()
+    s = Sim(ros_args=('-p', 'sim:scene_rate_hz:=30.0'))  # not the default 10: 7 steps
     s.scene = []
     ifc.subscribe(s.graph.probe, ifc.SCENE, s.scene.append, depth=10000)
     yield s

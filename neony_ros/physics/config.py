@@ -75,7 +75,9 @@ class SimConfig:
         '0.1 of the physics speed); otherwise odom comes with the final state of every '
         'motion, reset and step. Realtime mode always publishes it with every sample.')
     scene_rate_hz: float = param(
-        30.0, 'Most /neony/scene messages (the robot as markers, one per MJCF geom) per second '
+        10.0, 'Most /neony/scene messages (the robot as markers, one per MJCF geom) per second '
         'of sim time during a motion (each every whole number of physics steps, so at most '
         'this rate); the scene also goes out with every final state and while idle. '
-        '0 = no scene.', low=0.0, high=1000.0, read_only=True)
+        '0 = no scene. It costs the lockstep physics speed: 0.80 of raw mj_step without, 0.69 '
+        'at 10 Hz, 0.51 at 30 Hz (bench/sim_throughput).', low=0.0, high=1000.0,
+        read_only=True)

@@ -64,7 +64,7 @@ BAD_COMMAND_LINES = [
      "--set wants NODE.PARAM=VALUE (e.g. decision.tau_min=0.5), got 'tau_min=2'."),
     ((*ROBOT, '--set', 'brain.tau_min=2'),
      "--set brain.tau_min=2: 'brain' is not a node of the graph; nodes: sim, reaching, "
-     'walking, affect, decision, experimenter, recorder.'),
+     'walking, affect, decision, experimenter, recorder, viewer.'),
     ((*ROBOT, '--set', 'decision.tau_min=-1'),
      "--set decision.tau_min=-1: parameter 'tau_min' is -1.0, below 0.001; allowed: a value "
      'in [0.001, 10000].'),

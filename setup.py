@@ -39,6 +39,7 @@ NODES = {
     'experimenter_node': 'neony_ros.nodes.experimenter:main',
     'recorder_node': 'neony_ros.nodes.recorder:main',
     'player_node': 'neony_ros.nodes.player:main',
+    'viewer_node': 'neony_ros.nodes.viewer:main',
 }
 
 TOOLS = {

@@ -13,7 +13,7 @@ from typing import Dict, Optional, Sequence
 import psutil
 
 from neony_ros.launch.spec import _unfinished_bags
-from neony_ros.names import NODE_OF
+from neony_ros.names import EXE_NODES
 from neony_ros.rosenv import apply_ros_defaults
 
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
@@ -123,14 +123,14 @@ class Launcher:
         """Return a sentence for the first node that has exited, if any."""
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
-                return f'{exe} (node {NODE_OF.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
+                return f'{exe} (node {EXE_NODES.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
         return None
 
     def log_tail(self, exe: str, lines: int = 5) -> str:
         """Return the last lines a node printed (when its output goes to a log file)."""
         if self.log_dir is None:
             return ''
-        path = self.log_dir / f'{NODE_OF.get(exe, exe)}.log'
+        path = self.log_dir / f'{EXE_NODES.get(exe, exe)}.log'
         try:
             return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
         except OSError:
@@ -144,7 +144,7 @@ class Launcher:
                 times = psutil.Process(proc.pid).cpu_times()
             except psutil.Error:
                 continue  # exited (or not ours to read)
-            used[NODE_OF.get(exe, exe)] = round(times.user + times.system, 2)
+            used[EXE_NODES.get(exe, exe)] = round(times.user + times.system, 2)
         return used
 
     def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,

@@ -3,6 +3,7 @@
 from glob import glob
 from pathlib import Path
 import re
+import runpy
 
 from setuptools import find_packages, setup
 
@@ -29,17 +30,10 @@ INSTALL_REQUIRES = [pin for name, pin in RUN.items()
 EXTRAS = {'gym': [TEST['gymnasium']], 'ray': [TEST['ray']],
           'test': [pin for name, pin in TEST.items() if name not in ('gymnasium', 'ray')]}
 
-# Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`).
-NODES = {
-    'affect_node': 'neony_ros.nodes.affect:main',
-    'decision_node': 'neony_ros.nodes.decision:main',
-    'sim_node': 'neony_ros.nodes.sim:main',
-    'walking_node': 'neony_ros.nodes.walking:main',
-    'reaching_node': 'neony_ros.nodes.reaching:main',
-    'experimenter_node': 'neony_ros.nodes.experimenter:main',
-    'recorder_node': 'neony_ros.nodes.recorder:main',
-    'player_node': 'neony_ros.nodes.player:main',
-}
+# Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`),
+# listed once in neony_ros/names.py (read as a file: setup.py does not import the package).
+NODE_NAMES = runpy.run_path(str(HERE / PACKAGE / 'names.py'))['NODE_NAMES']
+NODES = {f'{node}_node': f'{PACKAGE}.nodes.{node}:main' for node in NODE_NAMES}
 
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',

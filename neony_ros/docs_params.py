@@ -21,10 +21,10 @@ import sys
 from typing import Any, Dict, Optional, Sequence
 
 from neony_ros import params
+from neony_ros.names import NODE_NAMES
 
 #: The nodes in the order of docs/nodes.md.
-NODES = ('sim', 'walking', 'reaching', 'affect', 'decision', 'experimenter', 'recorder',
-         'player')
+NODES = NODE_NAMES
 
 #: The page, in the source tree.
 PAGE = Path(__file__).resolve().parents[1] / 'docs' / 'nodes.md'

@@ -38,6 +38,11 @@ SEED_MAX = 2**31 - 1
 # ---------------------------------------------------------------------------- the graph
 
 #: (executable, node name, seeded, what it is) in start order; the names are public.
+#: Every node of the package, in the order docs/nodes.md lists them. Node ``n`` is the executable
+#: ``n_node`` (``ros2 run neony_ros n_node``), the module ``neony_ros.nodes.n`` (its ``main``).
+NODE_NAMES = ('sim', 'walking', 'reaching', 'affect', 'decision', 'experimenter', 'recorder',
+              'player')
+
 GRAPH = (
     ('sim_node', 'sim', True, 'MuJoCo physics, sim time, the object'),
     ('reaching_node', 'reaching', False, 'the predefined arm reach'),

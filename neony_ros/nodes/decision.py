@@ -25,6 +25,7 @@ from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Outcome
 from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
+from neony_ros.names import SEED_MAX
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
 from neony_ros.nodes.process import run_node
@@ -43,7 +44,7 @@ class DecisionNode(Node):
         self.module = DecisionModule(declare_config(self, DecisionConfig, self._reconfigure))
         self.trial = 0
         # Identifies this run's outcomes (not seeded: two starts must differ; no result uses it).
-        self.run = secrets.randbelow(2**31 - 2) + 1
+        self.run = secrets.randbelow(SEED_MAX) + 1  # 1 to 2**31 - 1: a positive int32
         self.distance_m = None
         self.affect = None  # (run, trial, frustration, elated) from the latest /affect/state
         self._last_outcome = None  # the /decision/outcome of the last finished trial

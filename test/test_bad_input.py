@@ -17,6 +17,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from harness import REPO
 from neony_ros import launch, report
+from neony_ros.paths import default_params_file
 
 
 @pytest.fixture
@@ -75,6 +76,12 @@ BAD_COMMAND_LINES = [
      "the experimenter would refuse infant_repetitions=200: parameter 'infant_repetitions' is "
      '200, above 100; allowed: a value in [1, 100].'),
     (('--trials', '-1'), '--trials must be >= 0, got -1.'),
+    (('--protocol', 'infant', '--group', 'toddler'),
+     "--group 'toddler' is not a group; allowed: nine_month, non_walker, walker_with_help, "
+     'walker_without_help.'),
+    ((*ROBOT, '--epochs', '5', '--onset-epoch', '9'),
+     '--onset-epoch 9 comes after the last epoch (--epochs 5), so it would never take effect; '
+     'allowed: 0 to 5.'),
     (('--trials', '5', '--condition', 'elation'),
      '--condition belongs to experiment runs (--protocol robot or infant); the quick look '
      '(--trials) takes --seed and --nodes.'),
@@ -91,6 +98,46 @@ def test_a_bad_launcher_command_line_exits_2_with_one_sentence(launcher, tmp_pat
     code, line = launcher(*argv, '--out', tmp_path)
     assert (code, line) == (2, f'neony_launch: error: {sentence}')
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('content, sentence', [
+    ('decision:\n  ros__parameters:\n    - tau_min\n',
+     ": the section of 'decision' must be a mapping with a 'ros__parameters' mapping of "
+     'parameter names to values.'),
+    ('- decision\n', ' must map node names to their sections, not be a list.'),
+    ('decision: [1, 2\n', ' is not YAML at line 2.'),
+])
+@pytest.mark.parametrize('mode', [ROBOT, ('--trials', '2')])
+def test_a_params_file_of_the_wrong_form_is_refused_and_leaves_nothing(launcher, tmp_path,
+                                                                      content, sentence, mode):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(content)
+    out = tmp_path / 'out'
+    for _ in range(2):  # the same command again gets the same sentence: nothing was left
+        code, line = launcher(*mode, '--params-file', bad, '--out', out)
+        assert (code, line) == (2, f'neony_launch: error: params file {bad}{sentence}')
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('mode', [ROBOT, ('--trials', '2')])
+def test_an_out_folder_that_cannot_be_created_is_one_sentence(launcher, tmp_path, mode):
+    code, line = launcher(*mode, '--out', '/proc/nope')
+    assert (code, line) == (2, 'neony_launch: error: --out /proc/nope cannot be created (no '
+                               'such file or directory); choose a folder where you can write.')
+    nested = tmp_path / 'a' / 'b'  # checked by creating it, then removed again
+    code, line = launcher(*mode, '--out', nested, '--timeout', '-1')
+    assert code == 2 and 'timeout' in line and not (tmp_path / 'a').exists()
+
+
+def test_a_default_onset_after_the_last_epoch_is_said_in_one_note(capsys):
+    parser = launch.make_parser()
+    args = parser.parse_args([*ROBOT, '--epochs', '5'])
+    args.out = Path('unused')
+    launch.build_specs(args, parser)
+    assert capsys.readouterr().out == (
+        f'neony_launch: note: the walking onset (after epoch 40, from '
+        f'{default_params_file()}) comes after the last epoch (5): the robot never walks '
+        'in these runs; --onset-epoch sets it.\n')
 
 
 def test_a_misspelt_set_parameter_is_refused_with_the_nodes_sentence(launcher, tmp_path):

@@ -248,6 +248,19 @@ def test_trials_mode_starts_the_graph_without_the_experimenter_and_records(tmp_p
         assert reader.complete
         assert reader.topics['/decision/choice'].message_count == 3
     assert 'Traceback' not in out
+    # the nodes' own lines are in the run's logs, not on the user's terminal
+    assert 'published per topic' not in out
+    logs = tmp_path / 'trials-seed0' / 'logs'
+    assert f'neony_launch: node logs in {logs}' in out
+    assert parse_published((logs / 'decision.log').read_text())['/decision/choice'] == 3
+
+
+def test_trials_mode_without_out_keeps_the_nodes_lines_in_a_log_folder():
+    code, out = run_launcher('--trials', '2', '--timeout', '30')
+    assert code == 0, out
+    assert 'published per topic' not in out and '[INFO]' not in out
+    logs = Path(out.split('neony_launch: node logs in ', 1)[1].splitlines()[0])
+    assert parse_published((logs / 'decision.log').read_text())['/decision/choice'] == 2
 
 
 def test_ctrl_c_during_trials_is_one_line_and_code_130():

@@ -5,6 +5,7 @@ about processes (QoS matching across DDS participants, rates, signals); the serv
 sim clock and topic selection are checked with the node on an in-process executor.
 """
 
+from pathlib import Path
 import signal
 import subprocess
 
@@ -215,6 +216,15 @@ def test_an_existing_non_empty_output_folder_is_refused_with_one_sentence(tmp_pa
     assert 'already exists and is not an empty folder' in out
     assert 'Traceback' not in out
     assert (tmp_path / 'old.txt').read_text() == 'a previous run'
+
+
+def test_an_output_folder_that_cannot_be_created_is_refused_with_one_sentence():
+    proc = recorder_process(Path('/proc/nope'))
+    out, _ = proc.communicate(timeout=30.0)
+    assert proc.returncode == 2, out
+    assert ('error: The bag folder /proc/nope cannot be created (no such file or directory): '
+            'choose a folder where you can write.') in out
+    assert 'Traceback' not in out
 
 
 # -- in one process -----------------------------------------------------------------------------

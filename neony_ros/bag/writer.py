@@ -123,7 +123,12 @@ class BagWriter:
         self.compression = compression
         self.chunk_size = chunk_size
         self.max_chunk_age_s = max_chunk_age_s
-        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f'The bag folder {self.folder} cannot be created '
+                           f'({exc.strerror.lower() if exc.strerror else exc}): choose a folder '
+                           'where you can write.') from None
         self._metadata = BagMetadata(custom_data=dict(custom_data or {}), ros_distro=ros_distro())
         self._topics: dict[str, TopicRecord] = {}
         self._channel_ids: dict[str, int] = {}

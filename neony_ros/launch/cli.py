@@ -35,8 +35,8 @@ from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import _interrupt, _interrupted_inside_rclpy, _say_interrupted
 from neony_ros.launch.quicklook import run_graph
 from neony_ros.launch.ray_engine import import_ray, RAY_INSTALL, run_ray
-from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
-from neony_ros.names import CONDITIONS, PROTOCOLS, SEED_MAX
+from neony_ros.launch.spec import ENGINES, read_params_file, RunFailed, RunSpec
+from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import apply_ros_defaults
 
@@ -68,6 +68,25 @@ def _check_experimenter(values: dict, parser) -> None:
                   f'{name}={value}')
         except ValueError as exc:
             parser.error(str(exc))
+
+def _check_out(out: Path, parser) -> None:
+    """Refuse (parser error) an ``--out`` that cannot be made a folder we write in; leave none.
+
+    The folders it would create are created to find out, and removed again.
+    """
+    out = Path(out)
+    missing = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parser.error(f'--out {out} cannot be created ({(exc.strerror or str(exc)).lower()}); '
+                     'choose a folder where you can write.')
+    for folder in missing:  # deepest first
+        folder.rmdir()
+    if not os.access(out if out.exists() else out.parent, os.W_OK):
+        parser.error(f'--out {out} is not writable; choose a folder where you can write.')
+
+
 # Options of one mode only: given in the other they would be ignored, so they are refused.
 TRIALS_ONLY = ('trials', 'seed', 'nodes')
 PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
@@ -88,6 +107,27 @@ def _given(args, names) -> list:
     return [_option(n) for n in names
             if getattr(args, n, None) not in (None, False, [])
             and not (n == 'trials' and args.trials == 0)]
+
+
+def _check_onset(args, epochs: int, overrides: dict, params_file: Path, parser) -> None:
+    """Refuse a walking onset after the last epoch; say so when one from elsewhere is."""
+    for name in ('onset_epoch', 'elation_from_epoch'):
+        value = getattr(args, name)
+        if value is not None and value > epochs:
+            parser.error(f'{_option(name)} {value} comes after the last epoch (--epochs '
+                         f'{epochs}), so it would never take effect; allowed: 0 to {epochs}.')
+    if args.onset_epoch is not None:
+        return
+    section = read_params_file(params_file).get('experimenter', {}).get('ros__parameters', {})
+    onset, where = section.get('onset_epoch', DEFAULT_ONSET_EPOCH), 'the default'
+    if 'onset_epoch' in section:
+        where = f'from {params_file}'
+    if 'onset_epoch' in overrides.get('experimenter', {}):
+        onset, where = overrides['experimenter']['onset_epoch'], 'from --set'
+    if isinstance(onset, int) and onset > epochs:
+        print(f'neony_launch: note: the walking onset (after epoch {onset}, {where}) comes '
+              f'after the last epoch ({epochs}): the robot never walks in these runs; '
+              '--onset-epoch sets it.', flush=True)
 
 
 def build_specs(args, parser) -> list:
@@ -128,10 +168,15 @@ def build_specs(args, parser) -> list:
     groups = args.group or [None]
     if args.protocol == 'robot' and args.group:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
+    bad = [g for g in args.group or [] if g not in GROUP_NAMES]
+    if bad:
+        parser.error(f"--group '{bad[0]}' is not a group; allowed: {', '.join(GROUP_NAMES)}.")
     epochs = args.epochs if args.epochs is not None else (3 if args.protocol == 'infant'
                                                           else 100)
     _check_experimenter({**experimenter, ('epochs' if args.protocol == 'robot'
                                           else 'infant_repetitions'): epochs}, parser)
+    if args.protocol == 'robot':
+        _check_onset(args, epochs, overrides, params_file, parser)
     specs = []
     # In the order given: with --jobs, name the slowest condition first (e.g. elation, whose
     # robot keeps walking) so that the short runs fill the gaps at the end. A sweep's grid
@@ -219,6 +264,12 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     if args.params_file is not None and not args.params_file.is_file():
         parser.error(f'params file {args.params_file} does not exist.')
+    try:  # its form, before any folder or process exists
+        read_params_file(args.params_file or default_params_file())
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.out is not None:
+        _check_out(args.out, parser)
     if args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
     if args.protocol is None:

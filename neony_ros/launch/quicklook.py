@@ -5,6 +5,7 @@ from pathlib import Path
 import shutil
 import signal
 import sys
+import tempfile
 import time
 from typing import Sequence
 
@@ -21,7 +22,7 @@ from neony_ros.launch.processes import (
     Launcher,
 )
 from neony_ros.launch.run import recorder_listens
-from neony_ros.launch.spec import _graph_nodes, TRIAL_NEEDS
+from neony_ros.launch.spec import _graph_nodes, read_params_file, TRIAL_NEEDS
 from neony_ros.names import GRAPH, NODE_OF, RECORDED_EVENTS
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import dds_scope
@@ -130,12 +131,16 @@ def run_graph(args, extra, parser) -> int:
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
         bag_dir = folder / 'bag'
-        params = yaml.safe_load(Path(params_file).read_text()) or {}
+        params = read_params_file(params_file)
         params.setdefault('recorder', {}).setdefault('ros__parameters', {})['output'] = \
             str(bag_dir)
         run_params = folder / 'params.yaml'
         run_params.write_text(yaml.safe_dump(params, sort_keys=False))
-    launcher = Launcher(run_params, args.seed, extra)
+    log_dir = None
+    if args.trials:  # the nodes' own lines (their counts among them) go to logs, not the terminal
+        log_dir = (Path(run_params).parent / 'logs' if bag_dir is not None else
+                   Path(tempfile.mkdtemp(prefix='neony-trials-logs-')))
+    launcher = Launcher(run_params, args.seed, extra, log_dir=log_dir)
     code = 0
     interrupted = False
     try:
@@ -153,6 +158,8 @@ def run_graph(args, extra, parser) -> int:
               f'{dds_scope()})', flush=True)
         if bag_dir is not None:
             print(f'neony_launch: recording to {bag_dir}', flush=True)
+        if log_dir is not None:
+            print(f'neony_launch: node logs in {log_dir}', flush=True)
         needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
         if args.trials and needed:
             print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
@@ -168,6 +175,10 @@ def run_graph(args, extra, parser) -> int:
         why = launcher.failed()
         if why:
             print(f'neony_launch: {why}', file=sys.stderr)
+            for exe, proc in launcher.procs.items():  # what it said, now in its log
+                tail = launcher.log_tail(exe) if proc.poll() is not None else ''
+                if tail:
+                    print(tail, file=sys.stderr)
             code = code or 1
     except KeyboardInterrupt:
         interrupted = True

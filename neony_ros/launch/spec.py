@@ -56,13 +56,40 @@ class RunSpec:
         return f'{self.protocol}-{middle}-seed{self.seed}'
 
 
+def read_params_file(path) -> dict:
+    """Return a ROS 2 params file as a dict; ValueError with one sentence when it is not one.
+
+    The form every node reads (``ros2 run ... --params-file``): a mapping of node names (or
+    ``/**``) to a mapping holding ``ros__parameters``, itself a mapping of names to values.
+    """
+    try:
+        base = yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f'params file {path} cannot be read ({exc.strerror or exc}).') from None
+    except yaml.YAMLError as exc:
+        where = getattr(exc, 'problem_mark', None)
+        at = f' at line {where.line + 1}' if where is not None else ''
+        raise ValueError(f'params file {path} is not YAML{at}.') from None
+    if base is None:
+        return {}
+    if not isinstance(base, dict):
+        raise ValueError(f'params file {path} must map node names to their sections, not be '
+                         f'a {type(base).__name__}.')
+    for node, section in base.items():
+        if not isinstance(section, dict) or not isinstance(
+                section.get('ros__parameters', {}), dict):
+            raise ValueError(f"params file {path}: the section of '{node}' must be a mapping "
+                             "with a 'ros__parameters' mapping of parameter names to values.")
+    return base
+
+
 def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
     """Return the run's params: the base file, its seed and protocol, sim time, the bag.
 
     Every node but the sim takes ``use_sim_time`` (the sim is the clock's source and holds it
     while idle; its own timers must not follow it).
     """
-    base = yaml.safe_load(Path(spec.params_file).read_text()) or {}
+    base = read_params_file(spec.params_file)
 
     def section(node):
         return base.setdefault(node, {}).setdefault('ros__parameters', {})

@@ -22,7 +22,7 @@ from neony_ros.launch.processes import (
     Launcher,
 )
 from neony_ros.launch.run import recorder_listens
-from neony_ros.launch.spec import nodes_up, TRIAL_NEEDS, viewer_line
+from neony_ros.launch.spec import nodes_up, read_params_file, TRIAL_NEEDS, viewer_line
 from neony_ros.names import EXE_NODES, GRAPH, RECORDED_EVENTS, VIEWER
 from neony_ros.paths import default_params_file
 from neony_ros.rosenv import dds_scope
@@ -128,7 +128,7 @@ def run_graph(args, extra, parser, overrides=None) -> int:
     bag_dir = None
     if args.out is None:  # a quick look records only when asked where to
         wanted = [exe for exe in wanted if exe != 'recorder_node']
-    params = yaml.safe_load(Path(params_file).read_text()) or {}
+    params = read_params_file(params_file)
     for node, values in (overrides or {}).items():
         params.setdefault(node, {}).setdefault('ros__parameters', {}).update(values)
     if args.view:  # the viewer follows sim time as the other nodes do
@@ -148,7 +148,11 @@ def run_graph(args, extra, parser, overrides=None) -> int:
         scratch = tempfile.TemporaryDirectory(prefix='neony_launch-')
         run_params = Path(scratch.name) / 'params.yaml'
         run_params.write_text(yaml.safe_dump(params, sort_keys=False))
-    launcher = Launcher(run_params, args.seed, extra)
+    log_dir = None
+    if args.trials:  # the nodes' own lines (their counts among them) go to logs, not the terminal
+        log_dir = (folder / 'logs' if bag_dir is not None else
+                   Path(tempfile.mkdtemp(prefix='neony-trials-logs-')))
+    launcher = Launcher(run_params, args.seed, extra, log_dir=log_dir)
     code = 0
     interrupted = False
     try:
@@ -173,6 +177,8 @@ def run_graph(args, extra, parser, overrides=None) -> int:
               f'{dds_scope()})', flush=True)
         if bag_dir is not None:
             print(f'neony_launch: recording to {bag_dir}', flush=True)
+        if log_dir is not None:
+            print(f'neony_launch: node logs in {log_dir}', flush=True)
         needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
         if args.trials and needed:
             print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
@@ -188,6 +194,10 @@ def run_graph(args, extra, parser, overrides=None) -> int:
         why = launcher.failed()
         if why:
             print(f'neony_launch: {why}', file=sys.stderr)
+            for exe, proc in launcher.procs.items():  # what it said, now in its log
+                tail = launcher.log_tail(exe) if proc.poll() is not None else ''
+                if tail:
+                    print(tail, file=sys.stderr)
             code = code or 1
     except KeyboardInterrupt:
         interrupted = True

@@ -447,12 +447,21 @@ class SimNode(Node):
         self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
         self._pub[ifc.ODOM.name].publish(self._odom)
         self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
-        if self._scene is not None:
+        if self._scene is not None and self._scene_bytes:
             self._pub[ifc.SCENE.name].publish(self._scene_bytes)
+        elif self._scene is not None:  # none made while nobody listened: now, if one does
+            self._publish_scene(hold=False)
 
     def _publish_scene(self, hold: bool) -> None:
-        """Publish the scene's markers at the poses MuJoCo computed, stamped with sim time."""
+        """Publish the scene's markers at the poses MuJoCo computed, stamped with sim time.
+
+        Only while someone subscribes (a viewer, the recorder): a scene costs about a tenth of
+        the lockstep physics speed at 10 Hz of sim time, for nobody otherwise.
+        """
         if self._scene is None:
+            return
+        if self._pub[ifc.SCENE.name].get_subscription_count() == 0:
+            self._scene_bytes = b''  # nobody to draw it for (a viewer or a recorder may come)
             return
         sec, nanosec = divmod(self.steps * self.dt_ns, 1_000_000_000)
         poses = self._scene_poses_of(self.robot.data, self._scene_poses)

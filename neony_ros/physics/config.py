@@ -78,6 +78,7 @@ class SimConfig:
         10.0, 'Most /neony/scene messages (the robot as markers, one per MJCF geom) per second '
         'of sim time during a motion (each every whole number of physics steps, so at most '
         'this rate); the scene also goes out with every final state and while idle. '
-        '0 = no scene. It costs the lockstep physics speed: 0.80 of raw mj_step without, 0.69 '
-        'at 10 Hz, 0.51 at 30 Hz (bench/sim_throughput).', low=0.0, high=1000.0,
+        '0 = no scene. Made only while /neony/scene has a subscriber (a viewer, the recorder); '
+        'then it costs lockstep physics speed: 0.80 of raw mj_step without, 0.69 at 10 Hz, '
+        '0.51 at 30 Hz (bench/sim_throughput --scene-rate-hz).', low=0.0, high=1000.0,
         read_only=True)

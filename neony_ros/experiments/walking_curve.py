@@ -19,6 +19,13 @@ import time
 import numpy as np
 
 from neony_ros.experiments._graph import Graph, overrides
+from neony_ros.model.walking_physics import (
+    ball_offset,
+    CURVE_JITTER_M,
+    CURVE_RESET_NOISE_DEG,
+    PLACEMENT_SEED_BASE,
+)
+from neony_ros.physics.config import SimConfig
 from neony_ros.rosenv import apply_ros_defaults
 
 
@@ -35,7 +42,7 @@ def episode_record(msg) -> dict:
 
 def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg: float,
              mature: bool, walking_params: dict, sideways: bool = False, reach: bool = False,
-             rng_base: int = 1000) -> list:
+             rng_base: int = PLACEMENT_SEED_BASE) -> list:
     """Run one seed's walking episodes through the sim and walking nodes; one dict each.
 
     The ball is placed ``distance`` +- ``jitter`` ahead (and +- ``jitter`` aside when
@@ -62,9 +69,9 @@ def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg
         for _ in range(episodes):
             graph.trigger(ifc.SIM_RESET.name)
             torso = sim.robot.torso_position()
-            dx = distance + rng.uniform(-jitter, jitter)
-            dy = rng.uniform(-jitter, jitter) if sideways else 0.0
-            graph.place_object(torso[0] + dx, torso[1] + dy, 0.375, float(np.hypot(dx, dy)))
+            dx, dy = ball_offset(rng, distance, jitter, sideways)
+            graph.place_object(torso[0] + dx, torso[1] + dy, SimConfig().object_height_m,
+                               float(np.hypot(dx, dy)))
             response = graph.trigger(ifc.WALK.name)
             if 'aborted' in response.message:
                 raise RuntimeError(response.message)
@@ -131,9 +138,11 @@ def main(argv=None) -> int:
     p.add_argument('--seeds', type=int, default=5)
     p.add_argument('--episodes', type=int, default=200)
     p.add_argument('--young-episodes', type=int, default=20)
-    p.add_argument('--distance', type=float, default=0.40, help='ball distance (m)')
-    p.add_argument('--jitter', type=float, default=0.01, help='+- ball placement jitter (m)')
-    p.add_argument('--reset-noise-deg', type=float, default=0.2)
+    p.add_argument('--distance', type=float, default=SimConfig().object_distance_m,
+                   help='ball distance (m)')
+    p.add_argument('--jitter', type=float, default=CURVE_JITTER_M,
+                   help='+- ball placement jitter (m)')
+    p.add_argument('--reset-noise-deg', type=float, default=CURVE_RESET_NOISE_DEG)
     p.add_argument('--out', default='docs/walking_curve.png')
     a = p.parse_args(argv)
     if a.episodes < 20:

@@ -5,6 +5,12 @@ the same rules as the walking node: an action is the next of the 6 postures, one
 transition (``transition_s`` move + ``hold_s`` hold), its reward and the episode's end come
 from :class:`neony_ros.model.walking.Episode` (``reward_terms``: +10 new ground beyond the
 deadband, -3 backwards, +60 goal, -30 fall). docs/gym_env.md describes the spaces and rules.
+
+Its episodes start as ``walking_curve``'s through the sim and walking nodes do, random streams
+included: ``reset(seed=s)`` seeds the reset noise as the sim node's generator (``seed`` s) and
+the ball placement as ``walking_curve``'s (``PLACEMENT_SEED_BASE + s``); every ``reset()``
+after continues both, and one after a fall first draws the walking node's own reset after a
+fall. So the walking module's learner seeded s sees the same episodes through either.
 No rclpy.
 """
 
@@ -26,8 +32,16 @@ from neony_ros.model.walking import (
     REWARD_TERMS,
     WalkingConfig,
 )
-from neony_ros.model.walking_physics import transition_trajectory, yaw_rad
+from neony_ros.model.walking_physics import (
+    ball_offset,
+    CURVE_JITTER_M,
+    CURVE_RESET_NOISE_DEG,
+    PLACEMENT_SEED_BASE,
+    transition_trajectory,
+    yaw_rad,
+)
 from neony_ros.params import build
+from neony_ros.physics.config import SimConfig
 from neony_ros.physics.robot import Robot
 
 #: The walking module's parameters that define the task and may be overridden (``walking=``);
@@ -48,6 +62,9 @@ OBSERVATION_FIELDS: tuple[str, ...] = tuple(
        'torso_tilt_rad', 'stall_fraction'])
 
 _ONE_HOT = N_POSTURES
+#: The sim node's and the walking node's defaults (the ball, the physics, maturity).
+_SIM = SimConfig()
+_WALKING = WalkingConfig()
 
 
 def _number(name: str, value: Any, low: float, high: float, low_open: bool = False) -> float:
@@ -87,10 +104,14 @@ class NeonyWalkEnv(gym.Env):
     Arguments (all keyword-only; a bad value raises ValueError with one sentence):
 
     - ``render_mode``: None or ``'rgb_array'`` (an HxWx3 uint8 frame, MuJoCo offscreen).
-    - ``object_distance_m``: the ball's distance ahead of the torso at the start (0.40).
-    - ``object_jitter_m``: seeded uniform jitter of that distance, +- metres (0.01).
-    - ``reset_noise_deg``: seeded uniform noise on every joint angle at the start (0.2).
-    - ``mature``: False ties the torso softly in place (the young robot: no progress).
+    - ``object_distance_m``: the ball's distance ahead of the torso at the start (the sim
+      node's ``object_distance_m``, 0.40).
+    - ``object_jitter_m``: seeded uniform jitter of that distance, +- metres (the walking
+      curve's, 0.01).
+    - ``reset_noise_deg``: seeded uniform noise on every joint angle at the start (the
+      walking curve's, 0.2).
+    - ``mature``: False ties the torso softly in place (the young robot: no progress; the
+      walking node's ``mature``, True).
     - ``same_posture``: ``'hold'`` (choosing the current posture holds it for one
       transition) or ``'refuse'`` (it raises ValueError: the walking module's own rule).
     - ``walking``: overrides of the walking module's task parameters (``TASK_PARAMETERS``).
@@ -104,10 +125,10 @@ class NeonyWalkEnv(gym.Env):
         self,
         *,
         render_mode: str | None = None,
-        object_distance_m: float = 0.40,
-        object_jitter_m: float = 0.01,
-        reset_noise_deg: float = 0.2,
-        mature: bool = True,
+        object_distance_m: float = _SIM.object_distance_m,
+        object_jitter_m: float = CURVE_JITTER_M,
+        reset_noise_deg: float = CURVE_RESET_NOISE_DEG,
+        mature: bool = _WALKING.mature,
         same_posture: str = 'hold',
         walking: Mapping[str, Any] | None = None,
         width: int = 480,
@@ -140,7 +161,8 @@ class NeonyWalkEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), camera
 
-        self.robot = Robot(mature=bool(mature))
+        self.robot = Robot(timestep_s=_SIM.timestep_s, mature=bool(mature),
+                           fall_height_m=_SIM.fall_height_m, fall_tilt_rad=_SIM.fall_tilt_rad)
         if camera is not None:
             from neony_ros.physics.render import _camera
             _camera(self.robot, camera)  # an unknown camera name: its sentence, now
@@ -153,21 +175,35 @@ class NeonyWalkEnv(gym.Env):
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._episode: Episode | None = None
         self._posture = N_POSTURES - 1
+        self._placement: np.random.Generator | None = None
         self._renderer = None
 
     # ----------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Stand the robot in ``stand`` (settled P6) and place the ball; return (obs, info)."""
+        """Stand the robot in ``stand`` (settled P6) and place the ball; return (obs, info).
+
+        The random streams are the ROS graph's (docs/gym_env.md, Starting state): the joint
+        noise comes from ``np_random`` (seeded ``seed``, as the sim node's generator), the
+        ball's jitter from a generator seeded ``PLACEMENT_SEED_BASE + seed`` (as
+        ``walking_curve``'s). A reset without a seed continues both; after an episode that
+        fell it first draws the noise of the walking node's own ``/sim/reset`` after a fall.
+        """
+        fell_before = seed is None and self._episode is not None and self._episode.fell
         super().reset(seed=seed)
         if options:
             raise ValueError(f'NeonyWalkEnv.reset takes no options, got {sorted(options)}.')
+        if seed is not None:
+            self._placement = np.random.default_rng(PLACEMENT_SEED_BASE + seed)
+        elif self._placement is None:  # never seeded: fresh entropy, as np_random has
+            self._placement = np.random.default_rng()
         noise = math.radians(self.reset_noise_deg)
-        self.robot.reset(noise_rad=noise, rng=self.np_random if noise > 0 else None)
+        rng = self.np_random if noise > 0 else None
+        if fell_before:  # the walking node's reset after the fall: its noise is drawn, then
+            self.robot.reset(noise_rad=noise, rng=rng)  # the next start resets again
+        self.robot.reset(noise_rad=noise, rng=rng)
         torso = self.robot.torso_position()
-        jitter = self.object_jitter_m
-        dx = self.object_distance_m + (
-            float(self.np_random.uniform(-jitter, jitter)) if jitter > 0 else 0.0)
-        self.robot.place_object(torso[0] + dx, torso[1])
+        dx, _ = ball_offset(self._placement, self.object_distance_m, self.object_jitter_m)
+        self.robot.place_object(torso[0] + dx, torso[1], _SIM.object_height_m)
         targets = self.robot.targets()
         self._posture = nearest_posture(
             self.config, [targets[j] for j in self.robot.leg_joint_names])

@@ -95,6 +95,56 @@ def test_same_seed_same_rollout_and_seeds_differ():
     b.close()
 
 
+def test_resets_continue_the_sim_nodes_noise_and_walking_curves_placement_streams():
+    """reset(seed=s), then reset(): the draws of the sim node's /sim/reset and walking_curve.
+
+    The joint noise is default_rng(s)'s (the sim node's ``seed``), one draw per reset and two
+    after a fall (the walking node resets the sim after it); the ball's jitter is
+    default_rng(PLACEMENT_SEED_BASE + s)'s, one per episode.
+    """
+    import math
+
+    from neony_ros.model.walking_physics import ball_offset, PLACEMENT_SEED_BASE
+    from neony_ros.physics.config import SimConfig
+    from neony_ros.physics.robot import Robot
+    env = NeonyWalkEnv()
+    robot, sim = Robot(), SimConfig()
+    noise, place = np.random.default_rng(7), np.random.default_rng(PLACEMENT_SEED_BASE + 7)
+
+    def node_reset(resets):
+        for _ in range(resets):
+            robot.reset(noise_rad=math.radians(env.reset_noise_deg), rng=noise)
+        dx, _ = ball_offset(place, sim.object_distance_m, env.object_jitter_m)
+        robot.place_object(robot.torso_position()[0] + dx, robot.torso_position()[1],
+                           sim.object_height_m)
+        np.testing.assert_array_equal(env.robot.joint_positions(), robot.joint_positions())
+        np.testing.assert_array_equal(env.robot.object_position(), robot.object_position())
+    env.reset(seed=7)
+    node_reset(1)
+    assert env.step(P['P1'])[2:4] == (False, False)
+    env.reset()
+    node_reset(1)
+    assert env.step(P['P2'])[4]['fell']  # P6 -> P2 falls
+    env.reset()
+    node_reset(2)
+
+
+def test_the_env_and_the_walking_node_learn_the_same_curve_for_the_same_seed():
+    """gym_baselines' q policy and walking_curve through the nodes: the same episodes.
+
+    The walking module's learner seeded s through neony/Walk-v0 (reset(seed=s), then reset())
+    and the walking node seeded s with the sim node seeded s (in-process graph, the env's
+    defaults): per episode the same success, fall, transitions and advance, bit for bit.
+    """
+    from neony_ros.experiments import gym_baselines
+    for seed in (0, 1):
+        env = gym_baselines.run_policy('q', seed, 30)
+        nodes = gym_baselines.node_episodes(seed, 30)
+        assert [(e[0], e[1], e[2], e[4]) for e in env] == nodes
+        assert any(e[1] for e in env) and any(e[0] for e in env)  # falls, then goals
+        assert gym_baselines.same_episodes(env, nodes) == 30
+
+
 def test_observation_is_a_fresh_array_of_the_documented_fields():
     """Start posture P6 one-hot, ball about 0.40 m ahead, torso standing; never a view."""
     env = NeonyWalkEnv(reset_noise_deg=0.0, object_jitter_m=0.0)

@@ -8,16 +8,23 @@ budget) runs ``--episodes`` episodes with each policy:
   with ``next_state=None`` when the step terminated (goal, fall, passed the reach); a
   truncation (stall rule or step budget) still bootstraps.
 - ``random``: uniform over the 5 postures the module may choose
-  (``action_space.sample(mask=info['action_mask'])``), i.e. the Q-learner before it learns.
+  (``action_space.sample(mask=info['action_mask'])``, seeded with the seed), i.e. the
+  Q-learner before it learns.
 
-Episode ``e`` of seed ``s`` starts from ``reset(seed=1000 * s + e)``, the same starts for both
-policies. Prints the success rate (goal reached, no fall) per block of 20 episodes, mean over
-seeds, and the falls::
+Seed ``s`` resets with ``reset(seed=s)`` before its first episode and ``reset()`` before the
+others: the env then draws every start as ``walking_curve`` does through the sim and walking
+nodes with the same seed (the sim node's reset noise, the walking node's extra reset after a
+fall, ``walking_curve``'s ball jitter; docs/gym_env.md, Starting state), so the ``q`` row is
+the walking node's own learning curve, episode for episode and bit for bit: ``--nodes`` also
+runs ``walking_curve.run_seed`` for every seed and prints how many episodes agree (success,
+fall, transitions and the advance, exactly). Prints the success rate (goal reached, no fall)
+per block of 20 episodes, mean over seeds, and the falls::
 
-    python -m neony_ros.experiments.gym_baselines [--seeds 5] [--episodes 100]
+    python -m neony_ros.experiments.gym_baselines [--seeds 5] [--episodes 100] [--nodes]
 """
 
 import argparse
+import inspect
 import sys
 import time
 
@@ -27,7 +34,7 @@ BLOCK = 20
 
 
 def run_policy(policy: str, seed: int, episodes: int) -> list:
-    """Run one policy's episodes for one seed; return (success, fell, steps, return) each."""
+    """Run one policy's episodes for one seed; (success, fell, steps, return, advance) each."""
     import gymnasium as gym
 
     import neony_ros.gym  # noqa: F401 (registers neony/Walk-v0)
@@ -38,7 +45,7 @@ def run_policy(policy: str, seed: int, episodes: int) -> list:
     out = []
     try:
         for e in range(episodes):
-            _, info = env.reset(seed=1000 * seed + e)
+            _, info = env.reset(seed=seed if e == 0 else None)
             state = env.unwrapped.posture
             done, total = False, 0.0
             while not done:
@@ -50,10 +57,31 @@ def run_policy(policy: str, seed: int, episodes: int) -> list:
                 if policy == 'q':
                     learner.learn(state, action, reward, None if terminated else action)
                 state, total, done = action, total + reward, terminated or truncated
-            out.append((info['is_success'], info['fell'], info['steps'], total))
+            out.append((info['is_success'], info['fell'], info['steps'], total,
+                        info['advance_m']))
     finally:
         env.close()
     return out
+
+
+def node_episodes(seed: int, episodes: int) -> list:
+    """Run the walking node's episodes for ``seed`` through the sim and walking nodes.
+
+    ``walking_curve.run_seed`` with the env's defaults; (success, fell, steps, advance) each.
+    """
+    from neony_ros.experiments.walking_curve import run_seed
+    from neony_ros.gym.walk import NeonyWalkEnv
+    from neony_ros.rosenv import apply_ros_defaults
+    apply_ros_defaults(own_domain=True)
+    d = {k: v.default for k, v in inspect.signature(NeonyWalkEnv).parameters.items()}
+    records = run_seed(seed, episodes, d['object_distance_m'], d['object_jitter_m'],
+                       d['reset_noise_deg'], d['mature'], {})
+    return [(r['success'], r['fell'], r['steps'], r['advance_m']) for r in records]
+
+
+def same_episodes(env_runs: list, node_runs: list) -> int:
+    """How many episodes agree in success, fall, transitions and advance (exactly)."""
+    return sum(tuple(e[:3]) + (e[4],) == tuple(n) for e, n in zip(env_runs, node_runs))
 
 
 def main(argv=None) -> int:
@@ -61,6 +89,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--seeds', type=int, default=5)
     p.add_argument('--episodes', type=int, default=100)
+    p.add_argument('--nodes', action='store_true',
+                   help="also run the walking node's curve (walking_curve) and compare")
     a = p.parse_args(argv)
     if a.seeds < 1 or a.episodes < BLOCK or a.episodes % BLOCK:
         p.error(f'--seeds must be at least 1 and --episodes a multiple of {BLOCK}, '
@@ -71,8 +101,10 @@ def main(argv=None) -> int:
     print(f'success rate per {BLOCK} episodes, mean of {a.seeds} seeds '
           f'(neony/Walk-v0, gymnasium)')
     print(f'{"policy":<8} {header}  falls/seed  steps/ep (last {BLOCK})')
+    q_runs = None
     for policy in ('q', 'random'):
         runs = [run_policy(policy, s, a.episodes) for s in range(a.seeds)]
+        q_runs = runs if policy == 'q' else q_runs
         success = np.array([[r[0] for r in run] for run in runs], dtype=float)
         falls = np.array([[r[1] for r in run] for run in runs], dtype=float)
         steps = np.array([[r[2] for r in run] for run in runs], dtype=float)
@@ -80,6 +112,11 @@ def main(argv=None) -> int:
         print(f'{policy:<8} ' + ' '.join(f'{r:^7.2f}' for r in rates)
               + f'  {falls.sum(axis=1).mean():^10.1f}  {steps[:, -BLOCK:].mean():.1f}',
               flush=True)
+    if a.nodes:
+        for s in range(a.seeds):
+            same = same_episodes(q_runs[s], node_episodes(s, a.episodes))
+            print(f'seed {s}: {same}/{a.episodes} episodes of q the same through the sim and '
+                  'walking nodes (success, fall, transitions, advance bit for bit)', flush=True)
     print(f'CPU time {time.process_time() - t0:.0f} s')
     return 0
 

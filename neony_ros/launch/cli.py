@@ -81,10 +81,11 @@ def _check_out(out: Path, parser) -> None:
     except OSError as exc:
         parser.error(f'--out {out} cannot be created ({(exc.strerror or str(exc)).lower()}); '
                      'choose a folder where you can write.')
+    writable = out.is_dir() and os.access(out, os.W_OK)
     for folder in missing:  # deepest first
         folder.rmdir()
-    if not os.access(out if out.exists() else out.parent, os.W_OK):
-        parser.error(f'--out {out} is not writable; choose a folder where you can write.')
+    if not writable:
+        parser.error(f'--out {out} is not a folder you can write in; choose one where you can.')
 
 
 # Options of one mode only: given in the other they would be ignored, so they are refused.

@@ -98,6 +98,19 @@ def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher,
         return 1
 
 
+def say_failed(launcher: Launcher, what: str = '') -> None:
+    """Print why the graph stopped: the first node that exited, then what each exited one said.
+
+    In ``--trials`` mode a node's output goes to its log; its last lines are what the user
+    needs (its one sentence).
+    """
+    print(f'neony_launch: {launcher.failed() or what}', file=sys.stderr)
+    for exe, proc in launcher.procs.items():
+        tail = launcher.log_tail(exe) if proc.poll() is not None else ''
+        if tail:
+            print(tail, file=sys.stderr)
+
+
 def run_graph(args, extra, parser, overrides=None) -> int:
     """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment.
 
@@ -159,14 +172,12 @@ def run_graph(args, extra, parser, overrides=None) -> int:
         if bag_dir is not None:  # first, and up, so that it hears the whole session
             launcher.start('recorder_node', 'recorder')
             if wait_for_nodes(['recorder'], args.timeout, launcher, quiet=True):
-                why = launcher.failed() or 'not up in time'
-                print(f'neony_launch: recorder_node {why}.', file=sys.stderr)
+                say_failed(launcher, 'recorder_node not up in time.')
                 return 1
         if args.view:  # next, so that a client sees the graph come up
             launcher.start(VIEWER[0], VIEWER[1])
             if wait_for_nodes([VIEWER[1]], args.timeout, launcher, quiet=True):
-                print(f'neony_launch: {launcher.failed() or "viewer_node not up in time"}.',
-                      file=sys.stderr)
+                say_failed(launcher, 'viewer_node not up in time.')
                 return 2 if launcher.procs[VIEWER[0]].returncode == 2 else 1
             print(f'neony_launch: {viewer_line(params)}', flush=True)
         for exe, node, seeded, _ in GRAPH:
@@ -191,13 +202,8 @@ def run_graph(args, extra, parser, overrides=None) -> int:
         else:
             while launcher.procs and not launcher.failed():
                 time.sleep(0.2)  # idle supervision loop: nothing to await but child exits
-        why = launcher.failed()
-        if why:
-            print(f'neony_launch: {why}', file=sys.stderr)
-            for exe, proc in launcher.procs.items():  # what it said, now in its log
-                tail = launcher.log_tail(exe) if proc.poll() is not None else ''
-                if tail:
-                    print(tail, file=sys.stderr)
+        if launcher.failed():
+            say_failed(launcher)
             code = code or 1
     except KeyboardInterrupt:
         interrupted = True

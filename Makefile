@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity test lint bench soak experiments facts setup clean
+.PHONY: run paper sensitivity test test-strict lint bench soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -73,6 +73,15 @@ sensitivity: $(TEST_STAMP)
 
 test: $(TEST_STAMP)
 	$(PY) -m pytest
+
+# The suite with no second chance: a test that fails once fails the run (`make test` reruns a
+# failed test once). STRICT_RUNS=3 runs it that many times in a row and stops at the first failure.
+STRICT_RUNS ?= 1
+test-strict: $(TEST_STAMP)
+	@for i in $$(seq 1 $(STRICT_RUNS)); do \
+	  echo "make test-strict: run $$i of $(STRICT_RUNS)"; \
+	  $(PY) -m pytest --reruns 0 || exit 1; \
+	done
 
 lint: $(TEST_STAMP)
 	$(PY) -m ruff check neony_ros test setup.py

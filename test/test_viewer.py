@@ -304,7 +304,8 @@ def test_each_view_run_gets_the_next_free_port_skipping_taken_and_held_ones(tmp_
 
 def test_the_quick_look_with_view_serves_the_scene_and_says_where(tmp_path):
     port = free_port()
-    proc = start_process([executable('neony_launch'), '--trials', '3', '--view', '--timeout',
+    # 20 trials: the graph outlives the client's subscribing, however loaded the machine
+    proc = start_process([executable('neony_launch'), '--trials', '20', '--view', '--timeout',
                           '60', '--set', f'viewer.port={port}', '--set',
                           'viewer.polling_interval_s=0.05'])
     try:

@@ -49,7 +49,9 @@ class RecorderConfig:
         'recorded.', strings=True, check=_patterns, words='regular expressions',
         read_only=True)
     compression: str = param(
-        'none', 'MCAP chunk compression.', choices=tuple(COMPRESSIONS), read_only=True)
+        'zstd', 'MCAP chunk compression (rosbag2, rosbags and Foxglove read all three). zstd '
+        'by default: a run with /neony/scene is 25.8 MB raw, 3.5 MB in zstd chunks (lz4 5.6 MB).',
+        choices=tuple(COMPRESSIONS), read_only=True)
     chunk_size: int = param(
         DEFAULT_CHUNK_SIZE, 'MCAP chunk size (bytes, uncompressed): a chunk is written when '
         'it reaches this size or max_chunk_age_s.', low=1024, high=2**30, read_only=True)

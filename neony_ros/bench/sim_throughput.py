@@ -24,7 +24,7 @@ import time
 
 
 def _subscriber() -> None:
-    """Count /joint_states until Ctrl-C, then print the count (the other process)."""
+    """Count /joint_states (and read /neony/scene raw) until Ctrl-C; print the count."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
@@ -35,6 +35,9 @@ def _subscriber() -> None:
     node = Node('sim_throughput_subscriber')
     count = [0]
     ifc.subscribe(node, ifc.JOINT_STATES, lambda _m: count.__setitem__(0, count[0] + 1))
+    # as a recorder or a viewer does: the sim makes /neony/scene only while it has a reader
+    node.create_subscription(ifc.SCENE.type, ifc.SCENE.name, lambda _m: None, ifc.SCENE.qos,
+                             raw=True)
     executor = LeanExecutor()  # what every node process spins on
     executor.add_node(node)
     print('subscriber ready', flush=True)

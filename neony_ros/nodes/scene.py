@@ -5,9 +5,10 @@ only translates them into a ``visualization_msgs/MarkerArray``: one marker per s
 the geom's name, ``id`` = the shape's index, ``action`` ADD, ``frame_locked`` false, lifetime 0
 = until replaced), every marker stamped with the sim time. rclpy serialises the message once
 with a unique sentinel pose and stamp in each marker; where those sentinels land in the bytes
-is where every later publish writes the stamp and the pose (``struct.pack_into``), so a scene
-costs a few microseconds instead of converting 34 Python messages on every sample (the same
-idea as :mod:`neony_ros.nodes.wire`). test_scene decodes the bytes with rclpy's deserializer.
+is where every later publish writes the stamp and the pose (through numpy views of the
+bytes), so a scene costs a few microseconds instead of converting 34 Python messages on every
+sample (the same idea as :mod:`neony_ros.nodes.wire`). test_scene decodes the bytes with
+rclpy's deserializer.
 """
 
 import struct
@@ -69,18 +70,27 @@ class SceneWire:
         self._pose_at = [_find_once(data, _POSE.pack(*_sentinel_pose(k)),
                                     f'the pose of marker {k}') for k in range(self.n)]
         self._buf = bytearray(data)
-        for k in range(self.n):  # a valid message even before the first encode
-            _STAMP.pack_into(self._buf, self._stamp_at[k], 0, 0)
-            _POSE.pack_into(self._buf, self._pose_at[k], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        # CDR aligns a double to 8 and an int32 to 4 bytes from the payload's start, after the
+        # 4-byte encapsulation header: every pose is 7 doubles of one float64 view, every stamp
+        # two words of one int32 view (nanosec < 2**31), written in one numpy assignment each.
+        if any((at - 4) % 8 for at in self._pose_at) or any((at - 4) % 4 for at in self._stamp_at):
+            raise ValueError('the scene template is not CDR-aligned as expected.')
+        self._doubles = np.frombuffer(self._buf, dtype='<f8', offset=4,
+                                      count=(len(self._buf) - 4) // 8)
+        self._words = np.frombuffer(self._buf, dtype='<i4', offset=4,
+                                    count=(len(self._buf) - 4) // 4)
+        self._pose_index = (np.array(self._pose_at)[:, None] - 4) // 8 + np.arange(7)
+        self._sec_index = (np.array(self._stamp_at) - 4) // 4
+        self._words[self._sec_index] = 0  # a valid message even before the first encode
+        self._words[self._sec_index + 1] = 0
+        self._doubles[self._pose_index] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 
     def encode(self, sec: int, nanosec: int, poses: np.ndarray) -> bytes:
         """Return the serialised MarkerArray; ``poses`` rows are [x, y, z, qx, qy, qz, qw]."""
         if poses.shape != (self.n, 7):
             raise ValueError(f'the scene has {self.n} markers, got poses of shape '
                              f'{poses.shape}.')
-        buf = self._buf
-        rows = poses.tolist()
-        for stamp_at, pose_at, row in zip(self._stamp_at, self._pose_at, rows):
-            _STAMP.pack_into(buf, stamp_at, sec, nanosec)
-            _POSE.pack_into(buf, pose_at, *row)
-        return bytes(buf)
+        self._words[self._sec_index] = sec
+        self._words[self._sec_index + 1] = nanosec
+        self._doubles[self._pose_index] = poses
+        return bytes(self._buf)

@@ -6,9 +6,9 @@ sphere a sphere, an ellipsoid a scaled sphere, a cylinder a cylinder, a capsule 
 two spheres at its ends, a plane a flat cube (a plane of size 0, MuJoCo's infinite plane, is
 drawn ``INFINITE_PLANE_HALF_M`` wide). Meshes, height fields and geoms in a group MuJoCo does
 not show by default (groups 3-5) are left out. :func:`scene_poses` gives every shape's pose
-from the poses MuJoCo computed (``data.geom_xpos``, ``data.geom_xmat``; quaternions by
-``mujoco.mju_mat2Quat``), as one array (:class:`ScenePoses` for repeated calls): the sim node
-writes them into its MarkerArray.
+from the poses MuJoCo computed (``data.geom_xpos``, ``data.geom_xmat``; quaternions from
+the bodies' ``data.xquat`` and the geoms' ``model.geom_quat``), as one array
+(:class:`ScenePoses` for repeated calls): the sim node writes them into its MarkerArray.
 """
 
 from dataclasses import dataclass
@@ -81,38 +81,45 @@ def scene_shapes(model) -> list:
 class ScenePoses:
     """Computes the poses of a fixed list of shapes from MuJoCo's data (see :func:`scene_poses`).
 
-    The layout (which geom each shape belongs to, its offset) is worked out once, so one call
-    costs about 30 us for the 34 shapes of the robot's model.
+    The layout (which geom each shape belongs to, its body, its offset) is worked out at the
+    first call, so a call is a few numpy operations: a geom's world orientation is its body's
+    (``data.xquat``, which MuJoCo computes) times the geom's fixed one in the body
+    (``model.geom_quat``), the same rotation as ``geom_xmat``.
     """
 
     def __init__(self, shapes):
         self.shapes = tuple(shapes)
-        geoms = list(dict.fromkeys(s.geom for s in self.shapes))
-        self._geoms = np.array(geoms, dtype=int)
-        self._rows_of = np.array([geoms.index(s.geom) for s in self.shapes], dtype=int)
+        self._geoms = np.array([s.geom for s in self.shapes], dtype=int)
         self._offset = np.array([s.offset_z for s in self.shapes])[:, None]
-        self._quat = np.empty((len(geoms), 4))
+        self._bodies = self._times_local = None  # from the model, at the first call
+        self._quat = np.empty((len(self.shapes), 4, 1))
 
     def __call__(self, data, out: np.ndarray = None) -> np.ndarray:
         """Return (or fill ``out`` with) the rows ``[x, y, z, qx, qy, qz, qw]``."""
+        if self._bodies is None:
+            model = data.model
+            self._bodies = np.asarray(model.geom_bodyid[self._geoms], dtype=int)
+            gw, gx, gy, gz = np.array(model.geom_quat[self._geoms]).T  # (w, x, y, z) each
+            # body quaternion (w, x, y, z) -> (body * geom) as (x, y, z, w): a 4x4 per shape
+            self._times_local = np.stack([
+                np.stack([gx, gw, gz, -gy], axis=1),
+                np.stack([gy, -gz, gw, gx], axis=1),
+                np.stack([gz, gy, -gx, gw], axis=1),
+                np.stack([gw, -gx, -gy, -gz], axis=1)], axis=1)
         out = np.empty((len(self.shapes), 7)) if out is None else out
-        xmat = data.geom_xmat[self._geoms]  # one row-major 3x3 per distinct geom
-        quat = self._quat
-        for k in range(len(self._geoms)):
-            mujoco.mju_mat2Quat(quat[k], xmat[k])
-        rows = self._rows_of
-        out[:, 3:6] = quat[rows, 1:4]
-        out[:, 6] = quat[rows, 0]
+        np.matmul(self._times_local, data.xquat[self._bodies][:, :, None], out=self._quat)
+        out[:, 3:7] = self._quat[:, :, 0]
         # the third column of a row-major rotation matrix is the geom's local z axis
-        out[:, 0:3] = data.geom_xpos[self._geoms][rows] + self._offset * xmat[rows][:, 2::3]
+        xmat = data.geom_xmat[self._geoms]
+        out[:, 0:3] = data.geom_xpos[self._geoms] + self._offset * xmat[:, 2::3]
         return out
 
 
 def scene_poses(shapes, data, out: np.ndarray = None) -> np.ndarray:
     """Return every shape's pose as rows ``[x, y, z, qx, qy, qz, qw]`` (world frame).
 
-    The quaternion is ``mju_mat2Quat`` of the geom's ``geom_xmat`` (MuJoCo's w-first order
-    rearranged to the message's x, y, z, w); a capsule end sits ``offset_z`` along the geom's
+    The quaternion is the geom's world orientation (the rotation of ``geom_xmat``) in the
+    message's x, y, z, w order; a capsule end sits ``offset_z`` along the geom's
     local z axis. ``out`` (len(shapes) x 7) is filled in place when given. A caller that
     computes them often builds one :class:`ScenePoses` instead.
     """

@@ -49,8 +49,10 @@ class RecorderConfig:
         'recorded.', strings=True, check=_patterns, words='regular expressions',
         read_only=True)
     compression: str = param(
-        'zstd', 'MCAP chunk compression (rosbag2, rosbags and Foxglove read all three). zstd '
-        'by default: a run with /neony/scene is 25.8 MB raw, 3.5 MB in zstd chunks (lz4 5.6 MB).',
+        'lz4', 'MCAP chunk compression (rosbag2, rosbags and Foxglove read all three). lz4 by '
+        'default: a short run with /neony/scene is 25.8 MB raw, 5.6 MB in lz4 chunks, 3.5 MB '
+        'in zstd ones, but zstd took the recorder enough CPU to slow a run on 2 cores by half '
+        '(docs/viewer.md).',
         choices=tuple(COMPRESSIONS), read_only=True)
     chunk_size: int = param(
         DEFAULT_CHUNK_SIZE, 'MCAP chunk size (bytes, uncompressed): a chunk is written when '

@@ -312,6 +312,8 @@ def test_info_lists_service_event_topics_under_services_as_ros2_bag_info(capsys,
         ' ' * 21 + 'Service: /robot/reset | Type: example_interfaces/srv/AddTwoInts | '
         'Event Count: 1 | Serialization Format: cdr',
         '']
+    code, out, _ = run(capsys, 'info', '-t', tmp_path / 'bag')
+    assert (code, out) == (0, '/affect/frustration\n/arrays\n')  # ros2 bag info -t's list
 
 
 def test_a_hidden_topic_named_like_a_service_event_but_of_a_message_type_is_a_topic(tmp_path):

@@ -104,8 +104,9 @@ def _file_names(reader: BagReader, bags: list[Path]) -> list[str]:
 def cmd_info(args) -> int:
     bags = [Path(b) for b in args.bag]
     reader = BagReader(bags)
-    if args.topic_name:
-        print('\n'.join(reader.topics))
+    if args.topic_name:  # as ros2 bag info -t: the topic names, sorted, no service events
+        print('\n'.join(sorted(t.name for t in reader.topics.values()
+                               if not is_service_event_topic(t.name, t.type_name))))
         return 0
     sys.stdout.write(format_info(reader, _file_names(reader, bags)))
     return 0

@@ -11,7 +11,13 @@
     transports (UDP on every interface) off;
   - discovery by unicast to 127.0.0.1 only (initial peers), no multicast locator, for up to
     maxInitialPeersRange participants per domain (a run's graph, its probes and a viewer);
-  - user data on 127.0.0.1 (or shared memory between processes).
+  - user data by shared memory between processes, else UDP on 127.0.0.1: no user-data locator
+    list is set, so each transport announces its own (with only a UDP locator listed, every
+    sample went by UDP, and a loaded 2-core machine dropped some: 3 of 12 short runs lost
+    /neony/motion_result or /decision/inputs samples that reliability had not repaired by the
+    run's end);
+  - discovery announcements every 50 ms for the first second, then every second (the defaults,
+    100 ms x 5 then 3 s, let a participant that missed the first ones wait 2.5 s under load).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -36,10 +42,15 @@
           <transport_id>neony_shm</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
-        <defaultUnicastLocatorList>
-          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-        </defaultUnicastLocatorList>
         <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>20</count>
+              <period><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
           <metatrafficUnicastLocatorList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </metatrafficUnicastLocatorList>

@@ -106,8 +106,12 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
                           'domain': domain})
         return callback
 
+    # /experiment/trial's reader comes last (_start): the experimenter's first trial waits for
+    # it (trial_subscribers), so it is the go of the run.
     readers = {topic.name: ifc.subscribe_in_order(node, topic, on(topic), depth=10000)
-               for topic in topics}
+               for topic in topics if topic is not ifc.EXPERIMENT_TRIAL}
+    readers[ifc.EXPERIMENT_TRIAL.name] = lambda: ifc.subscribe_in_order(
+        node, ifc.EXPERIMENT_TRIAL, on(ifc.EXPERIMENT_TRIAL), depth=10000)
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
@@ -186,8 +190,18 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
 
 
 def _start(spec, p, launcher, readers, params, domain) -> None:
-    """Start the graph in order and wait until it is ready for the first trial.
+    """Start the graph, check it is ready, then start the experimenter.
 
+    The recorder, the viewer and the five nodes a trial needs start together (their start-up
+    is CPU-bound: in a fixed order each waited for the one before); what they publish before
+    the recorder subscribes is latched or a trace (transient-local: a late reader still gets
+    it) or a stream (``/clock``, ``/joint_states``), never an event of the experiment. The
+    experimenter starts once the recorder has subscribed to every topic the graph publishes
+    and this launcher's readers are matched: its own start-up is the time the publishers need
+    to match the recorder's new readers (a publisher delivers only to readers it has matched;
+    with the experimenter started together with the rest, a loaded machine once lost 17 of a
+    run's 18 /neony/motion_result). Its first trial waits for this launcher's reader of
+    ``/experiment/trial`` (``trial_subscribers``), created last.
     RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
     """
     from neony_ros import interfaces as ifc
@@ -196,12 +210,11 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
     if seen:
         raise DomainBusy(busy_sentence(domain, seen))
-    if spec.record:  # first, so that it hears the whole run
-        _start_and_wait(launcher, ['recorder_node'], node, spin_until, spec.timeout_s)
-    if spec.view:  # next, so that a client sees the graph come up
-        _start_and_wait(launcher, [VIEWER[0]], node, spin_until, spec.timeout_s)
+    everything = ((['recorder_node'] if spec.record else []) + ([VIEWER[0]] if spec.view else [])
+                  + list(TRIAL_NEEDS))
+    _start_and_wait(launcher, everything, node, spin_until, spec.timeout_s)
+    if spec.view:
         print(f'neony_launch: {spec.name}: {viewer_line(params)}', flush=True)
-    _start_and_wait(launcher, [e for e in TRIAL_NEEDS], node, spin_until, spec.timeout_s)
     if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
                       spec.timeout_s):
         _raise_if_a_node_died(launcher, 'at start-up')
@@ -217,8 +230,7 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     # This node's readers of what the running nodes publish are matched before the first
     # trial: a reader that matches a writer late gets the writer's first samples late or
     # not at all (seen under --jobs 2: a run's first choice was counted in its second
-    # epoch). The experimenter's first trial waits for the readers of its /experiment/trial
-    # itself (trial_subscribers).
+    # epoch).
     running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
     if not spin_until(lambda: launcher.failed() or all(
             readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):
@@ -226,6 +238,7 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
         late = [t.name for t in running if not readers[t.name].get_publisher_count()]
         raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
                         f'within {spec.timeout_s:g} s.')
+    readers[ifc.EXPERIMENT_TRIAL.name] = readers[ifc.EXPERIMENT_TRIAL.name]()
     _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
 
 

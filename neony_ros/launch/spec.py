@@ -12,7 +12,7 @@ from neony_ros.names import GRAPH, GRAPH_NAMES, VIEWER
 # A decision trial needs the object's distance (sim) and the modules it calls.
 TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
 ENGINES = ('local', 'ray')  # what runs a run set: the process pool here, or Ray tasks
-DISCOVERY_S = 1.5       # how long to look for a graph already on the domain
+DISCOVERY_S = 1.0       # how long to look for a graph already on the domain (loopback: <= 0.6 s)
 
 
 class RunFailed(RuntimeError):

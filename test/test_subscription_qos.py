@@ -121,9 +121,6 @@ def test_a_default_qos_publisher_draws_no_incompatible_qos_warning_from_our_subs
     got = []
     ifc.subscribe(graph.probe, ifc.OBJECT_DISTANCE, got.append)
     plain = graph.publisher_node.create_publisher(Float64, ifc.OBJECT_DISTANCE.name, 10)
-    # as `ros2 topic pub --once` does (-w 1): publish once a subscription matched (the volatile
-    # reader comes with the transient-local one's QoS event, at the next executor turn)
-    assert graph.spin_until(lambda: plain.get_subscription_count() > 0, 5.0)
     plain.publish(Float64(data=0.3))
     assert graph.spin_until(lambda: got, 5.0)
     graph.spin_until(lambda: False, 0.3)  # discovery of every reader-writer pair

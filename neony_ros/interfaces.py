@@ -11,9 +11,8 @@ plain client is heard: a publisher with rclpy's default QoS (``create_publisher(
 reliable, volatile, keep-last 10, what most user code and ``ros2 topic pub`` use) matches every
 subscription, and a latched value is still received where one is offered. A transient-local
 reader does not match a volatile writer and a volatile reader gets no latched value, so a
-latched topic is read by a transient-local reader, and by a second, volatile one from the
-moment the first reports a writer it cannot match; copies of one sample that reach both are
-delivered once (:func:`subscribe`). rclpy's ``BEST_AVAILABLE`` policies cannot do this:
+latched topic is read by two readers (transient-local and volatile) whose copies of one sample
+are delivered once (:func:`subscribe`). rclpy's ``BEST_AVAILABLE`` policies cannot do this:
 they are resolved once, from the publishers discovered when the subscription is created, and a
 node usually starts before its publishers (then the reader is transient-local and a default-QoS
 publisher that comes later is ignored; measured with Fast DDS and rclpy 7.1).
@@ -101,14 +100,7 @@ def reader_profiles(qos: QoSProfile, depth: Optional[int] = None) -> tuple:
 
 
 class Subscriptions:
-    """The readers of one topic (see :func:`subscribe`); each sample reaches the callback once.
-
-    One reader per topic while every writer offers the topic's own QoS (the package's nodes):
-    for a latched topic a transient-local reader, which also gets the latched value. The
-    second, volatile reader of :func:`reader_profiles` is created only when the first one
-    reports an incompatible writer (a default-QoS ``create_publisher(T, name, 10)``, ``ros2
-    topic pub``), so such a client is still heard, and costs nothing while none exists.
-    """
+    """The readers of one topic (see :func:`subscribe`); each sample reaches the callback once."""
 
     # Copies of one sample reach the two readers within a queue's length of each other: keys
     # of this many recent samples suffice to drop the second copy.
@@ -118,34 +110,18 @@ class Subscriptions:
                  depth: Optional[int] = None):
         self.topic = topic
         self._callback = callback
-        self._node, self._group = node, callback_group
-        self._profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
+        profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
         self._seen, self._order = set(), deque()
-        if len(self._profiles) == 1:
-            self.readers = [node.create_subscription(
-                topic.type, topic.name, callback, self._profiles[0],
-                callback_group=callback_group)]
-            return
-        # The transient-local reader: incompatible with a volatile writer by design, so its
-        # QoS event does not warn but brings the volatile reader, which keeps rclpy's handler
-        # (a writer neither matches, e.g. best effort, is still named).
-        events = SubscriptionEventCallbacks(incompatible_qos=self._incompatible_writer,
-                                            use_default_callbacks=False)
+        handler = callback if len(profiles) == 1 else self._once
+        # In a pair, the transient-local reader is incompatible with every volatile writer by
+        # design (the volatile reader hears those): without a QoS-event handler it does not
+        # warn about it, and is one waitable fewer in each executor turn. The volatile reader
+        # keeps its handler, so a writer neither reader matches (best effort) is still named.
         self.readers = [node.create_subscription(
-            topic.type, topic.name, self._deliver, self._profiles[0],
-            callback_group=callback_group, event_callbacks=events)]
-
-    def _incompatible_writer(self, _event) -> None:
-        if len(self.readers) == 1:
-            self.readers.append(self._node.create_subscription(
-                self.topic.type, self.topic.name, self._once, self._profiles[1],
-                callback_group=self._group))
-
-    def _deliver(self, msg, info) -> None:
-        if len(self.readers) == 1:  # no second reader: no second copy to drop
-            self._callback(msg)
-        else:
-            self._once(msg, info)
+            topic.type, topic.name, handler, profile, callback_group=callback_group,
+            event_callbacks=(_QUIET_READER if len(profiles) > 1 and
+                             profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else None))
+            for profile in profiles]
 
     def _once(self, msg, info) -> None:
         # A sample's identity: its writer's sequence number and source timestamp (rclpy 7.1
@@ -209,6 +185,7 @@ def advertise(node, topic: Topic):
 
 
 _QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+_QUIET_READER = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 @dataclass(frozen=True)

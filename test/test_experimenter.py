@@ -24,13 +24,11 @@ TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
 
 
 def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0,
-        also=(), fails=False, inspect=None, trial_readers: int = 1):
+        also=(), fails=False, inspect=None):
     """Run the whole graph in-process until the experimenter is done; return graph facts.
 
     ``also``: further topics to record; ``fails``: the run is expected to stop on an error;
-    ``inspect(graph)`` runs at the end, before the graph is closed; ``trial_readers``: readers
-    of /experiment/trial in all (the log's, and more that only count, as the launcher's and a
-    recorder's do).
+    ``inspect(graph)`` runs at the end, before the graph is closed.
     """
     graph = Graph()
     try:
@@ -44,8 +42,6 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
         decision = graph.add(DecisionNode(context=ctx,
                                           parameter_overrides=overrides({'seed': seed})))
         log = Recorder(graph.probe, *TOPICS, *also)
-        for _ in range(trial_readers - 1):
-            ifc.subscribe(graph.probe, ifc.EXPERIMENT_TRIAL, lambda _m: None)
         exp = graph.add(ExperimenterNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, **experimenter})))
         assert graph.spin_until(lambda: exp.done is not None, timeout_s), 'run not done'
@@ -108,9 +104,9 @@ def test_fewer_place_subscribers_than_wanted_stop_the_run_with_one_sentence():
 
 
 def test_the_first_trial_waits_for_trial_subscribers_and_every_one_hears_every_tag():
-    # Two readers of /experiment/trial (as the launcher's and a recorder's).
+    # The probe's reader pair of /experiment/trial counts 2 (as the launcher's and a recorder's).
     r = run({'epochs': 1, 'trials_per_epoch': 3, 'condition': 'no_elation',
-             'trial_subscribers': 2}, trial_readers=2)
+             'trial_subscribers': 2})
     tags = [list(m.data) for m in r['log'][ifc.EXPERIMENT_TRIAL.name]]
     assert tags == [[1, 1], [1, 2], [1, 3]]
 

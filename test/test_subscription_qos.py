@@ -53,7 +53,7 @@ def test_a_latched_value_reaches_a_late_subscriber_once(graph, topic):
     assert len(got) == 4, len(got)
 
 
-def test_every_node_subscribes_with_one_reader_a_topic_of_the_topic_s_sub_qos():
+def test_every_node_subscribes_with_the_topic_s_sub_qos():
     from neony_ros.nodes.affect import AffectNode
     from neony_ros.nodes.decision import DecisionNode
     from neony_ros.nodes.reaching import ReachingNode
@@ -81,11 +81,9 @@ def test_every_node_subscribes_with_one_reader_a_topic_of_the_topic_s_sub_qos():
         g.close()
     by_name = {t.name: t for t in TOPICS}
     for (node, name), profiles in seen.items():
-        # one reader a topic while every writer is the package's own: the first of sub_qos
-        # (for a latched topic the transient-local one; the volatile one comes only with a
-        # default-QoS writer, test_a_default_qos_publisher_that_comes_later_is_heard)
-        first = by_name[name].sub_qos[0]
-        assert profiles == {(first.reliability, first.durability)}, (node, name, profiles)
+        wanted = {(q.reliability, q.durability) for q in by_name[name].sub_qos}
+        assert profiles == wanted, (node, name, profiles)
+        assert (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE) in profiles, (node, name)
     subscribed = {name for _, name in seen}
     assert {ifc.OBJECT_DISTANCE.name, ifc.AFFECT_STATE.name, ifc.OUTCOME.name,
             ifc.JOINT_TRAJECTORY.name} <= subscribed, subscribed

@@ -304,8 +304,9 @@ def test_each_view_run_gets_the_next_free_port_skipping_taken_and_held_ones(tmp_
 
 def test_the_quick_look_with_view_serves_the_scene_and_says_where(tmp_path):
     port = free_port()
-    # 20 trials: the graph outlives the client's subscribing, however loaded the machine
-    proc = start_process([executable('neony_launch'), '--trials', '20', '--view', '--timeout',
+    # More trials than it needs: the graph lives until the test stops it (the scene is a
+    # stream: a client that subscribes after the last motion would get none)
+    proc = start_process([executable('neony_launch'), '--trials', '100000', '--view', '--timeout',
                           '60', '--set', f'viewer.port={port}', '--set',
                           'viewer.polling_interval_s=0.05'])
     try:
@@ -322,10 +323,9 @@ def test_the_quick_look_with_view_serves_the_scene_and_says_where(tmp_path):
         markers = deserialize_message(client.messages[sub][0][1], MarkerArray).markers
         assert len(markers) == 34 and {m.header.frame_id for m in markers} == {'world'}
         client.close()
-        out, _ = proc.communicate(timeout=120)
     finally:
-        stop_process(proc)
-    assert proc.returncode == 0, out
+        out = stop_process(proc, timeout_s=30.0)
+    assert proc.returncode == 130, out  # stopped with Ctrl-C, as a user ends a quick look
     assert f'neony_launch: viewer: ws://127.0.0.1:{port}\n' in out
 
 

@@ -106,12 +106,8 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
                           'domain': domain})
         return callback
 
-    # /experiment/trial's reader comes last (_start): the experimenter's first trial waits for
-    # it (trial_subscribers), so it is the go of the run.
     readers = {topic.name: ifc.subscribe_in_order(node, topic, on(topic), depth=10000)
-               for topic in topics if topic is not ifc.EXPERIMENT_TRIAL}
-    readers[ifc.EXPERIMENT_TRIAL.name] = lambda: ifc.subscribe_in_order(
-        node, ifc.EXPERIMENT_TRIAL, on(ifc.EXPERIMENT_TRIAL), depth=10000)
+               for topic in topics}
 
     launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
     status = {'ok': False}
@@ -200,8 +196,8 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     and this launcher's readers are matched: its own start-up is the time the publishers need
     to match the recorder's new readers (a publisher delivers only to readers it has matched;
     with the experimenter started together with the rest, a loaded machine once lost 17 of a
-    run's 18 /neony/motion_result). Its first trial waits for this launcher's reader of
-    ``/experiment/trial`` (``trial_subscribers``), created last.
+    run's 18 /neony/motion_result). Its first trial waits for this launcher's and the
+    recorder's readers of ``/experiment/trial`` (``trial_subscribers``).
     RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
     """
     from neony_ros import interfaces as ifc
@@ -238,7 +234,6 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
         late = [t.name for t in running if not readers[t.name].get_publisher_count()]
         raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
                         f'within {spec.timeout_s:g} s.')
-    readers[ifc.EXPERIMENT_TRIAL.name] = readers[ifc.EXPERIMENT_TRIAL.name]()
     _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
 
 

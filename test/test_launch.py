@@ -4,14 +4,13 @@ import json
 import os
 from pathlib import Path
 import signal
-import subprocess
 import time
 
 import pytest
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from harness import executable, start_process
+from harness import executable, start_process, stop_process
 from neony_ros.bag import BagReader
 from neony_ros.bench.soak import compare_counts
 from neony_ros.launch import GRAPH, GRAPH_NAMES, installed_executables
@@ -33,13 +32,7 @@ def run_launcher(*args, timeout_s=240.0):
 
 def stop(proc):
     """Leave no launcher behind, whatever the test did (its nodes follow it)."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    stop_process(proc, timeout_s=10.0)
 
 
 def bag_run(folder: Path) -> RunData:

@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
+from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -43,6 +44,7 @@ from neony_ros.names import (  # noqa: F401
     DECISION_INPUTS_FIELDS,
     EXPERIMENT_TRIAL_FIELDS,
     MOTION_RESULT_KEYS,
+    MOTION_RESULT_TARGET_KEYS,
     OUTCOME_FIELDS,
     WALKING_EPISODE_FIELDS,
     WALKING_REWARD_TERMS,
@@ -136,6 +138,24 @@ class Subscriptions:
             self._seen.discard(self._order.popleft())
         self._callback(msg)
 
+    def take_latest(self):
+        """Take every sample the readers hold; return the newest (None: none held).
+
+        For a subscription in a :class:`Polled` group, read when needed instead of per sample.
+        """
+        latest, latest_t = None, None
+        for reader in self.readers:
+            while True:
+                with reader.handle:
+                    taken = reader.handle.take_message(reader.msg_type, reader.raw)
+                if taken is None:
+                    break
+                msg, info = taken
+                t = info.get('source_timestamp')
+                if latest is None or t is None or latest_t is None or t >= latest_t:
+                    latest, latest_t = msg, t
+        return latest
+
     def get_publisher_count(self) -> int:
         """Return how many publishers a reader matched (as ``Subscription``'s own)."""
         return max(r.get_publisher_count() for r in self.readers)
@@ -144,6 +164,32 @@ class Subscriptions:
         """Destroy every reader."""
         for reader in self.readers:
             node.destroy_subscription(reader)
+
+
+class Polled(CallbackGroup):
+    """A group whose subscriptions are never waited on: read them with ``take_latest``.
+
+    A latched state a node needs now and then (the joint targets before a motion) costs
+    nothing per sample this way: no executor turn, no Python message, until it is read.
+    """
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def poll(node, topic: Topic) -> Subscriptions:
+    """Subscribe to ``topic`` without a callback; read it with ``take_latest()``."""
+    return Subscriptions(node, topic, _never_called, Polled())
+
+
+def _never_called(msg) -> None:
+    raise AssertionError('a polled subscription was executed')
 
 
 def subscribe(node, topic: Topic, callback, callback_group=None,
@@ -244,8 +290,19 @@ OBJECT_PLACE = Topic(names.OBJECT_PLACE, PointStamped, EVENTS)
 JOINT_TARGETS = Topic(names.JOINT_TARGETS, JointState, LATCHED)
 # One result per /neony/joint_trajectory message: name = the trajectory's header.frame_id
 # (the command id its sender chose), level OK (done) / WARN (cancelled) / ERROR (rejected),
-# message = one sentence, values = MOTION_RESULT_KEYS as strings.
+# message = one sentence, values = MOTION_RESULT_KEYS as strings. On MOTION_RESULT, or on the
+# commander's own topic (names.MOTION_RESULT_OF) for the package's walking and reaching nodes.
 MOTION_RESULT = Topic(names.MOTION_RESULT, DiagnosticStatus, EVENTS)
+WALKING_MOTION_RESULT = Topic(names.WALKING_MOTION_RESULT, DiagnosticStatus, EVENTS)
+REACHING_MOTION_RESULT = Topic(names.REACHING_MOTION_RESULT, DiagnosticStatus, EVENTS)
+MOTION_RESULTS = {t.name: t for t in (MOTION_RESULT, WALKING_MOTION_RESULT,
+                                      REACHING_MOTION_RESULT)}
+assert set(MOTION_RESULTS) == {names.MOTION_RESULT, *names.MOTION_RESULT_OF.values()}
+
+
+def motion_result_topic(command_id: str) -> Topic:
+    """Return the Topic the result of the trajectory with this command id goes to."""
+    return MOTION_RESULTS[names.motion_result_topic(command_id)]
 # The robot, the ball and the floor as markers, one or more per MJCF geom (frame world), at
 # most scene_rate_hz in sim time, with every final state and while idle (as /joint_states).
 SCENE = Topic(names.SCENE, MarkerArray, STREAM)

@@ -10,6 +10,8 @@ experiments and the benchmarks read the names from here.
 
 import enum
 
+from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
+
 # ---------------------------------------------------------------------------- choices, codes
 
 #: What the decision node can choose, in the order of its Q-table's columns.
@@ -96,10 +98,33 @@ JOINT_TRAJECTORY = '/neony/joint_trajectory'
 OBJECT_PLACE = '/object/place'
 JOINT_TARGETS = '/neony/joint_targets'
 MOTION_RESULT = '/neony/motion_result'
+#: The commanders of the package whose motions' results go to a topic of their own (the node's
+#: fully qualified name -> that topic), so that a module hears only its own motions (rclpy 7.1
+#: has no content-filtered subscriptions). Every other command id's result goes to
+#: MOTION_RESULT.
+WALKING_MOTION_RESULT = '/neony/motion_result/walking'
+REACHING_MOTION_RESULT = '/neony/motion_result/reaching'
+MOTION_RESULT_OF = {'/walking': WALKING_MOTION_RESULT, '/reaching': REACHING_MOTION_RESULT}
 SCENE = '/neony/scene'
+#: A ``done`` result's keys, in order: what the motion did and the state it ended in (units in
+#: the key; ``end_q*``: the torso's unit quaternion; ``target_<joint>_rad``: the joint targets
+#: in force after the motion, every actuated joint in /joint_states order).
+MOTION_RESULT_TARGET_KEYS = tuple(f'target_{j}_rad' for j in LEG_JOINT_NAMES + ARM_JOINT_NAMES)
 MOTION_RESULT_KEYS = ('status', 'touched', 'fell', 'advance_m', 'start_x_m', 'start_y_m',
-                      'end_x_m', 'end_y_m', 'end_yaw_rad', 'object_x_m', 'object_y_m',
-                      'start_stamp_ns', 'end_stamp_ns')
+                      'end_x_m', 'end_y_m', 'end_z_m', 'end_qw', 'end_qx', 'end_qy', 'end_qz',
+                      'end_yaw_rad', 'object_x_m', 'object_y_m', 'object_z_m',
+                      'object_distance_m', 'start_stamp_ns', 'end_stamp_ns',
+                      *MOTION_RESULT_TARGET_KEYS)
+
+
+def motion_result_topic(command_id: str) -> str:
+    """Return the topic the result of the trajectory with this command id is published on."""
+    for node, topic in MOTION_RESULT_OF.items():
+        if command_id.startswith(node + '/'):
+            return topic
+    return MOTION_RESULT
+
+
 SIM_RESET = '/sim/reset'
 SIM_STEP = '/sim/step'
 SIM_SET_PARAMETERS = '/sim/set_parameters'

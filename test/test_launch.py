@@ -112,7 +112,7 @@ def test_the_bag_holds_every_message_each_node_published_on_a_lossless_topic(run
     rows = compare_counts(published, in_bag)
     checked = {topic for topic, _kind, _n, _m, lossless, _ok in rows if lossless}
     assert {'/object/place', '/experiment/trial', '/decision/inputs', '/affect/state',
-            '/decision/outcome', '/neony/motion_result'} <= checked
+            '/decision/outcome', '/neony/motion_result/reaching'} <= checked
     assert [r for r in rows if not r[5]] == []
 
 

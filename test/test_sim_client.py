@@ -177,3 +177,27 @@ def test_the_client_places_the_ball_resets_the_robot_and_reads_the_targets(graph
     targets = run(graph, client.targets(5.0))
     assert graph.spin_until(lambda: run(graph, client.targets(5.0)) == sim.robot.targets(), 5.0)
     assert targets.keys() == sim.robot.targets().keys()
+
+
+def test_a_reach_starts_from_the_targets_another_commander_left_in_force(graph):
+    """The client reads the sim's latest targets before a motion sequence.
+
+    Not the ones its own last motion left: after another commander moved the legs, the next
+    reach leans from there; after that commander's reset, from the stand pose.
+    """
+    sim = graph.add(SimNode(context=graph.context))
+    reaching = graph.add(ReachingNode(context=graph.context))
+    reach = graph.probe.create_client(Trigger, ifc.REACH.name)
+    other = SimClient(graph.probe)
+    graph.call(reach, Trigger.Request(), 20.0)
+    p3 = [float(v) for v in gait.posture_rad('P3')]
+    for disturb in ('move', 'reset'):
+        if disturb == 'move':
+            run(graph, other.move(LEG_JOINT_NAMES, [0.5], [p3], 'step', 10.0))
+        else:
+            run(graph, other.reset(10.0))
+        legs = [sim.robot.targets()[j] for j in LEG_JOINT_NAMES]
+        assert (legs == p3) is (disturb == 'move')
+        graph.call(reach, Trigger.Request(), 20.0)
+        _reach, back = reaching.last_outcomes
+        assert [back.targets[j] for j in LEG_JOINT_NAMES] == legs, disturb

@@ -475,6 +475,18 @@ def test_every_motion_gets_one_result_named_by_its_command_id(sim):
     assert ns(targets.header.stamp) == t0 + 500_000_000
     assert dict(zip(targets.name, targets.position)) == sim.node.robot.targets()
     assert np.allclose(targets.position[:8], gait.posture_rad('P1'))
+    # The result carries the end state the latched topics hold, exactly (a module needs
+    # nothing else): the targets in force, the torso pose, the ball and its distance.
+    assert [float(values[f'target_{j}_rad']) for j in targets.name] == list(targets.position)
+    pose = sim.last(ifc.ODOM).pose.pose
+    assert [float(values[k]) for k in ('end_x_m', 'end_y_m', 'end_z_m', 'end_qw', 'end_qx',
+                                       'end_qy', 'end_qz')] == [
+        pose.position.x, pose.position.y, pose.position.z, pose.orientation.w,
+        pose.orientation.x, pose.orientation.y, pose.orientation.z]
+    ball = sim.last(ifc.OBJECT_POSE).point
+    assert [float(values[k]) for k in ('object_x_m', 'object_y_m', 'object_z_m')] == [
+        ball.x, ball.y, ball.z]
+    assert float(values['object_distance_m']) == sim.last(ifc.OBJECT_DISTANCE).data
     done = sim.node.motions_done
     sim.traj.publish(msg)  # the same id again: answered with the stored result, not run
     assert sim.graph.spin_until(lambda: len(results(sim, 'test/1')) == 2, 5.0)

@@ -260,3 +260,34 @@ def test_a_young_robot_gets_no_result_from_walking_and_stops_after_the_stall_lim
     # The reach after it would touch at 0.17 m: walking itself is what gives no result.
     if distance_m < 0.2:
         assert graph.call(graph.reach, Trigger.Request(), 20.0).success
+
+
+def _waited_topics(node) -> set:
+    """Return the topics of a node's subscriptions that its executor wakes it for."""
+    return {s.topic_name for s in node.subscriptions
+            if not isinstance(s.callback_group, ifc.Polled)}
+
+
+def test_each_module_hears_only_its_own_motions_and_never_the_latched_state(graphs):
+    """A walk's results reach the walking node alone, a reach's the reaching node alone.
+
+    Neither module is woken by /neony/joint_targets or /object/pose (read when needed), and
+    nothing of theirs goes to the shared /neony/motion_result.
+    """
+    graph = graphs()
+    log = Recorder(graph.probe, *ifc.MOTION_RESULTS.values())
+    assert graph.spin_until(log.connected, 5.0)
+    place(graph, 0.17)
+    assert graph.call(graph.reach, Trigger.Request(), 20.0).success
+    graph.call(graph.walk, Trigger.Request(), 60.0)
+    by_topic = {name: {m.name.split('/')[1] for m in msgs}
+                for name, msgs in log.messages.items()}
+    assert by_topic == {ifc.MOTION_RESULT.name: set(),
+                        '/neony/motion_result/walking': {'walking'},
+                        '/neony/motion_result/reaching': {'reaching'}}
+    for node, own in ((graph.walking, 'walking'), (graph.reaching, 'reaching')):
+        waited = _waited_topics(node)
+        assert f'/neony/motion_result/{own}' in waited
+        assert not waited & {ifc.MOTION_RESULT.name, ifc.JOINT_TARGETS.name,
+                             ifc.OBJECT_POSE.name, *ifc.MOTION_RESULTS} - {
+            f'/neony/motion_result/{own}'}

@@ -12,7 +12,14 @@ sent again every ``RESEND_S`` (at once when the affect state shows another run o
 trial than k-1): an affect node that was restarted, or started after the outcome was sent,
 integrates it and trials go on; one that has it already ignores the copy and echoes again.
 The run id, drawn at start-up, tells a restarted decision node's trials from the previous
-run's. A module service that is missing or does not answer within ``module_timeout_s`` aborts
+run's.
+
+``/decision/inputs`` ``[distance_m, affect_trial, frustration, elation]`` acknowledges the inputs
+held: republished whenever one changes outside a trial (a placement, a reset, an affect echo),
+and within a trial only once, at its end, if the distance changed (every walking motion
+changes it, and nobody awaits an acknowledgement while ``/decision/act`` runs).
+
+A module service that is missing or does not answer within ``module_timeout_s`` aborts
 the trial: it fails, is logged, and is not learned from.
 """
 
@@ -46,6 +53,7 @@ class DecisionNode(Node):
         # Identifies this run's outcomes (not seeded: two starts must differ; no result uses it).
         self.run = secrets.randbelow(SEED_MAX) + 1  # 1 to 2**31 - 1: a positive int32
         self.distance_m = None
+        self._in_trial = False  # inside /decision/act (the distance changes with every motion)
         self.affect = None  # (run, trial, frustration, elated) from the latest /affect/state
         self._last_outcome = None  # the /decision/outcome of the last finished trial
         # Everything awaited inside the service callback lives in its own reentrant group: the
@@ -71,7 +79,8 @@ class DecisionNode(Node):
 
     def _on_distance(self, msg: Float64) -> None:
         self.distance_m = msg.data
-        self._publish_inputs()
+        if not self._in_trial:  # within a trial nobody awaits an acknowledgement: at its end
+            self._publish_inputs()
         self._waiters.check()
 
     async def _distance(self):
@@ -125,6 +134,16 @@ class DecisionNode(Node):
         return bool(response.success)
 
     async def _act(self, request, response):
+        self._in_trial = True
+        distance_m = self.distance_m
+        try:
+            return await self._trial(response)
+        finally:
+            self._in_trial = False
+            if self.distance_m != distance_m:
+                self._publish_inputs()
+
+    async def _trial(self, response):
         response.success = False
         distance_m = await self._distance()
         if distance_m is None:

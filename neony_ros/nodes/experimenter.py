@@ -9,10 +9,10 @@ wait until the decision node acknowledges that placement, publish ``/experiment/
 Synchronisation (explicit, never by sleeping): in another process the decision node may see a
 new ``/object/distance`` later than this node does. The decision node republishes the inputs it
 holds on ``/decision/inputs`` ``[distance_m, affect_trial, frustration, elation]`` whenever one
-changes; after a placement this node waits for a message that arrived after the placement was
-sent and carries the placement's distance (to 1e-9 m) and, when the condition fixes it, the
-elation it set. Only then is ``/decision/act`` called, so a choice is always made for this
-trial's placement and elation, never the previous one's.
+changes outside a trial; after a placement this node waits for a message that arrived after the
+placement was sent and carries the placement's distance (to 1e-9 m) and, when the condition
+fixes it, the elation it set. Only then is ``/decision/act`` called, so a choice is always made
+for this trial's placement and elation, never the previous one's.
 
 Onset and conditions are parameters of other nodes, set through their parameter services:
 ``mature`` of the walking node (and the sim's, so the maturity tie changes at once even before
@@ -79,12 +79,13 @@ class ExperimenterNode(Node):
         # Latest acknowledgement from the decision node, and how many have arrived.
         self.inputs = None
         self.inputs_count = 0
-        self.sim_distance_m = None
+        self.sim_distance_m = None  # the sim's last /object/distance, read for a failure's message
         self._place_matched = False  # the first placement has waited for its readers
         self._io = ReentrantCallbackGroup()
         self._waiters = Waiters(self)
         ifc.subscribe(self, ifc.DECISION_INPUTS, self._on_inputs, callback_group=self._io)
-        ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, callback_group=self._io)
+        # Only a failure's message names it: polled, not woken by every motion's end.
+        self._distance = ifc.poll(self, ifc.OBJECT_DISTANCE)
         self._pub = {t.name: ifc.advertise(self, t) for t in (
             ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
             ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES,
@@ -114,10 +115,6 @@ class ExperimenterNode(Node):
             return
         self.inputs = tuple(msg.data)
         self.inputs_count += 1
-        self._waiters.check()
-
-    def _on_distance(self, msg) -> None:
-        self.sim_distance_m = msg.data
         self._waiters.check()
 
     # ----------------------------------------------------------- services
@@ -196,6 +193,9 @@ class ExperimenterNode(Node):
                 publisher.publish(place)
             ok = await self._waiters.until(acknowledged, min(1.0, deadline - time.monotonic()))
         if not ok:
+            latest = self._distance.take_latest()
+            if latest is not None:
+                self.sim_distance_m = latest.data
             sim = 'none' if self.sim_distance_m is None else f'{self.sim_distance_m:.6f} m'
             held = 'nothing' if self.inputs is None else \
                 f'distance {self.inputs[0]:.6f} m, elation {self.inputs[3]:g}'

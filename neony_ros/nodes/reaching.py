@@ -6,7 +6,8 @@ Service ``/reaching/reach`` (std_srvs/Trigger): both arms forward and in, with a
 after every motion), held, then arms and hips return to exactly those targets
 (``neony_ros.model.reaching``), so any number of reaches in a row leave the posture unchanged.
 success = a hand touched the ball during the reach: the ``touched`` of that motion's own result
-(``/neony/motion_result``, true when a hand touched the ball at any physics step of it).
+(``/neony/motion_result/reaching``, true when a hand touched the ball at any physics step of
+it).
 message = what happened.
 
 Both motions go through the shared :class:`~neony_ros.nodes.sim_client.SimClient`: each is

@@ -29,7 +29,6 @@ import signal
 import threading
 import time
 
-from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -49,23 +48,10 @@ BATCH = 256
 DRAIN_PERIOD_S = 0.005
 
 
-class _Drained(CallbackGroup):
-    """The recording subscriptions' group: never waited on, the drain timer takes them."""
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
-
-
 _NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
-def _never_called(_data) -> None:  # pragma: no cover - the _Drained group is never executed
+def _never_called(_data) -> None:  # pragma: no cover - a Polled group is never executed
     raise AssertionError('a drained subscription was executed')
 
 
@@ -96,7 +82,7 @@ class RecorderNode(Node):
         self.create_service(Trigger, ifc.RECORDER_PAUSE.name, self._pause)
         self.create_service(Trigger, ifc.RECORDER_RESUME.name, self._resume)
         self.create_service(Trigger, ifc.RECORDER_SPLIT.name, self._split)
-        self._drained = _Drained()
+        self._drained = ifc.Polled()
         self.peak_rate = 0  # most messages taken within one whole second of steady time
         self._second, self._in_second = None, 0
         self.create_timer(self.config.polling_interval_s, self._poll, clock=STEADY)

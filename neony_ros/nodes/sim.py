@@ -38,12 +38,15 @@ idle; realtime mode: at most that often, with the state samples.
 motion as a whole: true if a hand touched the ball / the robot was fallen at ANY physics step
 of it (the semantics of ``Robot.execute``'s ``MotionResult``), not just at its last step.
 
-Every trajectory message gets exactly one ``/neony/motion_result`` (diagnostic_msgs/
-DiagnosticStatus, see ``interfaces.MOTION_RESULT``) named by the trajectory's
-``header.frame_id``, the command id its sender chose: ``done`` (with touched, fell, advance,
-torso and object positions, start and end stamps), ``rejected`` (the sentence) or
-``cancelled`` (by ``/sim/reset``). A non-empty id seen before is not run again: its stored
-result is republished (the last ``KNOWN_IDS`` ids are kept), so senders may resend.
+Every trajectory message gets exactly one result (diagnostic_msgs/DiagnosticStatus, see
+``interfaces.MOTION_RESULT``) named by the trajectory's ``header.frame_id``, the command id its
+sender chose, on the commander's topic (``names.motion_result_topic``: the walking and reaching
+nodes' own ``/neony/motion_result/<node>``, everybody else ``/neony/motion_result``): ``done``
+(with what the motion did and the state it ended in: touched, fell, advance, the torso pose,
+the ball and its distance, the joint targets in force, start and end stamps; equal to the
+latched topics after it), ``rejected`` (the sentence) or ``cancelled`` (by ``/sim/reset``). A
+non-empty id seen before is not run again: its stored result is republished (the last
+``KNOWN_IDS`` ids are kept), so senders may resend.
 
 Idle in lockstep, the node republishes the held ``/clock``, ``/joint_states`` and
 ``/neony/odom`` every 1/``idle_rate_hz`` s of wall time (steady timer), same stamps: a late
@@ -177,7 +180,8 @@ class SimNode(Node):
         self._known: OrderedDict = OrderedDict()  # command id -> its result (None: pending)
         self._pub = {t.name: ifc.advertise(self, t) for t in (
             ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN, ifc.OBJECT_POSE,
-            ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS, ifc.MOTION_RESULT)}
+            ifc.OBJECT_DISTANCE, ifc.REAL_TIME_FACTOR, ifc.JOINT_TARGETS,
+            *ifc.MOTION_RESULTS.values())}
         self._scene = None  # /neony/scene: the shapes' wire and poses, its period in steps
         if c.scene_rate_hz > 0:
             shapes = scene_shapes(self.robot.model)
@@ -262,7 +266,8 @@ class SimNode(Node):
         command_id = msg.header.frame_id
         if command_id and command_id in self._known:  # a resend: run each id once
             if self._known[command_id] is not None:
-                self._pub[ifc.MOTION_RESULT.name].publish(self._known[command_id])
+                self._pub[ifc.motion_result_topic(command_id).name].publish(
+                    self._known[command_id])
             return
         what = f'a {ifc.JOINT_TRAJECTORY.name} message' + (f' ({command_id})' if command_id
                                                           else '')
@@ -484,7 +489,7 @@ class SimNode(Node):
         r = self.robot
         values = {'status': status}
         if run is not None:
-            end_x, end_y, _ = r.torso_position().tolist()
+            end_x, end_y, end_z = r.torso_position().tolist()
             qw, qx, qy, qz = r.torso_quaternion().tolist()
             obj = r.object_position().tolist()
             values.update({
@@ -492,12 +497,16 @@ class SimNode(Node):
                 'fell': str(bool(result.fell)).lower(),
                 'advance_m': repr(float(result.moved_m)),
                 'start_x_m': repr(run.start_xy[0]), 'start_y_m': repr(run.start_xy[1]),
-                'end_x_m': repr(end_x), 'end_y_m': repr(end_y),
+                'end_x_m': repr(end_x), 'end_y_m': repr(end_y), 'end_z_m': repr(end_z),
+                'end_qw': repr(qw), 'end_qx': repr(qx), 'end_qy': repr(qy), 'end_qz': repr(qz),
                 'end_yaw_rad': repr(math.atan2(2.0 * (qw * qz + qx * qy),
                                                1.0 - 2.0 * (qy * qy + qz * qz))),
                 'object_x_m': repr(obj[0]), 'object_y_m': repr(obj[1]),
+                'object_z_m': repr(obj[2]), 'object_distance_m': repr(r.object_distance_m()),
                 'start_stamp_ns': str(run.start_ns),
                 'end_stamp_ns': str(self.steps * self.dt_ns)})
+            values.update(zip(ifc.MOTION_RESULT_TARGET_KEYS,
+                              map(repr, r.targets().values()), strict=True))
         msg = DiagnosticStatus(level=level, name=command_id, message=sentence,
                                hardware_id='sim',
                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
@@ -505,7 +514,7 @@ class SimNode(Node):
             self._known[command_id] = msg
             while len(self._known) > KNOWN_IDS:
                 self._known.popitem(last=False)
-        self._pub[ifc.MOTION_RESULT.name].publish(msg)
+        self._pub[ifc.motion_result_topic(command_id).name].publish(msg)
 
     def _publish_state(self, final: bool, touched: bool = False, fell: bool = False) -> None:
         """Publish one state sample; a final one adds touch, fallen and distance first."""

@@ -3,15 +3,20 @@
 A motion is a ``/neony/joint_trajectory`` message whose ``header.frame_id`` is a command id
 this client chooses (``<node>/<nonce>/<n>``: unique per client instance, so two commanders
 never take each other's results). The sim answers every trajectory with one
-``/neony/motion_result`` (diagnostic_msgs/DiagnosticStatus, ``name`` = that id): done,
-rejected or cancelled, with touched, fell, advance, the torso and object positions and the end
-stamp. A motion is over when ITS result arrives: no counting of other topics, no comparison of
-cached stamps, so a sim that restarts (its clock back at 0) or a second commander changes
-nothing.
+``/neony/motion_result`` (diagnostic_msgs/DiagnosticStatus, ``name`` = that id; for the
+package's walking and reaching nodes on their own ``/neony/motion_result/<node>``, so a module
+hears only its own motions): done, rejected or cancelled, and for a done motion the state it
+ended in (touched, fell, advance, the torso pose, the ball, the joint targets then in force, the
+end stamp). A motion is over when ITS result arrives, and its outcome is that one message: no
+counting of other topics, no comparison of cached stamps, so a sim that restarts (its clock back
+at 0) or a second commander changes nothing.
 
-Motions are built from the COMMANDED joint targets (the sim's latched ``/neony/joint_targets``),
-never from measured angles: a trunk still settling when a lockstep motion ends would otherwise
-shift every motion a little, and reaches in a row drift until the robot falls.
+Motions are built from the COMMANDED joint targets, never from measured angles: a trunk still
+settling when a lockstep motion ends would otherwise shift every motion a little, and reaches in
+a row drift until the robot falls. After a motion they are the ones its result carries; before
+a motion sequence they are read from the sim's latched ``/neony/joint_targets``, whose readers
+are polled (never woken per sample: that topic changes with every motion of every module, and
+a reset or another commander changes it too), so a module's hot path is its own results only.
 
 A trajectory the sim has not received (a sim that was restarted and whose subscription is not
 matched yet: DDS delivers a volatile message only to readers matched when it is written) is
@@ -28,11 +33,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from neony_ros import interfaces as ifc
+from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
 from neony_ros.nodes.messages import stamp_ns, trajectory_message
 from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
 
 #: Wall time (s) after which a trajectory without a result is sent again (same id).
 RESEND_S = 0.5
+#: Wall time (s) between two looks while a sim's first answer is awaited.
+POLL_S = 0.005
 
 
 class SimError(RuntimeError):
@@ -41,7 +49,7 @@ class SimError(RuntimeError):
 
 @dataclass(frozen=True)
 class MotionOutcome:
-    """What one motion did, from its ``/neony/motion_result``."""
+    """What one motion did and the state it left, from its ``/neony/motion_result``."""
 
     command_id: str
     touched: bool
@@ -50,26 +58,40 @@ class MotionOutcome:
     advance_m: float
     start_xy: tuple
     end_xy: tuple
+    #: Torso height (m) and orientation (unit quaternion w, x, y, z) at the motion's end.
+    end_z_m: float
+    end_quaternion: tuple
     #: Torso heading (yaw about world z, rad) at the motion's end.
     end_yaw_rad: float
     object_xy: tuple
+    object_z_m: float
+    #: Horizontal torso-to-ball distance at the end (m): the decision module's input.
+    object_distance_m: float
     start_ns: int
     end_ns: int
+    #: The joint targets in force after the motion (joint name -> rad).
+    targets: dict
 
     @classmethod
     def from_values(cls, command_id: str, values: dict) -> 'MotionOutcome':
         """Read a ``done`` result's key/values (see ``interfaces.MOTION_RESULT_KEYS``)."""
         def xy(prefix):
             return (float(values[f'{prefix}_x_m']), float(values[f'{prefix}_y_m']))
+        targets = {j: float(values[k]) for j, k in zip(
+            LEG_JOINT_NAMES + ARM_JOINT_NAMES, ifc.MOTION_RESULT_TARGET_KEYS, strict=True)}
         return cls(command_id=command_id, touched=values['touched'] == 'true',
                    fell=values['fell'] == 'true', advance_m=float(values['advance_m']),
-                   start_xy=xy('start'), end_xy=xy('end'),
+                   start_xy=xy('start'), end_xy=xy('end'), end_z_m=float(values['end_z_m']),
+                   end_quaternion=tuple(float(values[f'end_q{c}']) for c in 'wxyz'),
                    end_yaw_rad=float(values['end_yaw_rad']), object_xy=xy('object'),
-                   start_ns=int(values['start_stamp_ns']), end_ns=int(values['end_stamp_ns']))
+                   object_z_m=float(values['object_z_m']),
+                   object_distance_m=float(values['object_distance_m']),
+                   start_ns=int(values['start_stamp_ns']), end_ns=int(values['end_stamp_ns']),
+                   targets=targets)
 
 
 class SimClient:
-    """Send motions and await their own results; reset the robot, place the ball, set maturity.
+    """Send motions and await their own results; read the targets; reset, place, set maturity.
 
     Create it in the node's constructor; its subscriptions and clients share one reentrant
     callback group, so coroutine service callbacks of the node can await it.
@@ -83,12 +105,14 @@ class SimClient:
         self._count = 0
         self._results = {}  # command id -> DiagnosticStatus (None while awaited)
         self._targets = None  # joint name -> commanded angle (rad)
-        self._targets_ns = None
-        self._object = None  # latest /object/pose point
-        ifc.subscribe(node, ifc.JOINT_TARGETS, self._on_targets, self.group)
-        ifc.subscribe(node, ifc.MOTION_RESULT, self._on_result, self.group)
-        ifc.subscribe(node, ifc.OBJECT_POSE, self._on_object, self.group)
+        self._target_readers = ifc.poll(node, ifc.JOINT_TARGETS)
+        #: The topic the sim answers this client's motions on.
+        self.result_topic = ifc.motion_result_topic(self.next_id(count=False))
+        ifc.subscribe(node, self.result_topic, self._on_result, self.group)
         self._traj = ifc.advertise(node, ifc.JOINT_TRAJECTORY)
+        # Placing the ball is rare (the modules never do): its pose is polled while awaited.
+        self._object = None  # latest /object/pose point
+        self._object_readers = ifc.poll(node, ifc.OBJECT_POSE)
         self._place = ifc.advertise(node, ifc.OBJECT_PLACE)
         self._reset = node.create_client(ifc.SIM_RESET.type, ifc.SIM_RESET.name,
                                          callback_group=self.group)
@@ -96,26 +120,34 @@ class SimClient:
                                           ifc.SIM_SET_PARAMETERS.name, callback_group=self.group)
 
     # ------------------------------------------------------------- callbacks
-    def _on_targets(self, msg) -> None:
-        self._targets = dict(zip(msg.name, msg.position))
-        self._targets_ns = stamp_ns(msg.header.stamp)
-        self._waiters.check()
-
     def _on_result(self, msg) -> None:
         if msg.name in self._results:
             self._results[msg.name] = msg
             self._waiters.check()
 
-    def _on_object(self, msg) -> None:
-        self._object = msg.point
-        self._waiters.check()
-
     # ---------------------------------------------------------------- state
+    def _read_targets(self, newer_than_ns: int = None) -> None:
+        """Take the latest ``/neony/joint_targets`` the readers hold into the cache.
+
+        With ``newer_than_ns`` (a result's end stamp), a sample is taken only if the sim
+        published it after that motion (a reset, another commander's motion); older ones are
+        the ones the result carried already.
+        """
+        msg = self._target_readers.take_latest()
+        if msg is not None and (newer_than_ns is None
+                                or stamp_ns(msg.header.stamp) > newer_than_ns):
+            self._targets = dict(zip(msg.name, msg.position))
+
     async def targets(self, timeout_s: float) -> dict:
         """Return the joint targets in force (joint name -> rad), awaiting the first ones."""
-        if not await self._waiters.until(lambda: self._targets is not None, timeout_s):
-            raise SimError(f'no {ifc.JOINT_TARGETS.name} within {timeout_s:g} s '
-                           '(is sim_node running?)')
+        self._read_targets()
+        start = STEADY.now().nanoseconds
+        while self._targets is None:  # only before the sim's first targets reached this node
+            if (STEADY.now().nanoseconds - start) * 1e-9 >= timeout_s:
+                raise SimError(f'no {ifc.JOINT_TARGETS.name} within {timeout_s:g} s '
+                               '(is sim_node running?)')
+            await sleep(self._node, POLL_S)
+            self._read_targets()
         return dict(self._targets)
 
     async def _until_subscribed(self, publisher, timeout_s: float) -> None:
@@ -124,16 +156,17 @@ class SimClient:
             if (STEADY.now().nanoseconds - start) * 1e-9 >= timeout_s:
                 raise SimError(f'no sim subscribes to {publisher.topic_name} within '
                                f'{timeout_s:g} s (is sim_node running?)')
-            await sleep(self._node, 0.005)
+            await sleep(self._node, POLL_S)
 
     # --------------------------------------------------------------- motions
-    def next_id(self) -> str:
+    def next_id(self, count: bool = True) -> str:
         """Return a command id no other commander uses."""
-        self._count += 1
+        if count:
+            self._count += 1
         return f'{self._prefix}/{self._count}'
 
     async def move(self, names, times, positions, what: str, timeout_s: float) -> MotionOutcome:
-        """Send one trajectory and await ITS result (and the targets it left in force)."""
+        """Send one trajectory and await ITS result: what it did and the state it left."""
         await self._until_subscribed(self._traj, timeout_s)
         msg = trajectory_message(names, times, positions)
         msg.header.frame_id = command_id = self.next_id()
@@ -156,10 +189,11 @@ class SimClient:
         if values.get('status') != 'done':
             raise SimError(f'the {what} was {values.get("status")}: {result.message}')
         outcome = MotionOutcome.from_values(command_id, values)
-        # The sim publishes the targets before the result; await them so that the next motion
-        # is built from the targets this one left in force.
-        await self._waiters.until(lambda: self._targets_ns is not None
-                                  and self._targets_ns >= outcome.end_ns, timeout_s)
+        # The next motion starts from the targets this one left in force: the result's, unless
+        # the sim has published newer ones since (the latched samples up to this motion's are
+        # taken and dropped here, so a later read never returns an older state).
+        self._targets = dict(outcome.targets)
+        self._read_targets(newer_than_ns=outcome.end_ns)
         return outcome
 
     # ------------------------------------------------------------- commands
@@ -177,14 +211,19 @@ class SimClient:
         msg = PointStamped(point=Point(x=float(x), y=float(y), z=float(z)))
         msg.header.frame_id = 'world'
         self._place.publish(msg)
-        if not await self._waiters.until(
-                lambda: self._object is not None and (self._object.x, self._object.y,
-                                                      self._object.z) == (msg.point.x,
-                                                                          msg.point.y,
-                                                                          msg.point.z),
-                timeout_s):
-            raise SimError(f'the sim did not show the ball at ({x:g}, {y:g}, {z:g}) within '
-                           f'{timeout_s:g} s')
+        wanted = (msg.point.x, msg.point.y, msg.point.z)
+        start = STEADY.now().nanoseconds
+        while True:
+            latest = self._object_readers.take_latest()
+            if latest is not None:
+                self._object = latest.point
+            if self._object is not None and (self._object.x, self._object.y,
+                                             self._object.z) == wanted:
+                return
+            if (STEADY.now().nanoseconds - start) * 1e-9 >= timeout_s:
+                raise SimError(f'the sim did not show the ball at ({x:g}, {y:g}, {z:g}) within '
+                               f'{timeout_s:g} s')
+            await sleep(self._node, POLL_S)
 
     async def set_mature(self, mature: bool, timeout_s: float) -> None:
         """Set the sim's ``mature`` parameter and await its acknowledgement.

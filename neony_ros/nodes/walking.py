@@ -5,7 +5,7 @@ posture the legs are commanded to (the nearest of the 6 to the sim's latched
 ``/neony/joint_targets``; never the measured angles), choose the next posture by softmax over Q,
 send it (the 8 leg joints, a move of ``transition_s`` then a hold of ``hold_s``) through the
 shared :class:`~neony_ros.nodes.sim_client.SimClient`, await THAT motion's result
-(``/neony/motion_result``: fell, the torso and object positions at its end), reward it
+(``/neony/motion_result/walking``: fell, the torso and object positions at its end), reward it
 (``neony_ros.model.walking``) and learn; until the episode ends (``Episode.done``). After a fall
 the robot is reset with ``/sim/reset``. success = ``Episode.success``; message = a one-line
 summary.

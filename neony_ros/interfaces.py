@@ -109,7 +109,7 @@ class Subscriptions:
     SEEN = 4096
 
     def __init__(self, node, topic: Topic, callback, callback_group=None,
-                 depth: Optional[int] = None):
+                 depth: Optional[int] = None, raw: bool = False):
         self.topic = topic
         self._callback = callback
         profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
@@ -120,7 +120,7 @@ class Subscriptions:
         # warn about it, and is one waitable fewer in each executor turn. The volatile reader
         # keeps its handler, so a writer neither reader matches (best effort) is still named.
         self.readers = [node.create_subscription(
-            topic.type, topic.name, handler, profile, callback_group=callback_group,
+            topic.type, topic.name, handler, profile, callback_group=callback_group, raw=raw,
             event_callbacks=(_QUIET_READER if len(profiles) > 1 and
                              profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else None))
             for profile in profiles]
@@ -193,13 +193,14 @@ def _never_called(msg) -> None:
 
 
 def subscribe(node, topic: Topic, callback, callback_group=None,
-              depth: Optional[int] = None):
+              depth: Optional[int] = None, raw: bool = False):
     """Subscribe ``callback`` to ``topic`` with its ``sub_qos``; return the Subscriptions.
 
     Every node's subscriptions go through here, so a plain default-QoS publisher is heard and a
-    latched value arrives. ``depth`` overrides the queue depth (a recorder that loses nothing).
+    latched value arrives. ``depth`` overrides the queue depth (a recorder that loses nothing);
+    ``raw`` hands the callback the CDR bytes.
     """
-    return Subscriptions(node, topic, callback, callback_group, depth)
+    return Subscriptions(node, topic, callback, callback_group, depth, raw)
 
 
 def subscribe_in_order(node, topic: Topic, callback, depth: int):

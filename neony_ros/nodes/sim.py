@@ -84,21 +84,25 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
 
 from neony_ros import interfaces as ifc
 from neony_ros.nodes.parameters import ConfigError, declare_config
 from neony_ros.nodes.process import run_node
 from neony_ros.nodes.scene import SceneWire
-from neony_ros.nodes.wire import ClockWire, JointStateWire
+from neony_ros.nodes.wire import (
+    ClockWire,
+    DiagnosticStatusWire,
+    JointStateWire,
+    OdometryWire,
+    scalar_bytes,
+)
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
 from neony_ros.physics.scene import scene_shapes, ScenePoses
@@ -200,9 +204,10 @@ class SimNode(Node):
         self._joint_state_bytes = self._clock_bytes = b''
         self._held: list | None = None  # a slice's state samples: (publisher, CDR bytes)
         self._clock_wall = -math.inf  # steady time of the last /clock of a motion's sample
-        self._odom = Odometry()
-        self._odom.header.frame_id = WORLD_FRAME
-        self._odom.child_frame_id = rb.TORSO_BODY
+        self._targets_wire = JointStateWire(self.robot.joint_names, arrays=1)
+        self._odom_wire = OdometryWire(WORLD_FRAME, rb.TORSO_BODY)
+        self._odom_bytes = b''
+        self._result_wire = DiagnosticStatusWire()
         # Placements first: one that arrives with a trajectory moves the ball before the motion's
         # first slice runs (in the trajectory's callback).
         ifc.subscribe(self, ifc.OBJECT_PLACE, self._on_place)
@@ -450,7 +455,7 @@ class SimNode(Node):
         if self.run is not None or self.queue:
             return
         self._pub[ifc.CLOCK.name].publish(self._clock_bytes)
-        self._pub[ifc.ODOM.name].publish(self._odom)
+        self._pub[ifc.ODOM.name].publish(self._odom_bytes)
         self._pub[ifc.JOINT_STATES.name].publish(self._joint_state_bytes)
         if self._scene is not None and self._scene_bytes:
             self._pub[ifc.SCENE.name].publish(self._scene_bytes)
@@ -476,16 +481,15 @@ class SimNode(Node):
 
     def _publish_targets(self) -> None:
         """Publish the joint targets in force (latched), stamped with the sim time now."""
-        msg = JointState(name=list(self.robot.joint_names))
-        msg.header.stamp = self._stamp()
-        msg.position = [float(v) for v in self.robot.targets().values()]
-        self._pub[ifc.JOINT_TARGETS.name].publish(msg)
+        sec, nanosec = divmod(self.steps * self.dt_ns, 1_000_000_000)
+        self._pub[ifc.JOINT_TARGETS.name].publish(self._targets_wire.encode(
+            sec, nanosec, np.fromiter(self.robot.targets().values(), float)))
 
     def _publish_result(self, command_id: str, status: str, sentence: str, run=None,
                         result=None) -> None:
         """Publish the result of one trajectory message (see ``interfaces.MOTION_RESULT``)."""
-        level = {'done': DiagnosticStatus.OK, 'cancelled': DiagnosticStatus.WARN,
-                 'rejected': DiagnosticStatus.ERROR}[status]
+        level = ord({'done': DiagnosticStatus.OK, 'cancelled': DiagnosticStatus.WARN,
+                     'rejected': DiagnosticStatus.ERROR}[status])
         r = self.robot
         values = {'status': status}
         if run is not None:
@@ -507,9 +511,7 @@ class SimNode(Node):
                 'end_stamp_ns': str(self.steps * self.dt_ns)})
             values.update(zip(ifc.MOTION_RESULT_TARGET_KEYS,
                               map(repr, r.targets().values()), strict=True))
-        msg = DiagnosticStatus(level=level, name=command_id, message=sentence,
-                               hardware_id='sim',
-                               values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = self._result_wire.encode(level, command_id, sentence, 'sim', values)
         if command_id:
             self._known[command_id] = msg
             while len(self._known) > KNOWN_IDS:
@@ -525,11 +527,11 @@ class SimNode(Node):
             self._clock_bytes = self._clock_wire.encode(sec, nanosec)
             self._send(ifc.CLOCK.name, self._clock_bytes, hold=not final)
         if final:
-            self._pub[ifc.TOUCH.name].publish(Bool(data=bool(touched)))
-            self._pub[ifc.FALLEN.name].publish(Bool(data=bool(fell)))
-            self._pub[ifc.OBJECT_DISTANCE.name].publish(Float64(data=r.object_distance_m()))
+            self._pub[ifc.TOUCH.name].publish(scalar_bytes('?', bool(touched)))
+            self._pub[ifc.FALLEN.name].publish(scalar_bytes('?', bool(fell)))
+            self._pub[ifc.OBJECT_DISTANCE.name].publish(scalar_bytes('d', r.object_distance_m()))
         if final or self.config.odom_every_sample or self.config.mode == 'realtime':
-            self._publish_odom(Time(sec=sec, nanosec=nanosec))
+            self._publish_odom(sec, nanosec)
         self._joint_state_bytes = self._joint_state_wire.encode(
             sec, nanosec, r.joint_positions(), r.joint_velocities(), r.joint_efforts())
         self._send(ifc.JOINT_STATES.name, self._joint_state_bytes, hold=not final)
@@ -547,20 +549,12 @@ class SimNode(Node):
         self._clock_wall = now
         return True
 
-    def _publish_odom(self, stamp) -> None:
+    def _publish_odom(self, sec: int, nanosec: int) -> None:
         r = self.robot
-        odom = self._odom  # reused: building an Odometry (two 36-float covariances) costs
-        odom.header.stamp = stamp
-        x, y, z = r.torso_position().tolist()
-        pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = x, y, z
-        qw, qx, qy, qz = r.torso_quaternion().tolist()
-        pose.orientation.w, pose.orientation.x = qw, qx
-        pose.orientation.y, pose.orientation.z = qy, qz
-        tw = odom.twist.twist
-        tw.linear.x, tw.linear.y, tw.linear.z = r.torso_linear_velocity().tolist()
-        tw.angular.x, tw.angular.y, tw.angular.z = r.torso_angular_velocity().tolist()
-        self._pub[ifc.ODOM.name].publish(odom)
+        self._odom_bytes = self._odom_wire.encode(
+            sec, nanosec, r.torso_position(), r.torso_quaternion(), r.torso_linear_velocity(),
+            r.torso_angular_velocity())
+        self._pub[ifc.ODOM.name].publish(self._odom_bytes)
 
     def _publish_object(self) -> None:
         r = self.robot

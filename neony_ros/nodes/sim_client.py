@@ -26,6 +26,7 @@ wall-clock timeout; failures raise :class:`SimError` with one sentence.
 """
 
 from dataclasses import dataclass
+import struct
 import uuid
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -36,6 +37,7 @@ from neony_ros import interfaces as ifc
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
 from neony_ros.nodes.messages import stamp_ns, trajectory_message
 from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
+from neony_ros.nodes.wire import decode_diagnostic_status
 
 #: Wall time (s) after which a trajectory without a result is sent again (same id).
 RESEND_S = 0.5
@@ -103,12 +105,14 @@ class SimClient:
         self._waiters = Waiters(node)
         self._prefix = f'{node.get_fully_qualified_name()}/{uuid.uuid4().hex[:8]}'
         self._count = 0
-        self._results = {}  # command id -> DiagnosticStatus (None while awaited)
+        self._results = {}  # command id -> (message, {key: value}) (None while awaited)
         self._targets = None  # joint name -> commanded angle (rad)
         self._target_readers = ifc.poll(node, ifc.JOINT_TARGETS)
         #: The topic the sim answers this client's motions on.
         self.result_topic = ifc.motion_result_topic(self.next_id(count=False))
-        ifc.subscribe(node, self.result_topic, self._on_result, self.group)
+        # Raw: a result's 33 key/value strings read from its bytes (decode_diagnostic_status),
+        # not converted into 33 Python KeyValue messages first.
+        ifc.subscribe(node, self.result_topic, self._on_result, self.group, raw=True)
         self._traj = ifc.advertise(node, ifc.JOINT_TRAJECTORY)
         # Placing the ball is rare (the modules never do): its pose is polled while awaited.
         self._object = None  # latest /object/pose point
@@ -120,9 +124,16 @@ class SimClient:
                                           ifc.SIM_SET_PARAMETERS.name, callback_group=self.group)
 
     # ------------------------------------------------------------- callbacks
-    def _on_result(self, msg) -> None:
-        if msg.name in self._results:
-            self._results[msg.name] = msg
+    def _on_result(self, data: bytes) -> None:
+        try:
+            _level, name, message, _hardware_id, values = decode_diagnostic_status(data)
+        except (ValueError, UnicodeDecodeError, struct.error, IndexError) as exc:
+            self._node.get_logger().error(
+                f'ignored a {self.result_topic.name} message that is not a readable '
+                f'DiagnosticStatus ({exc}).')
+            return
+        if name in self._results:
+            self._results[name] = (message, values)
             self._waiters.check()
 
     # ---------------------------------------------------------------- state
@@ -182,12 +193,11 @@ class SimClient:
                 if left <= RESEND_S:
                     raise SimError(f'the sim did not finish the {what} within {timeout_s:g} s '
                                    '(is sim_node running?)')
-            result = self._results[command_id]
+            message, values = self._results[command_id]
         finally:
             del self._results[command_id]
-        values = {kv.key: kv.value for kv in result.values}
         if values.get('status') != 'done':
-            raise SimError(f'the {what} was {values.get("status")}: {result.message}')
+            raise SimError(f'the {what} was {values.get("status")}: {message}')
         outcome = MotionOutcome.from_values(command_id, values)
         # The next motion starts from the targets this one left in force: the result's, unless
         # the sim has published newer ones since (the latched samples up to this motion's are

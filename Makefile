@@ -88,6 +88,7 @@ lint: $(TEST_STAMP)
 
 bench: $(TEST_STAMP)
 	$(PY) -m neony_ros.bench.end_to_end --profile
+	$(PY) -m neony_ros.bench.startup --runs 10
 	$(PY) -m neony_ros.bench.jobs_scaling
 	$(PY) -m neony_ros.bench.sim_throughput --rounds 7
 	$(PY) -m neony_ros.bench.sim_throughput --odom-every-sample --rounds 3

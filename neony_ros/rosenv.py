@@ -13,6 +13,14 @@ import os
 from pathlib import Path
 import tempfile
 
+#: Set by a launcher (``neony_launch``) to ``stdin``: a node process imports everything, then
+#: waits for the line :data:`START_LINE` on its standard input before it joins the ROS graph
+#: (end of input: it exits 0 without having touched DDS). The launcher starts a run's processes
+#: while it looks whether the domain is taken and releases them once it is not, so their
+#: imports, most of a node's start-up CPU, overlap the look.
+START_GATE_ENV = 'NEONY_START_GATE'
+START_LINE = 'go'
+
 #: The ROS domains the project's processes use on one host.
 DOMAIN_RANGE = range(1, 102)
 #: Where the per-domain lock files live (per host, because /tmp is).

@@ -1,5 +1,8 @@
 """The decision scenario with each node in its own process, started from its executable."""
 
+import os
+from pathlib import Path
+import signal
 import sys
 import time
 
@@ -306,3 +309,34 @@ def test_a_misspelt_p_argument_still_exits_2():
     out, _ = proc.communicate(timeout=30.0)
     assert proc.returncode == 2, out
     assert "node 'affect' has no parameter(s) leak_rat" in out, out
+
+
+@pytest.mark.parametrize('how', ['released', 'withdrawn', 'ctrl_c'])
+def test_a_gated_node_joins_the_graph_only_when_released(how, tmp_path):
+    """neony_launch starts a run's processes behind a gate while it looks at the domain.
+
+    Held, a node is not on the graph; released (its go line), it starts; withdrawn (end of
+    input) or Ctrl-C'd while held, it exits 0 without ever having joined.
+    """
+    from neony_ros.launch.processes import Launcher
+    graph = Graph()
+    launcher = Launcher(Path(CONFIG), domain_id=int(os.environ['ROS_DOMAIN_ID']),
+                        log_dir=tmp_path)
+    try:
+        launcher.start('affect_node', 'affect', gated=True)
+        graph.spin_until(lambda: False, 1.5)
+        assert 'affect' not in graph.probe.get_node_names()
+        assert launcher.failed() is None  # waiting, not gone
+        if how == 'released':
+            launcher.release(['affect_node'])
+            assert graph.spin_until(lambda: 'affect' in graph.probe.get_node_names(), 20.0)
+        elif how == 'ctrl_c':
+            launcher.procs['affect_node'].send_signal(signal.SIGINT)
+            launcher.procs['affect_node'].wait(timeout=10)
+        assert launcher.stop(grace_s=10.0) == 0
+        log = (tmp_path / 'affect.log').read_text()
+        assert ('ready' in log) is (how == 'released'), log
+        assert launcher.procs['affect_node'].returncode == 0, log
+    finally:
+        launcher.stop(grace_s=5.0)
+        graph.close()

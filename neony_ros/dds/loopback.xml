@@ -16,8 +16,13 @@
     sample went by UDP, and a loaded 2-core machine dropped some: 3 of 12 short runs lost
     /neony/motion_result or /decision/inputs samples that reliability had not repaired by the
     run's end);
-  - discovery announcements every 50 ms for the first second, then every second (the defaults,
-    100 ms x 5 then 3 s, let a participant that missed the first ones wait 2.5 s under load).
+  - discovery announcements every 50 ms for the first second, then every 200 ms (the defaults,
+    100 ms x 5 then 3 s, let a participant that missed the first ones wait 2.5 s under load). A
+    new participant learns of the older ones from their periodic announcements: with a period
+    of 1 s, the nodes a launcher released waited up to a second to see its probe, and the
+    experimenter (released after them) to see them; 200 ms took the start-up of a recorded run
+    from a median of 3.6 s to 2.65 s (bench/startup.py, 8 runs each, same code), at no
+    CPU seen in a run's node CPU seconds.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -45,7 +50,7 @@
         <builtin>
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseAnnouncement><sec>0</sec><nanosec>200000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>20</count>
               <period><nanosec>50000000</nanosec></period>

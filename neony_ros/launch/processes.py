@@ -14,7 +14,7 @@ import psutil
 
 from neony_ros.launch.spec import _unfinished_bags
 from neony_ros.names import EXE_NODES
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV, START_LINE
 
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
@@ -104,8 +104,12 @@ class Launcher:
         self.cpu_s: Dict[str, float] = {}
         self._logs = []
 
-    def start(self, exe: str, node: str, seeded: bool = False) -> None:
-        """Start one node from its executable with the params file (and the seed)."""
+    def start(self, exe: str, node: str, seeded: bool = False, gated: bool = False) -> None:
+        """Start one node from its executable with the params file (and the seed).
+
+        ``gated``: the process imports, then waits for :meth:`release` before it joins the
+        graph (``nodes.process.START_GATE_ENV``); a stop before that ends it without DDS.
+        """
         argv = [executable_path(exe), '--ros-args', '--params-file', str(self.params_file)]
         if seeded and self.seed is not None:
             argv += ['-p', f'{node}:seed:={self.seed}']
@@ -115,9 +119,27 @@ class Launcher:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out = open(self.log_dir / f'{node}.log', 'w')
             self._logs.append(out)
-        self.procs[exe] = subprocess.Popen(argv, env=self.env, stdout=out,
+        env = dict(self.env, **{START_GATE_ENV: 'stdin'}) if gated else self.env
+        self.procs[exe] = subprocess.Popen(argv, env=env, stdout=out,
                                            stderr=subprocess.STDOUT if out else None,
+                                           stdin=subprocess.PIPE if gated else None,
                                            preexec_fn=_node_preexec)
+
+    def release(self, exes: Sequence[str]) -> None:
+        """Let gated processes join the graph (each reads its go line)."""
+        for exe in exes:
+            self._close_gate(exe, START_LINE + '\n')
+
+    def _close_gate(self, exe: str, line: str = '') -> None:
+        proc = self.procs[exe]
+        if proc.stdin is None or proc.stdin.closed:
+            return
+        try:
+            if line:
+                proc.stdin.write(line.encode())
+            proc.stdin.close()
+        except (BrokenPipeError, OSError):  # it has exited already: failed() says why
+            pass
 
     def failed(self) -> Optional[str]:
         """Return a sentence for the first node that has exited, if any."""
@@ -161,6 +183,8 @@ class Launcher:
         ``cpu_s`` (the run's summary.json reports it).
         """
         self.cpu_s = self.cpu_seconds()
+        for exe in self.procs:  # never released: end of input, and they end without DDS
+            self._close_gate(exe)
         deadline = time.monotonic() + grace_s
         worst = 0
         ordered = [exe for exe in first if exe in self.procs]

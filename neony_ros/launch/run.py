@@ -186,29 +186,37 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
 
 
 def _start(spec, p, launcher, readers, params, domain) -> None:
-    """Start the graph, check it is ready, then start the experimenter.
+    """Start the graph, check it is ready, then release the experimenter.
 
-    The recorder, the viewer and the five nodes a trial needs start together (their start-up
-    is CPU-bound: in a fixed order each waited for the one before); what they publish before
-    the recorder subscribes is latched or a trace (transient-local: a late reader still gets
-    it) or a stream (``/clock``, ``/joint_states``), never an event of the experiment. The
-    experimenter starts once the recorder has subscribed to every topic the graph publishes
-    and this launcher's readers are matched: its own start-up is the time the publishers need
-    to match the recorder's new readers (a publisher delivers only to readers it has matched;
-    with the experimenter started together with the rest, a loaded machine once lost 17 of a
-    run's 18 /neony/motion_result). Its first trial waits for this launcher's and the
+    Every process, the experimenter's too, starts at once behind a gate
+    (``Launcher.start(gated=True)``): it imports while this looks whether the domain is taken
+    (most of a node's start-up CPU, overlapped with that second), and joins the graph only
+    when released. The recorder, the viewer and the five nodes a trial needs are released
+    together (their start-up is CPU-bound: in a fixed order each waited for the one before);
+    what they publish before the recorder subscribes is latched or a trace (transient-local:
+    a late reader still gets it) or a stream (``/clock``, ``/joint_states``), never an event
+    of the experiment. The experimenter is released once the recorder has subscribed to
+    every topic the graph publishes and this launcher's readers are matched: its own start-up
+    is the time the publishers need to match the recorder's new readers (a publisher
+    delivers only to readers it has matched; with the experimenter released together with
+    the rest, a loaded machine once lost 17 of a run's 18 /neony/motion_result). Its first
+    trial waits for this launcher's and the
     recorder's readers of ``/experiment/trial`` (``trial_subscribers``).
     RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
     """
     from neony_ros import interfaces as ifc
 
     node, spin_until = p.node, p.spin_until
+    everything = ((['recorder_node'] if spec.record else []) + ([VIEWER[0]] if spec.view else [])
+                  + list(TRIAL_NEEDS))
+    # Every process starts now, behind a gate: it imports (most of its start-up CPU) while
+    # this looks whether the domain is taken, and joins the graph only when released.
+    _start_gated(launcher, everything + ['experimenter_node'])
     seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
     if seen:
         raise DomainBusy(busy_sentence(domain, seen))
-    everything = ((['recorder_node'] if spec.record else []) + ([VIEWER[0]] if spec.view else [])
-                  + list(TRIAL_NEEDS))
-    _start_and_wait(launcher, everything, node, spin_until, spec.timeout_s)
+    launcher.release(everything)
+    _wait_up(launcher, everything, node, spin_until, spec.timeout_s)
     if spec.view:
         print(f'neony_launch: {spec.name}: {viewer_line(params)}', flush=True)
     if not spin_until(lambda: launcher.failed() or _has_service(node, ifc.DECISION_ACT.name),
@@ -234,7 +242,8 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
         late = [t.name for t in running if not readers[t.name].get_publisher_count()]
         raise RunFailed(f'neony_launch did not match the publishers of {", ".join(late)} '
                         f'within {spec.timeout_s:g} s.')
-    _start_and_wait(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
+    launcher.release(['experimenter_node'])
+    _wait_up(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
 
 
 def _write_summary(spec, folder, bag_dir, domain, data, launcher, ok, times) -> None:
@@ -310,11 +319,15 @@ def _raise_if_a_node_died(launcher, when: str) -> None:
         raise RunFailed(f'{why} {when}' + (f'; its last output:\n{tail}' if tail else '.'))
 
 
-def _start_and_wait(launcher, exes, node, spin_until, timeout_s) -> None:
-    """Start nodes and wait until each is visible on the graph; RunFailed if one is not."""
-    for exe, name, seeded, _ in GRAPH + (VIEWER,):
+def _start_gated(launcher, exes) -> None:
+    """Start the node processes behind their gate (``Launcher.start(gated=True)``)."""
+    for exe, name, _seeded, _ in GRAPH + (VIEWER,):
         if exe in exes:
-            launcher.start(exe, name)
+            launcher.start(exe, name, gated=True)
+
+
+def _wait_up(launcher, exes, node, spin_until, timeout_s) -> None:
+    """Wait until each released node is visible on the graph; RunFailed if one is not."""
     names = {EXE_NODES[exe] for exe in exes}
     up = spin_until(lambda: launcher.failed() or names <= nodes_up(node), timeout_s)
     _raise_if_a_node_died(launcher, 'at start-up')

@@ -17,7 +17,7 @@ from rclpy.signals import uninstall_signal_handlers
 
 from neony_ros.executor import executor_class
 from neony_ros.nodes.parameters import ConfigError, remember_args
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV, START_LINE
 
 #: The line a node prints when it stops spinning: this prefix, then JSON {topic: messages}.
 PUBLISHED_PREFIX = 'published per topic: '
@@ -138,13 +138,14 @@ class _Stop:
     def __init__(self):
         self.received = []
         self.wake = None  # set once the node's wake-up guard condition exists
+        self.gated = False  # waiting for the launcher's go: a signal ends the process at once
 
     def __bool__(self) -> bool:
         return bool(self.received)
 
     def on_signal(self, signum, frame) -> None:
         self.received.append(signum)
-        if len(self.received) > 1:
+        if len(self.received) > 1 or self.gated:
             raise KeyboardInterrupt
         if self.wake is not None:
             self.wake()
@@ -167,6 +168,28 @@ def _stop_without_raising() -> _Stop:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, stop.on_signal)
     return stop
+
+
+def _released(stopping: _Stop) -> bool:
+    """Wait for the launcher's go when started behind a gate (:data:`START_GATE_ENV`).
+
+    Returns False when the launcher withdrew (end of input, another line, a signal): the
+    process then ends without joining the graph.
+    """
+    gate = os.environ.pop(START_GATE_ENV, None)
+    if gate is None:
+        return True
+    if gate != 'stdin':
+        print(f'error: {START_GATE_ENV}={gate!r}; allowed: stdin.', file=sys.stderr)
+        return False
+    stopping.gated = True
+    try:
+        line = sys.stdin.readline()
+    except KeyboardInterrupt:
+        return False
+    finally:
+        stopping.gated = False
+    return line.strip() == START_LINE and not stopping
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
@@ -193,6 +216,8 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         return 2
     count_publications()
     stopping = _stop_without_raising()
+    if not _released(stopping):
+        return 0
     try:
         rclpy.init(args=args)
         remember_args(rclpy.get_default_context(), args)

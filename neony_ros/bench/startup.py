@@ -1,0 +1,68 @@
+"""Benchmark: a run's start-up, from ``neony_launch`` starting it to its first trial.
+
+``python -m neony_ros.bench.startup [--runs 10] [--no-record]`` runs the shortest robot run
+(one epoch of one trial, recording on, as ``make run``'s runs) ``--runs`` times through the
+launcher's ``run_one``, one after the other, and prints each run's ``startup_s`` (its
+summary.json: the busy-domain look, the processes' start-up and DDS discovery, the
+experimenter's wait for its services and readers) and whole wall time, then the median
+against the target of 2.5 s. It also prints the CPU seconds the node processes used in all
+(the start-up is CPU-bound on 2 cores: 7 processes).
+"""
+
+import argparse
+import json
+from pathlib import Path
+import statistics
+import tempfile
+import time
+
+TARGET_S = 2.5
+
+
+def one_run(out: Path, k: int, record: bool) -> dict:
+    """Run the one-trial robot run once; return its start-up, wall time and node CPU."""
+    from neony_ros.launch import run_one, RunSpec
+    from neony_ros.paths import default_params_file
+    spec = RunSpec(protocol='robot', condition='no_elation', seed=k, epochs=1,
+                   out=str(out / f'r{k}'), params_file=str(default_params_file()),
+                   record=record, experimenter={'trials_per_epoch': 1, 'onset_epoch': 1})
+    start = time.perf_counter()
+    folder = run_one(spec)
+    wall = time.perf_counter() - start
+    summary = json.loads((folder / 'summary.json').read_text())
+    if summary.get('startup_s') is None:
+        raise SystemExit(f'error: {folder}: the run has no startup_s (no trial was heard).')
+    return {'startup_s': summary['startup_s'], 'wall_s': wall,
+            'cpu_s': sum(summary.get('cpu_s', {}).values())}
+
+
+def main(argv=None) -> int:
+    """Run the short run ``--runs`` times; print each start-up and the median."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--runs', type=int, default=10)
+    p.add_argument('--no-record', action='store_true', help='without the recorder')
+    a = p.parse_args(argv)
+    if a.runs < 1:
+        p.error('--runs must be at least 1.')
+    from neony_ros.rosenv import apply_ros_defaults
+    apply_ros_defaults()  # the launcher picks a free domain per run itself
+    rows = []
+    with tempfile.TemporaryDirectory(prefix='neony-startup-') as tmp:
+        for k in range(a.runs):
+            rows.append(one_run(Path(tmp), k, not a.no_record))
+            r = rows[-1]
+            print(f'run {k + 1}/{a.runs}: start-up {r["startup_s"]:.2f} s, whole run '
+                  f'{r["wall_s"]:.2f} s, node CPU {r["cpu_s"]:.1f} s', flush=True)
+    startups = sorted(r['startup_s'] for r in rows)
+    median = statistics.median(startups)
+    print(f'\nstart-up before the first trial ({"no recorder" if a.no_record else "recording"},'
+          f' {a.runs} runs): median {median:.2f} s, min {startups[0]:.2f} s, max '
+          f'{startups[-1]:.2f} s (target <= {TARGET_S:g} s: '
+          f'{"met" if median <= TARGET_S else "not met"}); whole run median '
+          f'{statistics.median(r["wall_s"] for r in rows):.2f} s, node CPU per run median '
+          f'{statistics.median(r["cpu_s"] for r in rows):.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -165,8 +165,12 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
         try:
             grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
+            # A finished run stops node by node (its clean end: see Launcher.stop); an
+            # interrupted or failed one, after the recorder, all at once: being gone soon
+            # matters more then (a node that died: 3.5 s by node on a quiet machine, 5.2 s
+            # under a second suite's load).
             code = launcher.stop(first=['recorder_node', VIEWER[0]], grace_s=grace,
-                                 together=bool(status.get('interrupted')))
+                                 together=bool(status.get('interrupted')) or not status['ok'])
             p.close()
             _write_summary(spec, folder, bag_dir, domain, data, launcher, status['ok'],
                            (t0, t_experiment, t_done))

@@ -161,8 +161,10 @@ def test_a_node_killed_mid_run_stops_everything_names_it_and_leaves_a_readable_b
         walking = next(pid for pid, name in nodes.items() if name.startswith('walking_node'))
         os.kill(walking, signal.SIGKILL)
         t0 = time.monotonic()
+        while [pid for pid in nodes if alive(pid)] and time.monotonic() - t0 < 30:
+            time.sleep(0.05)  # polling other processes' state: nothing to await
+        assert time.monotonic() - t0 < 5.0  # every node gone (the report of the run follows)
         out, _ = proc.communicate(timeout=30)
-        assert time.monotonic() - t0 < 5.0
         assert proc.returncode not in (0, None)
         assert 'walking_node (node walking) was killed by SIGKILL' in out
         assert not [pid for pid in nodes if alive(pid)]

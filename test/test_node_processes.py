@@ -320,21 +320,22 @@ def test_a_gated_node_joins_the_graph_only_when_released(how, tmp_path):
     """
     from neony_ros.launch.processes import Launcher
     graph = Graph()
+    name = 'gated_affect'  # a name of its own: no other test's node can be taken for it
     launcher = Launcher(Path(CONFIG), domain_id=int(os.environ['ROS_DOMAIN_ID']),
-                        log_dir=tmp_path)
+                        extra_args=['-r', f'__node:={name}'], log_dir=tmp_path)
     try:
-        launcher.start('affect_node', 'affect', gated=True)
+        launcher.start('affect_node', name, gated=True)
         graph.spin_until(lambda: False, 1.5)
-        assert 'affect' not in graph.probe.get_node_names()
+        assert name not in graph.probe.get_node_names()
         assert launcher.failed() is None  # waiting, not gone
         if how == 'released':
             launcher.release(['affect_node'])
-            assert graph.spin_until(lambda: 'affect' in graph.probe.get_node_names(), 20.0)
+            assert graph.spin_until(lambda: name in graph.probe.get_node_names(), 20.0)
         elif how == 'ctrl_c':
             launcher.procs['affect_node'].send_signal(signal.SIGINT)
             launcher.procs['affect_node'].wait(timeout=10)
         assert launcher.stop(grace_s=10.0) == 0
-        log = (tmp_path / 'affect.log').read_text()
+        log = (tmp_path / f'{name}.log').read_text()
         assert ('ready' in log) is (how == 'released'), log
         assert launcher.procs['affect_node'].returncode == 0, log
     finally:

@@ -108,7 +108,8 @@ EXECUTOR_ENV = 'NEONY_EXECUTOR'
 EXECUTORS = {'lean': executor_class, 'rclpy': lambda: SingleThreadedExecutor}
 
 #: Longest the DDS teardown of a stopping node may take before the process is cut short.
-TEARDOWN_S = 3.0
+TEARDOWN_S = 1.5  # a teardown takes ~4 ms quiet; livelocked it never ends (3 s was the Ctrl-C
+#                   of two graphs at once under load: 5.5 s, over the launcher's promised 5 s)
 
 
 @contextmanager

@@ -176,8 +176,10 @@ class Launcher:
         Each gets SIGINT (a node's clean Ctrl-C) and is awaited before the next one gets its
         signal: a node deleting its DDS participant while other participants leave is what
         can livelock Fast DDS 2.14 (``neony_ros.nodes.process._bounded_teardown``; 2 of 25
-        runs stopped all at once hung a node). ``together`` signals the rest at once instead
-        (the launcher's own Ctrl-C, where being gone quickly matters more). A node still
+        runs stopped all at once hung a node). ``together`` signals them all at once instead,
+        ``first`` included (a Ctrl-C or a failed run, where being gone soon matters more: the
+        recorder finishing its bag took 1 s of the 2.7 s a Ctrl-C of two graphs took before
+        the others were signalled). A node still
         running at the end of the grace period gets SIGKILL. Returns the worst exit code (a
         node that ended on Ctrl-C counts as clean). The CPU time each node used is kept in
         ``cpu_s`` (the run's summary.json reports it).
@@ -189,7 +191,7 @@ class Launcher:
         worst = 0
         ordered = [exe for exe in first if exe in self.procs]
         rest = [exe for exe in reversed(list(self.procs)) if exe not in ordered]
-        groups = [[exe] for exe in ordered] + ([rest] if together else [[exe] for exe in rest])
+        groups = [ordered + rest] if together else [[exe] for exe in ordered + rest]
         for group in groups:
             for exe in group:
                 if self.procs[exe].poll() is None:

@@ -281,10 +281,13 @@ def _ros_args(params: list[str], extra: list[str]) -> list[str]:
 def _run_node(module: str, ros_args: list[str]) -> int:
     """Run a node module's console-script ``main`` here; return its exit code."""
     import importlib
+
+    from neony_ros.nodes.process import inside_command
     node_main = importlib.import_module(module).main
     try:
-        code = node_main(args=['neony_bag'] + ros_args)
-    except SystemExit as exit_:  # the node mains end with SystemExit(code)
+        with inside_command():
+            code = node_main(args=['neony_bag'] + ros_args)
+    except SystemExit as exit_:  # inside a command the node mains end with SystemExit(code)
         code = exit_.code
     return 0 if code is None else int(code)
 

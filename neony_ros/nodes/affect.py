@@ -20,7 +20,7 @@ from neony_ros import interfaces as ifc
 from neony_ros.model.affect import Affect, AffectConfig, Outcome
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 
 
 class AffectNode(Node):
@@ -73,7 +73,7 @@ class AffectNode(Node):
 
 def main(args=None):
     """Console script ``affect_node``."""
-    raise SystemExit(run_node(AffectNode, args))
+    end_process(run_node(AffectNode, args))
 
 
 if __name__ == '__main__':

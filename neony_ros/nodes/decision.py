@@ -35,7 +35,7 @@ from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
 from neony_ros.names import SEED_MAX
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.waiting import call_service, STEADY, Waiters
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
@@ -213,7 +213,7 @@ def _vector_layout(fields):
 
 def main(args=None):
     """Console script ``decision_node``."""
-    raise SystemExit(run_node(DecisionNode, args))
+    end_process(run_node(DecisionNode, args))
 
 
 if __name__ == '__main__':

@@ -39,7 +39,7 @@ from neony_ros.model import protocol as proto
 from neony_ros.model.decision import OPTIONS
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
 from neony_ros.physics.robot import arm_length_m, Robot
 
@@ -311,7 +311,7 @@ def main(args=None):
     code = run_node(make, args)
     if code == 0 and made and made[0].done is False:
         code = 1
-    raise SystemExit(code)
+    end_process(code)
 
 
 if __name__ == '__main__':

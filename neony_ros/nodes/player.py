@@ -35,7 +35,7 @@ from neony_ros.bag import BagError, BagReader, installed_class, message_class
 from neony_ros.bag.config import PlayerConfig
 from neony_ros.nodes.bag_ros import offer_for_records
 from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.waiting import STEADY
 
 
@@ -341,7 +341,7 @@ class PlayerNode(Node):
 
 def main(args=None):
     """Console script ``player_node``."""
-    raise SystemExit(run_node(PlayerNode, args))
+    end_process(run_node(PlayerNode, args))
 
 
 if __name__ == '__main__':

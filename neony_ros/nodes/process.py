@@ -266,5 +266,37 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
+            # The participant goes now (the others see it leave at once), not in Python's
+            # finalisation: end_process may skip that.
+            rclpy.get_default_context().destroy()
     return 0
+
+
+_IN_COMMAND = []  # set while node mains run inside another command (neony_bag record/play)
+
+
+@contextmanager
+def inside_command():
+    """Run node mains inside another command: they end by SystemExit, the command goes on."""
+    _IN_COMMAND.append(True)
+    try:
+        yield
+    finally:
+        _IN_COMMAND.pop()
+
+
+def end_process(code: int):
+    """End a node executable with ``code`` at once, after :func:`run_node` returned it.
+
+    Its node is destroyed, its DDS participant deleted and its last lines printed by then;
+    what is left is Python's finalisation of the interpreter (rclpy, numpy, MuJoCo), 0.1-0.2 s
+    of CPU per node process that a stopping graph of 7 to 16 processes paid on 2 cores (a
+    Ctrl-C of two graphs at once took 5.5 s under a second suite's load, over the launcher's
+    promised 5 s). Inside another command (:func:`inside_command`) it raises SystemExit.
+    """
+    if _IN_COMMAND:
+        raise SystemExit(code)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 

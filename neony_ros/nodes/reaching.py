@@ -21,7 +21,7 @@ from neony_ros import interfaces as ifc
 from neony_ros.joints import HIP_PITCH_JOINT_NAMES
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.sim_client import SimClient, SimError
 
 
@@ -65,7 +65,7 @@ class ReachingNode(Node):
 
 def main(args=None):
     """Console script ``reaching_node``."""
-    raise SystemExit(run_node(ReachingNode, args))
+    end_process(run_node(ReachingNode, args))
 
 
 if __name__ == '__main__':

@@ -38,7 +38,7 @@ from neony_ros.bag import BagError, BagWriter, message_class
 from neony_ros.bag.config import RecorderConfig
 from neony_ros.nodes.bag_ros import qos_to_record, request_for_offers, selects
 from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.waiting import STEADY
 
 # Messages one drain takes from one subscription: at DRAIN_PERIOD_S that is 51,200 msg/s per
@@ -225,7 +225,7 @@ class RecorderNode(Node):
 
 def main(args=None):
     """Console script ``recorder_node``."""
-    raise SystemExit(run_node(RecorderNode, args))
+    end_process(run_node(RecorderNode, args))
 
 
 if __name__ == '__main__':

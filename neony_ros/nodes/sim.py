@@ -94,7 +94,7 @@ from std_msgs.msg import Float64
 
 from neony_ros import interfaces as ifc
 from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.scene import SceneWire
 from neony_ros.nodes.wire import (
     ClockWire,
@@ -574,7 +574,7 @@ class SimNode(Node):
 
 def main(args=None):
     """Console script ``sim_node``."""
-    raise SystemExit(run_node(SimNode, args))
+    end_process(run_node(SimNode, args))
 
 
 if __name__ == '__main__':

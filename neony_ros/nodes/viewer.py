@@ -39,7 +39,7 @@ from neony_ros.live import (
 )
 from neony_ros.nodes.bag_ros import request_for_offers, selects
 from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.waiting import STEADY
 
 #: History depth of each forwarding subscription.
@@ -200,7 +200,7 @@ class ViewerNode(Node):
 
 def main(args=None):
     """Console script ``viewer_node``."""
-    raise SystemExit(run_node(ViewerNode, args))
+    end_process(run_node(ViewerNode, args))
 
 
 if __name__ == '__main__':

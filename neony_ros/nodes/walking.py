@@ -50,7 +50,7 @@ from neony_ros.model.walking import (
 )
 from neony_ros.nodes.messages import labelled_array
 from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import run_node
+from neony_ros.nodes.process import end_process, run_node
 from neony_ros.nodes.sim_client import SimClient, SimError
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
@@ -198,7 +198,7 @@ class WalkingNode(Node):
 
 def main(args=None):
     """Console script ``walking_node``."""
-    raise SystemExit(run_node(WalkingNode, args))
+    end_process(run_node(WalkingNode, args))
 
 
 if __name__ == '__main__':

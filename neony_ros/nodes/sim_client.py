@@ -109,7 +109,7 @@ class SimClient:
         self._targets = None  # joint name -> commanded angle (rad)
         self._target_readers = ifc.poll(node, ifc.JOINT_TARGETS)
         #: The topic the sim answers this client's motions on.
-        self.result_topic = ifc.motion_result_topic(self.next_id(count=False))
+        self.result_topic = ifc.motion_result_topic(self._prefix + '/')
         # Raw: a result's 33 key/value strings read from its bytes (decode_diagnostic_status),
         # not converted into 33 Python KeyValue messages first.
         ifc.subscribe(node, self.result_topic, self._on_result, self.group, raw=True)
@@ -170,10 +170,9 @@ class SimClient:
             await sleep(self._node, POLL_S)
 
     # --------------------------------------------------------------- motions
-    def next_id(self, count: bool = True) -> str:
+    def next_id(self) -> str:
         """Return a command id no other commander uses."""
-        if count:
-            self._count += 1
+        self._count += 1
         return f'{self._prefix}/{self._count}'
 
     async def move(self, names, times, positions, what: str, timeout_s: float) -> MotionOutcome:

@@ -52,31 +52,22 @@ class JointStateWire:
             raise ValueError('a JointState template needs at least one joint name.')
         self.n = n
         out = bytearray(_LITTLE_ENDIAN_CDR + b'\x00\x00')
-
-        def align(k: int) -> None:  # alignment counts from the end of the 4-byte header
-            out.extend(b'\x00' * (-(len(out) - 4) % k))
-
-        def string(text: str) -> None:
-            data = text.encode() + b'\x00'
-            align(4)
-            out.extend(struct.pack('<I', len(data)) + data)
-
         out.extend(_STAMP.pack(0, 0))  # header.stamp
-        string(frame_id)  # header.frame_id
-        align(4)
+        _string(out, frame_id.encode())  # header.frame_id
+        _aligned(out, 4)
         out.extend(struct.pack('<I', n))  # name
         for name in names:
-            string(name)
+            _string(out, name.encode())
         if arrays not in (1, 3):
             raise ValueError('a JointState template fills 1 (position) or 3 arrays.')
         self._offsets = []
         for k in range(3):  # position, velocity, effort: uint32 count, then 8-aligned doubles
-            align(4)
+            _aligned(out, 4)
             if k >= arrays:
                 out.extend(struct.pack('<I', 0))
                 continue
             out.extend(struct.pack('<I', n))
-            align(8)
+            _aligned(out, 8)
             self._offsets.append(len(out))
             out.extend(bytes(8 * n))
         self._template = out

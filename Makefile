@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity test test-strict lint bench soak experiments facts setup clean
+.PHONY: run paper sensitivity test test-strict lint bench bench-all soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -86,7 +86,14 @@ test-strict: $(TEST_STAMP)
 lint: $(TEST_STAMP)
 	$(PY) -m ruff check neony_ros test setup.py
 
+# Every benchmark prints its own figures; the targets come together in one table at the end.
+BENCH_FIGURES ?= runs/bench-figures.jsonl
 bench: $(TEST_STAMP)
+	@mkdir -p $(dir $(BENCH_FIGURES)) && rm -f $(BENCH_FIGURES)
+	NEONY_BENCH_FIGURES=$(BENCH_FIGURES) $(MAKE) --no-print-directory bench-all
+	$(PY) -m neony_ros.bench.figures $(BENCH_FIGURES)
+
+bench-all:
 	$(PY) -m neony_ros.bench.end_to_end --profile
 	$(PY) -m neony_ros.bench.startup --runs 10
 	$(PY) -m neony_ros.bench.jobs_scaling

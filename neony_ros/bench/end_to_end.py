@@ -34,6 +34,7 @@ import tempfile
 import time
 
 from neony_ros import names
+from neony_ros.bench.figures import record
 
 CONDITIONS = names.CONDITIONS[:2]  # no_elation and elation: the two the paper compares
 
@@ -239,6 +240,11 @@ def main(argv=None) -> int:
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
             print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
                   f'{statistics.median(ratios):6.2f}')
+            target = {'(b) ': 1.5, '(c) ': 2.0}.get(label[:4])
+            if target is not None:
+                ratio = statistics.median(ratios)
+                record(f'{label[:3]} / (a), {condition}', ratio, f'<= {target:g}',
+                       ratio <= target)
         gain = statistics.median(x['wall_s'] / y['wall_s'] for x, y in zip(rec['c0'], rec['c']))
         print(f'{condition:<11} (c0) / (c): {gain:.2f} (what LeanExecutor saves per process)')
         print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c0), '

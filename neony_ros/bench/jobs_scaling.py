@@ -18,6 +18,8 @@ import sys
 import tempfile
 import time
 
+from neony_ros.bench.figures import record
+
 
 def launch(out: Path, a, jobs: int) -> float:
     """Run the set once with ``--jobs``; return its wall time (s)."""
@@ -80,6 +82,8 @@ def main(argv=None) -> int:
           f'{statistics.median(walls[2]):.1f} s   speed-up {statistics.median(speedups):.2f} '
           f'(rounds {speedups[0]:.2f}-{speedups[-1]:.2f}; target >= 1.7)')
     print(f'every run chose alike with --jobs 1 and 2: {"yes" if same else "NO"}')
+    speedup = statistics.median(speedups)
+    record('--jobs 2 / --jobs 1 (speed-up)', speedup, '>= 1.7', speedup >= 1.7)
     return 0 if same else 1
 
 

@@ -22,6 +22,8 @@ import subprocess
 import sys
 import time
 
+from neony_ros.bench.figures import record
+
 
 def _subscriber() -> None:
     """Count /joint_states (and read /neony/scene raw) until Ctrl-C; print the count."""
@@ -176,6 +178,9 @@ def main(argv=None) -> int:
     print(f'ratio node / raw:   {statistics.median(ratios):.3f} median of rounds '
           f'(range {ratios[0]:.3f}-{ratios[-1]:.3f}; target >= 0.8)'
           f'{"; odom_every_sample on" if a.odom_every_sample else ""}')
+    ratio = statistics.median(ratios)
+    record('sim node / raw mj_step' + (' (odom_every_sample)' if a.odom_every_sample else ''),
+           ratio, '>= 0.8', ratio >= 0.8)
     print(f'ratio wrapper / raw: {statistics.median(wrapper_ratios):.3f} median of rounds '
           f'(Robot.advance_steps, no ROS; range {wrapper_ratios[0]:.3f}-{wrapper_ratios[-1]:.3f})')
     return 0

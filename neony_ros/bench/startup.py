@@ -16,6 +16,8 @@ import statistics
 import tempfile
 import time
 
+from neony_ros.bench.figures import record
+
 TARGET_S = 2.5
 
 
@@ -55,6 +57,8 @@ def main(argv=None) -> int:
                   f'{r["wall_s"]:.2f} s, node CPU {r["cpu_s"]:.1f} s', flush=True)
     startups = sorted(r['startup_s'] for r in rows)
     median = statistics.median(startups)
+    record(f'start-up before the first trial, median of {a.runs}', median, f'<= {TARGET_S:g} s',
+           median <= TARGET_S, 's')
     print(f'\nstart-up before the first trial ({"no recorder" if a.no_record else "recording"},'
           f' {a.runs} runs): median {median:.2f} s, min {startups[0]:.2f} s, max '
           f'{startups[-1]:.2f} s (target <= {TARGET_S:g} s: '

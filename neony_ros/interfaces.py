@@ -298,7 +298,6 @@ WALKING_MOTION_RESULT = Topic(names.WALKING_MOTION_RESULT, DiagnosticStatus, EVE
 REACHING_MOTION_RESULT = Topic(names.REACHING_MOTION_RESULT, DiagnosticStatus, EVENTS)
 MOTION_RESULTS = {t.name: t for t in (MOTION_RESULT, WALKING_MOTION_RESULT,
                                       REACHING_MOTION_RESULT)}
-assert set(MOTION_RESULTS) == {names.MOTION_RESULT, *names.MOTION_RESULT_OF.values()}
 
 
 def motion_result_topic(command_id: str) -> Topic:

@@ -31,3 +31,12 @@ def test_interfaces_take_their_names_from_names():
 def test_the_groups_are_the_modelled_ones():
     from neony_ros.model.protocol import GROUPS
     assert tuple(GROUPS) == names.GROUP_NAMES
+
+
+def test_every_motion_result_topic_name_has_its_topic_and_each_commander_its_own():
+    from neony_ros import interfaces as ifc
+    assert set(ifc.MOTION_RESULTS) == {names.MOTION_RESULT, *names.MOTION_RESULT_OF.values()}
+    assert names.motion_result_topic('/walking/ab12cd34/3') == names.WALKING_MOTION_RESULT
+    assert names.motion_result_topic('/reaching/ab12cd34/1') == names.REACHING_MOTION_RESULT
+    for other in ('', 'test/1', '/walkingfast/x/1', '/my_arm/ab/2'):
+        assert names.motion_result_topic(other) == names.MOTION_RESULT

@@ -53,11 +53,11 @@ class JointStateWire:
         self.n = n
         out = bytearray(_LITTLE_ENDIAN_CDR + b'\x00\x00')
         out.extend(_STAMP.pack(0, 0))  # header.stamp
-        _string(out, frame_id.encode())  # header.frame_id
+        _string(out, frame_id)  # header.frame_id
         _aligned(out, 4)
         out.extend(struct.pack('<I', n))  # name
         for name in names:
-            _string(out, name.encode())
+            _string(out, name)
         if arrays not in (1, 3):
             raise ValueError('a JointState template fills 1 (position) or 3 arrays.')
         self._offsets = []
@@ -93,12 +93,10 @@ def _aligned(out: bytearray, k: int) -> None:
     out.extend(b'\x00' * (-(len(out) - 4) % k))
 
 
-def _string(out: bytearray, data: bytes) -> None:
-    """Append a CDR string (``data`` without its NUL)."""
+def _string(out: bytearray, text: str) -> None:
+    """Append a CDR string at the next 4-aligned place (:func:`_padded`)."""
     _aligned(out, 4)
-    out.extend(struct.pack('<I', len(data) + 1))
-    out.extend(data)
-    out.append(0)
+    out.extend(_padded(text))
 
 
 def scalar_bytes(fmt: str, value) -> bytes:
@@ -187,8 +185,8 @@ class OdometryWire:
     def __init__(self, frame_id: str, child_frame_id: str):
         out = bytearray(_LITTLE_ENDIAN_CDR + b'\x00\x00')
         out.extend(_STAMP.pack(0, 0))
-        _string(out, frame_id.encode())
-        _string(out, child_frame_id.encode())
+        _string(out, frame_id)
+        _string(out, child_frame_id)
         _aligned(out, 8)
         self._pose_at = len(out)  # position xyz, orientation xyzw
         out.extend(bytes(8 * (7 + 36)))

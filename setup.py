@@ -40,6 +40,7 @@ TOOLS = {
     'neony_render': 'neony_ros.physics.render:main',
     'neony_report': 'neony_ros.report:main',
     'neony_bag': 'neony_ros.bag.cli:main',
+    'neony_container': 'neony_ros.nodes.container:main',
 }
 
 setup(

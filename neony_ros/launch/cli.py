@@ -188,7 +188,8 @@ def build_specs(args, parser) -> list:
                              epochs=epochs, out=str(args.out), params_file=str(params_file),
                              record=not args.no_record, experimenter=experimenter,
                              overrides=overrides, group=group, timeout_s=args.timeout,
-                             force=args.force, grid=point, view=args.view))
+                             force=args.force, grid=point, view=args.view,
+                             compose=args.compose))
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
@@ -243,6 +244,10 @@ def make_parser() -> argparse.ArgumentParser:
                         help='start viewer_node with each run: the graph live in Foxglove or '
                              'Lichtblick at ws://127.0.0.1:8765 (--set viewer.port=N; with '
                              '--jobs, each run the next free port; docs/viewer.md)')
+    parser.add_argument('--compose', action='store_true',
+                        help="run each run's nodes in one process (neony_container: ROS 2 "
+                             'composition, the same nodes, topics and bag; faster, and runs '
+                             'scale with --jobs; docs/launch.md)')
     parser.add_argument('--no-report', action='store_true', help='do not write the report')
     parser.add_argument('--params-file', type=Path, default=None,
                         help='ROS params file for every node (default: the shipped '
@@ -279,7 +284,7 @@ def main(argv=None) -> int:
     if args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
     if args.protocol is None:
-        wrong = _given(args, PROTOCOL_ONLY + ('sweep', 'ray_address')) + (
+        wrong = _given(args, PROTOCOL_ONLY + ('sweep', 'ray_address', 'compose')) + (
             ['--engine'] if args.engine != 'local' else [])
         if wrong:
             parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '

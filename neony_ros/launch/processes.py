@@ -19,6 +19,8 @@ from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV, START_LINE
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
 EXIT_INTERRUPTED = 130
+CONTAINER = 'neony_container'  # the executable hosting several nodes (neony_launch --compose)
+CONTAINER_LOG = 'container'    # its log file (logs/container.log) and its name in cpu_s
 
 
 def installed_executables() -> set:
@@ -103,6 +105,10 @@ class Launcher:
         self.procs: Dict[str, subprocess.Popen] = {}
         self.cpu_s: Dict[str, float] = {}
         self._logs = []
+        # A container's executables (start_container): every one maps to its one process.
+        self._hosted: Dict[str, list] = {}     # log name -> executables, in start order
+        self._log_of: Dict[str, str] = {}      # executable -> the log (and CPU) name
+        self._unreleased: Dict[int, set] = {}  # a gated container's pid -> executables
 
     def start(self, exe: str, node: str, seeded: bool = False, gated: bool = False) -> None:
         """Start one node from its executable with the params file (and the seed).
@@ -110,34 +116,70 @@ class Launcher:
         ``gated``: the process imports, then waits for :meth:`release` before it joins the
         graph (``nodes.process.START_GATE_ENV``); a stop before that ends it without DDS.
         """
-        argv = [executable_path(exe), '--ros-args', '--params-file', str(self.params_file)]
-        if seeded and self.seed is not None:
-            argv += ['-p', f'{node}:seed:={self.seed}']
+        self.procs[exe] = self._popen([executable_path(exe)], [(node, seeded)], node, gated)
+        self._log_of[exe] = node
+
+    def start_container(self, nodes: Sequence[tuple], gated: bool = False) -> None:
+        """Start one process hosting the nodes ``(exe, node, seeded)`` (``neony_container``).
+
+        Each executable is then watched, released and stopped by name as if it had a process
+        of its own (they share this one: its log is ``container.log``); ``gated``: nothing is
+        built before :meth:`release` names it.
+        """
+        exes = [exe for exe, _, _ in nodes]
+        proc = self._popen([executable_path(CONTAINER), *exes],
+                           [(node, seeded) for _, node, seeded in nodes], CONTAINER_LOG, gated)
+        for exe in exes:
+            self.procs[exe] = proc
+            self._log_of[exe] = CONTAINER_LOG
+        self._hosted[CONTAINER_LOG] = exes
+        if gated:
+            self._unreleased[proc.pid] = set(exes)
+
+    def _popen(self, command: list, nodes: Sequence[tuple], log: str,
+               gated: bool) -> subprocess.Popen:
+        argv = command + ['--ros-args', '--params-file', str(self.params_file)]
+        for node, seeded in nodes:
+            if seeded and self.seed is not None:
+                argv += ['-p', f'{node}:seed:={self.seed}']
         argv += self.extra_args
         out = None
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
-            out = open(self.log_dir / f'{node}.log', 'w')
+            out = open(self.log_dir / f'{log}.log', 'w')
             self._logs.append(out)
         env = dict(self.env, **{START_GATE_ENV: 'stdin'}) if gated else self.env
-        self.procs[exe] = subprocess.Popen(argv, env=env, stdout=out,
-                                           stderr=subprocess.STDOUT if out else None,
-                                           stdin=subprocess.PIPE if gated else None,
-                                           preexec_fn=_node_preexec)
+        return subprocess.Popen(argv, env=env, stdout=out,
+                                stderr=subprocess.STDOUT if out else None,
+                                stdin=subprocess.PIPE if gated else None,
+                                preexec_fn=_node_preexec)
 
     def release(self, exes: Sequence[str]) -> None:
-        """Let gated processes join the graph (each reads its go line)."""
-        for exe in exes:
-            self._close_gate(exe, START_LINE + '\n')
+        """Let gated processes join the graph (each reads its go line).
 
-    def _close_gate(self, exe: str, line: str = '') -> None:
+        A container gets one line naming those of ``exes`` it hosts, and its input ends once
+        every node it hosts was released.
+        """
+        for exe in exes:
+            proc = self.procs[exe]
+            waiting = self._unreleased.get(proc.pid)
+            if waiting is None:
+                self._close_gate(exe, START_LINE + '\n')
+            elif exe in waiting:
+                now = [e for e in exes if e in waiting and self.procs[e] is proc]
+                waiting.difference_update(now)
+                self._close_gate(exe, ' '.join([START_LINE, *now]) + '\n', end=not waiting)
+
+    def _close_gate(self, exe: str, line: str = '', end: bool = True) -> None:
         proc = self.procs[exe]
         if proc.stdin is None or proc.stdin.closed:
             return
         try:
             if line:
                 proc.stdin.write(line.encode())
-            proc.stdin.close()
+                proc.stdin.flush()
+            if end:
+                proc.stdin.close()
         except (BrokenPipeError, OSError):  # it has exited already: failed() says why
             pass
 
@@ -145,14 +187,21 @@ class Launcher:
         """Return a sentence for the first node that has exited, if any."""
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
-                return f'{exe} (node {EXE_NODES.get(exe, exe)}) {_how_it_ended(proc.returncode)}'
+                return f'{self.label(exe)} {_how_it_ended(proc.returncode)}'
         return None
+
+    def label(self, exe: str) -> str:
+        """How a sentence names the process of ``exe``: the node's, or the container's."""
+        log = self._log_of.get(exe)
+        if log in self._hosted:
+            return f'{CONTAINER} (nodes {", ".join(EXE_NODES[e] for e in self._hosted[log])})'
+        return f'{exe} (node {EXE_NODES.get(exe, exe)})'
 
     def log_tail(self, exe: str, lines: int = 5) -> str:
         """Return the last lines a node printed (when its output goes to a log file)."""
         if self.log_dir is None:
             return ''
-        path = self.log_dir / f'{EXE_NODES.get(exe, exe)}.log'
+        path = self.log_dir / f'{self._log_of.get(exe, EXE_NODES.get(exe, exe))}.log'
         try:
             return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
         except OSError:
@@ -162,11 +211,14 @@ class Launcher:
         """CPU time (user + system, s) each running node process has used so far."""
         used = {}
         for exe, proc in self.procs.items():
+            name = self._log_of.get(exe, EXE_NODES.get(exe, exe))
+            if name in used:
+                continue  # a container's other nodes
             try:
                 times = psutil.Process(proc.pid).cpu_times()
             except psutil.Error:
                 continue  # exited (or not ours to read)
-            used[EXE_NODES.get(exe, exe)] = round(times.user + times.system, 2)
+            used[name] = round(times.user + times.system, 2)
         return used
 
     def stop(self, first: Sequence[str] = (), grace_s: float = GRACE_S,
@@ -192,10 +244,13 @@ class Launcher:
         ordered = [exe for exe in first if exe in self.procs]
         rest = [exe for exe in reversed(list(self.procs)) if exe not in ordered]
         groups = [ordered + rest] if together else [[exe] for exe in ordered + rest]
+        signalled = set()  # a container gets one signal (a second would cut its stop short)
         for group in groups:
             for exe in group:
-                if self.procs[exe].poll() is None:
-                    self.procs[exe].send_signal(signal.SIGINT)
+                proc = self.procs[exe]
+                if proc.poll() is None and proc.pid not in signalled:
+                    proc.send_signal(signal.SIGINT)
+                    signalled.add(proc.pid)
             for exe in group:
                 worst = self._reap(exe, deadline) or worst
         for log in self._logs:

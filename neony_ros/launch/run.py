@@ -215,7 +215,7 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
                   + list(TRIAL_NEEDS))
     # Every process starts now, behind a gate: it imports (most of its start-up CPU) while
     # this looks whether the domain is taken, and joins the graph only when released.
-    _start_gated(launcher, everything + ['experimenter_node'])
+    _start_gated(launcher, everything + ['experimenter_node'], spec.compose)
     seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
     if seen:
         raise DomainBusy(busy_sentence(domain, seen))
@@ -323,11 +323,18 @@ def _raise_if_a_node_died(launcher, when: str) -> None:
         raise RunFailed(f'{why} {when}' + (f'; its last output:\n{tail}' if tail else '.'))
 
 
-def _start_gated(launcher, exes) -> None:
-    """Start the node processes behind their gate (``Launcher.start(gated=True)``)."""
-    for exe, name, _seeded, _ in GRAPH + (VIEWER,):
-        if exe in exes:
-            launcher.start(exe, name, gated=True)
+def _start_gated(launcher, exes, compose: bool = False) -> None:
+    """Start the node processes behind their gate (``Launcher.start(gated=True)``).
+
+    ``compose``: one process hosts them all (``Launcher.start_container``), released by the
+    same steps.
+    """
+    nodes = [(exe, name, seeded) for exe, name, seeded, _ in GRAPH + (VIEWER,) if exe in exes]
+    if compose:
+        launcher.start_container(nodes, gated=True)
+        return
+    for exe, name, seeded in nodes:
+        launcher.start(exe, name, gated=True)
 
 
 def _wait_up(launcher, exes, node, spin_until, timeout_s) -> None:

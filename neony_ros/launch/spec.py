@@ -43,6 +43,7 @@ class RunSpec:
     grid: dict = field(default_factory=dict)  # --sweep: {'node.param': value} of this run
     view: bool = False                   # --view: start viewer_node beside the graph
     viewer_port: Optional[int] = None    # the port the launcher chose for it (--jobs > 1)
+    compose: bool = False                # --compose: every node in one process
 
     @property
     def name(self) -> str:

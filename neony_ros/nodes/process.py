@@ -5,9 +5,11 @@ from contextlib import contextmanager
 import faulthandler
 import json
 import os
+import queue
 import signal
 import sys
-from typing import Callable
+import threading
+from typing import Callable, Dict, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -85,7 +87,8 @@ PROFILE_DIR_ENV = 'NEONY_PROFILE_DIR'
 
 
 @contextmanager
-def _profiled(name: str):
+def _profiled(name: Callable[[], str]):
+    """Profile the body into ``<dir>/<name()>.prof`` when :data:`PROFILE_DIR_ENV` is set."""
     folder = os.environ.get(PROFILE_DIR_ENV)
     if not folder:
         yield
@@ -98,7 +101,7 @@ def _profiled(name: str):
     finally:
         profile.disable()
         os.makedirs(folder, exist_ok=True)
-        profile.dump_stats(os.path.join(folder, f'{name}.prof'))
+        profile.dump_stats(os.path.join(folder, f'{name()}.prof'))
 
 
 #: Chooses the executor of every node process: ``lean`` (default, LeanExecutor, only on the
@@ -171,43 +174,92 @@ def _stop_without_raising() -> _Stop:
     return stop
 
 
-def _released(stopping: _Stop) -> bool:
+def _released(stopping: _Stop) -> Optional[list]:
     """Wait for the launcher's go when started behind a gate (:data:`START_GATE_ENV`).
 
-    Returns False when the launcher withdrew (end of input, another line, a signal): the
-    process then ends without joining the graph.
+    Returns the executables the go line names (``go`` alone: every one, ``[]`` here), or
+    None when the launcher withdrew (end of input, another line, a signal): the process then
+    ends without joining the graph. Not gated: ``[]`` at once.
     """
     gate = os.environ.pop(START_GATE_ENV, None)
     if gate is None:
-        return True
+        return []
     if gate != 'stdin':
         print(f'error: {START_GATE_ENV}={gate!r}; allowed: stdin.', file=sys.stderr)
-        return False
+        return None
     stopping.gated = True
     try:
         line = sys.stdin.readline()
     except KeyboardInterrupt:
-        return False
+        return None
     finally:
         stopping.gated = False
-    return line.strip() == START_LINE and not stopping
+    words = line.split()
+    if not words or words[0] != START_LINE or stopping:
+        return None
+    return words[1:]
+
+
+class _LaterReleases:
+    """The go lines a gated process hosting several nodes reads while it spins.
+
+    A thread reads standard input; each ``go exe ...`` line queues those executables and
+    wakes the executor, whose thread then builds their nodes (:func:`run_nodes`).
+    """
+
+    def __init__(self):
+        self.queue = queue.SimpleQueue()
+        self.wake = None  # the executor's wake-up, once a node exists
+
+    def start(self) -> None:
+        threading.Thread(target=self._read, name='neony-gate', daemon=True).start()
+
+    def _read(self) -> None:
+        for line in sys.stdin:
+            words = line.split()
+            if words and words[0] == START_LINE:
+                self.queue.put(words[1:])
+                if self.wake is not None:
+                    self.wake()
+
+    def due(self) -> list:
+        """Return the executables released since the last call, in order."""
+        names = []
+        while True:
+            try:
+                names += self.queue.get_nowait()
+            except queue.Empty:
+                return names
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
-    A bad ``--params-file`` or a refused parameter value prints one sentence and returns 2.
-    Ctrl-C and SIGTERM stop alike (:func:`_stop_without_raising`; rclpy's own handlers shut
-    the context down besides): spinning ends, further signals are ignored, and the node is
-    finished and destroyed here: a node's ``finish()`` method, if it has one (the recorder's
-    bag), runs on either signal (test_recorder checks SIGTERM, the other tests Ctrl-C), then
-    the DDS teardown, bounded by :data:`TEARDOWN_S` (:func:`_bounded_teardown`).
-    The executor is a SingleThreadedExecutor (:class:`neony_ros.executor.LeanExecutor`, which
-    keeps its wait set between turns): the trial and motion services are coroutines
-    awaiting nested calls, which the EventsExecutor of rclpy 7.1 does not run, and spun in a
-    node's process the EventsExecutor ignored Ctrl-C and kept a core busy after shutdown.
-    A node that ran prints, once spinning ended, how many messages it published on each topic
-    (:func:`published_line`), so a bag can be checked against its publishers.
+    :func:`run_nodes` with one node (it is released by a plain ``go`` line).
+    """
+    return run_nodes({'': make_node}, args)
+
+
+def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') -> int:
+    """Init rclpy, build the nodes, spin them on one executor until a stop; the exit code.
+
+    ``makers`` maps each executable to what builds its node, in start order. Behind the
+    launcher's gate (:data:`START_GATE_ENV`) a go line naming executables builds those nodes
+    and ``go`` alone every one not built yet; the rest wait for later go lines, read while the
+    built ones spin (:class:`_LaterReleases`: a container is released in steps, as a run's
+    processes are). A bad ``--params-file`` or a refused parameter value prints one sentence
+    and returns 2. Ctrl-C and SIGTERM stop alike (:func:`_stop_without_raising`; rclpy's own
+    handlers shut the context down besides): spinning ends, further signals are ignored, and
+    the nodes are finished and destroyed here: every node's ``finish()`` method, if it has
+    one (the recorder's bag), runs on either signal (test_recorder checks SIGTERM, the other
+    tests Ctrl-C), in start order, then the DDS teardown, bounded by :data:`TEARDOWN_S`
+    (:func:`_bounded_teardown`). The executor is a SingleThreadedExecutor
+    (:class:`neony_ros.executor.LeanExecutor`, which keeps its wait set between turns): the
+    trial and motion services are coroutines awaiting nested calls, which the EventsExecutor
+    of rclpy 7.1 does not run, and spun in a node's process the EventsExecutor ignored Ctrl-C
+    and kept a core busy after shutdown. A process that ran prints, once spinning ended, how
+    many messages it published on each topic (:func:`published_line`), so a bag can be
+    checked against its publishers.
     """
     apply_ros_defaults()
     choice = os.environ.get(EXECUTOR_ENV, 'lean')
@@ -217,26 +269,32 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         return 2
     count_publications()
     stopping = _stop_without_raising()
-    if not _released(stopping):
+    gated = START_GATE_ENV in os.environ
+    first = _released(stopping)
+    if first is None:
         return 0
+    unknown = [exe for exe in first if exe not in makers]
+    if unknown:
+        print(f'error: the go line names {", ".join(unknown)}, which this process does not '
+              f'host; it hosts: {", ".join(makers)}.', file=sys.stderr)
+        return 2
+    pending = dict(makers)
+    due = first or list(pending)
+    later = _LaterReleases() if gated and len(due) < len(pending) else None
+    if later is not None:
+        later.start()
     try:
         rclpy.init(args=args)
         remember_args(rclpy.get_default_context(), args)
     except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
         print(f'error: could not start ROS: {exc}', file=sys.stderr)
         return 2
-    node = executor = None
-    ran = False
+    nodes, executor = [], None
     try:
         with _signals_held():
             executor = EXECUTORS[choice]()()
-        node = make_node()
-        ran = True  # it may have published already (latched values in its constructor)
-        stopping.wake = node.create_guard_condition(lambda: None).trigger
-        executor.add_node(node)
-        with _profiled(node.get_name()):
-            while not stopping and rclpy.ok():
-                executor.spin_once()
+        with _profiled(lambda: name or (nodes[0].get_name() if nodes else 'unbuilt')):
+            _spin_releases(executor, pending, due, nodes, stopping, later)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -256,20 +314,43 @@ def run_node(make_node: Callable[[], Node], args=None) -> int:
         uninstall_signal_handlers()
         for sig in (signal.SIGINT, signal.SIGTERM):  # the stop is bounded: let it finish
             signal.signal(sig, signal.SIG_IGN)
-        if ran:  # final now: nothing publishes once spinning ended
+        if nodes:  # final now: nothing publishes once spinning ended
             print(published_line(), flush=True)
         if executor is not None:
             executor.shutdown()
-        if node is not None and callable(getattr(node, 'finish', None)):
-            node.finish()  # a node's own last work (the recorder's bag), before DDS goes
+        for node in nodes:
+            if callable(getattr(node, 'finish', None)):
+                node.finish()  # a node's own last work (the recorder's bag), before DDS goes
         with _bounded_teardown():
-            if node is not None:
+            for node in reversed(nodes):
                 node.destroy_node()
             rclpy.try_shutdown()
             # The participant goes now (the others see it leave at once), not in Python's
             # finalisation: end_process may skip that.
             rclpy.get_default_context().destroy()
     return 0
+
+
+def _spin_releases(executor, pending: dict, due: list, nodes: list, stopping: _Stop,
+                   later: Optional[_LaterReleases]) -> None:
+    """Build the released nodes (into ``nodes``) and spin them; again at each later release."""
+    while True:
+        for exe in due:
+            if exe in pending:
+                # it may publish at once (latched values in its constructor)
+                nodes.append(pending.pop(exe)())
+                if stopping.wake is None:
+                    stopping.wake = nodes[0].create_guard_condition(lambda: None).trigger
+                    if later is not None:
+                        later.wake = stopping.wake
+                executor.add_node(nodes[-1])
+        while not stopping and rclpy.ok():
+            executor.spin_once()
+            if later is not None and not later.queue.empty():
+                break
+        due = later.due() if later is not None and not stopping and rclpy.ok() else None
+        if not due:
+            return
 
 
 _IN_COMMAND = []  # set while node mains run inside another command (neony_bag record/play)

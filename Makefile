@@ -34,7 +34,9 @@ RUN_OUT ?= runs/make-run
 PAPER_OUT ?= runs/paper
 SENS_OUT ?= runs/sensitivity
 ENGINE ?= local
-LAUNCH := $(VENV)/bin/neony_launch
+# The experiment jobs run each run's nodes in one process (--compose: the same choices and bags
+# as a process per node, in about half the time; docs/launch.md).
+LAUNCH := $(VENV)/bin/neony_launch --compose
 GROUPS := --group nine_month --group non_walker --group walker_with_help --group walker_without_help
 run: $(STAMP)
 	@start=$$(date +%s); rm -rf $(RUN_OUT) && \

@@ -11,20 +11,20 @@ import signal
 import time
 
 import pytest
+from test_launch import _start_long_run, alive, bag_run, children, run_launcher, SHORT, stop
 
 from harness import CONFIG, executable, Graph, start_process
 from neony_ros.bag import BagReader
 from neony_ros.bench.soak import compare_counts
 from neony_ros.launch.processes import CONTAINER, Launcher
 from neony_ros.nodes.process import parse_published
-from test_launch import _start_long_run, alive, bag_run, children, run_launcher, SHORT, stop
 
 RUN = 'robot-elation-seed0'
 
 
 @pytest.fixture(scope='module')
 def both(tmp_path_factory):
-    """The same short run composed and with a process per node."""
+    """Run the same short run composed and with a process per node."""
     out = tmp_path_factory.mktemp('compose')
     composed = run_launcher(*SHORT, '--condition', 'elation', '--compose', '--no-report',
                             '--out', str(out / 'composed'))

@@ -1,4 +1,4 @@
-"""Benchmark: one run of the robot protocol against its physical floor, in three forms.
+"""Benchmark: one run of the robot protocol against its physical floor, in four forms.
 
 ``python -m neony_ros.bench.end_to_end [--epochs 8] [--trials 10] [--onset 4] [--rounds 2]``
 runs the same fixed-seed run of each condition (no_elation, elation), in interleaved rounds:
@@ -11,10 +11,12 @@ runs the same fixed-seed run of each condition (no_elation, elation), in interle
 (c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
     recorder writing the bag, ``use_sim_time`` everywhere; timed from the first trial to
     ``/experiment/done`` (the start-up before it is printed apart); and as (c0) with every
-    node process on rclpy's executor (``NEONY_EXECUTOR=rclpy``), for the comparison.
+    node process on rclpy's executor (``NEONY_EXECUTOR=rclpy``), for the comparison;
+(d) the same run composed: every node, the recorder too, in one process
+    (``neony_launch --compose``, ``neony_container``), timed as (c).
 
 It prints wall time, trials per second and the real-time factor of each form, the ratios
-(b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether (b) and (c) made the same choices trial for
+(b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether every form made the same choices trial for
 trial, the CPU seconds each node process of (c) used, and the graph's peak message rate
 during (c) from its bag (the recorder must keep up with it). ``--profile`` adds where the time
 of (b) and of (c) goes (cProfile grouped into physics, publishing, taking messages, executor,
@@ -83,8 +85,12 @@ def in_process(a, condition: str, profile: cProfile.Profile = None,
             'choices': [ch for _, ch, _ in r['records']]}
 
 
-def multi_process(a, condition: str, out: Path, k, executor: str = 'lean') -> dict:
-    """(c): the run through neony_launch (a process per node, recording), on ``executor``."""
+def multi_process(a, condition: str, out: Path, k, executor: str = 'lean',
+                  compose: bool = False) -> dict:
+    """(c): the run through neony_launch (a process per node, recording), on ``executor``.
+
+    ``compose``: (d), the same run with every node in one process (``--compose``).
+    """
     import json
 
     from neony_ros.launch import run_one, RunSpec
@@ -94,7 +100,7 @@ def multi_process(a, condition: str, out: Path, k, executor: str = 'lean') -> di
     spec = RunSpec(protocol='robot', condition=condition, seed=a.seed, epochs=a.epochs,
                    out=str(out / f'r{k}'), params_file=str(default_params_file()),
                    record=True, experimenter={'trials_per_epoch': a.trials,
-                                              'onset_epoch': a.onset})
+                                              'onset_epoch': a.onset}, compose=compose)
     before = os.environ.get(EXECUTOR_ENV)
     os.environ[EXECUTOR_ENV] = executor  # the node processes inherit it
     start = time.perf_counter()
@@ -185,7 +191,8 @@ def main(argv=None) -> int:
     apply_ros_defaults(own_domain=True)
 
     from rclpy.executors import SingleThreadedExecutor
-    results = {c: {'a': [], 'b0': [], 'b': [], 'c0': [], 'c': []} for c in a.conditions}
+    results = {c: {'a': [], 'b0': [], 'b': [], 'c0': [], 'c': [], 'd': []}
+               for c in a.conditions}
     same = {c: [] for c in a.conditions}
     profile = cProfile.Profile() if a.profile else None
     with tempfile.TemporaryDirectory(prefix='neony-e2e-') as tmp:
@@ -197,15 +204,19 @@ def main(argv=None) -> int:
                 rec['a'].append(physics_floor_s(b['steps']))
                 c0 = multi_process(a, condition, Path(tmp), f'{k}-rclpy', executor='rclpy')
                 c = multi_process(a, condition, Path(tmp), k)
+                d = multi_process(a, condition, Path(tmp), f'{k}-composed', compose=True)
                 rec['b0'].append(b0)
                 rec['b'].append(b)
                 rec['c0'].append(c0)
                 rec['c'].append(c)
+                rec['d'].append(d)
                 same[condition].append(
-                    b['choices'] == c['choices'] == b0['choices'] == c0['choices'])
+                    b['choices'] == c['choices'] == b0['choices'] == c0['choices']
+                    == d['choices'])
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
                       f'(b0) {b0["wall_s"]:.2f} s, (b) {b["wall_s"]:.2f} s, '
-                      f'(c0) {c0["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s', flush=True)
+                      f'(c0) {c0["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s, '
+                      f'(d) {d["wall_s"]:.2f} s', flush=True)
         node_profiles, node_table = [], []
         if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
@@ -234,7 +245,8 @@ def main(argv=None) -> int:
                  ('(b0) one process, rclpy executor', [r['wall_s'] for r in rec['b0']]),
                  ('(b) one process, LeanExecutor', [r['wall_s'] for r in rec['b']]),
                  ('(c0) process per node, rclpy exec.', [r['wall_s'] for r in rec['c0']]),
-                 ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']])]
+                 ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']]),
+                 ('(d) composed (one process) + rec.', [r['wall_s'] for r in rec['d']])]
         for label, walls in forms:
             w = statistics.median(walls)
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
@@ -248,7 +260,7 @@ def main(argv=None) -> int:
         gain = statistics.median(x['wall_s'] / y['wall_s'] for x, y in zip(rec['c0'], rec['c']))
         print(f'{condition:<11} (c0) / (c): {gain:.2f} (what LeanExecutor saves per process)')
         print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c0), '
-              '(c) '
+              '(c), (d) '
               f'chose alike in {sum(same[condition])} of {len(same[condition])} rounds; '
               f'floor median {floor:.2f} s')
         startups = [r['startup_s'] for r in rec['c'] if r['startup_s'] is not None]
@@ -257,6 +269,11 @@ def main(argv=None) -> int:
                   f'experimenter waiting for services): median {statistics.median(startups):.2f}'
                   f' s; the whole neony_launch run: median '
                   f'{statistics.median(r["total_s"] for r in rec["c"]):.2f} s')
+        d_start = [r['startup_s'] for r in rec['d'] if r['startup_s'] is not None]
+        if d_start:
+            print(f'{condition:<11} (d) before its first trial: median '
+                  f'{statistics.median(d_start):.2f} s; the whole run: median '
+                  f'{statistics.median(r["total_s"] for r in rec["d"]):.2f} s')
         cpu = rec['c'][-1]['cpu_s']
         if cpu:
             print(f'{condition:<11} (c) CPU s per node: '
@@ -284,7 +301,7 @@ def main(argv=None) -> int:
             for label, secs, _ in waiting:
                 print(f'  {label:<44} {secs:7.2f} s  (summed over the processes)')
     if not all(all(v) for v in same.values()):
-        print('error: (b0), (b) and (c) made different choices for the same seed.',
+        print('error: (b0), (b), (c0), (c) and (d) made different choices for the same seed.',
               file=sys.stderr)
         return 1
     return 0

@@ -114,7 +114,8 @@ def multi_process(a, condition: str, out: Path, k, executor: str = 'lean',
     wall = time.perf_counter() - start
     summary = json.loads((folder / 'summary.json').read_text())
     run = read_run(folder)
-    log = (folder / 'logs' / 'recorder.log').read_text(errors='replace')
+    log = (folder / 'logs' / ('container.log' if compose else 'recorder.log')).read_text(
+        errors='replace')
     peak = re.search(r'at most (\d+) in one second of wall time', log)
     if not summary.get('experiment_wall_time_s'):
         raise RuntimeError(f'{folder}: neony_launch did not time the experiment (it heard no '
@@ -252,7 +253,7 @@ def main(argv=None) -> int:
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
             print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
                   f'{statistics.median(ratios):6.2f}')
-            target = {'(b) ': 1.5, '(c) ': 2.0}.get(label[:4])
+            target = {'(b) ': 1.5, '(c) ': 2.0, '(d) ': 2.0}.get(label[:4])
             if target is not None:
                 ratio = statistics.median(ratios)
                 record(f'{label[:3]} / (a), {condition}', ratio, f'<= {target:g}',

@@ -41,6 +41,7 @@ import time
 import psutil
 
 from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
+from neony_ros.launch.processes import CONTAINER, CONTAINER_LOG
 from neony_ros.names import ROS_SYSTEM_TOPICS
 from neony_ros.paths import default_params_file
 
@@ -64,7 +65,10 @@ def rss_kib(pid: int):
 
 
 def node_children(parent: int) -> dict:
-    """Return ``{executable: pid}`` of the node processes that are children of ``parent``."""
+    """Return ``{executable: pid}`` of the node processes that are children of ``parent``.
+
+    A container (``neony_launch --compose``) counts as one, ``neony_container``.
+    """
     found = {}
     try:
         children = psutil.Process(parent).children()
@@ -77,7 +81,7 @@ def node_children(parent: int) -> dict:
             continue  # gone meanwhile
         for arg in argv:
             name = os.path.basename(arg)
-            if name in NODE_OF:
+            if name in NODE_OF or name == CONTAINER:
                 found[name] = child.pid
                 break
     return found
@@ -184,6 +188,8 @@ def main(argv=None) -> int:
     parser.add_argument('--bound-mib', type=float, default=BOUND_MIB_PER_1000,
                         help='allowed RSS growth per node process, MiB per 1,000 trials '
                              f'(default {BOUND_MIB_PER_1000:g})')
+    parser.add_argument('--compose', action='store_true',
+                        help="the run's nodes in one process (neony_launch --compose)")
     parser.add_argument('--out', type=Path, default=Path('runs/soak'),
                         help='folder of the run folder (default runs/soak; replaced)')
     args = parser.parse_args(argv)
@@ -197,7 +203,7 @@ def main(argv=None) -> int:
     domain = int(domain) if domain else pick_domains(1, avoid=0)[0]
     spec = RunSpec(protocol='robot', condition='no_elation', seed=args.seed, epochs=epochs,
                    out=str(args.out), params_file=str(default_params_file()),
-                   domain_id=domain, force=True,
+                   domain_id=domain, force=True, compose=args.compose,
                    experimenter={'trials_per_epoch': args.trials_per_epoch,
                                  'onset_epoch': epochs})
     done = {'trials': 0, 't_first': None}
@@ -218,7 +224,8 @@ def main(argv=None) -> int:
             next_line[0] = (trials // 1000 + 1) * 1000
             wall = time.monotonic() - done['t_first']
             last = sampler.samples[-1][2] if sampler.samples else {}
-            mem = ' '.join(f'{NODE_OF.get(p, "launcher")} {kb / 1024:.0f}'
+            mem = ' '.join(f'{NODE_OF.get(p, p if p == CONTAINER else "launcher")} '
+                           f'{kb / 1024:.0f}'
                            for p, kb in sorted(last.items()))
             print(f'soak: {trials}/{args.trials} trials, {wall:.0f} s, '
                   f'{trials / max(wall, 1e-9):.1f} trials/s; RSS MiB: {mem}', flush=True)
@@ -248,11 +255,14 @@ def main(argv=None) -> int:
     if trials != args.trials:
         code = 1
 
-    table = memory_table(sampler.samples, args.warmup, len(NODE_OF))
-    second = memory_table(sampler.samples, args.trials // 2, len(NODE_OF))
+    processes = 1 if args.compose else len(NODE_OF)
+    table = memory_table(sampler.samples, args.warmup, processes)
+    second = memory_table(sampler.samples, args.trials // 2, processes)
     print(f'\nRSS (MiB), {len(sampler.samples)} samples every {args.interval:g} s; start = the '
           f'first sample at or after {args.warmup} trials; bound {args.bound_mib:g} MiB per '
-          '1,000 trials for each node process:')
+          '1,000 trials for each node'
+          + (f', {args.bound_mib * len(NODE_OF):g} for the container of {len(NODE_OF)}:'
+             if args.compose else ' process:'))
     print(f'{"process":<28} {"start":>8} {"end":>8} {"peak":>8} {"per 1000 trials":>16} '
           f'{"2nd half":>9}')
     if not table:
@@ -261,7 +271,9 @@ def main(argv=None) -> int:
     for proc, (start, t_start, end, t_end, peak) in sorted(table.items()):
         span = max(t_end - t_start, 1)
         growth = (end - start) / 1024 / span * 1000
-        over = proc != LAUNCHER and growth > args.bound_mib
+        # a container hosts every node: the bound of each, together
+        bound = args.bound_mib * (len(NODE_OF) if proc == CONTAINER else 1)
+        over = proc != LAUNCHER and growth > bound
         code = code or int(over)
         late = second.get(proc)
         late = '' if late is None else \
@@ -278,7 +290,7 @@ def main(argv=None) -> int:
     from neony_ros.nodes.process import parse_published
 
     published, silent = {}, []
-    for exe, node in NODE_OF.items():
+    for node in [CONTAINER_LOG] if args.compose else NODE_OF.values():
         log = folder / 'logs' / f'{node}.log'
         counts = parse_published(log.read_text(errors='replace')) if log.exists() else None
         if counts is None:

@@ -96,11 +96,14 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
               ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_CONDITION, ifc.CHOICE, ifc.OUTCOME,
               ifc.AFFECT_STATE, ifc.Q_VALUES, ifc.EXPERIMENT_REACH_RATES)
     last_event = [time.monotonic()]
+    first_trial = []  # when the first /experiment/trial arrived (monotonic)
 
     def on(topic):
         def callback(msg):
             data.add(topic.name, msg, 0)
             last_event[0] = time.monotonic()
+            if topic is ifc.EXPERIMENT_TRIAL and not first_trial:
+                first_trial.append(last_event[0])
             if topic is ifc.EXPERIMENT_EPOCH and progress is not None:
                 progress({'run': spec.name, 'epoch': int(msg.data), 'epochs': spec.epochs,
                           'domain': domain})
@@ -142,6 +145,8 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
         # /experiment/done can overtake the last trial's messages in the executor's queue:
         # take what is still pending until every topic agrees (bounded).
         spin_until(data.consistent, 2.0)
+        if t_experiment is None and first_trial:  # a run's only trial came after its done
+            t_experiment = min(first_trial[0], t_done)
         if spec.record:  # a recorder starved by a busy machine may not have found them yet
             spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
         # The recorder is another reader of the same messages and has no acknowledgement to

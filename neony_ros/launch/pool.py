@@ -23,18 +23,31 @@ from neony_ros.launch.spec import (
 )
 
 
-def _worker(spec: RunSpec, events) -> None:  # pragma: no cover - runs in a child process
-    """Run one spec in a pool process, report its end on the queue."""
+def _worker(tasks, events) -> None:  # pragma: no cover - runs in a child process
+    """Run the specs a pool process is given, one after another, until None; report each end.
+
+    A worker lives for the whole run set (its imports, rclpy's among them, are paid once, not
+    once per run) and ends after a Ctrl-C, which stops the run it is in.
+    """
     _die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
-    try:
-        folder = run_one(spec, progress=events.put)
-        events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
-    except KeyboardInterrupt:
-        events.put({'run': spec.name, 'end': 'interrupted'})
-    except (RunFailed, DomainBusy) as exc:
-        events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
-    except Exception as exc:
-        events.put({'run': spec.name, 'end': 'failed', 'why': f'{type(exc).__name__}: {exc}'})
+    while True:
+        try:
+            spec = tasks.get()
+        except KeyboardInterrupt:
+            return
+        if spec is None:
+            return
+        try:
+            folder = run_one(spec, progress=events.put)
+            events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
+        except KeyboardInterrupt:
+            events.put({'run': spec.name, 'end': 'interrupted'})
+            return
+        except (RunFailed, DomainBusy) as exc:
+            events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
+        except Exception as exc:
+            events.put({'run': spec.name, 'end': 'failed',
+                        'why': f'{type(exc).__name__}: {exc}'})
 
 
 class Progress:
@@ -118,8 +131,8 @@ def with_viewer_port(spec: RunSpec, taken: Sequence[int]) -> RunSpec:
 def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) -> int:
     """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
 
-    With ``jobs`` > 1 each run takes one of ``domains`` while it runs and gives it back at its
-    end: two runs never share a domain at the same time.
+    With ``jobs`` > 1 a worker process per domain of ``domains`` runs the specs it is handed,
+    one after another, in its domain: two runs never share a domain at the same time.
     """
     progress = Progress(specs)
     failures = []
@@ -147,35 +160,47 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
     pending = list(specs)
-    free = list(domains)
-    running = {}  # name -> (worker process, its spec with the domain it holds)
+    # One worker process per domain, for the whole set: it runs the specs it is handed one
+    # after another in its domain (a fresh process per run paid its imports every time).
+    workers = []  # [process, its task queue, its domain, the spec it runs or None]
+    for domain in list(domains)[:max(1, min(jobs, len(specs)))]:
+        tasks = ctx.Queue()
+        proc = ctx.Process(target=_worker, args=(tasks, events), daemon=False)
+        proc.start()
+        workers.append([proc, tasks, domain, None])
+    running = {}  # name -> the worker running it
     try:
         while pending or running:
-            while pending and len(running) < jobs and free and not failures:
-                spec = with_viewer_port(
-                    replace(pending.pop(0), domain_id=free.pop(0)),
-                    [s.viewer_port for _, s in running.values() if s.viewer_port])
-                print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
-                      flush=True)
-                proc = ctx.Process(target=_worker, args=(spec, events), daemon=False)
-                proc.start()
-                running[spec.name] = (proc, spec)
+            for worker in workers:
+                if pending and worker[3] is None and worker[0].is_alive() and not failures:
+                    spec = with_viewer_port(
+                        replace(pending.pop(0), domain_id=worker[2]),
+                        [w[3].viewer_port for w in workers if w[3] and w[3].viewer_port])
+                    print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID='
+                          f'{spec.domain_id}', flush=True)
+                    worker[1].put(spec)
+                    worker[3] = spec
+                    running[spec.name] = worker
+            if not running:  # a failure stopped the set, or no worker is left to run it
+                if not failures:
+                    failures.append(f'no worker process left to run {len(pending)} run(s).')
+                break
             try:
                 ev = events.get(timeout=0.2)
             except queue_module.Empty:
-                for name, (proc, spec) in list(running.items()):
-                    if not proc.is_alive() and events.empty():
+                for name, worker in list(running.items()):
+                    if not worker[0].is_alive() and events.empty():
                         failures.append(f'{name}: its worker process exited with code '
-                                        f'{proc.exitcode}.')
+                                        f'{worker[0].exitcode}.')
                         running.pop(name)
-                        free.append(spec.domain_id)
+                        worker[3] = None
+                        pending.clear()  # as any failure: the rest would be incomplete
                 continue
             if 'end' not in ev:
                 progress.event(ev)
                 continue
-            proc, spec = running.pop(ev['run'])
-            proc.join()
-            free.append(spec.domain_id)
+            worker = running.pop(ev['run'])
+            spec, worker[3] = worker[3], None
             if ev['end'] == 'done':
                 finished(spec, Path(ev['folder']))
             else:
@@ -186,7 +211,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
                 pending.clear()  # a failure stops the set: the rest would be incomplete
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        procs = [proc for proc, _ in running.values()]
+        procs = [w[0] for w in workers]
         for proc in procs:
             if proc.is_alive():
                 os.kill(proc.pid, signal.SIGINT)
@@ -196,4 +221,12 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
             if proc.is_alive():
                 proc.kill()
         raise
+    for proc, tasks, _domain, _spec in workers:  # the set is over: each worker ends
+        if proc.is_alive():
+            tasks.put(None)
+    for proc, *_ in workers:
+        proc.join(10.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
     return _end(failures)

@@ -126,6 +126,8 @@ class Launcher:
         of its own (they share this one: its log is ``container.log``); ``gated``: nothing is
         built before :meth:`release` names it.
         """
+        if CONTAINER_LOG in self._hosted:
+            raise ValueError('this launcher already started its container: one per graph.')
         exes = [exe for exe, _, _ in nodes]
         proc = self._popen([executable_path(CONTAINER), *exes],
                            [(node, seeded) for _, node, seeded in nodes], CONTAINER_LOG, gated)

@@ -273,6 +273,8 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     first = _released(stopping)
     if first is None:
         return 0
+    if '' in makers:  # one node (run_node): any go line releases it
+        first = []
     unknown = [exe for exe in first if exe not in makers]
     if unknown:
         print(f'error: the go line names {", ".join(unknown)}, which this process does not '

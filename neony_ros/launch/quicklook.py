@@ -9,6 +9,7 @@ import tempfile
 import time
 from typing import Sequence
 
+import psutil
 import yaml
 
 from neony_ros.launch.domains import domain_check
@@ -98,6 +99,24 @@ def wait_for_nodes(names: Sequence[str], timeout_s: float, launcher: Launcher,
         return 1
 
 
+def listening(proc, timeout_s: float, period_s: float = 0.05) -> bool:
+    """Wait until the process ``proc`` listens on a TCP port; False if it exits first.
+
+    The viewer is on the graph a moment before it binds its port: a port in use makes it
+    exit 2 only then (seen under load: the quick look went on and ended with exit 1).
+    """
+    deadline = time.monotonic() + timeout_s
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            if any(c.status == psutil.CONN_LISTEN
+                   for c in psutil.Process(proc.pid).net_connections('tcp')):
+                return True
+        except psutil.Error:
+            pass  # gone meanwhile: poll() says so
+        time.sleep(period_s)  # another process's sockets: nothing to await
+    return False
+
+
 def say_failed(launcher: Launcher, what: str = '') -> None:
     """Print why the graph stopped: the first node that exited, then what each exited one said.
 
@@ -176,7 +195,8 @@ def run_graph(args, extra, parser, overrides=None) -> int:
                 return 1
         if args.view:  # next, so that a client sees the graph come up
             launcher.start(VIEWER[0], VIEWER[1])
-            if wait_for_nodes([VIEWER[1]], args.timeout, launcher, quiet=True):
+            if wait_for_nodes([VIEWER[1]], args.timeout, launcher, quiet=True) or \
+                    not listening(launcher.procs[VIEWER[0]], args.timeout):
                 say_failed(launcher, 'viewer_node not up in time.')
                 return 2 if launcher.procs[VIEWER[0]].returncode == 2 else 1
             print(f'neony_launch: {viewer_line(params)}', flush=True)

@@ -5,6 +5,7 @@ from pathlib import Path
 import signal
 import sys
 import time
+import uuid
 
 import numpy as np
 import pytest
@@ -320,7 +321,9 @@ def test_a_gated_node_joins_the_graph_only_when_released(how, tmp_path):
     """
     from neony_ros.launch.processes import Launcher
     graph = Graph()
-    name = 'gated_affect'  # a name of its own: no other test's node can be taken for it
+    # A name of its own, every time: no other test's node (nor an earlier run of this one,
+    # whose participant the graph may still list for a moment) can be taken for it.
+    name = f'gated_affect_{uuid.uuid4().hex[:8]}'
     launcher = Launcher(Path(CONFIG), domain_id=int(os.environ['ROS_DOMAIN_ID']),
                         extra_args=['-r', f'__node:={name}'], log_dir=tmp_path)
     try:
@@ -330,7 +333,11 @@ def test_a_gated_node_joins_the_graph_only_when_released(how, tmp_path):
         assert launcher.failed() is None  # waiting, not gone
         if how == 'released':
             launcher.release(['affect_node'])
-            assert graph.spin_until(lambda: name in graph.probe.get_node_names(), 20.0)
+            # Up is built, not only visible: its name is on the graph while its constructor
+            # still runs, and a stop then ends it before its 'ready' (seen under load).
+            log = tmp_path / f'{name}.log'
+            assert graph.spin_until(lambda: name in graph.probe.get_node_names()
+                                    and 'ready' in log.read_text(), 20.0)
         elif how == 'ctrl_c':
             launcher.procs['affect_node'].send_signal(signal.SIGINT)
             launcher.procs['affect_node'].wait(timeout=10)

@@ -1,14 +1,14 @@
 """A run's nodes in one process (``neony_launch --compose``, ``neony_container``).
 
 Composition must change where the nodes run and nothing else: the same choices for the same
-seed, the same topics in the bag, every message a node published in it, and the same stops.
+seed, the same topics in the bag, every message a node published in it, and the same stops
+(Ctrl-C of a composed run: ``test_launch.py``, with the process-per-node form).
 """
 
 import json
 import os
 from pathlib import Path
 import signal
-import time
 
 import pytest
 from test_launch import _start_long_run, alive, bag_run, children, run_launcher, SHORT, stop
@@ -65,24 +65,6 @@ def test_the_container_s_bag_holds_every_message_its_nodes_published_on_a_lossle
     checked = {topic for topic, _kind, _n, _m, lossless, _ok in rows if lossless}
     assert {'/experiment/trial', '/decision/outcome', '/neony/motion_result/walking'} <= checked
     assert [r for r in rows if not r[5]] == []
-
-
-def test_ctrl_c_of_a_composed_run_stops_within_5_s_and_finalises_the_bag(tmp_path):
-    proc, _ = _start_long_run(tmp_path, '--compose')
-    try:
-        hosts = children(proc.pid)
-        assert [name for name in hosts.values() if name.startswith('neony_contain')], hosts
-        proc.send_signal(signal.SIGINT)
-        t0 = time.monotonic()
-        out, _ = proc.communicate(timeout=30)
-        assert time.monotonic() - t0 < 5.0
-        assert proc.returncode == 130, out
-        assert 'Traceback' not in out
-        assert not [pid for pid in hosts if alive(pid)]
-        with BagReader(tmp_path / RUN / 'bag') as reader:
-            assert reader.complete, reader.notice
-    finally:
-        stop(proc)
 
 
 def test_a_killed_container_is_named_with_the_nodes_it_hosted(tmp_path):

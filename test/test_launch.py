@@ -175,10 +175,13 @@ def test_a_node_killed_mid_run_stops_everything_names_it_and_leaves_a_readable_b
         stop(proc)
 
 
-def test_ctrl_c_stops_every_node_within_5_s_with_one_line_and_code_130(tmp_path):
-    proc, lines = _start_long_run(tmp_path)
+@pytest.mark.parametrize('form', [(), ('--compose',)], ids=['processes', 'composed'])
+def test_ctrl_c_stops_every_node_within_5_s_with_one_line_and_code_130(tmp_path, form):
+    proc, lines = _start_long_run(tmp_path, *form)
     try:
         nodes = children(proc.pid)
+        if form:  # one process hosts the nodes
+            assert [n for n in nodes.values() if n.startswith('neony_contain')], nodes
         proc.send_signal(signal.SIGINT)
         t0 = time.monotonic()
         out, _ = proc.communicate(timeout=30)

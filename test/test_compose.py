@@ -8,10 +8,9 @@ seed, the same topics in the bag, every message a node published in it, and the 
 import json
 import os
 from pathlib import Path
-import signal
 
 import pytest
-from test_launch import _start_long_run, alive, bag_run, children, run_launcher, SHORT, stop
+from test_launch import _start_long_run, alive, bag_run, kill_child, run_launcher, SHORT, stop
 
 from harness import CONFIG, executable, Graph, start_process
 from neony_ros.bag import BagReader
@@ -70,11 +69,7 @@ def test_the_container_s_bag_holds_every_message_its_nodes_published_on_a_lossle
 def test_a_killed_container_is_named_with_the_nodes_it_hosted(tmp_path):
     proc, _ = _start_long_run(tmp_path, '--compose')
     try:
-        host = next(pid for pid, name in children(proc.pid).items()
-                    if name.startswith('neony_contain'))
-        os.kill(host, signal.SIGKILL)
-        out, _ = proc.communicate(timeout=30)
-        assert proc.returncode not in (0, None)
+        host, out = kill_child(proc, 'neony_contain')
         assert (f'{CONTAINER} (nodes sim, reaching, walking, affect, decision, experimenter, '
                 'recorder) was killed by SIGKILL') in out, out
         assert not alive(host)

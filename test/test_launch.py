@@ -154,6 +154,18 @@ def _start_long_run(tmp_path, *more):
     return proc, lines
 
 
+def kill_child(proc, prefix: str) -> tuple:
+    """SIGKILL the launcher's child whose name starts with ``prefix``; (its pid, the output).
+
+    The launcher must then end on its own with a non-zero code.
+    """
+    pid = next(pid for pid, name in children(proc.pid).items() if name.startswith(prefix))
+    os.kill(pid, signal.SIGKILL)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode not in (0, None), out
+    return pid, out
+
+
 def test_a_node_killed_mid_run_stops_everything_names_it_and_leaves_a_readable_bag(tmp_path):
     proc, lines = _start_long_run(tmp_path)
     try:
@@ -331,11 +343,7 @@ def test_neony_report_reads_real_run_bags_into_figures_and_tables(runs, tmp_path
 def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_path):
     proc, lines = _start_long_run(tmp_path)
     try:
-        recorder = next(pid for pid, name in children(proc.pid).items()
-                        if name.startswith('recorder_node'))
-        os.kill(recorder, signal.SIGKILL)
-        out, _ = proc.communicate(timeout=30)
-        assert proc.returncode not in (0, None)
+        _, out = kill_child(proc, 'recorder_node')
         assert 'recorder_node (node recorder) was killed by SIGKILL' in out
         folder = tmp_path / 'robot-elation-seed0'
         report = start_process([executable('neony_report'), str(folder), '--out',

@@ -117,9 +117,9 @@ class Launcher:
         self.cpu_s: Dict[str, float] = {}
         self._logs = []
         # A container's executables (start_container): every one maps to its one process.
-        self._hosted: Dict[str, list] = {}     # log name -> executables, in start order
-        self._log_of: Dict[str, str] = {}      # executable -> the log (and CPU) name
-        self._unreleased: Dict[int, set] = {}  # a gated container's pid -> executables
+        self._hosted: list = []              # the container's executables, in start order
+        self._log_of: Dict[str, str] = {}    # executable -> the log (and CPU) name
+        self._unreleased: set = set()        # those of them a gated container still holds
 
     def start(self, exe: str, node: str, seeded: bool = False, gated: bool = False) -> None:
         """Start one node from its executable with the params file (and the seed).
@@ -137,7 +137,7 @@ class Launcher:
         of its own (they share this one: its log is ``container.log``); ``gated``: nothing is
         built before :meth:`release` names it.
         """
-        if CONTAINER_LOG in self._hosted:
+        if self._hosted:
             raise ValueError('this launcher already started its container: one per graph.')
         exes = [exe for exe, _, _ in nodes]
         proc = self._popen([executable_path(CONTAINER), *exes],
@@ -145,9 +145,9 @@ class Launcher:
         for exe in exes:
             self.procs[exe] = proc
             self._log_of[exe] = CONTAINER_LOG
-        self._hosted[CONTAINER_LOG] = exes
+        self._hosted = exes
         if gated:
-            self._unreleased[proc.pid] = set(exes)
+            self._unreleased = set(exes)
 
     def _popen(self, command: list, nodes: Sequence[tuple], log: str,
                gated: bool) -> subprocess.Popen:
@@ -174,14 +174,13 @@ class Launcher:
         every node it hosts was released.
         """
         for exe in exes:
-            proc = self.procs[exe]
-            waiting = self._unreleased.get(proc.pid)
-            if waiting is None:
+            if exe not in self._hosted:
                 self._close_gate(exe, START_LINE + '\n')
-            elif exe in waiting:
-                now = [e for e in exes if e in waiting and self.procs[e] is proc]
-                waiting.difference_update(now)
-                self._close_gate(exe, ' '.join([START_LINE, *now]) + '\n', end=not waiting)
+            elif exe in self._unreleased:
+                now = [e for e in exes if e in self._unreleased]
+                self._unreleased.difference_update(now)
+                self._close_gate(exe, ' '.join([START_LINE, *now]) + '\n',
+                                 end=not self._unreleased)
 
     def _close_gate(self, exe: str, line: str = '', end: bool = True) -> None:
         proc = self.procs[exe]
@@ -205,9 +204,8 @@ class Launcher:
 
     def label(self, exe: str) -> str:
         """How a sentence names the process of ``exe``: the node's, or the container's."""
-        log = self._log_of.get(exe)
-        if log in self._hosted:
-            return f'{CONTAINER} (nodes {", ".join(EXE_NODES[e] for e in self._hosted[log])})'
+        if exe in self._hosted:
+            return f'{CONTAINER} (nodes {", ".join(EXE_NODES[e] for e in self._hosted)})'
         return f'{exe} (node {EXE_NODES.get(exe, exe)})'
 
     def log_tail(self, exe: str, lines: int = 5) -> str:

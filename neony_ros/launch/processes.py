@@ -67,17 +67,6 @@ def _node_preexec() -> None:  # pragma: no cover - runs in the child between for
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
-def _gated_node_preexec() -> None:  # pragma: no cover - runs in the child between fork and exec
-    """:func:`_node_preexec`, with Ctrl-C and SIGTERM held until the node's handlers exist.
-
-    A stop that comes while a gated process still imports (over 1.5 s under load) would
-    otherwise end it with a KeyboardInterrupt traceback; held, it is delivered once
-    ``run_nodes`` has its handlers, and the process ends at its gate, cleanly, without DDS.
-    """
-    _die_with_parent()
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-
-
 def node_env(domain_id: Optional[int]) -> dict:
     """Return the environment of a node process: the run's domain, DDS on loopback by default."""
     env = dict(os.environ, PYTHONUNBUFFERED='1')
@@ -165,7 +154,7 @@ class Launcher:
         return subprocess.Popen(argv, env=env, stdout=out,
                                 stderr=subprocess.STDOUT if out else None,
                                 stdin=subprocess.PIPE if gated else None,
-                                preexec_fn=_gated_node_preexec if gated else _node_preexec)
+                                preexec_fn=_node_preexec)
 
     def release(self, exes: Sequence[str]) -> None:
         """Let gated processes join the graph (each reads its go line).

@@ -187,8 +187,6 @@ def _released(stopping: _Stop) -> Optional[list]:
     if gate != 'stdin':
         print(f'error: {START_GATE_ENV}={gate!r}; allowed: stdin.', file=sys.stderr)
         return None
-    if stopping:  # stopped while it imported (the signal was held until its handler existed)
-        return None
     stopping.gated = True
     try:
         line = sys.stdin.readline()
@@ -271,9 +269,6 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         return 2
     count_publications()
     stopping = _stop_without_raising()
-    # A launcher holds the stop signals of a gated process until now (while it imported):
-    # one that came meanwhile is delivered here, to the handler.
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     gated = START_GATE_ENV in os.environ
     first = _released(stopping)
     if first is None:

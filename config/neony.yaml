@@ -8,16 +8,16 @@ affect:
     input_failure: 1.0      # A_o of a failure
     input_success: 0.0      # A_o of a success
     input_none: 1.0         # A_o of 'none' (no response; 0 before 2026-12-18, docs/mechanism.md)
-    elation_mode: "off"     # off | on | dynamic
-    spell_threshold: 0.6    # dynamic: frustration counted as a frustrated spell
-    spell_trials: 2         # dynamic: minimum spell length (outcomes; was 5)
-    drop: 0.4               # dynamic: one-step fall that ends a spell in elation
-    duration_trials: 200    # dynamic: outcomes that elation lasts (was 20)
+    elation_mode: "off"     # off | on | dynamic | any_spell
+    spell_threshold: 0.6    # detected elation: frustration counted as a frustrated spell
+    spell_trials: 10        # detected elation: a prolonged spell, in outcomes (was 2)
+    drop: 0.4               # detected elation: a sudden one-step fall of frustration
+    duration_trials: 50     # detected elation: outcomes it lasts, temporary (was 200)
 
 decision:
   ros__parameters:
     seed: 0
-    learning_rate: 0.1      # alpha
+    learning_rate: 0.5      # alpha (0.1 before 2026-12-23; docs/mechanism.md)
     reward_success: 60.0    # paper: 60
     reward_failure: -30.0   # paper: -30
     reward_none: 0.0
@@ -90,7 +90,7 @@ reaching:
 experimenter:
   ros__parameters:
     protocol: "robot"       # robot (paper Sec. V) | infant (paper Sec. II)
-    condition: "elation"    # robot: no_elation | elation | dynamic
+    condition: "elation"    # robot: no_elation | elation | dynamic | any_spell
     group: "non_walker"     # infant: nine_month | non_walker | walker_with_help | walker_without_help
     seed: 0                 # schedule and placement jitter
     epochs: 100

@@ -258,10 +258,12 @@ DECISION_ACT = Service(names.DECISION_ACT, Trigger)
 CHOICE = Topic(names.CHOICE, String, EVENTS)
 REWARD = Topic(names.REWARD, Float64, EVENTS)
 Q_VALUES = Topic(names.Q_VALUES, Float64MultiArray, TRACE)
-# [trial, outcome, run]: outcome is neony_ros.model.affect.Outcome (-1 failure, 0 none,
-# 1 success); run is a positive id the decision node draws at start-up, so a restarted
-# decision node's trial 1 is not taken for the previous run's. The decision node sends its
-# last outcome again until the affect node echoes (run, trial): see nodes/decision.py.
+# [trial, outcome, run, state]: outcome is neony_ros.model.affect.Outcome (-1 failure,
+# 0 none, 1 success); run is a positive id the decision node draws at start-up, so a restarted
+# decision node's trial 1 is not taken for the previous run's; state is the decision's distance
+# state of the trial (which object the outcome was about: the elation detector needs it). The
+# decision node sends its last outcome again until the affect node echoes (run, trial): see
+# nodes/decision.py.
 OUTCOME = Topic(names.OUTCOME, Int32MultiArray, EVENTS)
 # The inputs the decision node holds, republished whenever one changes: [distance_m,
 # affect_trial, frustration, elation (0/1)]. An acknowledgement: the experimenter waits until

@@ -29,7 +29,7 @@ class Outcome(enum.IntEnum):
 
 
 PROTOCOLS = ('robot', 'infant')
-CONDITIONS = ('no_elation', 'elation', 'dynamic')
+CONDITIONS = ('no_elation', 'elation', 'dynamic', 'any_spell')
 #: The infant groups of the study (neony_ros.model.protocol.GROUPS says how each is modelled).
 GROUP_NAMES = ('nine_month', 'non_walker', 'walker_with_help', 'walker_without_help')
 #: Robot protocol: the walking onset once this many epochs are complete (paper: 40).
@@ -77,7 +77,7 @@ CHOICE = '/decision/choice'
 REWARD = '/decision/reward'
 Q_VALUES = '/decision/q_values'
 OUTCOME = '/decision/outcome'
-OUTCOME_FIELDS = ('trial', 'outcome', 'run')
+OUTCOME_FIELDS = ('trial', 'outcome', 'run', 'state')
 DECISION_INPUTS = '/decision/inputs'
 DECISION_INPUTS_FIELDS = ('distance_m', 'affect_trial', 'frustration', 'elation')
 

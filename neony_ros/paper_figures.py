@@ -26,6 +26,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from neony_ros.names import OPTIONS, OUTCOME_SUCCESS
+
 FIG2_CM = 60
 FAR_CM = (47, 60, 70)
 WALKERS = ('walker_with_help', 'walker_without_help')
@@ -75,6 +77,39 @@ def elated_share(run, after: bool) -> float:
     elated = np.concatenate([[0.0], run.data.elated()])[:len(tags)]
     mask = tags > run.onset_epoch if after else tags <= run.onset_epoch
     return float(elated[mask].mean()) if mask.any() else math.nan
+
+
+def chain_facts(run) -> dict:
+    """Return what the chain of one robot run (one seed) did around the onset, from its bag.
+
+    ``elated_before_onset`` / ``elated_after_onset``: shares of trials decided while elated;
+    ``walks_after_onset``; ``first_walk_success``: the first mature trial (1 = the onset's
+    first) whose walk succeeded, None if none did; ``q_far_walk_at_onset``: Q(far, walk) after
+    the last young trial (far = the state of the mature trials); ``elation_rises``: how often
+    the elation flag rose (a renewal while elated is not seen).
+    """
+    tags = run.data.trial_epochs()
+    mature = np.flatnonzero(tags > run.onset_epoch)
+    choices = run.data.choices
+    outcomes = run.data.trial_outcomes()
+    walks = [k for k in mature if choices[k] == 'walk']
+    first = next((k for k in walks if outcomes[k] == OUTCOME_SUCCESS), None)
+    q_far_walk = None
+    states = [run.data.states[k + 1] for k in mature if k + 1 in run.data.states]
+    q = run.data.q_after(int(mature[0])) if len(mature) else None
+    if states and q is not None:
+        far = max(set(states), key=states.count)
+        q_far_walk = round(float(q[far, OPTIONS.index('walk')]), 3)
+    elated = run.data.elated()
+    rises = int(np.sum(np.diff(np.concatenate([[0.0], elated])) > 0))
+    return {
+        'elated_before_onset': round(elated_share(run, after=False), 4),
+        'elated_after_onset': round(elated_share(run, after=True), 4),
+        'walks_after_onset': len(walks),
+        'first_walk_success': None if first is None else int(first - mature[0] + 1),
+        'q_far_walk_at_onset': q_far_walk,
+        'elation_rises': rises,
+    }
 
 
 def robot_claims(runs) -> dict:

@@ -365,6 +365,7 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
 
     Runs of a sweep also say their grid point (column ``grid``).
     """
+    from neony_ros.paper_figures import chain_facts
     swept = any(r.grid for r in runs)
     rows = []
     for r in runs:
@@ -388,6 +389,7 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
                 'after_onset_none': _num(after.get('none')),
                 'after_onset_walk_success': _num(_nanmean(walk)) if len(walk) and
                 np.any(~np.isnan(walk)) else None,
+                **(chain_facts(r) if robot else {}),
                 'wall_time_s': r.extra.get('wall_time_s'),
                 'real_time_factor': r.extra.get('real_time_factor'),
             }

@@ -16,6 +16,7 @@ from neony_ros.names import OPTIONS, OUTCOME_FAILURE, OUTCOME_NONE, OUTCOME_SUCC
 _TRIAL_EPOCH = names.EXPERIMENT_TRIAL_FIELDS.index('epoch')
 _OUTCOME_TRIAL = names.OUTCOME_FIELDS.index('trial')
 _OUTCOME_CODE = names.OUTCOME_FIELDS.index('outcome')
+_OUTCOME_STATE = names.OUTCOME_FIELDS.index('state')
 _AFFECT_TRIAL = names.AFFECT_STATE_FIELDS.index('trial')
 _AFFECT_FRUSTRATION = names.AFFECT_STATE_FIELDS.index('frustration')
 _AFFECT_ELATION = names.AFFECT_STATE_FIELDS.index('elation')
@@ -40,7 +41,9 @@ class RunData:
         self.choices: List[str] = []
         self.outcomes: Dict[int, int] = {}
         self.affect: Dict[int, tuple] = {}  # trial -> (frustration, elated)
+        self.states: Dict[int, int] = {}  # trial -> decision state (bags before 2026-12-23: none)
         self.q_values: Optional[np.ndarray] = None
+        self.q_history: List[np.ndarray] = []  # every /decision/q_values, in order
         self.q_labels: List[str] = []
         self.reach_rates: Optional[np.ndarray] = None  # infant: percent, distance x time
         self.reach_distances_cm: List[int] = []
@@ -66,12 +69,15 @@ class RunData:
             self.choices.append(msg.data)
         elif topic == names.OUTCOME:
             self.outcomes[int(msg.data[_OUTCOME_TRIAL])] = int(msg.data[_OUTCOME_CODE])
+            if len(msg.data) > _OUTCOME_STATE:
+                self.states[int(msg.data[_OUTCOME_TRIAL])] = int(msg.data[_OUTCOME_STATE])
         elif topic == names.AFFECT_STATE:
             self.affect[int(msg.data[_AFFECT_TRIAL])] = (float(msg.data[_AFFECT_FRUSTRATION]),
                                                    bool(msg.data[_AFFECT_ELATION]))
         elif topic == names.Q_VALUES:
             dims = [d.size for d in msg.layout.dim] or [len(msg.data)]
             self.q_values = np.asarray(msg.data, dtype=float).reshape(dims)
+            self.q_history.append(self.q_values)
             if len(msg.layout.dim) > 1:
                 self.q_labels = [d.label for d in msg.layout.dim]
         elif topic == names.EXPERIMENT_REACH_RATES:
@@ -118,6 +124,15 @@ class RunData:
         """Whether the robot was elated after each trial."""
         return np.array([self.affect.get(k + 1, (0.0, False))[1] for k in range(self.n_trials)],
                         dtype=float)
+
+    def q_after(self, trial: int) -> Optional[np.ndarray]:
+        """Q-values after trial ``trial`` (0: before the first), None if not recorded.
+
+        The decision node publishes its Q once at start and once after every trial; the bag may
+        lack the first, so the messages are counted from the last (after trial n).
+        """
+        k = len(self.q_history) - 1 - (self.n_trials - trial)
+        return self.q_history[k] if 0 <= k < len(self.q_history) else None
 
     def choice_shares(self, epochs: int) -> np.ndarray:
         """[epochs, 3] share of reach, walk, none among each epoch's trials (NaN: no trial)."""

@@ -106,7 +106,7 @@ def replay_choices(n: int, reach_p: float, walk_p: float, seed: int = 1,
             success = bool(rng.random() < reach_p)
         outcome = module.outcome_of(option, success)
         module.learn(state, option, outcome, feelings.elated)
-        feelings.update(outcome)
+        feelings.update(outcome, state)
         choices.append(option)
     return choices
 

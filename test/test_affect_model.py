@@ -62,32 +62,72 @@ def test_elation_modes_off_and_on_override_the_detector():
     assert Affect(AffectConfig(elation_mode='on')).elated
 
 
-def _elated_after(outcomes, **config):
-    affect = Affect(AffectConfig(elation_mode='dynamic', **config))
+FAR, CLOSE = 5, 0  # decision states of the far and the close object
+
+
+def _elated_after(outcomes, mode='dynamic', **config):
+    """Elated after each (outcome, state) update; a bare outcome is in the far state."""
+    affect = Affect(AffectConfig(elation_mode=mode, **config))
     trace = []
-    for outcome in outcomes:
-        affect.update(outcome)
+    for item in outcomes:
+        outcome, state = item if isinstance(item, tuple) else (item, FAR)
+        affect.update(outcome, state)
         trace.append(affect.elated)
     return trace
 
 
-def test_dynamic_elation_follows_a_sudden_drop_after_a_frustrated_spell():
-    spell = [Outcome.FAILURE] * 8
-    trace = _elated_after(spell + [Outcome.SUCCESS] + [Outcome.NONE] * 30,
+def test_a_far_success_after_a_prolonged_spell_elates_for_exactly_duration_trials():
+    spell = [Outcome.FAILURE] * 12
+    trace = _elated_after(spell + [Outcome.SUCCESS] + [Outcome.NONE] * 30, spell_trials=10,
                           duration_trials=20)
-    assert not any(trace[:8])
-    assert all(trace[8:28])  # elated for duration_trials outcomes after the drop
-    assert not any(trace[28:])
+    assert not any(trace[:12])  # frustration alone is not elation
+    assert all(trace[12:32])  # the success and the next 19 outcomes: 20 in all
+    assert not any(trace[32:])  # temporary: the later "none" spell is never overcome
 
 
-def test_dynamic_elation_needs_a_long_enough_spell():
-    short = [Outcome.FAILURE] * 2 + [Outcome.SUCCESS] * 5
-    assert not any(_elated_after(short, spell_trials=5))
-    assert any(_elated_after(short, spell_trials=2))
+def test_a_close_success_during_far_failures_never_triggers_dynamic_elation():
+    # Before the walking onset: far failures and "none", then the close object is reached.
+    spell = [(Outcome.FAILURE, FAR)] * 6 + [(Outcome.NONE, FAR)] * 5 + [(Outcome.NONE, CLOSE)]
+    for close_success in ([(Outcome.SUCCESS, CLOSE)], [(Outcome.SUCCESS, CLOSE)] * 5):
+        assert not any(_elated_after(spell + close_success + spell + close_success,
+                                     spell_trials=10))
+
+
+def test_the_old_detector_any_spell_is_triggered_by_a_close_success():
+    spell = [(Outcome.FAILURE, FAR)] * 3
+    trace = _elated_after(spell + [(Outcome.SUCCESS, CLOSE)] + [(Outcome.NONE, FAR)] * 5,
+                          mode='any_spell', spell_trials=2, duration_trials=4)
+    assert trace == [False] * 3 + [True] * 4 + [False] * 2
+
+
+def test_dynamic_elation_needs_a_prolonged_spell():
+    short = [Outcome.FAILURE] * 9 + [Outcome.SUCCESS]
+    assert not any(_elated_after(short, spell_trials=10))
+    assert _elated_after([Outcome.FAILURE] + short, spell_trials=10)[-1]
+
+
+def test_a_new_prolonged_spell_overcome_renews_elation():
+    cycle = [Outcome.FAILURE] * 10 + [Outcome.SUCCESS]
+    trace = _elated_after(cycle + cycle + [Outcome.NONE] * 20, spell_trials=10,
+                          duration_trials=15)
+    # elated at 10..24 from the first success, renewed at 21 (the second): to 35
+    assert trace.index(True) == 10 and trace[21:36] == [True] * 15 and not trace[36]
+
+
+def test_only_a_state_the_spell_failed_in_counts_not_one_it_said_none_in():
+    spell = [(Outcome.FAILURE, FAR)] * 12 + [(Outcome.NONE, FAR)] * 3
+    assert _elated_after(spell + [(Outcome.SUCCESS, FAR)], spell_trials=10)[-1]
+    only_none = [(Outcome.NONE, FAR)] * 15 + [(Outcome.SUCCESS, FAR)]
+    assert not any(_elated_after(only_none, spell_trials=10))
 
 
 def test_dynamic_elation_needs_a_sudden_drop():
     # A slow leak (small dt) lets frustration ebb below the threshold without a big step.
-    trace = _elated_after([Outcome.FAILURE] * 60 + [Outcome.NONE] * 60, dt=0.1, drop=0.4,
-                          input_none=0.0)
+    trace = _elated_after([Outcome.FAILURE] * 60 + [Outcome.SUCCESS] * 60, dt=0.1, drop=0.4)
     assert not any(trace)
+
+
+def test_modes_off_and_on_are_not_changed_by_the_detector():
+    outcomes = [Outcome.FAILURE] * 12 + [Outcome.SUCCESS] * 3
+    assert not any(_elated_after(outcomes, mode='off', spell_trials=10))
+    assert all(_elated_after(outcomes, mode='on', spell_trials=10))

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
-from std_msgs.msg import Int32MultiArray
+from std_msgs.msg import Float64, Int32MultiArray
 from std_srvs.srv import Trigger
 
 from harness import Graph, ModuleServers, publish_distance, Recorder, replay_choices
@@ -233,7 +233,7 @@ def test_an_outcome_sent_again_is_integrated_once_and_echoed_again(graph_factory
     pub = graph.probe.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name, 10)
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
     for _ in range(2):
-        pub.publish(Int32MultiArray(data=[1, int(Outcome.FAILURE), 42]))
+        pub.publish(Int32MultiArray(data=[1, int(Outcome.FAILURE), 42, 0]))
     assert graph.spin_until(lambda: len(log.messages[ifc.AFFECT_STATE.name]) >= 3, 5.0)
     states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
               for m in log.messages[ifc.AFFECT_STATE.name][1:]]
@@ -259,13 +259,14 @@ def test_a_malformed_or_unknown_outcome_is_ignored_with_one_sentence(graph_facto
     graph.probe.create_subscription(Log, '/rosout', lambda m: lines.append(m.msg), 100)
     pub = graph.probe.create_publisher(ifc.OUTCOME.type, ifc.OUTCOME.name, 10)
     assert graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
-    pub.publish(Int32MultiArray(data=[1, 0]))
-    pub.publish(Int32MultiArray(data=[1, 5, 7]))
+    pub.publish(Int32MultiArray(data=[1, 0, 7]))
+    pub.publish(Int32MultiArray(data=[1, 5, 7, 0]))
     assert graph.spin_until(lambda: len([s for s in lines if s.startswith('ignored')]) == 2,
                             5.0), lines
     ignored = [s for s in lines if s.startswith('ignored')]
     assert ignored == [
-        'ignored a /decision/outcome message with 2 values; expected [trial, outcome, run].',
+        'ignored a /decision/outcome message with 3 values; expected [trial, outcome, run, '
+        'state].',
         'ignored outcome 5 for trial 1; allowed: -1 failure, 0 none, 1 success.']
     assert (graph.affect.run, graph.affect.trial, graph.affect.affect.frustration) == (0, 0, 0.0)
 
@@ -284,7 +285,7 @@ def test_dynamic_elation_arises_from_a_frustrated_spell_overcome_and_blocks_nega
     # success ends it with a sudden drop, the affect node's detector makes the robot elated
     # for duration_trials outcomes, and during them the decision learns no failure.
     duration = 5
-    graph = graph_factory(['-p', 'affect:elation_mode:=dynamic', '-p', 'affect:spell_trials:=3',
+    graph = graph_factory(['-p', 'affect:elation_mode:=dynamic', '-p', 'affect:spell_trials:=6',
                            '-p', f'affect:duration_trials:={duration}',
                            '-p', 'affect:input_none:=1.0', '-p', 'decision:reward_none:=-1000.0'],
                           reach_p=0.0, walk_p=0.0)
@@ -323,3 +324,37 @@ def test_dynamic_elation_arises_from_a_frustrated_spell_overcome_and_blocks_nega
     assert graph.spin_until(lambda: 16 in by_trial(), 5.0)
     by_trial = by_trial()
     assert [by_trial[k] for k in range(1, 17)] == [0.0] * 6 + [1.0] * duration + [0.0] * 5
+
+
+def test_dynamic_elation_comes_from_getting_the_far_object_not_the_close_one(graph_factory):
+    # The paper's elation on the nodes: far failures make a prolonged spell; reaching the close
+    # object ends it without elation; getting the far object after the next spell elates.
+    far, close = 0.40, 0.10
+    graph = graph_factory(['-p', 'affect:elation_mode:=dynamic', '-p', 'affect:spell_trials:=4',
+                           '-p', 'affect:duration_trials:=3', '-p', 'decision:tau_min:=10000.0'],
+                          reach_p=0.0, walk_p=0.0, distance=far)
+
+    def place(distance):
+        graph.distance_pub.publish(Float64(data=distance))
+        assert graph.spin_until(lambda: graph.decision.distance_m == distance, 5.0)
+
+    def trial(p):
+        graph.modules.p = {'reach': p, 'walk': p}
+        response = run_trials(graph, 1)[0]
+        assert graph.spin_until(lambda: graph.affect.trial == graph.decision.trial, 5.0)
+        return response
+
+    for _ in range(6):
+        trial(0.0)
+    assert graph.affect.affect.frustration > 0.9
+    place(close)
+    while not trial(1.0).success:  # 'none' may be drawn: the close object is got at last
+        pass
+    assert not graph.affect.affect.elated  # the close success ended the spell, unelated
+    assert graph.affect.affect.triggers == 0
+    place(far)
+    for _ in range(6):
+        trial(0.0)
+    while not trial(1.0).success:
+        pass
+    assert graph.affect.affect.elated and graph.affect.affect.triggers == 1

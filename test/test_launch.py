@@ -297,7 +297,8 @@ def test_launcher_refuses_an_unknown_node_with_one_sentence():
 def test_launcher_refuses_an_unknown_condition_with_one_sentence(tmp_path):
     code, out = run_launcher('--protocol', 'robot', '--condition', 'joy', '--out', str(tmp_path))
     assert code == 2
-    assert "--condition 'joy' is not a condition; allowed: no_elation, elation, dynamic." in out
+    assert ("--condition 'joy' is not a condition; allowed: no_elation, elation, dynamic, "
+            'any_spell.') in out
 
 
 def test_a_node_that_fails_to_start_fails_the_launch(tmp_path):

@@ -68,14 +68,15 @@ def test_elation_condition_switches_on_once_the_configured_epochs_are_done():
     assert {t.elation_mode for t in robot(condition='elation')} == {'on'}
     assert {t.elation_mode for t in robot(condition='no_elation')} == {'off'}
     assert {t.elation_mode for t in robot(condition='dynamic')} == {'dynamic'}
+    assert {t.elation_mode for t in robot(condition='any_spell')} == {'any_spell'}
 
 
 def test_an_unknown_condition_is_refused_with_one_sentence():
-    with pytest.raises(ValueError, match="one of 'no_elation', 'elation', 'dynamic'"):
+    with pytest.raises(ValueError, match="one of 'no_elation', 'elation', 'dynamic', 'any_spell'"):
         params.build(ExperimenterConfig, {'condition': 'happy'})
     with pytest.raises(ValueError, match='not one of'):
         elation_mode_for('happy', 0, 0)
-    assert set(CONDITIONS) == {'no_elation', 'elation', 'dynamic'}
+    assert set(CONDITIONS) == {'no_elation', 'elation', 'dynamic', 'any_spell'}
 
 
 def test_an_infant_sequence_starts_and_ends_with_two_close_distances_and_shows_all_five():

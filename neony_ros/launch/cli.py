@@ -208,7 +208,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument('--protocol', default=None,
                         help='run experiments: robot (paper Sec. V) or infant (Sec. II)')
     parser.add_argument('--condition', action='append',
-                        help='no_elation, elation or dynamic; repeat for several')
+                        help='no_elation, elation, dynamic or any_spell; repeat for several')
     parser.add_argument('--group', action='append',
                         help='infant protocol: the simulated group; repeat for several')
     parser.add_argument('--seeds', type=int, default=1, help='seeds per condition (default 1)')

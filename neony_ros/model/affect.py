@@ -15,20 +15,40 @@ Sense of control falls as frustration rises: ``sense_of_control = 1 / (1 + f)``;
 no frustration and tends to 0 as frustration grows (the paper: "frustration and sense of control
 are inversely related").
 
-Elation is "a sudden decrease of frustration" after "a prolonged state of frustration". The
-dynamic detector counts consecutive updates that leave ``f >= spell_threshold``; when a spell of at
-least ``spell_trials`` updates ends with a single drop of at least ``drop`` the robot is elated
-for the next ``duration_trials`` outcomes. Modes ``off`` (never elated) and ``on`` (always
-elated: the paper's "with elation" condition, set by the experimenter) override the detector.
+Elation is the paper's "experience of overcoming a prolonged state of frustration that was
+caused by an inability to reach for a desired distant object", related to "a sudden decrease
+of frustration" (its Sec. IV-B). The ``dynamic`` detector reads that sentence literally. A
+*frustrated spell* is a run of consecutive updates that leave ``f >= spell_threshold``; the
+detector remembers the decision states of the spell's failures (an action tried on the object
+and failed: the "inability"; a "none" frustrates but tried nothing). The robot becomes elated
+for the next ``duration_trials`` outcomes when
+
+- a **success** arrives (the object is got),
+- in a decision state where one of the spell's failures was (the object whose absence caused
+  the spell: a close-object success during far failures never triggers it),
+- after a spell of at least ``spell_trials`` updates (prolonged),
+- and frustration falls by at least ``drop`` in that one step (sudden).
+
+A new trigger renews the count; nothing else extends it, so elation is temporary.
+
+Mode ``any_spell`` keeps the detector this project used before 2026-12-23 under a name that says
+what it does: error suppression after *any* frustrated spell ended by a one-step drop of at
+least ``drop``, whatever the outcome and its state (a close success after far failures
+triggers it). It is not the paper's elation (docs/mechanism.md). Modes ``off`` (never elated)
+and ``on`` (always elated: the paper's "with elation" condition, set by the experimenter)
+override both detectors.
 """
 
 from dataclasses import dataclass
 import math
+from typing import Hashable, Optional, Set
 
 from neony_ros.names import Outcome  # noqa: F401 (the model's name for it)
 from neony_ros.params import param
 
-ELATION_MODES = ('off', 'on', 'dynamic')
+ELATION_MODES = ('off', 'on', 'dynamic', 'any_spell')
+#: The modes whose elation a detector decides.
+DETECTED_MODES = ('dynamic', 'any_spell')
 
 
 @dataclass(frozen=True)
@@ -51,19 +71,25 @@ class AffectConfig:
         '2026-12-18).', low=0.0, high=100.0)
     elation_mode: str = param(
         'off', "Elation: 'off' never, 'on' elated now (the paper's with-elation condition), "
-        "'dynamic' the detector decides.", choices=ELATION_MODES)
+        "'dynamic' elated once the object whose absence caused a prolonged frustrated spell is "
+        "got (the paper's elation), 'any_spell' elated after any frustrated spell ended by a "
+        "sudden drop (the detector before 2026-12-23; not the paper's).",
+        choices=ELATION_MODES)
     spell_threshold: float = param(
-        0.6, 'Dynamic elation: frustration at or above this counts as a frustrated spell.',
+        0.6, 'Detected elation: frustration at or above this counts as a frustrated spell '
+        '(a failure or a "none" from rest gives 0.632 at L = dt = 1).',
         low=0.0, high=100.0)
     spell_trials: int = param(
-        2, 'Dynamic elation: minimum length of the frustrated spell (outcomes; 5 before '
-        '2026-12-18, docs/mechanism.md).', low=1, high=100000)
+        10, "Detected elation: a spell must last at least this many outcomes to be "
+        "'prolonged' (10 = a whole epoch of frustration; 2 before 2026-12-23).",
+        low=1, high=100000)
     drop: float = param(
-        0.4, 'Dynamic elation: minimum one-step fall of frustration that ends a spell in elation.',
+        0.4, 'Detected elation: minimum one-step fall of frustration that counts as sudden.',
         low=0.0, high=100.0)
     duration_trials: int = param(
-        200, 'Dynamic elation: how many outcomes elation lasts once triggered (20 before '
-        '2026-12-18, docs/mechanism.md).', low=1, high=100000)
+        50, "Detected elation: outcomes it lasts once triggered; 'temporary' (50 = 5 epochs "
+        'of 10 trials, against 60 epochs after the onset; 200 before 2026-12-23).',
+        low=1, high=100000)
 
 
 def leaky_step(f: float, a_o: float, leak_rate: float, dt: float) -> float:
@@ -86,7 +112,10 @@ class Affect:
         self.config = config
         self.frustration = 0.0
         self.updates = 0
+        #: How often a detector made the robot elated (a renewal counts again).
+        self.triggers = 0
         self._spell = 0
+        self._spell_states: Set[Optional[Hashable]] = set()
         self._elated_left = 0
 
     @property
@@ -110,19 +139,38 @@ class Affect:
         return {Outcome.FAILURE: c.input_failure, Outcome.SUCCESS: c.input_success,
                 Outcome.NONE: c.input_none}[Outcome(outcome)]
 
-    def update(self, outcome: Outcome) -> float:
-        """Integrate one outcome; return the new frustration."""
+    def _triggers(self, outcome: Outcome, state, before: float, after: float) -> bool:
+        """Whether this update starts (or renews) elation under the configured detector."""
+        c = self.config
+        if self._spell < c.spell_trials or before - after < c.drop:
+            return False
+        if c.elation_mode == 'any_spell':
+            return after < c.spell_threshold
+        return outcome == Outcome.SUCCESS and state in self._spell_states
+
+    def update(self, outcome: Outcome, state: Optional[Hashable] = None) -> float:
+        """Integrate one outcome in decision state ``state``; return the new frustration.
+
+        ``state`` says which object the outcome was about (the decision's distance state);
+        ``None`` for a caller with one state only. The detectors run in every mode, so a mode
+        changed at run time finds the spell as it is.
+        """
+        outcome = Outcome(outcome)
         c = self.config
         before = self.frustration
         after = leaky_step(before, self.input_for(outcome), c.leak_rate, c.dt)
         if self._elated_left > 0:
             self._elated_left -= 1
-        if after >= c.spell_threshold:
+        if c.elation_mode in DETECTED_MODES and self._triggers(outcome, state, before, after):
+            self._elated_left = c.duration_trials
+            self.triggers += 1
+            self._spell, self._spell_states = 0, set()
+        elif after >= c.spell_threshold:
             self._spell += 1
+            if outcome == Outcome.FAILURE:
+                self._spell_states.add(state)
         else:
-            if self._spell >= c.spell_trials and before - after >= c.drop:
-                self._elated_left = c.duration_trials
-            self._spell = 0
+            self._spell, self._spell_states = 0, set()
         self.frustration = after
         self.updates += 1
         return after

@@ -34,7 +34,9 @@ class DecisionConfig:
     seed: int = param(0, 'Seed of the random generator that draws the softmax choices.',
                       low=0, high=SEED_MAX, read_only=True)
     learning_rate: float = param(
-        0.1, 'Learning rate alpha of Q <- Q + alpha*delta.', low=0.0, high=1.0)
+        0.5, 'Learning rate alpha of Q <- Q + alpha*delta (0.1 before 2026-12-23: with 0.5 one '
+        'failed reach is enough to stop, as the non-walking infants did; docs/mechanism.md).',
+        low=0.0, high=1.0)
     reward_success: float = param(60.0, 'Reward R when the chosen option succeeds (paper: 60).',
                                   low=-1000.0, high=1000.0)
     reward_failure: float = param(-30.0, 'Reward R when the chosen option fails (paper: -30).',

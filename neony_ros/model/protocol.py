@@ -10,7 +10,9 @@ odds and before every later trial it switches with probability ``switch_probabil
 1..``onset_epoch`` are the young robot's and every later epoch shows only the far object.
 Conditions: ``no_elation`` (the affect node's ``elation_mode`` off throughout), ``elation``
 (off until ``elation_from_epoch`` epochs are complete, then on; default 0 = on for the whole
-run, the paper's simulation), ``dynamic`` (the affect node's detector decides throughout).
+run, the paper's simulation), ``dynamic`` (the affect node's detector of the paper's elation
+decides throughout), ``any_spell`` (the older detector, elation after any frustrated spell,
+decides throughout).
 Epochs are counted the same way for the onset and for elation: "from epoch 40" means once 40
 epochs are done, so ``elation_from_epoch = onset_epoch`` switches both together.
 
@@ -64,14 +66,17 @@ GROUPS: Dict[str, Group] = {
         'off', INFANT_CLOSE_CM, True,
         '12-month-old non-walker: far objects newly interesting (interest, no prior at far '
         'distances), failures learned from'),
+    # Both walker groups are elated throughout: the paper's hypothesis (walkers are in the
+    # elation of newly gained control during the session) written into the model, not a result
+    # of it. Nothing in the session could trigger the detector: no far ball is ever got.
     'walker_with_help': Group(
-        'dynamic', INFANT_CLOSE_CM, True,
-        '12-month-old walking with help: as the non-walker, elation when the detector '
-        'finds a frustrated spell overcome'),
+        'on', INFANT_CLOSE_CM, True,
+        '12-month-old walking with help: as the non-walker, elated (failures ignored) '
+        'throughout, by hypothesis'),
     'walker_without_help': Group(
         'on', INFANT_CLOSE_CM, True,
         '12-month-old walking alone: as the non-walker, elated (failures ignored) '
-        'throughout'),
+        'throughout, by hypothesis'),
 }
 assert tuple(GROUPS) == GROUP_NAMES, 'neony_ros.names.GROUP_NAMES lists the groups'
 
@@ -85,7 +90,8 @@ class ExperimenterConfig:
                           'study).', choices=PROTOCOLS, read_only=True)
     condition: str = param(
         'elation', "Robot protocol: 'no_elation' (affect elation_mode off), 'elation' (on "
-        "from elation_from_epoch), 'dynamic' (the affect node's detector decides).",
+        "from elation_from_epoch), 'dynamic' (the affect node's detector of the paper's "
+        "elation decides), 'any_spell' (the detector before 2026-12-23 decides).",
         choices=CONDITIONS, read_only=True)
     group: str = param(
         'non_walker', 'Infant protocol: the simulated group (see docs/experiment.md).',
@@ -192,8 +198,8 @@ def elation_mode_for(condition: str, epochs_done: int, elation_from_epoch: int) 
         raise ValueError(f'condition {condition!r} is not one of {", ".join(CONDITIONS)}.')
     if condition == 'no_elation':
         return 'off'
-    if condition == 'dynamic':
-        return 'dynamic'
+    if condition in ('dynamic', 'any_spell'):
+        return condition  # the affect node's detector of that name decides
     return 'on' if epochs_done >= elation_from_epoch else 'off'
 
 

@@ -1,6 +1,7 @@
 """affect_node (node name ``affect``): frustration, elation and sense of control.
 
-Consumes ``/decision/outcome`` ([trial, outcome, run]) and, once per outcome, publishes
+Consumes ``/decision/outcome`` ([trial, outcome, run, state]: the state tells the elation
+detector which object the outcome was about) and, once per outcome, publishes
 ``/affect/frustration``, ``/affect/elation``, ``/affect/sense_of_control`` and the bundled
 ``/affect/state`` ([trial, frustration, elation, sense_of_control, run]) that echoes the
 (run, trial) of the outcome it integrated, so the decision node can wait for the update caused
@@ -48,7 +49,7 @@ class AffectNode(Node):
                 f'ignored a {ifc.OUTCOME.name} message with {len(msg.data)} values; expected '
                 f'[{", ".join(ifc.OUTCOME_FIELDS)}].')
             return
-        trial, code, run = (int(v) for v in msg.data)
+        trial, code, run, state = (int(v) for v in msg.data)
         try:
             outcome = Outcome(code)
         except ValueError:
@@ -57,7 +58,7 @@ class AffectNode(Node):
                 f'1 success.')
             return
         if (run, trial) != (self.run, self.trial):
-            self.affect.update(outcome)
+            self.affect.update(outcome, state)
             self.run, self.trial = run, trial
         self._publish()
 

@@ -184,7 +184,7 @@ class DecisionNode(Node):
         reward = self.module.learn(state, option, outcome, elated)
         self.trial += 1
         self._last_outcome = Int32MultiArray(layout=_vector_layout(ifc.OUTCOME_FIELDS),
-                                             data=[self.trial, int(outcome), self.run])
+                                             data=[self.trial, int(outcome), self.run, state])
         self._outcome.publish(self._last_outcome)
         self._choice.publish(String(data=option))
         self._reward.publish(Float64(data=reward))

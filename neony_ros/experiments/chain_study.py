@@ -1,0 +1,140 @@
+"""The full chain in the graph: does detected elation (``dynamic``) give Fig. 6/7's contrast?
+
+The grid and the targets are fixed here, before any run (docs/mechanism.md reports every
+point). At the paper's size (100 epochs of 10 trials, onset after 40, switch probability 0.4),
+seeds 0..9, every other parameter at its default, each point runs condition ``dynamic`` and,
+where its temperature or walking module differs from a point already run, ``no_elation``.
+A point **holds** when, with the same parameters in both conditions,
+
+- ``no_elation`` chooses ``none`` in >= 80 % of the after-onset trials in >= 8 of 10 seeds,
+- ``dynamic`` walks in >= 60 % of them in >= 8 of 10 seeds, and
+- ``dynamic`` is elated in <= 5 % of the pre-onset trials (mean over seeds).
+
+Each point is one ``neony_launch --compose`` run set and one ``neony_report``; the table
+printed at the end comes from the reports' ``summary.json``, per point and per seed (walks
+after the onset, the first walking success, Q(far, walk) at the onset)::
+
+    python -m neony_ros.experiments.chain_study --out runs/chain          # `make chain`
+    python -m neony_ros.experiments.chain_study --out runs/chain --table  # only the table
+"""
+
+import argparse
+import json
+from pathlib import Path
+import subprocess
+import sys
+from typing import Dict, List
+
+#: The grid: one parameter at a time around the defaults, and the most permissive pair.
+POINTS: Dict[str, Dict[str, object]] = {
+    'defaults': {},
+    'tau_gain=8': {'decision.tau_gain': 8.0},
+    'spell_trials=30': {'affect.spell_trials': 30},
+    'duration_trials=200': {'affect.duration_trials': 200},
+    'walking_lr=0.2': {'walking.learning_rate': 0.2},
+    'tau_gain=8,duration_trials=200': {'decision.tau_gain': 8.0, 'affect.duration_trials': 200},
+}
+#: no_elation does not read the detector's parameters: these set which no_elation a point uses.
+NO_ELATION_KEYS = ('decision.tau_gain', 'walking.learning_rate')
+SEEDS = 10
+TARGET_NONE, TARGET_WALK, TARGET_SEEDS, TARGET_ELATED_BEFORE = 0.8, 0.6, 8, 0.05
+
+
+def no_elation_key(point: Dict[str, object]) -> tuple:
+    """The parameters of a point that no_elation reads: points sharing them share its runs."""
+    return tuple(sorted((k, v) for k, v in point.items() if k in NO_ELATION_KEYS))
+
+
+def plan() -> List[tuple]:
+    """Return (folder, conditions, parameters) per run set, no_elation run once per key."""
+    sets, seen = [], {}
+    for name, point in POINTS.items():
+        key = no_elation_key(point)
+        conditions = ['dynamic'] if key in seen else ['dynamic', 'no_elation']
+        seen.setdefault(key, name)
+        sets.append((name, conditions, point))
+    return sets
+
+
+def run_point(out: Path, name: str, conditions, point, seeds: int, jobs: int) -> None:
+    """Run one grid point's run sets through neony_launch, then its report."""
+    bindir = Path(sys.executable).parent
+    folder = out / name
+    argv = [str(bindir / 'neony_launch'), '--compose', '--protocol', 'robot',
+            *[a for c in conditions for a in ('--condition', c)],
+            '--seeds', str(seeds), '--epochs', '100', '--onset-epoch', '40',
+            '--jobs', str(jobs), '--no-report', '--out', str(folder)]
+    for key, value in point.items():
+        argv += ['--set', f'{key}={value}']
+    print(f'chain_study: point {name}: {" ".join(conditions)}, {seeds} seeds', flush=True)
+    subprocess.run(argv, check=True)
+    runs = sorted(str(p) for p in folder.glob('robot-*'))
+    subprocess.run([str(bindir / 'neony_report'), *runs, '--out', str(folder / 'report')],
+                   check=True, stdout=subprocess.DEVNULL)
+
+
+def _rows(out: Path, name: str, condition: str) -> List[dict]:
+    path = out / name / 'report' / 'summary.json'
+    if not path.exists():
+        return []
+    return [r for r in json.loads(path.read_text())['runs'] if r['condition'] == condition]
+
+
+def table(out: Path) -> List[dict]:
+    """Print the per-point verdicts and per-seed facts; return one verdict dict per point."""
+    owner = {}
+    for name, _, point in plan():
+        owner.setdefault(no_elation_key(point), name)
+    verdicts = []
+    for name, point in POINTS.items():
+        dyn = _rows(out, name, 'dynamic')
+        ne = _rows(out, owner[no_elation_key(point)], 'no_elation')
+        if not dyn or not ne:
+            print(f'{name}: not run')
+            continue
+        ne_ok = sum((r['after_onset_none'] or 0) >= TARGET_NONE for r in ne)
+        dyn_ok = sum((r['after_onset_walk'] or 0) >= TARGET_WALK for r in dyn)
+        elated = sum(r['elated_before_onset'] for r in dyn) / len(dyn)
+        holds = ne_ok >= TARGET_SEEDS and dyn_ok >= TARGET_SEEDS and elated <= TARGET_ELATED_BEFORE
+        verdicts.append({'point': name, 'no_elation_seeds': ne_ok, 'dynamic_seeds': dyn_ok,
+                         'elated_before_onset': elated, 'holds': holds, 'seeds': len(dyn)})
+        print(f'\n{name}: no_elation none >= {TARGET_NONE} in {ne_ok} of {len(ne)}; dynamic '
+              f'walk >= {TARGET_WALK} in {dyn_ok} of {len(dyn)}; dynamic elated before onset '
+              f'{elated:.3f}: {"HOLDS" if holds else "fails"}')
+        print('  condition   seed  none   walk   walks  first_success  Q(far,walk)@onset  '
+              'elated_before  elated_after')
+        for r in sorted(ne, key=lambda r: r['seed']) + sorted(dyn, key=lambda r: r['seed']):
+            print(f'  {r["condition"]:<11} {r["seed"]:>4}  {r["after_onset_none"]:.3f}  '
+                  f'{r["after_onset_walk"]:.3f}  {r["walks_after_onset"]:>5}  '
+                  f'{str(r["first_walk_success"]):>13}  {r["q_far_walk_at_onset"]:>17}  '
+                  f'{r["elated_before_onset"]:>13.3f}  {r["elated_after_onset"]:>12.3f}')
+    return verdicts
+
+
+def main(argv=None) -> int:
+    """Run the grid (or only print its table) and print the verdicts."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--out', type=Path, required=True, help='folder of the run sets')
+    parser.add_argument('--seeds', type=int, default=SEEDS)
+    parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--points', nargs='*', choices=list(POINTS), default=None,
+                        help='run only these points (default: every one not run yet)')
+    parser.add_argument('--table', action='store_true', help='print the table, run nothing')
+    args = parser.parse_args(argv)
+    if not args.table:
+        for name, conditions, point in plan():
+            if args.points is not None and name not in args.points:
+                continue
+            if (args.out / name / 'report' / 'summary.json').exists():
+                continue
+            run_point(args.out, name, conditions, point, args.seeds, args.jobs)
+    verdicts = table(args.out)
+    held = [v['point'] for v in verdicts if v['holds']]
+    print(f'\nchain_study: {len(held)} of {len(verdicts)} points hold'
+          f'{": " + ", ".join(held) if held else ""}.')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

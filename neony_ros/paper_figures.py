@@ -72,9 +72,9 @@ def overtake_epoch(run) -> Optional[int]:
 
 def elated_share(run, after: bool) -> float:
     """Share of a robot run's trials decided while elated, before or after the onset."""
+    from neony_ros.report import decided_elated
     tags = run.data.trial_epochs()
-    # The elation a trial is decided (and learned) with is the state after the trial before.
-    elated = np.concatenate([[0.0], run.data.elated()])[:len(tags)]
+    elated = decided_elated(run)[:len(tags)]
     mask = tags > run.onset_epoch if after else tags <= run.onset_epoch
     return float(elated[mask].mean()) if mask.any() else math.nan
 
@@ -112,13 +112,46 @@ def chain_facts(run) -> dict:
     }
 
 
+# What a claim's parameter set leaves out: what identifies a run, not how the model behaves.
+_RUN_IDENTITY = {'seed', 'condition', 'group', 'output', 'exit_when_done', 'place_subscribers',
+                 'trial_subscribers', 'use_sim_time', 'elation_mode', 'mature', 'interest'}
+
+
+def parameter_set(runs) -> dict:
+    """Return the model parameters where the pool's first run differs from the code defaults.
+
+    ``{'node.param': value}`` from the run's effective params file ({} = every default);
+    seeds, the condition and what the experimenter sets per trial are not parameters of it.
+    """
+    from neony_ros.sweep import node_parameters
+    if not runs or not runs[0].params:
+        return {}
+    changed = {}
+    for node, table in node_parameters().items():
+        given = runs[0].params.get(node, {}).get('ros__parameters', {})
+        for name, (default, _spec) in table.items():
+            if name in _RUN_IDENTITY or name not in given:
+                continue
+            value = given[name]
+            same = value == default or (isinstance(default, (list, tuple)) and
+                                        list(value) == list(default))
+            if not same:
+                changed[f'{node}.{name}'] = value
+    return changed
+
+
+def _seeds(runs) -> list:
+    return sorted(r.seed for r in runs if r.seed is not None)
+
+
 def robot_claims(runs) -> dict:
     """Return a condition's after-onset walk and none shares per seed and its switch epoch."""
     from neony_ros.report import after_onset_shares
     shares = [after_onset_shares(r) for r in runs]
     switch = [overtake_epoch(r) for r in runs]
     return {
-        'seeds': len(runs),
+        'seeds': len(runs), 'seed_list': _seeds(runs), 'epochs': runs[0].epochs,
+        'onset_epoch': runs[0].onset_epoch, 'parameters': parameter_set(runs),
         'walk': mean_ci([s['walk'] for s in shares], SHARE),
         'none': mean_ci([s['none'] for s in shares], SHARE),
         'elated_before_onset': mean_ci([elated_share(r, False) for r in runs], SHARE),
@@ -371,5 +404,8 @@ def claims_summary(robot: Dict[str, list], infant: Dict[str, list]) -> dict:
     for runs in infant.values():
         by_point.setdefault(runs[0].grid_label, {})[_group_name(runs[0])] = runs
     for label, pools in by_point.items():
-        out['infant'][label or 'all'] = infant_claims(pools)
+        everyone = [r for runs in pools.values() for r in runs]
+        out['infant'][label or 'all'] = {
+            'seeds': {g: _seeds(runs) for g, runs in pools.items()},
+            'parameters': parameter_set(everyone), **infant_claims(pools)}
     return out

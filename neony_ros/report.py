@@ -6,7 +6,8 @@
 - ``choices_<condition>.png``: the share of each choice per epoch for one condition, mean over
   seeds with 95 % bands, walking onset marked (no_elation is the paper's Fig. 6, elation its
   Fig. 7), and ``conditions.png`` with every condition side by side;
-- ``affect.png``: frustration and the share of elated trials over trials;
+- ``affect.png``: frustration and the share of elated seeds over trials, and the share of
+  each epoch's trials decided while elated;
 - ``walking_success.png``: per epoch, the share of ``walk`` trials that succeeded (the walk
   reached its goal and the reach after it touched the ball);
 - ``q_values.png``: the decision Q-values at the end of the runs;
@@ -239,10 +240,25 @@ def plot_conditions_grid(groups: Dict[str, List[Run]], path: Path) -> Path:
     return path
 
 
+def decided_elated(run: Run) -> np.ndarray:
+    """Whether each trial was decided (and learned) elated: the state after the trial before."""
+    return np.concatenate([[0.0], run.data.elated()])[:run.data.n_trials]
+
+
+def elated_per_epoch(run: Run) -> np.ndarray:
+    """[epochs] share of each epoch's trials decided while elated (NaN: no trial)."""
+    tags, elated = run.data.trial_epochs(), decided_elated(run)
+    return np.array([float(elated[tags == e].mean()) if np.any(tags == e) else math.nan
+                     for e in range(1, run.epochs + 1)])
+
+
 def plot_affect(groups: Dict[str, List[Run]], path: Path) -> Path:
-    """Frustration (mean, 95 % band) and the share of elated seeds over trials."""
+    """Frustration (mean, 95 % band), the share of elated seeds over trials, elation per epoch."""
     plt = _plt()
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig = plt.figure(figsize=(8, 8))
+    top = fig.add_subplot(3, 1, 1)
+    bottom = fig.add_subplot(3, 1, 2, sharex=top)
+    epochs_ax = fig.add_subplot(3, 1, 3)
     for name, runs in groups.items():
         n = min(r.data.n_trials for r in runs)
         if n == 0:
@@ -253,11 +269,21 @@ def plot_affect(groups: Dict[str, List[Run]], path: Path) -> Path:
         top.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
         elated, _, _, _ = mean_band([r.data.elated()[:n] for r in runs])
         bottom.plot(x, 100 * elated, color=line.get_color(), label=name, linewidth=0.8)
+        epochs = min(r.epochs for r in runs)
+        per_epoch, lo, hi, _ = mean_band([elated_per_epoch(r)[:epochs] for r in runs])
+        ex = np.arange(1, epochs + 1)
+        epochs_ax.plot(ex, 100 * per_epoch, color=line.get_color(), label=name, linewidth=1.0)
+        epochs_ax.fill_between(ex, 100 * lo, 100 * hi, color=line.get_color(), alpha=0.15,
+                               linewidth=0)
+        epochs_ax.axvline(runs[0].onset_epoch + 0.5, color='grey', linestyle=':', linewidth=0.8)
     top.set_ylabel('frustration')
     top.legend(fontsize=8)
     bottom.set_ylabel('% of seeds elated')
     bottom.set_xlabel('trial')
     bottom.set_ylim(-5, 105)
+    epochs_ax.set_ylabel('% of trials decided elated')
+    epochs_ax.set_xlabel('epoch (dotted: walking onset)')
+    epochs_ax.set_ylim(-5, 105)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -389,7 +415,10 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
                 'after_onset_none': _num(after.get('none')),
                 'after_onset_walk_success': _num(_nanmean(walk)) if len(walk) and
                 np.any(~np.isnan(walk)) else None,
-                **(chain_facts(r) if robot else {}),
+                **(chain_facts(r) if robot else {
+                    'elated_at_presentations': _num(_nanmean(
+                        decided_elated(r)[r.data.trial_epochs() >= 1]))
+                    if r.data.n_trials else None}),
                 'wall_time_s': r.extra.get('wall_time_s'),
                 'real_time_factor': r.extra.get('real_time_factor'),
             }
@@ -543,7 +572,9 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
     written.extend(write_paper_figures(robot, infant, out))
     rows = summary_rows(runs)
     with open(out / 'summary.csv', 'w', newline='') as stream:
-        writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ['run'])
+        # robot and infant rows have columns of their own: every column, in first-seen order
+        writer = csv.DictWriter(stream, fieldnames=list(dict.fromkeys(
+            k for row in rows for k in row)) or ['run'])
         writer.writeheader()
         writer.writerows(rows)
     written.append(out / 'summary.csv')

@@ -5,9 +5,15 @@ from types import SimpleNamespace as Msg
 
 import numpy as np
 import pytest
-from test_report import synthetic_run
+from test_report import _dims, synthetic_run
 
-from neony_ros.paper_figures import infant_claims, overtake_epoch, robot_claims, SWITCH_RUN
+from neony_ros.paper_figures import (
+    chain_facts,
+    infant_claims,
+    overtake_epoch,
+    robot_claims,
+    SWITCH_RUN,
+)
 from neony_ros.report import Run, RunData, write_figures
 
 
@@ -105,3 +111,36 @@ def test_the_report_adds_the_paper_forms_and_sensitivity_maps_of_a_sweep(tmp_pat
     claims = json.loads((tmp_path / 'sweep' / 'summary.json').read_text())['claims']
     assert claims['robot']['dynamic tau_gain=4,input_none=1']['seeds_walk_at_least_0.6'] == 2
     assert claims['infant']['learning_rate=0.3']['ratio_walkers_to_non_walkers'] == 'inf'
+
+
+def test_chain_facts_give_per_seed_walks_first_success_q_at_onset_and_elation():
+    # Two young epochs at the close state 0, then three mature epochs at the far state 5:
+    # walk fails twice, then succeeds; elated from the first success on.
+    onset, trials = 2, 4
+    data = RunData(name='robot-dynamic-seed3', seed=3)
+    data.add('/experiment/protocol', Msg(data='robot'), 0)
+    data.add('/experiment/condition', Msg(data='dynamic'), 0)
+    mature = [('none', 0), ('walk', -1), ('none', 0), ('walk', -1),
+              ('walk', 1), ('walk', 1), ('none', 0), ('walk', 1), ('walk', 1), ('walk', 1),
+              ('walk', 1), ('walk', 1)]
+    k, elated = 0, 0.0
+    data.add('/decision/q_values', Msg(data=[0.0] * 18, layout=_dims(6, 3)), 0)  # at start
+    for e in range(1, onset + 4):
+        data.add('/experiment/epoch', Msg(data=e), 0)
+        for t in range(1, trials + 1):
+            k += 1
+            choice, outcome = ('reach', 1) if e <= onset else mature[k - onset * trials - 1]
+            state = 0 if e <= onset else 5
+            elated = 1.0 if (e > onset and outcome == 1) or elated else 0.0
+            data.add('/experiment/trial', Msg(data=[e, t]), 0)
+            data.add('/decision/outcome', Msg(data=[k, outcome, 7, state]), 0)
+            data.add('/decision/choice', Msg(data=choice), 0)
+            data.add('/affect/state', Msg(data=[k, 0.5, elated, 0.7, 7]), 0)
+            q = np.zeros((6, 3))
+            q[5, 1] = -4.0 - k  # Q(far, walk) after trial k
+            data.add('/decision/q_values', Msg(data=list(q.ravel()), layout=_dims(6, 3)), 0)
+    params = {'experimenter': {'ros__parameters': {'epochs': onset + 3, 'onset_epoch': onset}}}
+    facts = chain_facts(Run(data, 'robot', 'dynamic', 3, params))
+    assert facts == {'elated_before_onset': 0.0, 'elated_after_onset': round(7 / 12, 4),
+                     'walks_after_onset': 9, 'first_walk_success': 5,
+                     'q_far_walk_at_onset': -12.0, 'elation_rises': 1}

@@ -1,4 +1,4 @@
-"""The full chain in the graph: does detected elation (``dynamic``) give Fig. 6/7's contrast?
+"""The full chain in the graph: whether detected elation (`dynamic`) gives Fig. 6/7's contrast.
 
 The grid and the targets are fixed here, before any run (docs/mechanism.md reports every
 point). At the paper's size (100 epochs of 10 trials, onset after 40, switch probability 0.4),
@@ -41,7 +41,7 @@ TARGET_NONE, TARGET_WALK, TARGET_SEEDS, TARGET_ELATED_BEFORE = 0.8, 0.6, 8, 0.05
 
 
 def no_elation_key(point: Dict[str, object]) -> tuple:
-    """The parameters of a point that no_elation reads: points sharing them share its runs."""
+    """Return the parameters of a point that no_elation reads (points sharing them share runs)."""
     return tuple(sorted((k, v) for k, v in point.items() if k in NO_ELATION_KEYS))
 
 

@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity test test-strict lint bench bench-all soak experiments facts setup clean
+.PHONY: run paper sensitivity chain test test-strict lint bench bench-all soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -26,10 +26,11 @@ $(TEST_STAMP): $(STAMP) requirements-test.txt
 	@touch $(TEST_STAMP)
 
 # `make run` = the paper's mechanism in at most 15 minutes on 2 cores: the three robot conditions
-# (no_elation, dynamic: elation when the affect node detects a frustrated spell overcome,
-# elation: forced on; 5 seeds, 30 epochs of 10 trials, walking onset after epoch 15), the infant
-# protocol (4 groups x 10 seeds), then the report in runs/make-run/report. `make paper` is the
-# full study at the paper's size (hours), `make sensitivity` the robustness grids.
+# (no_elation; elation: forced on, the paper's simulation; dynamic: elation once the far object
+# is got after a prolonged frustrated spell, the paper's elation detected; 5 seeds, 30 epochs of
+# 10 trials, walking onset after epoch 15), the infant protocol (4 groups x 10 seeds), then the
+# report in runs/make-run/report. `make paper` is the full study at the paper's size (hours),
+# `make chain` the grid of the detected chain, `make sensitivity` the robustness grids.
 RUN_OUT ?= runs/make-run
 PAPER_OUT ?= runs/paper
 SENS_OUT ?= runs/sensitivity
@@ -58,17 +59,25 @@ paper: $(TEST_STAMP)
 	  $(PAPER_OUT)/infant-* --out $(PAPER_OUT)/report
 	$(MAKE) sensitivity SENS_OUT=$(PAPER_OUT)/sensitivity
 
-# The robustness of the claims (hours on 2 cores): the after-onset walk share of both robot
-# conditions over learning_rate x tau_gain at the paper's size, and Fig. 2's ratios over
-# learning_rate x infant_interest, 5 seeds a point; `make sensitivity ENGINE=ray` runs them as
-# Ray tasks. Heat maps in $(SENS_OUT)/report-robot and report-infant (sensitivity_*.png).
+# The full chain (detected elation, condition dynamic) against no_elation at the paper's size,
+# over the grid and targets fixed in neony_ros/experiments/chain_study.py (10 seeds a point;
+# about an hour on 2 cores); prints every point and seed. docs/mechanism.md reports it.
+CHAIN_OUT ?= runs/chain
+chain: $(TEST_STAMP)
+	$(PY) -m neony_ros.experiments.chain_study --out $(CHAIN_OUT)
+
+# The robustness of the claims around the defaults (hours on 2 cores): the after-onset shares of
+# the forced contrast (elation, no_elation) over learning_rate x tau_gain at the paper's size,
+# and Fig. 2's rates over learning_rate x infant_interest, 5 seeds a point (the defaults, 0.5,
+# 4 and 20, are grid points); `make sensitivity ENGINE=ray` runs them as Ray tasks. Heat maps
+# in $(SENS_OUT)/report-robot and report-infant (sensitivity_*.png).
 sensitivity: $(TEST_STAMP)
 	rm -rf $(SENS_OUT)
-	$(LAUNCH) --protocol robot --condition dynamic --condition no_elation --seeds 5 \
-	  --epochs 100 --sweep decision.learning_rate=0.1,0.3 --sweep decision.tau_gain=4,6,10 \
+	$(LAUNCH) --protocol robot --condition elation --condition no_elation --seeds 5 \
+	  --epochs 100 --sweep decision.learning_rate=0.3,0.5,0.7 --sweep decision.tau_gain=4,8 \
 	  --engine $(ENGINE) --jobs 2 --no-report --out $(SENS_OUT)
-	$(LAUNCH) --protocol infant $(GROUPS) --seeds 5 --sweep decision.learning_rate=0.1,0.3,0.5 \
-	  --sweep experimenter.infant_interest=10,30 --engine $(ENGINE) --jobs 2 --no-report \
+	$(LAUNCH) --protocol infant $(GROUPS) --seeds 5 --sweep decision.learning_rate=0.3,0.5,0.7 \
+	  --sweep experimenter.infant_interest=10,20,30 --engine $(ENGINE) --jobs 2 --no-report \
 	  --out $(SENS_OUT)
 	$(VENV)/bin/neony_report $(SENS_OUT)/robot-* --out $(SENS_OUT)/report-robot
 	$(VENV)/bin/neony_report $(SENS_OUT)/infant-* --out $(SENS_OUT)/report-infant

@@ -25,6 +25,8 @@ import subprocess
 import sys
 from typing import Dict, List
 
+import numpy as np
+
 #: The grid: one parameter at a time around the defaults, and the most permissive pair.
 POINTS: Dict[str, Dict[str, object]] = {
     'defaults': {},
@@ -111,6 +113,42 @@ def table(out: Path) -> List[dict]:
     return verdicts
 
 
+def plot(out: Path, path: Path) -> Path:
+    """Draw every seed of every point against the two targets: ``path`` (a PNG)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    owner = {}
+    for name, _, point in plan():
+        owner.setdefault(no_elation_key(point), name)
+    names = [n for n in POINTS if _rows(out, n, 'dynamic')]
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    for i, name in enumerate(names):
+        ne = [r['after_onset_none'] for r in _rows(out, owner[no_elation_key(POINTS[name])],
+                                                     'no_elation')]
+        dyn = [r['after_onset_walk'] for r in _rows(out, name, 'dynamic')]
+        jitter = (np.arange(len(ne)) - len(ne) / 2) * 0.015
+        ax.scatter(i - 0.15 + jitter, ne, s=14, color='tab:blue',
+                   label='no_elation: none' if i == 0 else None)
+        jitter = (np.arange(len(dyn)) - len(dyn) / 2) * 0.015
+        ax.scatter(i + 0.15 + jitter, dyn, s=14, color='tab:orange',
+                   label='dynamic: walk' if i == 0 else None)
+    ax.axhline(TARGET_NONE, color='tab:blue', linestyle='--', linewidth=0.8)
+    ax.axhline(TARGET_WALK, color='tab:orange', linestyle='--', linewidth=0.8)
+    ax.set_xlim(-0.5, len(names) - 0.5)
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels([n.replace(',', ',\n') for n in names], fontsize=8)
+    ax.set_ylabel('share of the after-onset trials')
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_title("The chain at the paper's size, one dot per seed (dashed: the targets)",
+                 fontsize=10)
+    ax.legend(fontsize=8, loc='center right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     """Run the grid (or only print its table) and print the verdicts."""
     parser = argparse.ArgumentParser(description=__doc__,
@@ -130,6 +168,8 @@ def main(argv=None) -> int:
                 continue
             run_point(args.out, name, conditions, point, args.seeds, args.jobs)
     verdicts = table(args.out)
+    if verdicts:
+        print(f'chain_study: wrote {plot(args.out, args.out / "chain.png")}')
     held = [v['point'] for v in verdicts if v['holds']]
     print(f'\nchain_study: {len(held)} of {len(verdicts)} points hold'
           f'{": " + ", ".join(held) if held else ""}.')

@@ -116,8 +116,24 @@ def test_interest_raises_reach_once_in_a_state_never_met():
     assert module.q.values[far].tolist() == [20.0, 0.0, 0.0]
     module.learn(far, 'reach', Outcome.FAILURE, elated=False)
     module.choose(far, 0.0)  # met before: no second raise
-    assert module.q.values[far, 0] == pytest.approx(20.0 + 0.1 * (-30.0 - 20.0))
+    alpha = module.config.learning_rate
+    assert module.q.values[far, 0] == pytest.approx(20.0 + alpha * (-30.0 - 20.0))
     assert module.q.values[module.state_of(0.10)].tolist() == [0.0, 0.0, 0.0]
+
+
+def test_at_the_default_learning_rate_one_failed_reach_makes_none_better_unless_elated():
+    # Fig. 2's non-walkers stop after one failure; elated walkers keep reaching.
+    for elated, reach_wins in ((False, False), (True, True)):
+        module = DecisionModule(DecisionConfig(interest=20.0))
+        far = module.state_of(0.30)
+        module.meet(far)
+        module.learn(far, 'reach', Outcome.FAILURE, elated=elated)
+        reach, _, none = module.q.values[far]
+        assert bool(reach > none) == reach_wins, (elated, module.q.values[far])
+    slow = DecisionModule(DecisionConfig(interest=20.0, learning_rate=0.1))  # the old default
+    slow.meet(far)
+    slow.learn(far, 'reach', Outcome.FAILURE, elated=False)
+    assert slow.q.values[far, 0] > slow.q.values[far, 2]
 
 
 def test_interest_zero_gives_the_choices_of_plain_softmax():

@@ -113,8 +113,9 @@ def chain_facts(run) -> dict:
 
 
 # What a claim's parameter set leaves out: what identifies a run, not how the model behaves.
-_RUN_IDENTITY = {'seed', 'condition', 'group', 'protocol', 'output', 'exit_when_done', 'place_subscribers',
-                 'trial_subscribers', 'use_sim_time', 'elation_mode', 'mature', 'interest'}
+_RUN_IDENTITY = {'seed', 'condition', 'group', 'protocol', 'output', 'exit_when_done',
+                 'place_subscribers', 'trial_subscribers', 'use_sim_time', 'elation_mode',
+                 'mature', 'interest'}
 
 
 def parameter_set(runs) -> dict:

@@ -152,8 +152,9 @@ class Affect:
         """Integrate one outcome in decision state ``state``; return the new frustration.
 
         ``state`` says which object the outcome was about (the decision's distance state);
-        ``None`` for a caller with one state only. The detectors run in every mode, so a mode
-        changed at run time finds the spell as it is.
+        ``None`` for a caller with one state only. The spell is tracked in every mode, so a
+        mode changed at run time finds it as it is; only a detected mode triggers elation,
+        which then covers the next ``duration_trials`` outcomes' learning.
         """
         outcome = Outcome(outcome)
         c = self.config

@@ -29,7 +29,7 @@ import json
 import math
 from pathlib import Path
 import sys
-from typing import Dict, Iterable, List, Sequence
+from typing import Dict, Iterable, List, Optional, Sequence
 import warnings
 
 import numpy as np
@@ -386,6 +386,13 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
 
 # ------------------------------------------------------------------------------- tables
 
+def _elated_in_test(run: Run) -> Optional[float]:
+    """Share of an infant run's test presentations (epochs 1..) decided while elated."""
+    tags = run.data.trial_epochs()
+    test = decided_elated(run)[:len(tags)][tags >= 1]
+    return _num(test.mean()) if len(test) else None
+
+
 def summary_rows(runs: Sequence[Run]) -> List[dict]:
     """One row per run: who it was, what it chose before and after onset, the bag's state.
 
@@ -416,9 +423,7 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
                 'after_onset_walk_success': _num(_nanmean(walk)) if len(walk) and
                 np.any(~np.isnan(walk)) else None,
                 **(chain_facts(r) if robot else {
-                    'elated_at_presentations': _num(_nanmean(
-                        decided_elated(r)[r.data.trial_epochs() >= 1]))
-                    if r.data.n_trials else None}),
+                    'elated_at_presentations': _elated_in_test(r)}),
                 'wall_time_s': r.extra.get('wall_time_s'),
                 'real_time_factor': r.extra.get('real_time_factor'),
             }

@@ -127,3 +127,13 @@ def test_the_report_writes_every_figure_and_a_row_per_run(tmp_path):
     assert groups['elation']['after_onset_walk']['mean'] == 1.0
     assert groups['no_elation']['seeds'] == 3
     assert len((tmp_path / 'summary.csv').read_text().splitlines()) == 1 + len(runs)
+
+
+def test_an_infant_row_says_how_many_test_presentations_were_decided_elated():
+    elated = synthetic_run('elation', 0, epochs=3, onset=0, protocol='infant')
+    plain = synthetic_run('no_elation', 1, epochs=3, onset=0, protocol='infant')
+    rows = {r['condition']: r for r in summary_rows([elated, plain])}
+    # the first presentation follows no elated update; every later one does
+    assert rows['elation']['elated_at_presentations'] == pytest.approx(11 / 12, abs=1e-4)
+    assert rows['no_elation']['elated_at_presentations'] == 0.0
+    assert 'walks_after_onset' not in rows['elation']  # robot-only columns stay robot's

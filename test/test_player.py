@@ -115,7 +115,7 @@ def test_a_recorded_affect_node_run_replays_value_for_value_to_another_process(g
                                                ifc.OUTCOME.qos)
         assert graph.spin_until(lambda: outcome.get_subscription_count() == 2, 20.0)
         for trial, o in enumerate([-1, -1, 1, 0, -1, 1, 1, -1], start=1):
-            outcome.publish(Int32MultiArray(data=[trial, o, 1]))  # [trial, outcome, run]
+            outcome.publish(Int32MultiArray(data=[trial, o, 1, 0]))  # [trial, outcome, run, state]
         assert graph.spin_until(lambda: len(live.values) == 9, 10.0)  # the first + 8
 
         def recorded():  # chunks reach the file at 0.1 s of age

@@ -42,7 +42,6 @@ class RunData:
         self.outcomes: Dict[int, int] = {}
         self.affect: Dict[int, tuple] = {}  # trial -> (frustration, elated)
         self.states: Dict[int, int] = {}  # trial -> decision state (bags before 2026-12-23: none)
-        self.q_values: Optional[np.ndarray] = None
         self.q_history: List[np.ndarray] = []  # every /decision/q_values, in order
         self.q_labels: List[str] = []
         self.reach_rates: Optional[np.ndarray] = None  # infant: percent, distance x time
@@ -76,8 +75,7 @@ class RunData:
                                                    bool(msg.data[_AFFECT_ELATION]))
         elif topic == names.Q_VALUES:
             dims = [d.size for d in msg.layout.dim] or [len(msg.data)]
-            self.q_values = np.asarray(msg.data, dtype=float).reshape(dims)
-            self.q_history.append(self.q_values)
+            self.q_history.append(np.asarray(msg.data, dtype=float).reshape(dims))
             if len(msg.layout.dim) > 1:
                 self.q_labels = [d.label for d in msg.layout.dim]
         elif topic == names.EXPERIMENT_REACH_RATES:
@@ -124,6 +122,11 @@ class RunData:
         """Whether the robot was elated after each trial."""
         return np.array([self.affect.get(k + 1, (0.0, False))[1] for k in range(self.n_trials)],
                         dtype=float)
+
+    @property
+    def q_values(self) -> Optional[np.ndarray]:
+        """The last Q-values published (None: none recorded)."""
+        return self.q_history[-1] if self.q_history else None
 
     def q_after(self, trial: int) -> Optional[np.ndarray]:
         """Q-values after trial ``trial`` (0: before the first), None if not recorded.

@@ -58,6 +58,14 @@ def plan() -> List[tuple]:
     return sets
 
 
+def no_elation_owners() -> Dict[tuple, str]:
+    """Return, per no_elation key, the point whose folder holds those no_elation runs."""
+    owners: Dict[tuple, str] = {}
+    for name, _, point in plan():
+        owners.setdefault(no_elation_key(point), name)
+    return owners
+
+
 def run_point(out: Path, name: str, conditions, point, seeds: int, jobs: int) -> None:
     """Run one grid point's run sets through neony_launch, then its report."""
     bindir = Path(sys.executable).parent
@@ -84,9 +92,7 @@ def _rows(out: Path, name: str, condition: str) -> List[dict]:
 
 def table(out: Path) -> List[dict]:
     """Print the per-point verdicts and per-seed facts; return one verdict dict per point."""
-    owner = {}
-    for name, _, point in plan():
-        owner.setdefault(no_elation_key(point), name)
+    owner = no_elation_owners()
     verdicts = []
     for name, point in POINTS.items():
         dyn = _rows(out, name, 'dynamic')
@@ -118,9 +124,7 @@ def plot(out: Path, path: Path) -> Path:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    owner = {}
-    for name, _, point in plan():
-        owner.setdefault(no_elation_key(point), name)
+    owner = no_elation_owners()
     names = [n for n in POINTS if _rows(out, n, 'dynamic')]
     fig, ax = plt.subplots(figsize=(9, 4.2))
     for i, name in enumerate(names):

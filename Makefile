@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity chain test test-strict lint bench bench-all soak experiments facts setup clean
+.PHONY: run paper sensitivity chain test test-strict lint docs bench bench-all soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -96,6 +96,10 @@ test-strict: $(TEST_STAMP)
 
 lint: $(TEST_STAMP)
 	$(PY) -m ruff check neony_ros test setup.py
+
+# Regenerate the parameter tables of docs/nodes.md from the typed specs.
+docs: $(TEST_STAMP)
+	$(PY) -m neony_ros.config.docs
 
 # Every benchmark prints its own figures; the targets come together in one table at the end.
 BENCH_FIGURES ?= runs/bench-figures.jsonl

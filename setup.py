@@ -31,16 +31,17 @@ EXTRAS = {'gym': [TEST['gymnasium']], 'ray': [TEST['ray']],
           'test': [pin for name, pin in TEST.items() if name not in ('gymnasium', 'ray')]}
 
 # Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`),
-# listed once in neony_ros/names.py (read as a file: setup.py does not import the package).
-NODE_NAMES = runpy.run_path(str(HERE / PACKAGE / 'names.py'))['NODE_NAMES']
-NODES = {f'{node}_node': f'{PACKAGE}.nodes.{node}:main' for node in NODE_NAMES}
+# listed once in neony_ros/config/registry.py (read as a file: setup.py does not import the
+# package).
+REGISTRY = runpy.run_path(str(HERE / PACKAGE / 'config' / 'registry.py'))['NODES']
+NODES = {node.executable: f'{node.module}:main' for node in REGISTRY}
 
 TOOLS = {
     'neony_launch': 'neony_ros.launch:main',
     'neony_render': 'neony_ros.physics.render:main',
-    'neony_report': 'neony_ros.report:main',
-    'neony_bag': 'neony_ros.bag.cli:main',
-    'neony_container': 'neony_ros.nodes.container:main',
+    'neony_report': 'neony_ros.analysis.report:main',
+    'neony_bag': 'neony_ros.bag_verbs:main',
+    'neony_container': 'neony_ros.launch.container:main',
 }
 
 setup(

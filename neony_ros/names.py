@@ -1,11 +1,10 @@
 """Every name of the graph as plain data, importable without rclpy.
 
 Topic and service names, the layout of each array message, the decision's choices, the
-outcome codes, the protocols, conditions and infant groups, the nodes of the graph, the
-onset default and the seed range. :mod:`neony_ros.interfaces` adds the message types and
-QoS on top (under the same identifiers: ``names.CHOICE`` is the name ``'/decision/choice'``,
-``interfaces.CHOICE`` the Topic of that name); the report, the launcher, the model, the
-experiments and the benchmarks read the names from here.
+outcome codes, the protocols, conditions and infant groups, the onset default and the seed
+range. The nodes are listed in :mod:`neony_ros.config.registry`; :mod:`neony_ros.ros.topics`
+gives each topic name here its message type and QoS (``names.CHOICE`` is the name
+``'/decision/choice'``, ``topics.CHOICE`` the Topic of that name).
 """
 
 import enum
@@ -36,31 +35,6 @@ GROUP_NAMES = ('nine_month', 'non_walker', 'walker_with_help', 'walker_without_h
 DEFAULT_ONSET_EPOCH = 40
 #: The nodes' seed parameters: [0, SEED_MAX].
 SEED_MAX = 2**31 - 1
-
-# ---------------------------------------------------------------------------- the graph
-
-#: Every node of the package, in the order docs/nodes.md lists them. Node ``n`` is the executable
-#: ``n_node`` (``ros2 run neony_ros n_node``), the module ``neony_ros.nodes.n`` (its ``main``).
-NODE_NAMES = ('sim', 'walking', 'reaching', 'affect', 'decision', 'experimenter', 'recorder',
-              'player', 'viewer')
-
-#: (executable, node name, seeded, what it is) in start order; the names are public.
-GRAPH = (
-    ('sim_node', 'sim', True, 'MuJoCo physics, sim time, the object'),
-    ('reaching_node', 'reaching', False, 'the predefined arm reach'),
-    ('walking_node', 'walking', True, 'the walking Q-module'),
-    ('affect_node', 'affect', False, 'frustration, elation, sense of control'),
-    ('decision_node', 'decision', True, 'the decision Q-module'),
-    ('experimenter_node', 'experimenter', True, "the paper's protocols"),
-    ('recorder_node', 'recorder', False, 'the MCAP bag of the run'),
-)
-NODE_OF = {exe: node for exe, node, *_ in GRAPH}
-GRAPH_NAMES = tuple(node for _, node, *_ in GRAPH)
-#: The live view (a Foxglove WebSocket server): started beside a graph on request
-#: (``neony_launch --view``, ``neony_bag play --view``), not part of a run's graph.
-VIEWER = ('viewer_node', 'viewer', False, 'the Foxglove WebSocket live view')
-#: The node name of every executable the launcher may start: the graph's and the viewer's.
-EXE_NODES = {**NODE_OF, VIEWER[0]: VIEWER[1]}
 
 # ---------------------------------------------------------------------------- topics, services
 

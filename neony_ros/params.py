@@ -3,12 +3,22 @@
 Each configurable value is declared once, as a dataclass field whose metadata says what it
 means and which values are allowed. The nodes turn these specs into ROS parameter descriptors
 (description and range), the YAML file mirrors the defaults (a test checks it), and every
-bad value is refused with one sentence naming the parameter and the allowed values.
+bad value is refused with one sentence naming the parameter and the allowed values: a
+:class:`UsageError`, the package's one error for "the user asked for something wrong".
 """
 
 from dataclasses import dataclass, field, fields, MISSING
 import math
 from typing import Any, Callable, Optional, Sequence
+
+
+class UsageError(ValueError):
+    """The user asked for something not allowed: one sentence, what was wrong and what is allowed.
+
+    Engines and nodes raise it; each executable turns it into its sentence on stderr and exit
+    status 2 in one place (a node: :func:`neony_ros.ros.process.run_nodes`; a CLI: its
+    ``main``).
+    """
 
 
 @dataclass(frozen=True)
@@ -146,21 +156,21 @@ def check_value(name: str, value: Any, default: Any, spec: Spec) -> Optional[str
 
 
 def build(cls, values: dict):
-    """Build config ``cls`` from ``values``, raising ValueError with a sentence on a bad value.
+    """Build config ``cls`` from ``values``, raising UsageError (a sentence) on a bad value.
 
     Unknown keys are refused as well: a misspelt parameter must not be silently ignored.
     """
     table = specs(cls)
     unknown = sorted(set(values) - set(table))
     if unknown:
-        raise ValueError(
+        raise UsageError(
             f'unknown parameter(s) {", ".join(unknown)}; known: {", ".join(sorted(table))}.')
     kwargs = {}
     for name, value in values.items():
         default, spec = table[name]
         why = check_value(name, value, default, spec)
         if why:
-            raise ValueError(why)
+            raise UsageError(why)
         if isinstance(default, tuple) and spec.strings:
             value = tuple(value)
         elif isinstance(default, tuple):

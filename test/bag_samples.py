@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 
 from neony_ros.bag import QosRecord
-from neony_ros.inprocess import InProcessGraph
+from neony_ros.ros.inprocess import InProcessGraph
 
 T0 = 1_765_000_000_000_000_000  # a log time in 2025, in ns since the epoch
 

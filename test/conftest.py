@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 # Set before any test imports rclpy: rcl reads these when a context is initialised.
 # Two suite runs on one machine must never cross-talk: a domain of the run's own unless the

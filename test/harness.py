@@ -17,9 +17,9 @@ from rclpy.task import Future
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from neony_ros import interfaces as ifc
-from neony_ros.inprocess import InProcessGraph
 from neony_ros.launch.processes import stop_and_read
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.inprocess import InProcessGraph
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -5,7 +5,8 @@ import math
 from hypothesis import given, strategies as st
 import pytest
 
-from neony_ros.model.affect import Affect, AffectConfig, leaky_step, Outcome, sense_of_control
+from neony_ros.model.affect import Affect, AffectConfig, leaky_step, sense_of_control
+from neony_ros.names import Outcome
 
 rates = st.floats(min_value=0.01, max_value=10.0)
 steps = st.floats(min_value=0.01, max_value=5.0)

@@ -16,7 +16,8 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from harness import REPO
-from neony_ros import launch, report
+from neony_ros import launch
+from neony_ros.analysis import report
 from neony_ros.paths import default_params_file
 
 

@@ -13,9 +13,12 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from neony_ros.bag import BagError, BagReader, BagWriter, QosRecord
-from neony_ros.bag.cli import build_parser, flatten, main, play_ros_args, record_ros_args
-from neony_ros.inprocess import InProcessGraph
-from neony_ros.interfaces import PLAYER_RESUME
+from neony_ros.bag_verbs import build_parser, main
+from neony_ros.bag_verbs.export import flatten
+from neony_ros.bag_verbs.play import play_ros_args
+from neony_ros.bag_verbs.record import record_ros_args
+from neony_ros.ros.inprocess import InProcessGraph
+from neony_ros.ros.topics import PLAYER_RESUME
 
 REPO = Path(__file__).resolve().parent.parent
 

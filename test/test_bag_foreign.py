@@ -19,12 +19,13 @@ from rosbags.rosbag2 import StoragePlugin, Writer as RosbagsWriter
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from std_msgs.msg import Float64
 
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagError, BagReader
-from neony_ros.bag.cli import format_info, main
-from neony_ros.inprocess import InProcessGraph
-from neony_ros.nodes.parameters import ConfigError
+from neony_ros.bag_verbs import main
+from neony_ros.bag_verbs.info import format_info
 from neony_ros.nodes.player import PlayerNode
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.inprocess import InProcessGraph
 
 T0 = 1_765_000_000_000_000_000
 ARRAYS = 'test_msgs/msg/Arrays'
@@ -356,7 +357,7 @@ def test_the_player_refuses_a_named_topic_of_an_uninstalled_type(graph, tmp_path
     write_rosbags_bag(tmp_path / 'bag', n=1)
     overrides = [Parameter('bag', value=str(tmp_path / 'bag')),
                  Parameter('topics', value=['/arrays'])]
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(UsageError) as info:
         graph.add(PlayerNode(exit_at_end=False, context=graph.context,
                              parameter_overrides=overrides))
     assert str(info.value).startswith('/arrays is not replayed: its type test_msgs/msg/Arrays')

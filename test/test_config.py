@@ -8,8 +8,7 @@ import yaml
 
 from harness import CONFIG, REPO
 from neony_ros import params
-from neony_ros.bag.config import PlayerConfig, RecorderConfig
-from neony_ros.live import ViewerConfig
+from neony_ros.bag.config import PlayerConfig, RecorderConfig, ViewerConfig
 from neony_ros.model.affect import AffectConfig
 from neony_ros.model.decision import DecisionConfig
 from neony_ros.model.reaching import ReachingConfig
@@ -63,7 +62,7 @@ def documented_parameter_tables() -> dict:
     heading of its level; a row of its ``| parameter | default | ...`` table names one
     parameter or several (then the default cell lists as many values, comma-separated, or
     points at ``config/neony.yaml``). The tables are generated from the specs
-    (``neony_ros.docs_params``); this reads them as a reader does.
+    (``neony_ros.config.docs``); this reads them as a reader does.
     """
     with open(os.path.join(REPO, 'docs', 'nodes.md')) as f:
         lines = f.read().splitlines()
@@ -144,7 +143,7 @@ def test_docs_nodes_md_documents_every_parameter_of_every_node_with_its_default(
 
 
 def test_the_names_a_node_is_given_are_told_apart_by_section(tmp_path):
-    from neony_ros.nodes.parameters import addressed_names
+    from neony_ros.ros.parameters import addressed_names
     f = tmp_path / 'p.yaml'
     f.write_text(yaml.safe_dump({
         '/**': {'ros__parameters': {'use_sim_time': True, 'seed': 3}},

@@ -13,13 +13,15 @@ from std_msgs.msg import Float64, Int32MultiArray
 from std_srvs.srv import Trigger
 
 from harness import Graph, ModuleServers, publish_distance, Recorder, replay_choices
-from neony_ros import interfaces as ifc
-from neony_ros.model.affect import Affect, AffectConfig, Outcome
+from neony_ros import names
+from neony_ros.model.affect import Affect, AffectConfig
 from neony_ros.model.decision import OPTIONS
 from neony_ros.model.learning import steady_state_q
+from neony_ros.names import Outcome
 from neony_ros.nodes.affect import AffectNode
 from neony_ros.nodes.decision import DecisionNode
-from neony_ros.nodes.parameters import set_parameter
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.parameters import set_parameter
 
 REACH_P, WALK_P = 0.7, 0.5
 # With near-uniform choices (tau_min = 1e4) each option is tried about a third of the time.
@@ -218,7 +220,7 @@ def test_a_restarted_decision_node_s_first_trial_is_integrated_not_taken_for_a_c
     run = graph.decision.run
     assert graph.spin_until(lambda: any(
         m.data[4] == run for m in log.messages[ifc.AFFECT_STATE.name]), 5.0)
-    last = dict(zip(ifc.AFFECT_STATE_FIELDS, log.messages[ifc.AFFECT_STATE.name][-1].data))
+    last = dict(zip(names.AFFECT_STATE_FIELDS, log.messages[ifc.AFFECT_STATE.name][-1].data))
     assert last['trial'] == 1 and last['run'] == run
     model = Affect(AffectConfig(input_none=1.0))
     model.update(Outcome.FAILURE)
@@ -235,7 +237,7 @@ def test_an_outcome_sent_again_is_integrated_once_and_echoed_again(graph_factory
     for _ in range(2):
         pub.publish(Int32MultiArray(data=[1, int(Outcome.FAILURE), 42, 0]))
     assert graph.spin_until(lambda: len(log.messages[ifc.AFFECT_STATE.name]) >= 3, 5.0)
-    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
+    states = [dict(zip(names.AFFECT_STATE_FIELDS, m.data))
               for m in log.messages[ifc.AFFECT_STATE.name][1:]]
     model = Affect(AffectConfig())
     model.update(Outcome.FAILURE)
@@ -318,7 +320,7 @@ def test_dynamic_elation_arises_from_a_frustrated_spell_overcome_and_blocks_nega
     assert any((a[:2] < b[:2]).any() for _, b, a in sober)  # failures are learned again
 
     def by_trial():
-        states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))
+        states = [dict(zip(names.AFFECT_STATE_FIELDS, m.data))
                   for m in log.messages[ifc.AFFECT_STATE.name]]
         return {int(s['trial']): s['elation'] for s in states if s['run'] == graph.decision.run}
     assert graph.spin_until(lambda: 16 in by_trial(), 5.0)

@@ -7,7 +7,8 @@ import re
 import pytest
 
 from harness import REPO
-from neony_ros import docs_params, params
+from neony_ros import params
+from neony_ros.config import docs as docs_params
 
 PAGE = os.path.join(REPO, 'docs', 'nodes.md')
 
@@ -16,7 +17,7 @@ def test_the_parameter_tables_of_docs_nodes_md_are_the_specs_regenerated():
     with open(PAGE) as f:
         text = f.read()
     assert docs_params.render(text) == text, (
-        'docs/nodes.md differs from the parameter specs: run python -m neony_ros.docs_params')
+        'docs/nodes.md differs from the parameter specs: run python -m neony_ros.config.docs')
 
 
 def test_every_node_has_one_table_and_every_parameter_one_row():

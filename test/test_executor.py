@@ -10,8 +10,8 @@ from rclpy.node import Node
 from std_msgs.msg import Int32
 from std_srvs.srv import Trigger
 
-from neony_ros.executor import LeanExecutor
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
+from neony_ros.ros.executor import LeanExecutor
 
 EXECUTORS = [SingleThreadedExecutor, LeanExecutor]
 
@@ -264,7 +264,7 @@ def test_a_coroutine_whose_future_another_coroutine_completes_goes_on_at_once(co
 
 
 def test_the_lean_executor_runs_only_on_the_rclpy_it_was_written_for(capsys):
-    from neony_ros import executor as executors
+    from neony_ros.ros import executor as executors
     assert executors.lean_unsupported(executors.rclpy_version()) is None  # the pinned rclpy
     assert executors.executor_class() is LeanExecutor
     assert executors.lean_unsupported('7.1.9') is None

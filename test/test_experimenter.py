@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from harness import CONFIG, Graph, Recorder, REPO
-from neony_ros import interfaces as ifc, params
-from neony_ros.experiments._graph import overrides
+from neony_ros import params
+from neony_ros.experiments.graph import overrides
 from neony_ros.model.protocol import ExperimenterConfig, INFANT_DISTANCES_CM, robot_schedule
 from neony_ros.nodes.affect import AffectNode
 from neony_ros.nodes.decision import DecisionNode
@@ -18,6 +18,7 @@ from neony_ros.nodes.experimenter import ExperimenterNode
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
 from neony_ros.nodes.walking import WalkingNode
+from neony_ros.ros import topics as ifc
 
 TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
           ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_DONE, ifc.EXPERIMENT_REACH_RATES, ifc.CHOICE)

@@ -16,9 +16,9 @@ from harness import (
     started_processes,
     stop_process,
 )
-from neony_ros import interfaces as ifc
 from neony_ros.model.decision import DecisionConfig, distance_state
 from neony_ros.model.protocol import ExperimenterConfig, robot_schedule
+from neony_ros.ros import topics as ifc
 
 N_TRIALS = 24
 DELAY_S = 0.1

@@ -11,11 +11,12 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from harness import executable, start_process, stop_process
+from neony_ros.analysis.runs import RunData
 from neony_ros.bag import BagReader
 from neony_ros.bench.soak import compare_counts
-from neony_ros.launch import GRAPH, GRAPH_NAMES, installed_executables
-from neony_ros.nodes.process import parse_published
-from neony_ros.report import RunData
+from neony_ros.config.registry import GRAPH_EXECUTABLES, GRAPH_NAMES
+from neony_ros.launch import installed_executables
+from neony_ros.ros.process import parse_published
 
 # The shortest run that still has a young and a mature epoch: 2 epochs x 2 trials, onset after 1.
 SHORT = ('--protocol', 'robot', '--epochs', '2', '--trials-per-epoch', '2', '--onset-epoch', '1')
@@ -249,7 +250,7 @@ def test_trials_mode_starts_the_graph_without_the_experimenter_and_records(tmp_p
     assert code == 0, out
     installed = installed_executables()
     started = out.split('started ', 1)[1].split(' (')[0].split(', ')
-    for exe, *_ in GRAPH:
+    for exe in GRAPH_EXECUTABLES:
         if exe in installed and exe != 'experimenter_node':
             assert exe in started, out
     assert 'experimenter_node' not in started

@@ -9,7 +9,8 @@ from test_launch import alive, bag_run, children, run_launcher, SHORT, stop
 
 from harness import executable, start_process
 from neony_ros.bag import BagReader
-from neony_ros.launch import claim_domain, GRAPH
+from neony_ros.config.registry import GRAPH_EXECUTABLES
+from neony_ros.launch import claim_domain
 
 
 def test_two_runs_as_ray_tasks_write_their_folders_and_neony_report_reads_them(tmp_path):
@@ -67,7 +68,7 @@ def test_ctrl_c_cancels_the_ray_tasks_stops_their_graphs_and_finalises_the_bag(t
                 log.read_text() if log.exists() else ''):
             assert proc.poll() is None, proc.stdout.read()
             time.sleep(0.2)
-        graph = {exe[:15] for exe, *_ in GRAPH}  # /proc's command names are cut at 15
+        graph = {exe[:15] for exe in GRAPH_EXECUTABLES}  # /proc's command names are cut at 15
         nodes = [pid for pid, name in _descendants(proc.pid).items() if name in graph]
         assert len(nodes) == 7, nodes
         proc.send_signal(signal.SIGINT)

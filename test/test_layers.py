@@ -25,7 +25,7 @@ def test_every_model_module_imports_without_mujoco_or_rclpy():
 
 
 @pytest.mark.parametrize('module', ['neony_ros.physics.gait', 'neony_ros.names',
-                                    'neony_ros.report'])
+                                    'neony_ros.analysis.report'])
 def test_posture_data_names_and_report_import_without_mujoco(module):
     code = f'import sys, {module}; print("mujoco" in sys.modules)'
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -4,9 +4,9 @@ from hypothesis import given, strategies as st
 import numpy as np
 import pytest
 
-from neony_ros.model.affect import Outcome
 from neony_ros.model.decision import DecisionConfig, DecisionModule, distance_state, OPTIONS
 from neony_ros.model.learning import choose, QTable, softmax, steady_state_q, temperature
+from neony_ros.names import Outcome
 
 q_vectors = st.lists(st.floats(min_value=-1e3, max_value=1e3), min_size=1, max_size=8)
 taus = st.floats(min_value=1e-3, max_value=1e3)

@@ -7,7 +7,7 @@ import psutil
 import rclpy
 
 from harness import executable, start_process
-from neony_ros.rosenv import apply_ros_defaults, dds_scope, LOOPBACK_PROFILE
+from neony_ros.ros.env import apply_ros_defaults, dds_scope, LOOPBACK_PROFILE
 
 
 def inet_addresses(pid: int) -> set:

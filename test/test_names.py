@@ -8,7 +8,7 @@ import pytest
 from neony_ros import names
 
 
-@pytest.mark.parametrize('module', ['neony_ros.names', 'neony_ros.report'])
+@pytest.mark.parametrize('module', ['neony_ros.names', 'neony_ros.analysis.report'])
 def test_module_imports_without_rclpy(module):
     """A fresh interpreter that imports the module has no rclpy in sys.modules."""
     code = f'import sys, {module}; print("rclpy" in sys.modules)'
@@ -19,13 +19,11 @@ def test_module_imports_without_rclpy(module):
 
 def test_interfaces_take_their_names_from_names():
     """Every Topic and Service of interfaces has the name names.py gives it."""
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
     for key in dir(ifc):
         value = getattr(ifc, key)
         if isinstance(value, (ifc.Topic, ifc.Service)):
             assert getattr(names, key) == value.name, key
-    assert ifc.AFFECT_STATE_FIELDS is names.AFFECT_STATE_FIELDS
-    assert ifc.OUTCOME_FIELDS is names.OUTCOME_FIELDS
 
 
 def test_the_groups_are_the_modelled_ones():
@@ -34,7 +32,7 @@ def test_the_groups_are_the_modelled_ones():
 
 
 def test_every_motion_result_topic_name_has_its_topic_and_each_commander_its_own():
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
     assert set(ifc.MOTION_RESULTS) == {names.MOTION_RESULT, *names.MOTION_RESULT_OF.values()}
     assert names.motion_result_topic('/walking/ab12cd34/3') == names.WALKING_MOTION_RESULT
     assert names.motion_result_topic('/reaching/ab12cd34/1') == names.REACHING_MOTION_RESULT

@@ -24,11 +24,14 @@ from harness import (
     started_processes,
     stop_process,
 )
-from neony_ros import interfaces as ifc
-from neony_ros.launch import GRAPH, installed_executables
-from neony_ros.model.affect import Affect, AffectConfig, Outcome
+from neony_ros import names
+from neony_ros.config.registry import GRAPH
+from neony_ros.launch import installed_executables
+from neony_ros.model.affect import Affect, AffectConfig
 from neony_ros.model.learning import steady_state_q
-from neony_ros.nodes.process import parse_published, TEARDOWN_S
+from neony_ros.names import Outcome
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.process import parse_published, TEARDOWN_S
 
 REACH_P, WALK_P = 0.7, 0.5
 N_TRIALS = 3000
@@ -140,7 +143,7 @@ STUCK_NODE = """
 import time
 from std_msgs.msg import Int32
 from rclpy.node import Node
-from neony_ros.nodes.process import run_node
+from neony_ros.ros.process import run_node
 
 class Stuck(Node):
     def __init__(self):
@@ -212,7 +215,7 @@ def test_a_restarted_affect_node_is_recovered_and_trials_go_on(processes):
     # The restarted node starts afresh (frustration 0) and integrates every outcome from its
     # first on: trial 21's, or trial 20's when the decision saw the fresh node before trial 21
     # and sent it again. Its frustration is exactly the model's sequence from 0.
-    states = [dict(zip(ifc.AFFECT_STATE_FIELDS, m.data)) for t_ns, m in sent if t_ns > killed_ns]
+    states = [dict(zip(names.AFFECT_STATE_FIELDS, m.data)) for t_ns, m in sent if t_ns > killed_ns]
     # Its own start-up state (run 0) may be overtaken by the resent outcome; where seen, it
     # is frustration 0. The echoes below prove the fresh start either way.
     fresh = [s for s in states if s['run'] == 0]
@@ -265,7 +268,7 @@ def shared_params_file(tmp_path, section_extra=None):
     return str(path)
 
 
-NODE_NAMES = [node for exe, node, *_ in GRAPH if exe in installed_executables()]
+NODE_NAMES = [n.name for n in GRAPH if n.executable in installed_executables()]
 
 
 def test_a_shared_params_file_with_wildcard_keys_starts_every_node(tmp_path, processes):
@@ -290,7 +293,7 @@ def test_a_shared_params_file_with_wildcard_keys_starts_every_node(tmp_path, pro
         assert got == [True] + ([3] if node in SEEDED else []), node
 
 
-SEEDED = {node for _, node, seeded, _ in GRAPH if seeded}
+SEEDED = {n.name for n in GRAPH if n.seeded}
 
 
 @pytest.mark.parametrize('node', NODE_NAMES)

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 from test_report import _dims, synthetic_run
 
-from neony_ros.paper_figures import (
+from neony_ros.analysis.paper import (
     chain_facts,
     infant_claims,
     overtake_epoch,
     robot_claims,
     SWITCH_RUN,
 )
-from neony_ros.report import Run, RunData, write_figures
+from neony_ros.analysis.report import write_figures
+from neony_ros.analysis.runs import Run, RunData
 
 
 def robot_run(after_onset, seed=0, condition='dynamic', grid=None):

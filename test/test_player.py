@@ -14,11 +14,12 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Int32MultiArray
 
 from harness import CONFIG, executable, start_process, stop_process
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, BagWriter, QosRecord
-from neony_ros.inprocess import InProcessGraph
-from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.player import PlayerNode, Timeline
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.inprocess import InProcessGraph
+from neony_ros.ros.parameters import set_parameter
 
 T0 = 1_765_000_000_000_000_000  # ns since the epoch
 STEP_NS = 50_000_000  # 20 Hz, as /affect/frustration might come in a fast run
@@ -208,12 +209,12 @@ def player_node(graph, bag, **params):
 
 
 def test_no_bag_or_an_offset_past_the_end_is_refused_with_one_sentence(graph, tmp_path):
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(UsageError) as info:
         graph.add(PlayerNode(exit_at_end=False, context=graph.context))
     assert str(info.value) == ("parameter 'bag' is empty; give a bag folder or an .mcap file "
                                '(-p bag:=PATH).')
     bag = write_bag(tmp_path / 'run', 3)
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(UsageError) as info:
         player_node(graph, bag, start_offset_s=60.0)
     assert str(info.value) == (
         "parameter 'start_offset_s' is 60: no message of /affect/frustration, /object/distance "

@@ -26,18 +26,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32MultiArray
 
 from harness import CONFIG, executable, start_process, stop_process
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagReader, QosRecord
 from neony_ros.bench.recorder_throughput import index_of, publish_counting
-from neony_ros.inprocess import InProcessGraph
-from neony_ros.nodes.bag_ros import (
+from neony_ros.nodes.recorder import RecorderNode
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.bag_qos import (
     offer_for_records,
     qos_to_record,
     record_to_qos,
     request_for_offers,
 )
-from neony_ros.nodes.parameters import ConfigError, set_parameter
-from neony_ros.nodes.recorder import RecorderNode
+from neony_ros.ros.inprocess import InProcessGraph
+from neony_ros.ros.parameters import set_parameter
 
 ACKED = Duration(seconds=10)
 
@@ -313,14 +314,14 @@ def test_the_shipped_params_file_gives_empty_topic_lists_that_stay_read_only(tmp
 
 
 def test_a_bad_exclude_pattern_is_refused_with_one_sentence(graph, tmp_path):
-    with pytest.raises(ConfigError, match=r"parameter 'exclude' has '\(', not a regular"):
+    with pytest.raises(UsageError, match=r"parameter 'exclude' has '\(', not a regular"):
         RecorderNode(context=graph.context, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'bag')), Parameter('exclude', value=['('])])
     assert not (tmp_path / 'bag').exists()
 
 
 def test_a_topic_name_that_is_not_absolute_is_refused_with_one_sentence(graph, tmp_path):
-    with pytest.raises(ConfigError) as info:
+    with pytest.raises(UsageError) as info:
         RecorderNode(context=graph.context, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'bag')), Parameter('topics', value=['foo'])])
     assert str(info.value) == ("parameter 'topics' has 'foo', not absolute topic names; "

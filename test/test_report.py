@@ -5,17 +5,16 @@ from types import SimpleNamespace as Msg
 import numpy as np
 import pytest
 
-from neony_ros.report import (
+from neony_ros.analysis.report import summary_rows, write_figures
+from neony_ros.analysis.runs import (
     after_onset_shares,
     group_runs,
     infant_reach_rates,
-    mean_band,
-    OPTIONS,
     Run,
     RunData,
-    summary_rows,
-    write_figures,
 )
+from neony_ros.analysis.stats import mean_band
+from neony_ros.names import OPTIONS
 
 
 def _dims(*sizes):

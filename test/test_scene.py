@@ -7,11 +7,11 @@ from rclpy.serialization import deserialize_message
 from test_sim_node import as_sent, ns, Sim
 from visualization_msgs.msg import Marker, MarkerArray
 
-from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import reach_motion, ReachingConfig
-from neony_ros.nodes.scene import SceneWire
 from neony_ros.physics import gait, scene
 from neony_ros.physics.robot import Robot
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.scene_wire import SceneWire
 
 KINDS = {Marker.CUBE: scene.CUBE, Marker.SPHERE: scene.SPHERE, Marker.CYLINDER: scene.CYLINDER}
 

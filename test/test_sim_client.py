@@ -11,14 +11,14 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from harness import CONFIG, executable, Graph, start_process, stop_process
-from neony_ros import interfaces as ifc
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
-from neony_ros.nodes.messages import stamp_ns
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
-from neony_ros.nodes.sim_client import SimClient, SimError
 from neony_ros.nodes.walking import WalkingNode
 from neony_ros.physics import gait
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import stamp_ns
+from neony_ros.ros.sim_client import SimClient, SimError
 
 CLOSE_M = 0.17  # inside the reach (docs/physics.md): every reach there touches
 

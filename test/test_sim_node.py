@@ -17,13 +17,15 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from harness import Graph, Recorder
-from neony_ros import interfaces as ifc
+from neony_ros import joints, names
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.nodes import sim as sim_node
-from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.sim import SimNode
+from neony_ros.params import UsageError
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.parameters import set_parameter
 
 ARMS_ONLY = ReachingConfig(lean_deg=0.0)  # the predefined reach without the lean
 STATE_TOPICS = (ifc.CLOCK, ifc.JOINT_STATES, ifc.ODOM, ifc.TOUCH, ifc.FALLEN,
@@ -130,7 +132,7 @@ def sim(sim_factory):
 
 
 def arms(deg):
-    return gait.ARM_JOINT_NAMES, [1.0], np.radians([list(deg) * 2])
+    return joints.ARM_JOINT_NAMES, [1.0], np.radians([list(deg) * 2])
 
 
 def test_lockstep_motion_advances_sim_time_by_exactly_its_duration(sim):
@@ -302,7 +304,7 @@ def test_legs_driven_into_a_bad_posture_fall(sim):
 
 
 def bad_trajectories():
-    ok_names = list(gait.ARM_JOINT_NAMES[:2])
+    ok_names = list(joints.ARM_JOINT_NAMES[:2])
     cases = {
         'unknown joint': (trajectory(['left_wrist'], [0.5], [[0.1]]), 'Unknown joint'),
         'repeated joint': (trajectory(['left_elbow', 'left_elbow'], [0.5], [[0.1, 0.1]]),
@@ -367,7 +369,7 @@ def test_a_trajectory_beyond_the_full_queue_is_rejected_with_one_sentence(sim):
 def test_a_timestep_that_is_not_whole_nanoseconds_is_refused_with_one_sentence():
     graph = Graph()
     try:
-        with pytest.raises(ConfigError) as info:
+        with pytest.raises(UsageError) as info:
             SimNode(context=graph.context,
                     parameter_overrides=[Parameter('timestep_s', value=0.0012345678901)])
         assert str(info.value) == ("parameter 'timestep_s' is 0.0012345678901, not a whole "
@@ -465,7 +467,7 @@ def test_every_motion_gets_one_result_named_by_its_command_id(sim):
     assert sim.graph.spin_until(lambda: results(sim, 'test/1'), 10.0)
     (result,) = results(sim, 'test/1')
     values = {kv.key: kv.value for kv in result.values}
-    assert list(values) == list(ifc.MOTION_RESULT_KEYS)
+    assert list(values) == list(names.MOTION_RESULT_KEYS)
     assert result.level == DiagnosticStatus.OK and values['status'] == 'done'
     assert (values['touched'], values['fell']) == ('false', 'false')
     assert int(values['start_stamp_ns']) == t0 and int(values['end_stamp_ns']) == t0 + 500_000_000

@@ -4,10 +4,10 @@ import numpy as np
 from test_sim_node import as_sent, ns, trajectory
 
 from harness import CONFIG, executable, Graph, Recorder, start_process, stop_process
-from neony_ros import interfaces as ifc
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.physics import gait
 from neony_ros.physics.robot import Robot
+from neony_ros.ros import topics as ifc
 
 ARMS_ONLY = ReachingConfig(lean_deg=0.0)  # the predefined reach without the lean
 COMMANDS = [gait.cycle(2), reach_motion(ARMS_ONLY), return_motion(ARMS_ONLY),

@@ -12,7 +12,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from harness import Graph
-from neony_ros import interfaces as ifc
+from neony_ros.ros import topics as ifc
 
 TOPICS = [t for t in vars(ifc).values() if isinstance(t, ifc.Topic)]
 LATCHED = [t for t in TOPICS if t.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL]

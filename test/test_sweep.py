@@ -14,8 +14,8 @@ import yaml
 
 from harness import executable, start_process
 from neony_ros import launch
+from neony_ros.analysis.report import write_figures
 from neony_ros.launch import build_specs, effective_params, make_parser, params_header
-from neony_ros.report import write_figures
 
 GRID = ('--sweep', 'decision.tau_min=0.5,1.0', '--sweep', 'decision.tau_gain=10,20')
 

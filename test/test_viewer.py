@@ -24,10 +24,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from harness import executable, start_process, stop_process
-from neony_ros import interfaces as ifc
 from neony_ros.bag.definitions import message_definition
-from neony_ros.executor import LeanExecutor
-from neony_ros.live import port_in_use
+from neony_ros.nodes.viewer import port_in_use
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.executor import LeanExecutor
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
 OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02

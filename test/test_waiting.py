@@ -1,4 +1,4 @@
-"""Awaiting with timeouts (neony_ros.nodes.waiting): exact timeouts, nothing left behind."""
+"""Awaiting with timeouts (neony_ros.ros.waiting): exact timeouts, nothing left behind."""
 
 import time
 
@@ -8,8 +8,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from neony_ros.executor import LeanExecutor
-from neony_ros.nodes.waiting import deadlines, sleep, wait_for
+from neony_ros.ros.executor import LeanExecutor
+from neony_ros.ros.waiting import deadlines, sleep, wait_for
 
 
 def _graph(name):

@@ -12,12 +12,14 @@ import pytest
 from std_srvs.srv import Trigger
 
 from harness import Graph, Recorder
-from neony_ros import interfaces as ifc
+from neony_ros import names
 from neony_ros.model.walking import POSTURE_NAMES, REWARD_TERMS, WalkingConfig
-from neony_ros.nodes.parameters import ConfigError, set_parameter
 from neony_ros.nodes.reaching import ReachingNode
 from neony_ros.nodes.sim import SimNode
 from neony_ros.nodes.walking import WalkingNode
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.parameters import set_parameter
 
 P3, P6 = POSTURE_NAMES.index('P3'), POSTURE_NAMES.index('P6')
 
@@ -175,7 +177,7 @@ def test_a_q_table_file_that_cannot_be_loaded_is_refused_with_one_sentence(tmp_p
     path.write_text(content)
     graph = Graph(ros_args=['-p', f'walking:q_table_file:={path}'])
     try:
-        with pytest.raises(ConfigError) as info:
+        with pytest.raises(UsageError) as info:
             WalkingNode(context=graph.context)
         sentence = str(info.value)
         assert sentence.startswith(f"parameter 'q_table_file': cannot load '{path}': ")
@@ -215,20 +217,20 @@ def test_each_transition_and_episode_is_published_as_labelled_data(graphs):
     response = graph.call(graph.walk, Trigger.Request(), 20.0)
     episodes = graph.log.messages[ifc.WALKING_EPISODE.name]
     assert graph.spin_until(lambda: episodes, 5.0)
-    summary = fields(episodes[-1], ifc.WALKING_EPISODE_FIELDS)
+    summary = fields(episodes[-1], names.WALKING_EPISODE_FIELDS)
     steps = int(summary['steps'])
     assert f'{steps} steps' in response.message
     assert bool(summary['success']) is response.success
     transitions = graph.log.messages[ifc.WALKING_TRANSITION.name]
     assert graph.spin_until(lambda: len(transitions) == steps, 5.0)
-    rows = [fields(m, ifc.WALKING_TRANSITION_FIELDS) for m in transitions]
+    rows = [fields(m, names.WALKING_TRANSITION_FIELDS) for m in transitions]
     assert [r['step'] for r in rows] == list(range(1, steps + 1))
     assert [r['reward'] for r in rows] == rewards(graph)
     for r in rows:
-        assert r['reward'] == sum(r[k] for k in ifc.WALKING_REWARD_TERMS)
+        assert r['reward'] == sum(r[k] for k in names.WALKING_REWARD_TERMS)
     assert sum(r['reward'] for r in rows) == summary['return']
     assert rows[-1]['advance_m'] == summary['advance_m']
-    assert ifc.WALKING_REWARD_TERMS == REWARD_TERMS  # the model's terms, in the same order
+    assert names.WALKING_REWARD_TERMS == REWARD_TERMS  # the model's terms, in the same order
 
 
 def test_setting_walking_mature_reaches_the_sim_at_once_without_a_walk(graphs):

@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
-from neony_ros.nodes.wire import (
+from neony_ros.ros.wire import (
     ClockWire,
     decode_diagnostic_status,
     DiagnosticStatusWire,

@@ -1,20 +1,22 @@
-"""Typed parameters of recorder_node and player_node (no rclpy), mirrored by config/neony.yaml.
+"""Typed parameters of recorder_node, player_node and viewer_node (no rclpy), in config/neony.yaml.
 
 The recorder follows ``ros2 bag record``'s defaults where they exist: every topic of the graph
 (topics appearing later too, found by polling), hidden topics (a name part starting with ``_``)
 left out, ``/rosout`` and ``/parameter_events`` recorded like any other topic, MCAP chunks of
 768 KiB. The player follows ``ros2 bag play``'s: rate 1, the recorded QoS offered again,
-``/clock`` at 40 Hz when asked for.
+``/clock`` at 40 Hz when asked for. The viewer selects topics as the recorder does and serves
+them on loopback unless asked otherwise.
 """
 
 from dataclasses import dataclass
+import ipaddress
 import re
 
 from neony_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from neony_ros.params import param
 
 
-def _topic_names(value) -> str:
+def topic_names(value) -> str:
     bad = [v for v in value if not v.startswith('/') or v.endswith('/') or ' ' in v]
     if bad:
         return f'has {", ".join(repr(b) for b in bad)}, not absolute topic names'
@@ -42,7 +44,7 @@ class RecorderConfig:
     topics: tuple = param(
         [], 'Absolute names of the topics to record; empty = every topic of the graph, '
         'including topics that appear later (hidden topics, with a name part starting with '
-        "'_', are left out unless named here).", strings=True, check=_topic_names,
+        "'_', are left out unless named here).", strings=True, check=topic_names,
         words='absolute topic names', read_only=True)
     exclude: tuple = param(
         [], 'Regular expressions (Python re.search); a topic matching any of them is not '
@@ -81,7 +83,7 @@ class PlayerConfig:
         False, 'Start again from the beginning at the end, until stopped.', read_only=True)
     topics: tuple = param(
         [], 'Replay only these topics (absolute names); empty = every topic of the bag.',
-        strings=True, check=_topic_names, words='absolute topic names', read_only=True)
+        strings=True, check=topic_names, words='absolute topic names', read_only=True)
     start_offset_s: float = param(
         0.0, 'Start this many seconds after the bag start (its first message).',
         low=0.0, high=1e9, read_only=True)
@@ -111,3 +113,37 @@ class PlayerConfig:
     wait_acked_s: float = param(
         5.0, 'At the end, wait up to this long (wall time) for every reliable subscriber to '
         'acknowledge every message before exiting.', low=0.0, high=3600.0, read_only=True)
+
+
+#: The viewer's default port: what Foxglove and Lichtblick open by default.
+DEFAULT_PORT = 8765
+
+
+def _address(value) -> str:
+    try:
+        ipaddress.ip_address(value)
+    except ValueError:
+        return f'is {value!r}, not an IP address'
+    return ''
+
+
+@dataclass(frozen=True)
+class ViewerConfig:
+    """Parameters of the viewer node; all are fixed at start-up."""
+
+    address: str = param(
+        '127.0.0.1', 'IP address the WebSocket server binds to; the default keeps it on this '
+        "machine (loopback), '0.0.0.0' serves every interface.",
+        check=_address, words='an IPv4 or IPv6 address', read_only=True)
+    port: int = param(
+        DEFAULT_PORT, 'TCP port of the WebSocket server (ws://ADDRESS:PORT; 8765 is what '
+        'Foxglove and Lichtblick open by default); 0 = any free port.', low=0, high=65535,
+        read_only=True)
+    topics: tuple = param(
+        [], 'Absolute names of the topics to serve; empty = every topic of the graph, '
+        'including topics that appear later (found by polling; hidden topics, with a name part '
+        "starting with '_', are left out unless named here).", strings=True,
+        check=topic_names, words='absolute topic names', read_only=True)
+    polling_interval_s: float = param(
+        0.2, 'Wall-clock period (s) of looking for topics that appeared or went away.',
+        low=0.01, high=60.0, read_only=True)

@@ -123,3 +123,17 @@ def type_hash(type_name: str) -> str:
         return next(h['hash_string'] for h in hashes if h['type_name'] == full_name)
     except (ValueError, KeyError, StopIteration):
         raise BagError(f'{path} holds no type hash for {full_name}.') from None
+
+
+#: What every live-view channel carries: the ROS 2 wire bytes, described by the .msg text.
+MESSAGE_ENCODING = 'cdr'
+SCHEMA_ENCODING = 'ros2msg'
+
+
+def channel_schema(type_name: str) -> tuple:
+    """Return ``(schema name, schema encoding, schema text)`` of ``pkg/msg/Type``.
+
+    The name and text are those rosbag2 (and this project's recorder) writes into a bag:
+    BagError when the type's .msg files are not installed.
+    """
+    return type_name, SCHEMA_ENCODING, message_definition(type_name)

@@ -23,7 +23,7 @@ import sys
 import time
 
 from neony_ros.paths import default_params_file
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 
 def serve() -> None:
@@ -31,7 +31,7 @@ def serve() -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     rclpy.init()
     node = rclpy.create_node('bench_modules')
@@ -61,7 +61,7 @@ def measure(trials: int, rounds: int) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
 
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     rclpy.init()
     node = rclpy.create_node('bench_caller')

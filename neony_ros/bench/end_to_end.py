@@ -6,7 +6,7 @@ runs the same fixed-seed run of each condition (no_elation, elation), in interle
 (a) the physical floor: as many raw ``mj_step`` calls as the run took physics steps (its sim
     time over the timestep), on the same model, walking the gait: nothing but physics;
 (b) the six nodes on one executor in this process (``protocol_study.run_one``), the package's
-    :class:`neony_ros.executor.LeanExecutor`, and as (b0) on rclpy's own
+    :class:`neony_ros.ros.executor.LeanExecutor`, and as (b0) on rclpy's own
     SingleThreadedExecutor, for the comparison;
 (c) the multi-process graph through ``neony_launch``'s ``run_one``: one process per node, the
     recorder writing the bag, ``use_sim_time`` everywhere; timed from the first trial to
@@ -93,10 +93,10 @@ def multi_process(a, condition: str, out: Path, k, executor: str = 'lean',
     """
     import json
 
+    from neony_ros.analysis.runs import read_run
     from neony_ros.launch import run_one, RunSpec
-    from neony_ros.nodes.process import EXECUTOR_ENV
     from neony_ros.paths import default_params_file
-    from neony_ros.report import read_run
+    from neony_ros.ros.process import EXECUTOR_ENV
     spec = RunSpec(protocol='robot', condition=condition, seed=a.seed, epochs=a.epochs,
                    out=str(out / f'r{k}'), params_file=str(default_params_file()),
                    record=True, experimenter={'trials_per_epoch': a.trials,
@@ -188,7 +188,7 @@ def main(argv=None) -> int:
             p.error(f'--{name} must be at least 1.')
     if not 0 <= a.onset <= a.epochs:
         p.error('--onset must be between 0 and --epochs.')
-    from neony_ros.rosenv import apply_ros_defaults
+    from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults(own_domain=True)
 
     from rclpy.executors import SingleThreadedExecutor
@@ -221,7 +221,7 @@ def main(argv=None) -> int:
         node_profiles, node_table = [], []
         if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
-            from neony_ros.nodes.process import PROFILE_DIR_ENV
+            from neony_ros.ros.process import PROFILE_DIR_ENV
             folder = Path(tmp) / 'profiles'
             os.environ[PROFILE_DIR_ENV] = str(folder)
             try:

@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     if min(a.seeds, a.epochs, a.trials, a.rounds) < 1 or not 0 <= a.onset <= a.epochs:
         p.error('--seeds, --epochs, --trials and --rounds must be at least 1, --onset within '
                 '0..--epochs.')
-    from neony_ros.rosenv import apply_ros_defaults
+    from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults()  # the launcher picks a free domain per run itself
     walls = {(form, jobs): [] for form in FORMS for jobs in (1, 2)}
     same = True

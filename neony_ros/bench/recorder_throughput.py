@@ -19,7 +19,7 @@ import tempfile
 import time
 
 from neony_ros.launch.processes import stop_and_read
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 RATES_HZ = (1000, 2000, 5000, 10000, 20000, 40000)
 # CDR of UInt8MultiArray with no layout dims: encapsulation (4), dim count (4), data_offset
@@ -52,7 +52,7 @@ def publish_counting(node, spin, topics, rate_hz: float, count: int, size: int,
     from rclpy.duration import Duration
     from std_msgs.msg import UInt8MultiArray
 
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     pubs = [node.create_publisher(UInt8MultiArray, topic, qos or ifc.EVENTS) for topic in topics]
     try:

@@ -31,8 +31,8 @@ def _subscriber() -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
-    from neony_ros import interfaces as ifc
-    from neony_ros.executor import LeanExecutor
+    from neony_ros.ros import topics as ifc
+    from neony_ros.ros.executor import LeanExecutor
     rclpy.init()
     node = Node('sim_throughput_subscriber')
     count = [0]
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
                         help="set the sim node's odom_every_sample (odometry with every sample)")
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     a = parser.parse_args(argv)
-    from neony_ros.rosenv import apply_ros_defaults
+    from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults(own_domain=True)
     if a.subscriber:
         _subscriber()
@@ -108,11 +108,11 @@ def main(argv=None) -> int:
     import rclpy
     from rclpy.node import Node
 
-    from neony_ros import interfaces as ifc
-    from neony_ros.executor import LeanExecutor
-    from neony_ros.nodes.messages import trajectory_message
     from neony_ros.nodes.sim import SimNode
     from neony_ros.physics import gait
+    from neony_ros.ros import topics as ifc
+    from neony_ros.ros.executor import LeanExecutor
+    from neony_ros.ros.messages import trajectory_message
 
     sub = subprocess.Popen([sys.executable, '-m', 'neony_ros.bench.sim_throughput',
                             '--subscriber'], stdout=subprocess.PIPE, text=True,

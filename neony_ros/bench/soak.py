@@ -12,8 +12,8 @@ process (the launcher's side), every ``--interval`` seconds. At the end it print
   against ``--bound-mib`` (MiB per 1,000 trials; exceeded: exit 1);
 - every sample in ``rss.csv`` of the run folder (wall s, trials, kB per process);
 - lost messages: every node prints when it stops how many messages it published per topic
-  (:func:`neony_ros.nodes.process.published_line`); for every *lossless* topic (the project's
-  event and trace QoS: reliable with a 1000-deep history, ``neony_ros.interfaces``) the bag
+  (:func:`neony_ros.ros.process.published_line`); for every *lossless* topic (the project's
+  event and trace QoS: reliable with a 1000-deep history, ``neony_ros.ros.topics``) the bag
   must hold exactly what its publishers published (any difference: exit 1). Latched state
   topics (history depth 1: the current value) and the sampled sensor streams (``/clock``,
   ``/joint_states``, ``/neony/odom``, ``/sim/real_time_factor``, which the idle sim
@@ -40,7 +40,8 @@ import time
 
 import psutil
 
-from neony_ros.launch import DomainBusy, NODE_OF, pick_domains, run_one, RunFailed, RunSpec
+from neony_ros.config.registry import GRAPH_EXECUTABLES, node_of
+from neony_ros.launch import DomainBusy, pick_domains, run_one, RunFailed, RunSpec
 from neony_ros.launch.processes import CONTAINER, CONTAINER_LOG
 from neony_ros.names import ROS_SYSTEM_TOPICS
 from neony_ros.paths import default_params_file
@@ -81,7 +82,7 @@ def node_children(parent: int) -> dict:
             continue  # gone meanwhile
         for arg in argv:
             name = os.path.basename(arg)
-            if name in NODE_OF or name == CONTAINER:
+            if name in GRAPH_EXECUTABLES or name == CONTAINER:
                 found[name] = child.pid
                 break
     return found
@@ -144,7 +145,7 @@ def write_samples(samples, path: Path) -> None:
 
 def lossless_topics() -> dict:
     """``{topic: qos name}`` of the project's topics and what their QoS promises."""
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     kinds = {id(ifc.EVENTS): 'events', id(ifc.TRACE): 'trace', id(ifc.LATCHED): 'latched',
              id(ifc.STREAM): 'stream'}
@@ -224,7 +225,7 @@ def main(argv=None) -> int:
             next_line[0] = (trials // 1000 + 1) * 1000
             wall = time.monotonic() - done['t_first']
             last = sampler.samples[-1][2] if sampler.samples else {}
-            mem = ' '.join(f'{NODE_OF.get(p, p if p == CONTAINER else "launcher")} '
+            mem = ' '.join(f'{node_of(p, p if p == CONTAINER else "launcher")} '
                            f'{kb / 1024:.0f}'
                            for p, kb in sorted(last.items()))
             print(f'soak: {trials}/{args.trials} trials, {wall:.0f} s, '
@@ -255,13 +256,14 @@ def main(argv=None) -> int:
     if trials != args.trials:
         code = 1
 
-    processes = 1 if args.compose else len(NODE_OF)
+    processes = 1 if args.compose else len(GRAPH_EXECUTABLES)
     table = memory_table(sampler.samples, args.warmup, processes)
     second = memory_table(sampler.samples, args.trials // 2, processes)
     print(f'\nRSS (MiB), {len(sampler.samples)} samples every {args.interval:g} s; start = the '
           f'first sample at or after {args.warmup} trials; bound {args.bound_mib:g} MiB per '
           '1,000 trials for each node'
-          + (f', {args.bound_mib * len(NODE_OF):g} for the container of {len(NODE_OF)}:'
+          + (f', {args.bound_mib * len(GRAPH_EXECUTABLES):g} for the container of '
+             f'{len(GRAPH_EXECUTABLES)}:'
              if args.compose else ' process:'))
     print(f'{"process":<28} {"start":>8} {"end":>8} {"peak":>8} {"per 1000 trials":>16} '
           f'{"2nd half":>9}')
@@ -272,7 +274,7 @@ def main(argv=None) -> int:
         span = max(t_end - t_start, 1)
         growth = (end - start) / 1024 / span * 1000
         # a container hosts every node: the bound of each, together
-        bound = args.bound_mib * (len(NODE_OF) if proc == CONTAINER else 1)
+        bound = args.bound_mib * (len(GRAPH_EXECUTABLES) if proc == CONTAINER else 1)
         over = proc != LAUNCHER and growth > bound
         code = code or int(over)
         late = second.get(proc)
@@ -287,10 +289,10 @@ def main(argv=None) -> int:
               'summary, so it grows by design and is not bounded)')
 
     from neony_ros.bag import BagReader
-    from neony_ros.nodes.process import parse_published
+    from neony_ros.ros.process import parse_published
 
     published, silent = {}, []
-    for node in [CONTAINER_LOG] if args.compose else NODE_OF.values():
+    for node in [CONTAINER_LOG] if args.compose else [node_of(e) for e in GRAPH_EXECUTABLES]:
         log = folder / 'logs' / f'{node}.log'
         counts = parse_published(log.read_text(errors='replace')) if log.exists() else None
         if counts is None:

@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.runs < 1:
         p.error('--runs must be at least 1.')
-    from neony_ros.rosenv import apply_ros_defaults
+    from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults()  # the launcher picks a free domain per run itself
     rows = {form: [] for form in FORMS}
     with tempfile.TemporaryDirectory(prefix='neony-startup-') as tmp:

@@ -71,7 +71,7 @@ def node_episodes(seed: int, episodes: int) -> list:
     """
     from neony_ros.experiments.walking_curve import run_seed
     from neony_ros.gym.walk import NeonyWalkEnv
-    from neony_ros.rosenv import apply_ros_defaults
+    from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults(own_domain=True)
     d = {k: v.default for k, v in inspect.signature(NeonyWalkEnv).parameters.items()}
     records = run_seed(seed, episodes, d['object_distance_m'], d['object_jitter_m'],

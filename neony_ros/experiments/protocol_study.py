@@ -1,7 +1,7 @@
 """The paper's protocols through the real nodes, in one process: the figures they give.
 
 The six nodes (sim, reaching, walking, affect, decision, experimenter) run on one
-SingleThreadedExecutor (:class:`neony_ros.inprocess.InProcessGraph`), one fresh graph per
+SingleThreadedExecutor (:class:`neony_ros.ros.inprocess.InProcessGraph`), one fresh graph per
 (condition or group, seed). Robot protocol: choice shares before and after the onset, the
 walking module's success after the onset, and the decision Q-values at the end, per condition
 (mean over seeds, and per seed). Infant protocol: percentage of presentations with a reach per
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from neony_ros.names import CONDITIONS, GROUP_NAMES, OPTIONS, PROTOCOLS
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 
 def _value(text: str):
@@ -36,17 +36,18 @@ def _value(text: str):
 def run_one(experimenter: dict, nodes: dict, timeout_s: float, executor_class=None):
     """Run one experimenter run in a fresh in-process graph; return what it measured.
 
-    ``executor_class`` replaces the graph's executor (:class:`neony_ros.executor.LeanExecutor`),
-    e.g. by rclpy's SingleThreadedExecutor for a comparison.
+    ``executor_class`` replaces the graph's executor
+    (:class:`neony_ros.ros.executor.LeanExecutor`), e.g. by rclpy's SingleThreadedExecutor for a
+    comparison.
     """
-    from neony_ros.experiments._graph import overrides
-    from neony_ros.inprocess import InProcessGraph
+    from neony_ros.experiments.graph import overrides
     from neony_ros.nodes.affect import AffectNode
     from neony_ros.nodes.decision import DecisionNode
     from neony_ros.nodes.experimenter import ExperimenterNode
     from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     from neony_ros.nodes.walking import WalkingNode
+    from neony_ros.ros.inprocess import InProcessGraph
 
     seed = experimenter.get('seed', 0)
     graph = (InProcessGraph(probe_name='study_probe') if executor_class is None else

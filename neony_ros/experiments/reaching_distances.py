@@ -23,10 +23,10 @@ import time
 import numpy as np
 
 from neony_ros import names
-from neony_ros.experiments._graph import Graph, overrides
+from neony_ros.experiments.graph import Graph, overrides
 from neony_ros.model.protocol import ExperimenterConfig, infant_scale
 from neony_ros.params import build
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 INFANT_CM = (30, 37, 47, 60, 70)
 

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 CLOSE_M = 0.17
 

@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from neony_ros.experiments._graph import Graph, overrides
+from neony_ros import names
+from neony_ros.experiments.graph import Graph, overrides
 from neony_ros.model.walking_physics import (
     ball_offset,
     CURVE_JITTER_M,
@@ -26,14 +27,13 @@ from neony_ros.model.walking_physics import (
     PLACEMENT_SEED_BASE,
 )
 from neony_ros.physics.config import SimConfig
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 
 def episode_record(msg) -> dict:
     """Turn one /walking/episode message into a dict of its labelled fields."""
-    from neony_ros import interfaces as ifc
     fields = msg.layout.dim[0].label.split(',')
-    if tuple(fields) != ifc.WALKING_EPISODE_FIELDS:
+    if tuple(fields) != names.WALKING_EPISODE_FIELDS:
         raise RuntimeError(f'unexpected /walking/episode layout {fields}')
     values = dict(zip(fields, msg.data))
     return {'success': bool(values['success']), 'fell': bool(values['fell']),
@@ -49,10 +49,10 @@ def run_seed(seed: int, episodes: int, distance: float, jitter: float, noise_deg
     ``sideways``). With ``reach`` the reaching node runs too and reaches after every
     successful walk; ``touched`` says whether it touched (None when it did not reach).
     """
-    from neony_ros import interfaces as ifc
     from neony_ros.nodes.reaching import ReachingNode
     from neony_ros.nodes.sim import SimNode
     from neony_ros.nodes.walking import WalkingNode
+    from neony_ros.ros import topics as ifc
     graph = Graph()
     summaries = []
     ifc.subscribe(graph.probe, ifc.WALKING_EPISODE, summaries.append)

@@ -164,8 +164,8 @@ class NeonyWalkEnv(gym.Env):
         self.robot = Robot(timestep_s=_SIM.timestep_s, mature=bool(mature),
                            fall_height_m=_SIM.fall_height_m, fall_tilt_rad=_SIM.fall_tilt_rad)
         if camera is not None:
-            from neony_ros.physics.render import _camera
-            _camera(self.robot, camera)  # an unknown camera name: its sentence, now
+            from neony_ros.physics.render import camera_of
+            camera_of(self.robot, camera)  # an unknown camera name: its sentence, now
         self.metadata = {**self.metadata,
                          'render_fps': 1.0 / (self.config.transition_s + self.config.hold_s)}
         self.action_space = spaces.Discrete(N_POSTURES)
@@ -247,11 +247,11 @@ class NeonyWalkEnv(gym.Env):
             return None
         import mujoco
 
-        from neony_ros.physics.render import _camera
+        from neony_ros.physics.render import camera_of
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.robot.model, height=self.height,
                                              width=self.width)
-        self._renderer.update_scene(self.robot.data, camera=_camera(self.robot, self.camera))
+        self._renderer.update_scene(self.robot.data, camera=camera_of(self.robot, self.camera))
         return self._renderer.render().copy()
 
     def close(self) -> None:

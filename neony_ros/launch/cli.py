@@ -30,20 +30,22 @@ import signal
 import sys
 from typing import Sequence
 
+from neony_ros.config.files import given, read_params_file
 from neony_ros.launch.domains import pick_domains
 from neony_ros.launch.pool import run_all
-from neony_ros.launch.processes import _interrupt, _interrupted_inside_rclpy, _say_interrupted
+from neony_ros.launch.processes import interrupted_inside_rclpy, on_stop_signal, say_interrupted
 from neony_ros.launch.quicklook import run_graph
 from neony_ros.launch.ray_engine import import_ray, RAY_INSTALL, run_ray
-from neony_ros.launch.spec import ENGINES, read_params_file, RunFailed, RunSpec
+from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
+from neony_ros.params import UsageError
 from neony_ros.paths import default_params_file
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults
 
 
 def _parse_set(values: Sequence[str], parser) -> dict:
     """``--set node.param=value`` (YAML value) into ``{node: {param: value}}``, each checked."""
-    from neony_ros.sweep import parse_set
+    from neony_ros.config.overrides import parse_set
     try:
         return parse_set(values)
     except ValueError as exc:
@@ -52,7 +54,7 @@ def _parse_set(values: Sequence[str], parser) -> dict:
 
 def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
     """``--sweep node.param=v1,v2`` into the grid points, in run order (none: ``[{}]``)."""
-    from neony_ros.sweep import grid_points, parse_sweeps
+    from neony_ros.config.overrides import grid_points, parse_sweeps
     try:
         return grid_points(parse_sweeps(values, fixed)) or [{}]
     except ValueError as exc:
@@ -61,7 +63,7 @@ def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
 
 def _check_experimenter(values: dict, parser) -> None:
     """Refuse (parser error) an experimenter value from the options the node would refuse."""
-    from neony_ros.sweep import check
+    from neony_ros.config.overrides import check
     for name, value in values.items():
         try:
             check('experimenter', name, value, 'the experimenter would refuse',
@@ -119,7 +121,7 @@ def _check_onset(args, epochs: int, overrides: dict, params_file: Path, parser) 
                          f'{epochs}), so it would never take effect; allowed: 0 to {epochs}.')
     if args.onset_epoch is not None:
         return
-    section = read_params_file(params_file).get('experimenter', {}).get('ros__parameters', {})
+    section = given(read_params_file(params_file), 'experimenter')
     onset, where = section.get('onset_epoch', DEFAULT_ONSET_EPOCH), 'the default'
     if 'onset_epoch' in section:
         where = f'from {params_file}'
@@ -271,8 +273,8 @@ def main(argv=None) -> int:
     apply_ros_defaults()
     # Ctrl-C and SIGTERM both stop the runs in order (a shell's '&' starts us with SIGINT
     # ignored: take it back, the launcher must be stoppable).
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, on_stop_signal)
+    signal.signal(signal.SIGTERM, on_stop_signal)
     if args.params_file is not None and not args.params_file.is_file():
         parser.error(f'params file {args.params_file} does not exist.')
     try:  # its form, before any folder or process exists
@@ -295,7 +297,10 @@ def main(argv=None) -> int:
         if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
             parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
         overrides = _parse_set(args.set or [], parser)
-        return run_graph(args, extra, parser, overrides)
+        try:
+            return run_graph(args, extra, overrides)
+        except UsageError as exc:
+            parser.error(str(exc))
     if args.engine not in ENGINES:
         parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
     if args.ray_address and args.engine != 'ray':
@@ -331,20 +336,20 @@ def main(argv=None) -> int:
         else:
             code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
     except RunFailed as exc:
-        if not _interrupted_inside_rclpy():
+        if not interrupted_inside_rclpy():
             print(f'neony_launch: {exc}', file=sys.stderr)
             return 1
-        return _say_interrupted(specs)
+        return say_interrupted(specs)
     except Exception:
-        if not _interrupted_inside_rclpy():
+        if not interrupted_inside_rclpy():
             raise
-        return _say_interrupted(specs)
+        return say_interrupted(specs)
     except KeyboardInterrupt:
-        return _say_interrupted(specs)
+        return say_interrupted(specs)
     done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
             .exists()]
     if not args.no_report and not args.no_record and done:
-        from neony_ros.report import write_report
+        from neony_ros.analysis.report import write_report
         report_dir = Path(args.out) / 'report'
         try:
             written = write_report(done, report_dir)

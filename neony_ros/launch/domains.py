@@ -7,8 +7,8 @@ import time
 from typing import Dict, Optional, Sequence
 
 from neony_ros.launch.probe import probe
-from neony_ros.launch.spec import _graph_nodes, busy_sentence, DISCOVERY_S, RunFailed
-from neony_ros.rosenv import apply_ros_defaults, DOMAIN_RANGE, lock_domain
+from neony_ros.launch.spec import busy_sentence, DISCOVERY_S, graph_nodes, RunFailed
+from neony_ros.ros.env import apply_ros_defaults, DOMAIN_RANGE, lock_domain
 
 
 def probe_domains(candidates: Sequence[int], wait_s: float = DISCOVERY_S) -> Dict[int, list]:
@@ -74,5 +74,5 @@ def claim_domain(avoid=()) -> tuple:
 def domain_check(domain: int) -> Optional[str]:
     """Return a sentence when the domain already shows nodes of the graph, else None."""
     with probe('neony_launch', domain) as p:
-        seen = p.spin_until(lambda: _graph_nodes(p.node), DISCOVERY_S, period_s=0.1)
+        seen = p.spin_until(lambda: graph_nodes(p.node), DISCOVERY_S, period_s=0.1)
         return busy_sentence(domain, seen) if seen else None

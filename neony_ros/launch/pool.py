@@ -12,8 +12,8 @@ from typing import Sequence
 
 from tqdm import tqdm
 
-from neony_ros.launch.processes import _die_with_parent, INTERRUPT_GRACE_S
-from neony_ros.launch.run import _end, _say_bag, run_one
+from neony_ros.launch.processes import die_with_parent, INTERRUPT_GRACE_S
+from neony_ros.launch.run import exit_status, run_one, say_bag
 from neony_ros.launch.spec import (
     DomainBusy,
     effective_params,
@@ -29,7 +29,7 @@ def _worker(tasks, events) -> None:  # pragma: no cover - runs in a child proces
     A worker lives for the whole run set (its imports, rclpy's among them, are paid once, not
     once per run) and ends after a Ctrl-C, which stops the run it is in.
     """
-    _die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
+    die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
     while True:
         try:
             spec = tasks.get()
@@ -121,7 +121,7 @@ def with_viewer_port(spec: RunSpec, taken: Sequence[int]) -> RunSpec:
     address, start = viewer_endpoint(effective_params(spec, Path(spec.out) / spec.name / 'bag'))
     if start == 0:
         return spec
-    from neony_ros.live import free_port
+    from neony_ros.nodes.viewer import free_port
     try:
         return replace(spec, viewer_port=free_port(address, start, taken))
     except ValueError as exc:
@@ -154,9 +154,9 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
                 progress.finish_run(spec.name, spec.epochs)
                 failures.append(str(exc))
                 print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
-                _say_bag(spec)
-                return _end(failures)
-        return _end(failures)
+                say_bag(spec)
+                return exit_status(failures)
+        return exit_status(failures)
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
     pending = list(specs)
@@ -207,7 +207,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
                 progress.finish_run(spec.name, spec.epochs)
                 failures.append(ev.get('why', f'{spec.name} was interrupted.'))
                 print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
-                _say_bag(spec)
+                say_bag(spec)
                 pending.clear()  # a failure stops the set: the rest would be incomplete
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -229,4 +229,4 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
         if proc.is_alive():
             proc.kill()
             proc.join()
-    return _end(failures)
+    return exit_status(failures)

@@ -12,9 +12,9 @@ from typing import Dict, Optional, Sequence
 
 import psutil
 
-from neony_ros.launch.spec import _unfinished_bags
-from neony_ros.names import EXE_NODES
-from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV, START_LINE
+from neony_ros.config.registry import node_of
+from neony_ros.launch.spec import unfinished_bags
+from neony_ros.ros.env import apply_ros_defaults, START_GATE_ENV, START_LINE
 
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
@@ -44,7 +44,7 @@ def executable_path(name: str) -> str:
     return name
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+def die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
     """Put the child in its own process group and have it get SIGTERM when the launcher dies.
 
     Ctrl-C then reaches only the launcher, which stops the nodes in order, and no node
@@ -58,12 +58,12 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
 
 
 def _node_preexec() -> None:  # pragma: no cover - runs in the child between fork and exec
-    """Prepare a node's process: :func:`_die_with_parent`, and Ctrl-C and SIGTERM delivered.
+    """Prepare a node's process: :func:`die_with_parent`, and Ctrl-C and SIGTERM delivered.
 
     A Ray worker blocks SIGINT, and a blocked signal stays blocked across exec: a node started
     from it would never see the launcher's Ctrl-C and would have to be killed.
     """
-    _die_with_parent()
+    die_with_parent()
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
@@ -188,20 +188,20 @@ class Launcher:
         """Return a sentence for the first node that has exited, if any."""
         for exe, proc in self.procs.items():
             if proc.poll() is not None:
-                return f'{self.label(exe)} {_how_it_ended(proc.returncode)}'
+                return f'{self.label(exe)} {how_it_ended(proc.returncode)}'
         return None
 
     def label(self, exe: str) -> str:
         """How a sentence names the process of ``exe``: the node's, or the container's."""
         if exe in self._hosted:
-            return f'{CONTAINER} (nodes {", ".join(EXE_NODES[e] for e in self._hosted)})'
-        return f'{exe} (node {EXE_NODES.get(exe, exe)})'
+            return f'{CONTAINER} (nodes {", ".join(node_of(e) for e in self._hosted)})'
+        return f'{exe} (node {node_of(exe, exe)})'
 
     def log_tail(self, exe: str, lines: int = 5) -> str:
         """Return the last lines a node printed (when its output goes to a log file)."""
         if self.log_dir is None:
             return ''
-        path = self.log_dir / f'{self._log_of.get(exe, EXE_NODES.get(exe, exe))}.log'
+        path = self.log_dir / f'{self._log_of.get(exe, node_of(exe, exe))}.log'
         try:
             return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
         except OSError:
@@ -211,7 +211,7 @@ class Launcher:
         """CPU time (user + system, s) each running node process has used so far."""
         used = {}
         for exe, proc in self.procs.items():
-            name = self._log_of.get(exe, EXE_NODES.get(exe, exe))
+            name = self._log_of.get(exe, node_of(exe, exe))
             if name in used:
                 continue  # a container's other nodes
             try:
@@ -227,7 +227,7 @@ class Launcher:
 
         Each gets SIGINT (a node's clean Ctrl-C) and is awaited before the next one gets its
         signal: a node deleting its DDS participant while other participants leave is what
-        can livelock Fast DDS 2.14 (``neony_ros.nodes.process._bounded_teardown``; 2 of 25
+        can livelock Fast DDS 2.14 (``neony_ros.ros.process._bounded_teardown``; 2 of 25
         runs stopped all at once hung a node). ``together`` signals them all at once instead,
         ``first`` included (a Ctrl-C or a failed run, where being gone soon matters more: the
         recorder finishing its bag took 1 s of the 2.7 s a Ctrl-C of two graphs took before
@@ -270,7 +270,7 @@ class Launcher:
         return 0 if code in (0, -signal.SIGINT, -signal.SIGTERM) else code
 
 
-def _how_it_ended(code: int) -> str:
+def how_it_ended(code: int) -> str:
     if code < 0:
         try:
             return f'was killed by {signal.Signals(-code).name}'
@@ -281,20 +281,20 @@ def _how_it_ended(code: int) -> str:
 STOP_SIGNALS: list = []
 
 
-def _say_interrupted(specs) -> int:
-    bags = _unfinished_bags(specs)
+def say_interrupted(specs) -> int:
+    bags = unfinished_bags(specs)
     print('neony_launch: interrupted (Ctrl-C): every node stopped'
           + (f'; bag(s) finalised at {", ".join(bags)}' if bags else '') + '.',
           file=sys.stderr, flush=True)
     return EXIT_INTERRUPTED
 
 
-def _interrupt(signum, frame):
+def on_stop_signal(signum, frame):
     STOP_SIGNALS.append(signum)
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
-def _interrupted_inside_rclpy() -> bool:
+def interrupted_inside_rclpy() -> bool:
     """Whether an exception being handled is a stop signal that surfaced as another one.
 
     The KeyboardInterrupt of a signal can be raised while pybind11 converts an argument of an

@@ -1,5 +1,6 @@
 """``--trials`` and supervision mode: start the graph without an experiment, drive trials."""
 
+from dataclasses import dataclass
 import os
 from pathlib import Path
 import shutil
@@ -7,26 +8,30 @@ import signal
 import sys
 import tempfile
 import time
-from typing import Sequence
+from typing import Optional, Sequence
 
 import psutil
 import yaml
 
+from neony_ros import names
+from neony_ros.config.files import node_section, read_params_file
+from neony_ros.config.registry import GRAPH, node_of, TRIAL_NEEDS, VIEWER
 from neony_ros.launch.domains import domain_check
 from neony_ros.launch.probe import probe
 from neony_ros.launch.processes import (
-    _interrupted_inside_rclpy,
     EXIT_INTERRUPTED,
     GRACE_S,
     installed_executables,
     INTERRUPT_GRACE_S,
+    interrupted_inside_rclpy,
     Launcher,
 )
 from neony_ros.launch.run import recorder_listens
-from neony_ros.launch.spec import nodes_up, read_params_file, TRIAL_NEEDS, viewer_line
-from neony_ros.names import EXE_NODES, GRAPH, RECORDED_EVENTS, VIEWER
+from neony_ros.launch.spec import nodes_up, viewer_line
+from neony_ros.names import RECORDED_EVENTS
+from neony_ros.params import UsageError
 from neony_ros.paths import default_params_file
-from neony_ros.rosenv import dds_scope
+from neony_ros.ros.env import dds_scope
 
 
 def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = False) -> int:
@@ -38,12 +43,12 @@ def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = Fa
 def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p) -> int:
     from std_srvs.srv import Trigger
 
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     node = p.node
     states = []  # /affect/state, as {field: value}
     ifc.subscribe_in_order(node, ifc.AFFECT_STATE,
-                           lambda m: states.append(dict(zip(ifc.AFFECT_STATE_FIELDS, m.data))),
+                           lambda m: states.append(dict(zip(names.AFFECT_STATE_FIELDS, m.data))),
                            depth=1000)
     client = node.create_client(Trigger, ifc.DECISION_ACT.name)
 
@@ -130,114 +135,153 @@ def say_failed(launcher: Launcher, what: str = '') -> None:
             print(tail, file=sys.stderr)
 
 
-def run_graph(args, extra, parser, overrides=None) -> int:
-    """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment.
+@dataclass
+class Session:
+    """What a quick look runs: its nodes, its params file and where it records and logs."""
+
+    wanted: list
+    installed: set
+    params: dict
+    run_params: Path
+    domain: int
+    bag_dir: Optional[Path] = None
+    log_dir: Optional[Path] = None
+    scratch: object = None  # a TemporaryDirectory kept for the session's life
+
+
+def _wanted_nodes(args, installed: set) -> list:
+    """Return the executables the quick look starts; UsageError for a name not a node."""
+    known = [n.executable for n in GRAPH]
+    default = [exe for exe in known if exe != 'experimenter_node' or not args.trials]
+    wanted = default if args.nodes is None else [n.strip() for n in args.nodes.split(',')]
+    unknown = [n for n in wanted if n not in known]
+    if unknown:
+        raise UsageError(f'unknown node executable(s) {", ".join(unknown)}; known: '
+                         f'{", ".join(known)}.')
+    if args.no_record or args.out is None:  # a quick look records only when asked where to
+        wanted = [exe for exe in wanted if exe != 'recorder_node']
+    return wanted
+
+
+def plan_session(args, overrides=None) -> Session:
+    """Decide the session's nodes and write its params file; UsageError on a bad request.
 
     ``overrides`` (``--set``, checked): ``{node: {param: value}}`` written into the session's
     params file over the base one.
     """
     params_file = args.params_file or default_params_file()
     installed = installed_executables()
-    known = [exe for exe, *_ in GRAPH]
-    default = [exe for exe in known if exe != 'experimenter_node' or not args.trials]
-    wanted = default if args.nodes is None else [n.strip() for n in args.nodes.split(',')]
-    unknown = [n for n in wanted if n not in known]
-    if unknown:
-        parser.error(f'unknown node executable(s) {", ".join(unknown)}; known: '
-                     f'{", ".join(known)}.')
-    if args.no_record:
-        wanted = [exe for exe in wanted if exe != 'recorder_node']
+    wanted = _wanted_nodes(args, installed)
     missing = [exe for exe in wanted if exe not in installed]
     if missing:
         print('neony_launch: not there yet (not part of this build): '
               + ', '.join(missing), flush=True)
-    domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
-    busy = domain_check(domain)
-    if busy:
-        print(f'neony_launch: {busy}', file=sys.stderr)
-        return 2
-    run_params = params_file
-    bag_dir = None
-    if args.out is None:  # a quick look records only when asked where to
-        wanted = [exe for exe in wanted if exe != 'recorder_node']
     params = read_params_file(params_file)
     for node, values in (overrides or {}).items():
-        params.setdefault(node, {}).setdefault('ros__parameters', {}).update(values)
+        node_section(params, node).update(values)
     if args.view:  # the viewer follows sim time as the other nodes do
-        params.setdefault('viewer', {}).setdefault('ros__parameters', {})['use_sim_time'] = True
+        node_section(params, 'viewer')['use_sim_time'] = True
+    session = Session(wanted, installed, params, Path(params_file),
+                      int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    folder = None
     if 'recorder_node' in wanted and 'recorder_node' in installed:
         folder = Path(args.out) / f'trials-seed{args.seed if args.seed is not None else 0}'
         if folder.exists() and not args.force:
-            parser.error(f'{folder} already exists; remove it or pass --force.')
+            raise UsageError(f'{folder} already exists; remove it or pass --force.')
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
-        bag_dir = folder / 'bag'
-        params.setdefault('recorder', {}).setdefault('ros__parameters', {})['output'] = \
-            str(bag_dir)
-        run_params = folder / 'params.yaml'
-        run_params.write_text(yaml.safe_dump(params, sort_keys=False))
+        session.bag_dir = folder / 'bag'
+        node_section(params, 'recorder')['output'] = str(session.bag_dir)
+        session.run_params = folder / 'params.yaml'
     elif overrides or args.view:  # the session's own params file, gone with the session
-        scratch = tempfile.TemporaryDirectory(prefix='neony_launch-')
-        run_params = Path(scratch.name) / 'params.yaml'
-        run_params.write_text(yaml.safe_dump(params, sort_keys=False))
-    log_dir = None
+        session.scratch = tempfile.TemporaryDirectory(prefix='neony_launch-')
+        session.run_params = Path(session.scratch.name) / 'params.yaml'
+    if session.run_params != Path(params_file):
+        session.run_params.write_text(yaml.safe_dump(params, sort_keys=False))
     if args.trials:  # the nodes' own lines (their counts among them) go to logs, not the terminal
-        log_dir = (folder / 'logs' if bag_dir is not None else
-                   Path(tempfile.mkdtemp(prefix='neony-trials-logs-')))
-    launcher = Launcher(run_params, args.seed, extra, log_dir=log_dir)
+        session.log_dir = (folder / 'logs' if folder is not None else
+                           Path(tempfile.mkdtemp(prefix='neony-trials-logs-')))
+    return session
+
+
+def _start(session: Session, launcher: Launcher, args) -> Optional[int]:
+    """Start the recorder, the viewer, then the graph's nodes; an exit status if one failed."""
+    if session.bag_dir is not None:  # first, and up, so that it hears the whole session
+        launcher.start('recorder_node', 'recorder')
+        if wait_for_nodes(['recorder'], args.timeout, launcher, quiet=True):
+            say_failed(launcher, 'recorder_node not up in time.')
+            return 1
+    if args.view:  # next, so that a client sees the graph come up
+        launcher.start(VIEWER.executable, VIEWER.name)
+        if wait_for_nodes([VIEWER.name], args.timeout, launcher, quiet=True) or \
+                not listening(launcher.procs[VIEWER.executable], args.timeout):
+            say_failed(launcher, 'viewer_node not up in time.')
+            return 2 if launcher.procs[VIEWER.executable].returncode == 2 else 1
+        print(f'neony_launch: {viewer_line(session.params)}', flush=True)
+    for n in GRAPH:
+        if n.executable in session.wanted and n.executable in session.installed and \
+                n.executable not in launcher.procs:
+            launcher.start(n.executable, n.name, n.seeded)
+    print(f'neony_launch: started {", ".join(launcher.procs) or "nothing"} '
+          f'(ROS_DOMAIN_ID={session.domain}, {dds_scope()})', flush=True)
+    if session.bag_dir is not None:
+        print(f'neony_launch: recording to {session.bag_dir}', flush=True)
+    if session.log_dir is not None:
+        print(f'neony_launch: node logs in {session.log_dir}', flush=True)
+    return None
+
+
+def _supervise(launcher: Launcher, args) -> int:
+    """Run the trials (or supervise until the nodes exit); the session's exit status."""
     code = 0
-    interrupted = False
+    needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
+    if args.trials and needed:
+        print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
+              'that the started nodes come up, then stopping.', flush=True)
+        code = wait_for_nodes([node_of(exe) for exe in launcher.procs], args.timeout, launcher)
+    elif args.trials:
+        code = run_trials(args.trials, args.timeout, launcher,
+                          recorded='recorder_node' in launcher.procs)
+    else:
+        while launcher.procs and not launcher.failed():
+            time.sleep(0.2)  # idle supervision loop: nothing to await but child exits
+    if launcher.failed():
+        say_failed(launcher)
+        code = code or 1
+    return code
+
+
+def run_graph(args, extra, overrides=None) -> int:
+    """``--trials`` or supervision mode: start the installed nodes of the graph, no experiment.
+
+    UsageError (one sentence) for a node that is not one or a folder that exists; the exit
+    status otherwise. ``overrides`` as :func:`plan_session`.
+    """
+    busy = domain_check(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    if busy:
+        print(f'neony_launch: {busy}', file=sys.stderr)
+        return 2
+    session = plan_session(args, overrides)
+    launcher = Launcher(session.run_params, args.seed, extra, log_dir=session.log_dir)
+    code, interrupted = 0, False
     try:
-        if bag_dir is not None:  # first, and up, so that it hears the whole session
-            launcher.start('recorder_node', 'recorder')
-            if wait_for_nodes(['recorder'], args.timeout, launcher, quiet=True):
-                say_failed(launcher, 'recorder_node not up in time.')
-                return 1
-        if args.view:  # next, so that a client sees the graph come up
-            launcher.start(VIEWER[0], VIEWER[1])
-            if wait_for_nodes([VIEWER[1]], args.timeout, launcher, quiet=True) or \
-                    not listening(launcher.procs[VIEWER[0]], args.timeout):
-                say_failed(launcher, 'viewer_node not up in time.')
-                return 2 if launcher.procs[VIEWER[0]].returncode == 2 else 1
-            print(f'neony_launch: {viewer_line(params)}', flush=True)
-        for exe, node, seeded, _ in GRAPH:
-            if exe in wanted and exe in installed and exe not in launcher.procs:
-                launcher.start(exe, node, seeded)
-        print(f'neony_launch: started {", ".join(launcher.procs) or "nothing"} '
-              f'(ROS_DOMAIN_ID={domain}, '
-              f'{dds_scope()})', flush=True)
-        if bag_dir is not None:
-            print(f'neony_launch: recording to {bag_dir}', flush=True)
-        if log_dir is not None:
-            print(f'neony_launch: node logs in {log_dir}', flush=True)
-        needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
-        if args.trials and needed:
-            print(f'neony_launch: trials need {", ".join(needed)}, not there yet: checking '
-                  'that the started nodes come up, then stopping.', flush=True)
-            code = wait_for_nodes([EXE_NODES[exe] for exe in launcher.procs], args.timeout,
-                                  launcher)
-        elif args.trials:
-            code = run_trials(args.trials, args.timeout, launcher,
-                              recorded='recorder_node' in launcher.procs)
-        else:
-            while launcher.procs and not launcher.failed():
-                time.sleep(0.2)  # idle supervision loop: nothing to await but child exits
-        if launcher.failed():
-            say_failed(launcher)
-            code = code or 1
+        code = _start(session, launcher, args)
+        if code is not None:
+            return code
+        code = _supervise(launcher, args)
     except KeyboardInterrupt:
         interrupted = True
     except Exception:
-        if not _interrupted_inside_rclpy():
+        if not interrupted_inside_rclpy():
             raise
         interrupted = True
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        stop_code = launcher.stop(first=['recorder_node', VIEWER[0]], together=interrupted,
+        stop_code = launcher.stop(first=['recorder_node', VIEWER.executable], together=interrupted,
                                   grace_s=INTERRUPT_GRACE_S if interrupted else GRACE_S)
         code = code or stop_code
-    if bag_dir is not None:
-        print(f'neony_launch: the bag is at {bag_dir}', flush=True)
+    if session.bag_dir is not None:
+        print(f'neony_launch: the bag is at {session.bag_dir}', flush=True)
     if interrupted:
         print('neony_launch: interrupted (Ctrl-C): every node stopped.', file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -11,8 +11,8 @@ import time
 from typing import Optional, Sequence
 
 from neony_ros.launch.domains import claim_domain
-from neony_ros.launch.processes import _interrupt
-from neony_ros.launch.run import _end, _say_bag, run_one
+from neony_ros.launch.processes import on_stop_signal
+from neony_ros.launch.run import exit_status, run_one, say_bag
 from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
 
 RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
@@ -125,7 +125,7 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
                 failures.append(ev['why'])
                 print(f'neony_launch: [{finished}/{len(specs)}] {ev["why"]}', file=sys.stderr,
                       flush=True)
-                _say_bag(spec)
+                say_bag(spec)
                 if pending:  # the rest would be incomplete: stop them in order
                     print(f'neony_launch: cancelling the {len(pending)} run(s) not finished.',
                           file=sys.stderr, flush=True)
@@ -138,8 +138,8 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
         raise
     finally:
         ray.shutdown()
-        signal.signal(signal.SIGINT, _interrupt)
-    return _end(failures)
+        signal.signal(signal.SIGINT, on_stop_signal)
+    return exit_status(failures)
 
 
 def _cancel(ray, refs, specs) -> None:

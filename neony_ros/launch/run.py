@@ -13,38 +13,32 @@ from typing import Callable, Optional, Sequence
 
 import yaml
 
+from neony_ros.config.files import given
+from neony_ros.config.registry import GRAPH, GRAPH_NAMES, node_of, TRIAL_NEEDS, VIEWER
 from neony_ros.launch.probe import probe
 from neony_ros.launch.processes import (
-    _how_it_ended,
-    _interrupt,
-    _interrupted_inside_rclpy,
     GRACE_S,
+    how_it_ended,
     installed_executables,
     INTERRUPT_GRACE_S,
+    interrupted_inside_rclpy,
     Launcher,
+    on_stop_signal,
 )
 from neony_ros.launch.spec import (
-    _graph_nodes,
     busy_sentence,
     DISCOVERY_S,
     DomainBusy,
     effective_params,
+    graph_nodes,
     nodes_up,
     params_header,
     RunFailed,
     RunSpec,
-    TRIAL_NEEDS,
     viewer_line,
 )
-from neony_ros.names import (
-    EXE_NODES,
-    EXPERIMENT_TOPICS,
-    GRAPH,
-    GRAPH_NAMES,
-    RECORDED_EVENTS,
-    VIEWER,
-)
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.names import EXPERIMENT_TOPICS, RECORDED_EVENTS
+from neony_ros.ros.env import apply_ros_defaults
 
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
 
@@ -72,8 +66,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
     domain = spec.domain_id if spec.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
     installed = installed_executables()
-    wanted = [exe for exe, *_ in GRAPH if spec.record or exe != 'recorder_node'] + (
-        [VIEWER[0]] if spec.view else [])
+    wanted = [n.executable for n in GRAPH if spec.record or n.executable != 'recorder_node'] + (
+        [VIEWER.executable] if spec.view else [])
     missing = [exe for exe in wanted if exe not in installed]
     if missing:
         raise RunFailed(f'{", ".join(missing)} not installed (not part of this build): a run '
@@ -86,8 +80,8 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 
 def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Path:
     """:func:`run_one` on the probe ``p``: start the graph, watch the experiment, summarise."""
-    from neony_ros import interfaces as ifc
-    from neony_ros.run_data import RunData
+    from neony_ros.analysis.runs import RunData
+    from neony_ros.ros import topics as ifc
 
     node, spin_until = p.node, p.spin_until
     data = RunData(name=spec.name, seed=spec.seed)
@@ -162,7 +156,7 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
         status['interrupted'] = True
         raise
     except Exception:
-        if not _interrupted_inside_rclpy():
+        if not interrupted_inside_rclpy():
             raise
         status['interrupted'] = True
         raise KeyboardInterrupt from None
@@ -174,7 +168,7 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
             # interrupted or failed one, after the recorder, all at once: being gone soon
             # matters more then (a node that died: 3.5 s by node on a quiet machine, 5.2 s
             # under a second suite's load).
-            code = launcher.stop(first=['recorder_node', VIEWER[0]], grace_s=grace,
+            code = launcher.stop(first=['recorder_node', VIEWER.executable], grace_s=grace,
                                  together=bool(status.get('interrupted')) or not status['ok'])
             p.close()
             _write_summary(spec, folder, bag_dir, domain, data, launcher, status['ok'],
@@ -183,14 +177,14 @@ def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Pat
             if status['ok'] and recorder is not None and recorder.returncode not in (
                     0, -signal.SIGINT, -signal.SIGTERM):
                 raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
-                                f'{_how_it_ended(recorder.returncode)}): its bag is not '
+                                f'{how_it_ended(recorder.returncode)}): its bag is not '
                                 'finalised.')
             if status['ok'] and code:  # the data is complete: say so, do not fail the run
                 print(f'neony_launch: {spec.name}: a node did not stop cleanly (exit code '
                       f'{code}; its log in {folder / "logs"} says why); the run and its bag '
                       'are complete.', file=sys.stderr)
         finally:
-            signal.signal(signal.SIGINT, _interrupt)
+            signal.signal(signal.SIGINT, on_stop_signal)
     return folder
 
 
@@ -213,15 +207,15 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     recorder's readers of ``/experiment/trial`` (``trial_subscribers``).
     RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
     """
-    from neony_ros import interfaces as ifc
+    from neony_ros.ros import topics as ifc
 
     node, spin_until = p.node, p.spin_until
-    everything = ((['recorder_node'] if spec.record else []) + ([VIEWER[0]] if spec.view else [])
-                  + list(TRIAL_NEEDS))
+    everything = ((['recorder_node'] if spec.record else [])
+                  + ([VIEWER.executable] if spec.view else []) + list(TRIAL_NEEDS))
     # Every process starts now, behind a gate: it imports (most of its start-up CPU) while
     # this looks whether the domain is taken, and joins the graph only when released.
     _start_gated(launcher, everything + ['experimenter_node'], spec.compose)
-    seen = spin_until(lambda: _graph_nodes(node), DISCOVERY_S)
+    seen = spin_until(lambda: graph_nodes(node), DISCOVERY_S)
     if seen:
         raise DomainBusy(busy_sentence(domain, seen))
     launcher.release(everything)
@@ -288,9 +282,9 @@ def to_record(node, params: dict) -> list:
     """
     import re
 
-    from neony_ros.nodes.bag_ros import selects
+    from neony_ros.ros.bag_qos import selects
 
-    rec = (params.get('recorder') or {}).get('ros__parameters') or {}
+    rec = given(params, 'recorder')
     topics = list(rec.get('topics') or [])
     exclude = [re.compile(p) for p in rec.get('exclude') or []]
     names = set(RECORDED_EVENTS)
@@ -334,7 +328,7 @@ def _start_gated(launcher, exes, compose: bool = False) -> None:
     ``compose``: one process hosts them all (``Launcher.start_container``), released by the
     same steps.
     """
-    nodes = [(exe, name, seeded) for exe, name, seeded, _ in GRAPH + (VIEWER,) if exe in exes]
+    nodes = [(n.executable, n.name, n.seeded) for n in GRAPH + (VIEWER,) if n.executable in exes]
     if compose:
         launcher.start_container(nodes, gated=True)
         return
@@ -344,7 +338,7 @@ def _start_gated(launcher, exes, compose: bool = False) -> None:
 
 def _wait_up(launcher, exes, node, spin_until, timeout_s) -> None:
     """Wait until each released node is visible on the graph; RunFailed if one is not."""
-    names = {EXE_NODES[exe] for exe in exes}
+    names = {node_of(exe) for exe in exes}
     up = spin_until(lambda: launcher.failed() or names <= nodes_up(node), timeout_s)
     _raise_if_a_node_died(launcher, 'at start-up')
     if not up:
@@ -356,18 +350,18 @@ def _wait_up(launcher, exes, node, spin_until, timeout_s) -> None:
 def _bag_facts(bag_dir: Path) -> dict:
     """Sim time and completeness of a run's bag (read with the project's reader)."""
     try:
-        from neony_ros.report import read_bag_facts
+        from neony_ros.analysis.runs import read_bag_facts
         return read_bag_facts(bag_dir)
     except Exception as exc:  # a bag that cannot be read is reported, not fatal for the run
         return {'bag_error': str(exc)}
 
 
-def _say_bag(spec: RunSpec) -> None:
+def say_bag(spec: RunSpec) -> None:
     bag = Path(spec.out) / spec.name / 'bag'
     if spec.record and bag.exists():
         print(f'neony_launch: the bag of {spec.name} is at {bag}', file=sys.stderr, flush=True)
 
 
-def _end(failures) -> int:
+def exit_status(failures) -> int:
     """Return the exit code of a run set: 1 when a run failed."""
     return 1 if failures else 0

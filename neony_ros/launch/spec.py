@@ -5,12 +5,9 @@ import json
 from pathlib import Path
 from typing import Optional, Sequence
 
-import yaml
+from neony_ros.config.files import given, node_section, read_params_file
+from neony_ros.config.registry import GRAPH, GRAPH_NAMES, VIEWER
 
-from neony_ros.names import GRAPH, GRAPH_NAMES, VIEWER
-
-# A decision trial needs the object's distance (sim) and the modules it calls.
-TRIAL_NEEDS = ('sim_node', 'reaching_node', 'walking_node', 'affect_node', 'decision_node')
 ENGINES = ('local', 'ray')  # what runs a run set: the process pool here, or Ray tasks
 DISCOVERY_S = 1.0       # how long to look for a graph already on the domain (loopback: <= 0.6 s)
 
@@ -50,40 +47,13 @@ class RunSpec:
         """The run's folder name: ``<protocol>-<condition>[-<grid point>]-seed<k>``.
 
         The infant protocol names its group instead of the condition; a sweep's grid point
-        reads like ``tau_min=0.5,tau_gain=10`` (see :func:`neony_ros.sweep.point_label`).
+        reads like ``tau_min=0.5,tau_gain=10`` (:func:`neony_ros.config.overrides.point_label`).
         """
         middle = self.group if self.protocol == 'infant' and self.group else self.condition
         if self.grid:
-            from neony_ros.sweep import point_label
+            from neony_ros.config.overrides import point_label
             middle = f'{middle}-{point_label(self.grid)}'
         return f'{self.protocol}-{middle}-seed{self.seed}'
-
-
-def read_params_file(path) -> dict:
-    """Return a ROS 2 params file as a dict; ValueError with one sentence when it is not one.
-
-    The form every node reads (``ros2 run ... --params-file``): a mapping of node names (or
-    ``/**``) to a mapping holding ``ros__parameters``, itself a mapping of names to values.
-    """
-    try:
-        base = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f'params file {path} cannot be read ({exc.strerror or exc}).') from None
-    except yaml.YAMLError as exc:
-        where = getattr(exc, 'problem_mark', None)
-        at = f' at line {where.line + 1}' if where is not None else ''
-        raise ValueError(f'params file {path} is not YAML{at}.') from None
-    if base is None:
-        return {}
-    if not isinstance(base, dict):
-        raise ValueError(f'params file {path} must map node names to their sections, not be '
-                         f'a {type(base).__name__}.')
-    for node, section in base.items():
-        if not isinstance(section, dict) or not isinstance(
-                section.get('ros__parameters', {}), dict):
-            raise ValueError(f"params file {path}: the section of '{node}' must be a mapping "
-                             "with a 'ros__parameters' mapping of parameter names to values.")
-    return base
 
 
 def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
@@ -95,9 +65,9 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
     base = read_params_file(spec.params_file)
 
     def section(node):
-        return base.setdefault(node, {}).setdefault('ros__parameters', {})
+        return node_section(base, node)
 
-    for exe, node, seeded, _ in GRAPH:
+    for node, seeded in ((n.name, n.seeded) for n in GRAPH):
         if node != 'sim':
             section(node)['use_sim_time'] = True
         if seeded:
@@ -121,7 +91,7 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
     for node, values in spec.overrides.items():
         section(node).update(values)
     if spec.grid:
-        from neony_ros.sweep import point_overrides
+        from neony_ros.config.overrides import point_overrides
         for node, values in point_overrides(spec.grid).items():
             section(node).update(values)
     if spec.view:  # the viewer's log times and clients follow sim time like every node
@@ -133,8 +103,8 @@ def effective_params(spec: RunSpec, bag_dir: Path) -> dict:
 
 def viewer_endpoint(params: dict) -> tuple:
     """Return the viewer's (address, port) in a run's params (the defaults where unset)."""
-    from neony_ros.live import ViewerConfig
-    own = (params.get('viewer') or {}).get('ros__parameters') or {}
+    from neony_ros.bag.config import ViewerConfig
+    own = given(params, 'viewer')
     return (str(own.get('address', ViewerConfig.address)),
             int(own.get('port', ViewerConfig.port)))
 
@@ -151,7 +121,7 @@ def params_header(spec: RunSpec) -> str:
     """Return the comment that heads a run's params.yaml: the sweep's grid point, if any."""
     if not spec.grid:
         return ''
-    from neony_ros.sweep import point_label
+    from neony_ros.config.overrides import point_label
     return (f'# neony_launch --sweep grid point: {point_label(spec.grid)} '
             f'({", ".join(f"{k}={v!r}" for k, v in spec.grid.items())})\n')
 
@@ -164,7 +134,7 @@ def busy_sentence(domain: int, seen: Sequence[str]) -> str:
             'another ROS_DOMAIN_ID.')
 
 
-def _graph_nodes(node) -> list:
+def graph_nodes(node) -> list:
     """Names of the graph's nodes visible on the node's domain (in any namespace)."""
     return sorted({name for name, _ns in node.get_node_names_and_namespaces()
                    if name in GRAPH_NAMES})
@@ -173,10 +143,10 @@ def _graph_nodes(node) -> list:
 def nodes_up(node) -> set:
     """Names of the graph's nodes and of the viewer visible on the node's domain."""
     return {name for name, _ns in node.get_node_names_and_namespaces()
-            if name in GRAPH_NAMES or name == VIEWER[1]}
+            if name in GRAPH_NAMES or name == VIEWER.name}
 
 
-def _unfinished_bags(specs) -> list:
+def unfinished_bags(specs) -> list:
     """Bags of runs that started but did not finish (after Ctrl-C)."""
     bags = []
     for spec in specs:

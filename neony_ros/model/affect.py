@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import math
 from typing import Hashable, Optional, Set
 
-from neony_ros.names import Outcome  # noqa: F401 (the model's name for it)
+from neony_ros.names import Outcome
 from neony_ros.params import param
 
 ELATION_MODES = ('off', 'on', 'dynamic', 'any_spell')

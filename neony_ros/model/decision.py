@@ -19,9 +19,8 @@ from typing import Optional
 
 import numpy as np
 
-from neony_ros.model.affect import Outcome
 from neony_ros.model.learning import choose, QTable, temperature
-from neony_ros.names import OPTIONS, SEED_MAX
+from neony_ros.names import OPTIONS, Outcome, SEED_MAX
 from neony_ros.params import param
 
 N_DISTANCE_STATES = 6

@@ -32,7 +32,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from neony_ros.names import (  # noqa: F401 (OPTIONS: importable from here as before)
+from neony_ros.names import (
     CONDITIONS,
     DEFAULT_ONSET_EPOCH,
     GROUP_NAMES,

@@ -17,11 +17,13 @@ integrates the decision node's last outcome (sent again until echoed) and goes o
 from rclpy.node import Node
 from std_msgs.msg import Bool, Float64
 
-from neony_ros import interfaces as ifc
-from neony_ros.model.affect import Affect, AffectConfig, Outcome
-from neony_ros.nodes.messages import labelled_array
-from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import end_process, run_node
+from neony_ros import names
+from neony_ros.model.affect import Affect, AffectConfig
+from neony_ros.names import Outcome
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import labelled_array
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
 
 
 class AffectNode(Node):
@@ -44,10 +46,10 @@ class AffectNode(Node):
         self._publish()
 
     def _on_outcome(self, msg) -> None:
-        if len(msg.data) != len(ifc.OUTCOME_FIELDS):
+        if len(msg.data) != len(names.OUTCOME_FIELDS):
             self.get_logger().error(
                 f'ignored a {ifc.OUTCOME.name} message with {len(msg.data)} values; expected '
-                f'[{", ".join(ifc.OUTCOME_FIELDS)}].')
+                f'[{", ".join(names.OUTCOME_FIELDS)}].')
             return
         trial, code, run, state = (int(v) for v in msg.data)
         try:
@@ -69,7 +71,7 @@ class AffectNode(Node):
         self._pub[ifc.ELATION.name].publish(Bool(data=elated))
         self._pub[ifc.SENSE_OF_CONTROL.name].publish(Float64(data=soc))
         self._pub[ifc.AFFECT_STATE.name].publish(labelled_array(
-            [self.trial, f, float(elated), soc, self.run], [','.join(ifc.AFFECT_STATE_FIELDS)]))
+            [self.trial, f, float(elated), soc, self.run], [','.join(names.AFFECT_STATE_FIELDS)]))
 
 
 def main(args=None):

@@ -29,14 +29,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 
-from neony_ros import interfaces as ifc
-from neony_ros.model.affect import Outcome
+from neony_ros import names
 from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
-from neony_ros.names import SEED_MAX
-from neony_ros.nodes.messages import labelled_array
-from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.waiting import call_service, STEADY, Waiters
+from neony_ros.names import Outcome, SEED_MAX
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import labelled_array
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.waiting import call_service, STEADY, Waiters
 
 Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
 # Wall-clock period (s) of sending the last outcome again while its affect echo is missing.
@@ -90,12 +90,12 @@ class DecisionNode(Node):
         return self.distance_m
 
     def _on_affect(self, msg) -> None:
-        if len(msg.data) != len(ifc.AFFECT_STATE_FIELDS):
+        if len(msg.data) != len(names.AFFECT_STATE_FIELDS):
             self.get_logger().error(
                 f'ignored a {ifc.AFFECT_STATE.name} message with {len(msg.data)} values; '
-                f'expected [{", ".join(ifc.AFFECT_STATE_FIELDS)}].')
+                f'expected [{", ".join(names.AFFECT_STATE_FIELDS)}].')
             return
-        state = dict(zip(ifc.AFFECT_STATE_FIELDS, msg.data))
+        state = dict(zip(names.AFFECT_STATE_FIELDS, msg.data))
         self.affect = (int(state['run']), int(state['trial']), float(state['frustration']),
                        bool(state['elation'] > 0.5))
         self._publish_inputs()
@@ -183,7 +183,7 @@ class DecisionNode(Node):
         outcome = self.module.outcome_of(option, success)
         reward = self.module.learn(state, option, outcome, elated)
         self.trial += 1
-        self._last_outcome = Int32MultiArray(layout=_vector_layout(ifc.OUTCOME_FIELDS),
+        self._last_outcome = Int32MultiArray(layout=_vector_layout(names.OUTCOME_FIELDS),
                                              data=[self.trial, int(outcome), self.run, state])
         self._outcome.publish(self._last_outcome)
         self._choice.publish(String(data=option))
@@ -198,7 +198,7 @@ class DecisionNode(Node):
                                                                            False)
         d = self.distance_m if self.distance_m is not None else float('nan')
         self._inputs.publish(labelled_array([d, trial, f, float(elated)],
-                                            [','.join(ifc.DECISION_INPUTS_FIELDS)]))
+                                            [','.join(names.DECISION_INPUTS_FIELDS)]))
 
     def _publish_q(self) -> None:
         self._q.publish(labelled_array(self.module.q.values, Q_LABELS))

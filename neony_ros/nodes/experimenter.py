@@ -34,14 +34,15 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Int32, Int32MultiArray, MultiArrayDimension, String
 
-from neony_ros import interfaces as ifc
+from neony_ros import names
 from neony_ros.model import protocol as proto
 from neony_ros.model.decision import OPTIONS
-from neony_ros.nodes.messages import labelled_array
-from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
 from neony_ros.physics.robot import arm_length_m, Robot
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import labelled_array
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.waiting import call_service, sleep, STEADY, Waiters
 
 #: A placement is acknowledged when the decision holds its distance to within this (m).
 DISTANCE_MATCH_M = 1e-9
@@ -108,10 +109,10 @@ class ExperimenterNode(Node):
 
     # ------------------------------------------------------------- inputs
     def _on_inputs(self, msg) -> None:
-        if len(msg.data) != len(ifc.DECISION_INPUTS_FIELDS):
+        if len(msg.data) != len(names.DECISION_INPUTS_FIELDS):
             self.get_logger().error(
                 f'ignored a {ifc.DECISION_INPUTS.name} message with {len(msg.data)} values; '
-                f'expected [{", ".join(ifc.DECISION_INPUTS_FIELDS)}].')
+                f'expected [{", ".join(names.DECISION_INPUTS_FIELDS)}].')
             return
         self.inputs = tuple(msg.data)
         self.inputs_count += 1
@@ -246,7 +247,7 @@ class ExperimenterNode(Node):
             expected = {'on': True, 'off': False}.get(elation)
             await self._place(trial, expected)
             self._pub[ifc.EXPERIMENT_TRIAL.name].publish(_int_array(
-                [trial.epoch, trial.index], ifc.EXPERIMENT_TRIAL_FIELDS))
+                [trial.epoch, trial.index], names.EXPERIMENT_TRIAL_FIELDS))
             response = await self._call(ifc.DECISION_ACT, ifc.DECISION_ACT.type.Request())
             if response.message not in OPTIONS:
                 raise ExperimentAborted(f'/decision/act refused trial {trial.epoch}.'

@@ -2,7 +2,7 @@
 
 Like ``ros2 bag play``: the recorded CDR bytes are published untouched (``Publisher.publish``
 takes bytes), in log-time order, each topic with the QoS its publishers offered when it was
-recorded (a latched topic is latched again; :func:`neony_ros.nodes.bag_ros.offer_for_records`).
+recorded (a latched topic is latched again; :func:`neony_ros.ros.bag_qos.offer_for_records`).
 Timing is on the steady clock and every message is scheduled against one anchor (a wall time
 and the bag time it stands for), never against the previous message, so delays do not add
 up; the anchor moves only on resume, step and a change of ``rate``.
@@ -30,13 +30,14 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagError, BagReader, installed_class, message_class
 from neony_ros.bag.config import PlayerConfig
-from neony_ros.nodes.bag_ros import offer_for_records
-from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.waiting import STEADY
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.bag_qos import offer_for_records
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.waiting import STEADY
 
 
 class Timeline:
@@ -134,7 +135,7 @@ class PlayerNode(Node):
         self.timeline = Timeline(self.config.rate, self._first_ns, self.config.paused)
         self._rewind()
         if self._next is None:
-            raise ConfigError(
+            raise UsageError(
                 f"parameter 'start_offset_s' is {self.config.start_offset_s:g}: no message of "
                 f'{", ".join(self.topics)} is left after it (the bag lasts '
                 f'{self.reader.duration_ns * 1e-9:g} s).')
@@ -156,12 +157,12 @@ class PlayerNode(Node):
 
     def _open(self, config: PlayerConfig) -> BagReader:
         if not config.bag:
-            raise ConfigError("parameter 'bag' is empty; give a bag folder or an .mcap file "
+            raise UsageError("parameter 'bag' is empty; give a bag folder or an .mcap file "
                               '(-p bag:=PATH).')
         try:
             reader = BagReader(config.bag)
         except BagError as exc:
-            raise ConfigError(str(exc)) from None
+            raise UsageError(str(exc)) from None
         if reader.notice:
             self.get_logger().warning(reader.notice)
         return reader
@@ -170,7 +171,7 @@ class PlayerNode(Node):
         available = self.reader.topics
         unknown = [t for t in self.config.topics if t not in available]
         if unknown:
-            raise ConfigError(f'{", ".join(unknown)} not in the bag {self.config.bag}; it has '
+            raise UsageError(f'{", ".join(unknown)} not in the bag {self.config.bag}; it has '
                               f'{", ".join(available) or "no topics"}.')
         chosen = list(self.config.topics) or list(available)
         if self.config.clock and ifc.CLOCK.name in chosen:
@@ -186,13 +187,13 @@ class PlayerNode(Node):
                 reason = (f'{name} is not replayed: its type {type_name} is not installed here, '
                           'and publishing needs the installed type (as ros2 bag play does).')
                 if self.config.topics:
-                    raise ConfigError(reason)
+                    raise UsageError(reason)
                 self.skipped[name] = reason
                 self.get_logger().warning(reason)
                 continue
             playable.append(name)
         if not any(available[t].message_count for t in playable):
-            raise ConfigError(f'the bag {self.config.bag} has no messages on '
+            raise UsageError(f'the bag {self.config.bag} has no messages on '
                               f'{", ".join(playable) or "any replayable topic"}.')
         return playable
 

@@ -10,19 +10,19 @@ success = a hand touched the ball during the reach: the ``touched`` of that moti
 it).
 message = what happened.
 
-Both motions go through the shared :class:`~neony_ros.nodes.sim_client.SimClient`: each is
+Both motions go through the shared :class:`~neony_ros.ros.sim_client.SimClient`: each is
 over when its own result arrives. A sim that is missing or does not finish within
 ``motion_timeout_s`` (wall clock) fails the reach with a message saying so.
 """
 
 from rclpy.node import Node
 
-from neony_ros import interfaces as ifc
 from neony_ros.joints import HIP_PITCH_JOINT_NAMES
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
-from neony_ros.nodes.parameters import declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.sim_client import SimClient, SimError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.sim_client import SimClient, SimError
 
 
 class ReachingNode(Node):

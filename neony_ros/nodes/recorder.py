@@ -5,7 +5,7 @@ appear later too (the graph is polled on a steady timer, so polling goes on whil
 stands still), hidden topics (a name part starting with ``_``) left out, ``/rosout`` and
 ``/parameter_events`` recorded like the rest; or only the ``topics`` named. Subscriptions are
 raw (the CDR bytes go to the bag untouched) with a QoS adapted to what the publishers offer
-(:func:`neony_ros.nodes.bag_ros.request_for_offers`), and those offered profiles are stored.
+(:func:`neony_ros.ros.bag_qos.request_for_offers`), and those offered profiles are stored.
 
 The subscriptions are never in the executor's wait set: a steady timer takes what each holds
 every ``DRAIN_PERIOD_S`` (5 ms). Woken per message, rebuilding the wait set of every recorded
@@ -18,7 +18,7 @@ on the node's clock (sim time under ``use_sim_time``), its publish time the publ
 timestamp, as rosbag2 writes them (receive time and source timestamp).
 Chunks older than ``max_chunk_age_s`` of wall time are written out by a steady timer, so a
 SIGKILL loses at most that much. A normal stop, Ctrl-C or SIGTERM (rclpy's signal handlers
-shut the context down; :func:`neony_ros.nodes.process.run_node` then destroys the node) first
+shut the context down; :func:`neony_ros.ros.process.run_node` then destroys the node) first
 takes what the subscriptions still hold, then finishes the bag (summary, metadata.yaml).
 """
 
@@ -33,13 +33,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagError, BagWriter, message_class
 from neony_ros.bag.config import RecorderConfig
-from neony_ros.nodes.bag_ros import qos_to_record, request_for_offers, selects
-from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.waiting import STEADY
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.bag_qos import qos_to_record, request_for_offers, selects
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.waiting import STEADY
 
 # Messages one drain takes from one subscription: at DRAIN_PERIOD_S that is 51,200 msg/s per
 # topic, and few enough that the other topics, timers and services get their turn.
@@ -73,7 +74,7 @@ class RecorderNode(Node):
                                     chunk_size=self.config.chunk_size,
                                     max_chunk_age_s=self.config.max_chunk_age_s)
         except BagError as exc:
-            raise ConfigError(str(exc)) from None
+            raise UsageError(str(exc)) from None
         self.paused = False
         self.dropped_while_paused = 0
         self._exclude = [re.compile(p) for p in self.config.exclude]

@@ -87,25 +87,26 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from neony_ros import interfaces as ifc
-from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.scene import SceneWire
-from neony_ros.nodes.wire import (
+from neony_ros import names
+from neony_ros.params import UsageError
+from neony_ros.physics import robot as rb
+from neony_ros.physics.config import SimConfig
+from neony_ros.physics.scene import scene_shapes, ScenePoses
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.parameters import declare_config, declare_own
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.scene_wire import SceneWire
+from neony_ros.ros.wire import (
     ClockWire,
     DiagnosticStatusWire,
     JointStateWire,
     OdometryWire,
     scalar_bytes,
 )
-from neony_ros.physics import robot as rb
-from neony_ros.physics.config import SimConfig
-from neony_ros.physics.scene import scene_shapes, ScenePoses
 
 #: Trajectories waiting behind the running one; more are rejected.
 QUEUE_LIMIT = 100
@@ -152,25 +153,23 @@ class SimNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__('sim', **node_kwargs)
-        self.declare_parameter('model', '', ParameterDescriptor(
-            name='model', description='MJCF model file; empty = the package default '
-            'models/neony.xml.', read_only=True))
-        self.config = declare_config(self, SimConfig, self._reconfigure, extra=('model',))
+        own = declare_own(self, 'sim')
+        self.config = declare_config(self, SimConfig, self._reconfigure, extra=tuple(own))
         c = self.config
-        path = self.get_parameter('model').value or None
+        path = own['model'] or None
         try:
             self.robot = rb.Robot(path, timestep_s=c.timestep_s, mature=c.mature,
                                   fall_height_m=c.fall_height_m, fall_tilt_rad=c.fall_tilt_rad)
         except ValueError as exc:
-            raise ConfigError(str(exc)) from exc
+            raise UsageError(str(exc)) from exc
         self.dt_ns = round(c.timestep_s * 1e9)
         if abs(self.dt_ns * 1e-9 - c.timestep_s) > 1e-15:
-            raise ConfigError(f"parameter 'timestep_s' is {c.timestep_s!r}, not a whole number "
+            raise UsageError(f"parameter 'timestep_s' is {c.timestep_s!r}, not a whole number "
                               'of nanoseconds.')
         period = 1.0 / (c.state_rate_hz * c.timestep_s)
         self.steps_per_state = round(period)
         if self.steps_per_state < 1 or abs(period - self.steps_per_state) > 1e-6:
-            raise ConfigError(
+            raise UsageError(
                 f"parameter 'state_rate_hz' is {c.state_rate_hz!r}: 1/(state_rate_hz * "
                 f'timestep_s) = {period:g} is not a whole number of physics steps.')
         self.rng = np.random.default_rng(c.seed)
@@ -197,7 +196,7 @@ class SimNode(Node):
                                                     - 1e-9))
             self._scene_bytes, self._scene_step = b'', 0
             self._pub[ifc.SCENE.name] = ifc.advertise(self, ifc.SCENE)
-        # /clock and /joint_states go out as CDR bytes (see neony_ros/nodes/wire.py); the last
+        # /clock and /joint_states go out as CDR bytes (see neony_ros/ros/wire.py); the last
         # ones are kept for the idle republishing.
         self._joint_state_wire = JointStateWire(self.robot.joint_names)
         self._clock_wire = ClockWire()
@@ -509,7 +508,7 @@ class SimNode(Node):
                 'object_z_m': repr(obj[2]), 'object_distance_m': repr(r.object_distance_m()),
                 'start_stamp_ns': str(run.start_ns),
                 'end_stamp_ns': str(self.steps * self.dt_ns)})
-            values.update(zip(ifc.MOTION_RESULT_TARGET_KEYS,
+            values.update(zip(names.MOTION_RESULT_TARGET_KEYS,
                               map(repr, r.targets().values()), strict=True))
         msg = self._result_wire.encode(level, command_id, sentence, 'sim', values)
         if command_id:

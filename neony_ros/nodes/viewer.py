@@ -4,13 +4,13 @@ A Foxglove WebSocket server (``foxglove-sdk``, subprotocol ``foxglove.sdk.v1``) 
 ``address:port`` (default ``127.0.0.1:8765``: nothing listens beyond loopback unless asked).
 Every topic of the graph (or only the ``topics`` named) is a channel: message encoding ``cdr``,
 schema encoding ``ros2msg`` with the schema name and text the recorder writes into bags
-(:func:`neony_ros.live.channel_schema`), so Foxglove or Lichtblick decode it as they decode a
-bag. Topics are found as the recorder finds them: the graph is polled on a steady timer
+(:func:`neony_ros.bag.definitions.channel_schema`), so Foxglove or Lichtblick decode it as they
+decode a bag. Topics are found as the recorder finds them: the graph is polled on a steady timer
 (``polling_interval_s``); a topic that appears is advertised once it has a publisher, one
 whose last publisher went away is unadvertised (its channel closed), hidden topics are left
 out unless named. Subscriptions are raw (the received CDR bytes go to the client untouched)
 with the QoS the recorder requests for the publishers' offers
-(:func:`neony_ros.nodes.bag_ros.request_for_offers`: transient-local for latched topics). The
+(:func:`neony_ros.ros.bag_qos.request_for_offers`: transient-local for latched topics). The
 last message of each latched topic is sent again when a client subscribes to it, so a view
 opened later shows the latched state as a late ROS subscriber would.
 
@@ -18,33 +18,65 @@ The server advertises the ``time`` capability and sends the time of every ``/clo
 (sim time); a message's log time is the node's clock when it arrived (sim time under
 ``use_sim_time``, which ``neony_launch --view`` sets).
 
-A port in use is one sentence and exit 2 (:func:`neony_ros.live.port_in_use`).
+A port in use is one sentence and exit 2 (:func:`port_in_use`).
 """
 
+import socket
 import threading
+from typing import Collection
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
-from neony_ros import interfaces as ifc
 from neony_ros.bag import BagError, message_class
-from neony_ros.live import (
-    bindable,
-    channel_schema,
-    FOXGLOVE_INSTALL,
-    MESSAGE_ENCODING,
-    port_in_use,
-    ViewerConfig,
-)
-from neony_ros.nodes.bag_ros import request_for_offers, selects
-from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.waiting import STEADY
+from neony_ros.bag.config import ViewerConfig
+from neony_ros.bag.definitions import channel_schema, MESSAGE_ENCODING
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.bag_qos import request_for_offers, selects
+from neony_ros.ros.parameters import declare_config
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.waiting import STEADY
 
 #: History depth of each forwarding subscription.
 QUEUE_DEPTH = 100
 _NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+#: The pip requirement of the WebSocket server (pinned as in requirements.txt).
+FOXGLOVE_REQUIREMENT = 'foxglove-sdk==0.30.3'
+FOXGLOVE_INSTALL = (f"the live view needs the foxglove-sdk package, which is not installed: "
+                    f"pip install '{FOXGLOVE_REQUIREMENT}'.")
+
+
+def port_in_use(address: str, port: int) -> str:
+    """Return the sentence for a port another program holds, with how to choose another."""
+    return (f'port {port} on {address} is in use (another viewer, a foxglove_bridge?); '
+            f'choose another with --set viewer.port=N (neony_launch) or -p port:=N '
+            '(viewer_node), or 0 for any free port.')
+
+
+def bindable(address: str, port: int) -> bool:
+    """Whether a TCP server could listen on ``address:port`` now."""
+    family = socket.AF_INET6 if ':' in address else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((address, port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port(address: str, start: int, taken: Collection[int] = (), tries: int = 100) -> int:
+    """Return the first port from ``start`` on that is bindable and not in ``taken``.
+
+    ValueError (one sentence) when none of ``tries`` ports is free.
+    """
+    for port in range(start, min(start + tries, 65536)):
+        if port not in taken and bindable(address, port):
+            return port
+    raise ValueError(f'no free port for a viewer in {start}..{start + tries - 1} on {address}; '
+                     'choose another start with --set viewer.port=N.')
 
 
 class _Listener:
@@ -83,7 +115,7 @@ class ViewerNode(Node):
             import foxglove
             from foxglove.websocket import Capability
         except ImportError:
-            raise ConfigError(FOXGLOVE_INSTALL) from None
+            raise UsageError(FOXGLOVE_INSTALL) from None
         self._foxglove = foxglove
         self._fg_context = foxglove.Context()  # this node's channels only, not the global ones
         self._served = {}   # topic -> _Forwarded
@@ -98,8 +130,8 @@ class ViewerNode(Node):
                 server_listener=self._listener, context=self._fg_context)
         except RuntimeError as exc:
             if c.port and not bindable(c.address, c.port):
-                raise ConfigError(port_in_use(c.address, c.port)) from None
-            raise ConfigError(f'the viewer could not serve on {c.address}:{c.port}: '
+                raise UsageError(port_in_use(c.address, c.port)) from None
+            raise UsageError(f'the viewer could not serve on {c.address}:{c.port}: '
                               f'{exc}.') from None
         self.port = self.server.port
         ifc.subscribe(self, ifc.CLOCK, self._on_clock)

@@ -4,7 +4,7 @@ Service ``/walking/walk`` (std_srvs/Trigger) runs one episode towards the object
 posture the legs are commanded to (the nearest of the 6 to the sim's latched
 ``/neony/joint_targets``; never the measured angles), choose the next posture by softmax over Q,
 send it (the 8 leg joints, a move of ``transition_s`` then a hold of ``hold_s``) through the
-shared :class:`~neony_ros.nodes.sim_client.SimClient`, await THAT motion's result
+shared :class:`~neony_ros.ros.sim_client.SimClient`, await THAT motion's result
 (``/neony/motion_result/walking``: fell, the torso and object positions at its end), reward it
 (``neony_ros.model.walking``) and learn; until the episode ends (``Episode.done``). After a fall
 the robot is reset with ``/sim/reset``. success = ``Episode.success``; message = a one-line
@@ -35,11 +35,10 @@ from the unfinished transition.
 import json
 import os
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from neony_ros import interfaces as ifc
+from neony_ros import names
 from neony_ros.joints import LEG_JOINT_NAMES
 from neony_ros.model.walking import (
     Episode,
@@ -48,10 +47,12 @@ from neony_ros.model.walking import (
     WalkingConfig,
     WalkingLearner,
 )
-from neony_ros.nodes.messages import labelled_array
-from neony_ros.nodes.parameters import ConfigError, declare_config
-from neony_ros.nodes.process import end_process, run_node
-from neony_ros.nodes.sim_client import SimClient, SimError
+from neony_ros.params import UsageError
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import labelled_array
+from neony_ros.ros.parameters import declare_config, declare_own
+from neony_ros.ros.process import end_process, run_node
+from neony_ros.ros.sim_client import SimClient, SimError
 
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
 
@@ -61,12 +62,10 @@ class WalkingNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__('walking', **node_kwargs)
-        self.declare_parameter('q_table_file', '', ParameterDescriptor(
-            name='q_table_file', description='JSON file of the Q-table: loaded at start-up '
-            'when it exists, saved after every episode; empty = no file.', read_only=True))
-        config = declare_config(self, WalkingConfig, self._reconfigure, extra=('q_table_file',))
+        own = declare_own(self, 'walking')
+        config = declare_config(self, WalkingConfig, self._reconfigure, extra=tuple(own))
         self.learner = WalkingLearner(config)
-        self.q_file = self.get_parameter('q_table_file').value
+        self.q_file = own['q_table_file']
         if self.q_file and os.path.exists(self.q_file):
             self._load(self.q_file)
         self.episodes = 0
@@ -154,9 +153,9 @@ class WalkingNode(Node):
             self._reward.publish(Float64(data=reward))
             self._transition.publish(labelled_array(
                 [self.episodes + 1, episode.steps, state, action,
-                 *(terms[k] for k in ifc.WALKING_REWARD_TERMS), reward, episode.advance_m,
+                 *(terms[k] for k in names.WALKING_REWARD_TERMS), reward, episode.advance_m,
                  episode.distance_m, episode.lateral_m],
-                [','.join(ifc.WALKING_TRANSITION_FIELDS)]))
+                [','.join(names.WALKING_TRANSITION_FIELDS)]))
             self._publish_q()
             state = action
         if episode.fell:
@@ -168,7 +167,7 @@ class WalkingNode(Node):
             [self.episodes, float(episode.success), float(episode.fell), episode.steps,
              episode.advance_m, episode.start_distance_m, episode.distance_m,
              episode.lateral_m, float(episode.stalled), episode.total_reward],
-            [','.join(ifc.WALKING_EPISODE_FIELDS)]))
+            [','.join(names.WALKING_EPISODE_FIELDS)]))
         self.get_logger().debug(f'episode {self.episodes}: {episode.summary()}')
         return episode
 
@@ -185,7 +184,7 @@ class WalkingNode(Node):
                                  f'not {list(POSTURE_NAMES)}')
             self.learner.set_values(data['q'])
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise ConfigError(f"parameter 'q_table_file': cannot load {path!r}: {exc}.") from exc
+            raise UsageError(f"parameter 'q_table_file': cannot load {path!r}: {exc}.") from exc
         self.get_logger().info(f'loaded the walking Q-table from {path}')
 
     def _save(self, path: str) -> None:

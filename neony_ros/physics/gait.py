@@ -16,7 +16,7 @@ import numpy as np
 
 # The joint orders are neony_ros.joints' (one fact, one place): postures list the 8 angles in
 # LEG_JOINT_NAMES order. The reach motion itself is built in neony_ros.model.reaching.
-from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES  # noqa: F401 (re-exported)
+from neony_ros.joints import LEG_JOINT_NAMES
 
 #: The six postures in degrees (+ flexion, + toe up, + leans left), in LEG_JOINT_NAMES order.
 #: P1 shift onto left, P2 lift right, P3 place right ahead, P4 shift onto right,

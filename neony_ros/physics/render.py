@@ -27,7 +27,7 @@ from neony_ros.physics.robot import Robot  # noqa: E402
 DEFAULT_CAMERA = 'side'
 
 
-def _camera(robot: Robot, camera: str | mujoco.MjvCamera | None) -> mujoco.MjvCamera | str:
+def camera_of(robot: Robot, camera: str | mujoco.MjvCamera | None) -> mujoco.MjvCamera | str:
     """Return a named model camera, or a free camera framing the robot and ball when None."""
     if isinstance(camera, mujoco.MjvCamera):
         return camera
@@ -53,7 +53,7 @@ def render_frame(
 ) -> np.ndarray:
     """Render the current state to an RGB array (height, width, 3)."""
     with mujoco.Renderer(robot.model, height=height, width=width) as renderer:
-        renderer.update_scene(robot.data, camera=_camera(robot, camera))
+        renderer.update_scene(robot.data, camera=camera_of(robot, camera))
         return renderer.render().copy()
 
 
@@ -95,7 +95,7 @@ def render_strip(
     """
     if frames < 2:
         raise ValueError('A strip needs at least 2 frames.')
-    camera = _camera(robot, camera)
+    camera = camera_of(robot, camera)
     duration = robot.start_motion(joint_names, times, positions)
     images = [render_frame(robot, width, height, camera)]
     for _ in range(frames - 1):

@@ -2,7 +2,7 @@
 
 ``neony_container sim_node walking_node ... [--ros-args ...]`` builds the named nodes in one
 rclpy context (one DDS participant) and spins them on one
-:class:`neony_ros.executor.LeanExecutor`, as ``ros2 run`` would each in a process of its own:
+:class:`neony_ros.ros.executor.LeanExecutor`, as ``ros2 run`` would each in a process of its own:
 the same node names, parameters (one ``--params-file`` addresses each node by name), topics
 and services. Messages between them still go through DDS (Fast DDS delivers within the
 participant), but no process boundary: no wake-up of another process, no copy through shared
@@ -10,7 +10,7 @@ memory, one interpreter's start-up instead of one per node. ``neony_launch --com
 whole run's graph in one such process (:mod:`neony_ros.launch.run`).
 
 On Ctrl-C or SIGTERM every node is finished in start order (the recorder's bag), then
-destroyed (:func:`neony_ros.nodes.process.run_nodes`). Behind the launcher's start gate, a go
+destroyed (:func:`neony_ros.ros.process.run_nodes`). Behind the launcher's start gate, a go
 line names the executables to build: a run releases its trial nodes first and the
 experimenter once the recorder listens, as it releases node processes.
 """
@@ -19,18 +19,14 @@ import importlib
 import inspect
 import sys
 
-from neony_ros.names import EXE_NODES
-
-#: What a container may host: every node of the package but the player, which replays a bag
-#: on its own (``neony_bag play``).
-HOSTABLE = tuple(exe for exe in EXE_NODES if exe != 'player_node')
+from neony_ros.config.registry import BY_EXECUTABLE, HOSTABLE
 
 
 def node_class(exe: str):
     """Return the rclpy Node class that executable ``exe`` runs (its module's only one)."""
     from rclpy.node import Node
 
-    module = importlib.import_module(f'neony_ros.nodes.{EXE_NODES[exe]}')
+    module = importlib.import_module(BY_EXECUTABLE[exe].module)
     found = [c for _, c in inspect.getmembers(module, inspect.isclass)
              if issubclass(c, Node) and c.__module__ == module.__name__]
     if len(found) != 1:
@@ -62,7 +58,7 @@ def parse(argv) -> tuple:
 
 def main(argv=None):
     """Console script ``neony_container``: host the named nodes until Ctrl-C."""
-    from neony_ros.nodes.process import end_process, run_nodes
+    from neony_ros.ros.process import end_process, run_nodes
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:

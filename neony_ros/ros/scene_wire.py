@@ -7,7 +7,7 @@ the geom's name, ``id`` = the shape's index, ``action`` ADD, ``frame_locked`` fa
 with a unique sentinel pose and stamp in each marker; where those sentinels land in the bytes
 is where every later publish writes the stamp and the pose (through numpy views of the
 bytes), so a scene costs a few microseconds instead of converting 34 Python messages on every
-sample (the same idea as :mod:`neony_ros.nodes.wire`). test_scene decodes the bytes with
+sample (the same idea as :mod:`neony_ros.ros.wire`). test_scene decodes the bytes with
 rclpy's deserializer.
 """
 

@@ -58,7 +58,7 @@ def claim_own_domain() -> int:
 
 
 #: The Fast DDS profile that binds every DDS socket to 127.0.0.1 (neony_ros/dds/loopback.xml).
-LOOPBACK_PROFILE = Path(__file__).resolve().parent / 'dds' / 'loopback.xml'
+LOOPBACK_PROFILE = Path(__file__).resolve().parents[1] / 'dds' / 'loopback.xml'
 #: The environment variables through which Fast DDS 2 and 3 take a user's XML profile.
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 

@@ -17,9 +17,10 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
 
-from neony_ros.executor import executor_class
-from neony_ros.nodes.parameters import ConfigError, remember_args
-from neony_ros.rosenv import apply_ros_defaults, START_GATE_ENV, START_LINE
+from neony_ros.params import UsageError
+from neony_ros.ros.env import apply_ros_defaults, START_GATE_ENV, START_LINE
+from neony_ros.ros.executor import executor_class
+from neony_ros.ros.parameters import remember_args
 
 #: The line a node prints when it stops spinning: this prefix, then JSON {topic: messages}.
 PUBLISHED_PREFIX = 'published per topic: '
@@ -105,7 +106,7 @@ def _profiled(name: Callable[[], str]):
 
 
 #: Chooses the executor of every node process: ``lean`` (default, LeanExecutor, only on the
-#: rclpy it was written for: :func:`neony_ros.executor.executor_class`) or ``rclpy`` (rclpy's
+#: rclpy it was written for: :func:`neony_ros.ros.executor.executor_class`) or ``rclpy`` (rclpy's
 #: SingleThreadedExecutor: for comparisons, or to rule the LeanExecutor out).
 EXECUTOR_ENV = 'NEONY_EXECUTOR'
 EXECUTORS = {'lean': executor_class, 'rclpy': lambda: SingleThreadedExecutor}
@@ -254,7 +255,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     one (the recorder's bag), runs on either signal (test_recorder checks SIGTERM, the other
     tests Ctrl-C), in start order, then the DDS teardown, bounded by :data:`TEARDOWN_S`
     (:func:`_bounded_teardown`). The executor is a SingleThreadedExecutor
-    (:class:`neony_ros.executor.LeanExecutor`, which keeps its wait set between turns): the
+    (:class:`neony_ros.ros.executor.LeanExecutor`, which keeps its wait set between turns): the
     trial and motion services are coroutines awaiting nested calls, which the EventsExecutor
     of rclpy 7.1 does not run, and spun in a node's process the EventsExecutor ignored Ctrl-C
     and kept a core busy after shutdown. A process that ran prints, once spinning ended, how
@@ -297,7 +298,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
             executor = EXECUTORS[choice]()()
         with _profiled(lambda: name or (nodes[0].get_name() if nodes else 'unbuilt')):
             _spin_releases(executor, pending, due, nodes, stopping, later)
-    except ConfigError as exc:
+    except UsageError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any point: clean stop

@@ -1,16 +1,27 @@
 """A run's trials rebuilt from its messages: :class:`RunData` (pure: numpy, no rclpy).
 
 The launcher feeds it live messages while a run goes on, the report the messages of a
-finished run's bag; :mod:`neony_ros.report` turns it into figures and tables.
+finished run's bag; :mod:`neony_ros.analysis.report` turns it into figures and tables.
 """
 
+import json
 import math
-from typing import Dict, List, Optional
+from pathlib import Path
+from typing import Dict, Iterable, List, Optional
 
 import numpy as np
 
 from neony_ros import names
-from neony_ros.names import OPTIONS, OUTCOME_FAILURE, OUTCOME_NONE, OUTCOME_SUCCESS
+from neony_ros.analysis.stats import mean_band, rounded
+from neony_ros.config.files import given
+from neony_ros.config.registry import parameter_default
+from neony_ros.names import (
+    DEFAULT_ONSET_EPOCH,
+    OPTIONS,
+    OUTCOME_FAILURE,
+    OUTCOME_NONE,
+    OUTCOME_SUCCESS,
+)
 
 # Where each value sits in its array message.
 _TRIAL_EPOCH = names.EXPERIMENT_TRIAL_FIELDS.index('epoch')
@@ -184,3 +195,171 @@ class RunData:
             'per_epoch': per_epoch,
             'q_values_end': None if self.q_values is None else self.q_values.tolist(),
         }
+
+
+# ------------------------------------------------------------------------------- runs
+
+# The topics a run's trials are rebuilt from (read from a bag, or subscribed to live).
+TOPICS = names.RUN_TOPICS
+
+
+class Run:
+    """One run of the report: its data plus what the run folder says (seed, params)."""
+
+    def __init__(self, data: RunData, protocol: str, condition: str, seed, params: dict,
+                 complete: bool = True, notice: str = '', source: str = '', extra=None):
+        self.data, self.protocol, self.condition, self.seed = data, protocol, condition, seed
+        self.params, self.complete, self.notice, self.source = params, complete, notice, source
+        self.extra = extra or {}
+
+    def experimenter(self, name: str, default=None):
+        """Return an experimenter parameter as the run's params file gives it, else ``default``."""
+        return given(self.params, 'experimenter').get(name, default)
+
+    def param(self, node: str, name: str):
+        """Return the value node ``node``'s parameter ``name`` ran with.
+
+        The run's params file's value, else the code default (the node ran with that);
+        KeyError for a node or parameter the package does not have.
+        """
+        values = given(self.params, node)
+        return values[name] if name in values else parameter_default(node, name)
+
+    @property
+    def grid(self) -> dict:
+        """The run's ``neony_launch --sweep`` grid point, ``{'node.param': value}`` ({}: none)."""
+        return dict(self.extra.get('grid') or {})
+
+    @property
+    def grid_label(self) -> str:
+        """The grid point as the run's folder name has it (``tau_min=0.5,tau_gain=10``)."""
+        from neony_ros.config.overrides import point_label
+        return point_label(self.grid) if self.grid else ''
+
+    @property
+    def condition_group(self) -> str:
+        """The pool without the grid point: condition (or infant group), elation start."""
+        if self.protocol == 'infant':
+            return f'infant {self.experimenter("group", self.condition)}'
+        start = self.experimenter('elation_from_epoch', 0) or 0
+        if self.condition == 'elation' and start:
+            return f'elation from epoch {start}'
+        return self.condition
+
+    @property
+    def group(self) -> str:
+        """How runs are pooled: condition (or infant group), elation start, grid point."""
+        if self.grid:
+            return f'{self.condition_group} {self.grid_label}'
+        return self.condition_group
+
+    @property
+    def onset_epoch(self) -> int:
+        """The walking onset epoch of the run."""
+        return int(self.experimenter('onset_epoch', DEFAULT_ONSET_EPOCH))
+
+    @property
+    def epochs(self) -> int:
+        """Epochs the run was meant to have (those it ran, if not said)."""
+        return int(self.experimenter('epochs', 0) or self.data.summary()['epochs_run'])
+
+
+def group_runs(runs: Iterable[Run]) -> Dict[str, List[Run]]:
+    """Return the runs pooled by :attr:`Run.group`, in first-seen order."""
+    groups: Dict[str, List[Run]] = {}
+    for run in runs:
+        groups.setdefault(run.group, []).append(run)
+    return groups
+
+
+def after_onset_shares(run: Run) -> Dict[str, float]:
+    """Share of each choice over the epochs after onset (the paper's epochs 41-100)."""
+    shares = run.data.choice_shares(run.epochs)[run.onset_epoch:]
+    mean = mean_band(shares)[0] if len(shares) else np.full(3, math.nan)
+    return {o: float(v) for o, v in zip(OPTIONS, mean)}
+
+
+def decided_elated(run: Run) -> np.ndarray:
+    """Whether each trial was decided (and learned) elated: the state after the trial before."""
+    return np.concatenate([[0.0], run.data.elated()])[:run.data.n_trials]
+
+
+def elated_per_epoch(run: Run) -> np.ndarray:
+    """[epochs] share of each epoch's trials decided while elated (NaN: no trial)."""
+    tags, elated = run.data.trial_epochs(), decided_elated(run)
+    return np.array([float(elated[tags == e].mean()) if np.any(tags == e) else math.nan
+                     for e in range(1, run.epochs + 1)])
+
+
+def infant_reach_rates(run: Run) -> Dict[tuple, float]:
+    """{(distance cm, time): share of presentations with a reach} of one infant run.
+
+    From the experimenter's ``/experiment/reach_rates`` (percent, distance x time): it knows
+    each presentation's nominal distance; a distance not shown at a time is NaN and left out.
+    """
+    rates = run.data.reach_rates
+    if rates is None:
+        return {}
+    distances = run.data.reach_distances_cm or list(range(rates.shape[0]))
+    return {(d, t + 1): float(rates[i, t]) / 100.0 for i, d in enumerate(distances)
+            for t in range(rates.shape[1]) if not math.isnan(rates[i, t])}
+
+
+def elated_in_test(run: Run) -> Optional[float]:
+    """Share of an infant run's test presentations (epochs 1..) decided while elated."""
+    tags = run.data.trial_epochs()
+    test = decided_elated(run)[:len(tags)][tags >= 1]
+    return rounded(test.mean()) if len(test) else None
+
+
+def find_bag(path: Path) -> Path:
+    """Return a run folder's ``bag/`` or the bag folder itself."""
+    path = Path(path)
+    if (path / 'bag').is_dir():
+        return path / 'bag'
+    return path
+
+
+def read_run(path: Path) -> Run:
+    """Read one run (a run folder or a bag folder) with the project's bag reader."""
+    import yaml
+
+    from neony_ros.bag import BagReader
+
+    path = Path(path)
+    bag = find_bag(path)
+    folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
+    params, extra = {}, {}
+    if (folder / 'params.yaml').exists():
+        params = yaml.safe_load((folder / 'params.yaml').read_text()) or {}
+    if (folder / 'summary.json').exists():
+        extra = json.loads((folder / 'summary.json').read_text())
+    with BagReader(bag) as reader:
+        data = RunData(name=extra.get('run', folder.name), seed=extra.get('seed'))
+        wanted = [t for t in TOPICS if t in reader.topics]
+        for topic, msg, t_ns in reader.deserialized(topics=wanted):
+            data.add(topic, msg, t_ns)
+        complete, notice = reader.complete, reader.notice
+    exp = given(params, 'experimenter')
+    protocol = data.protocol or exp.get('protocol') or extra.get('protocol') or 'robot'
+    condition = data.condition or exp.get('condition') or extra.get('condition') or '?'
+    seed = extra.get('seed', exp.get('seed'))
+    return Run(data, protocol, condition, seed, params, complete=complete, notice=notice,
+               source=str(path), extra=extra)
+
+
+def read_bag_facts(bag_dir: Path) -> dict:
+    """Sim time covered by a bag and whether it is finalised (for a run's summary.json).
+
+    Log times are the recorder's receive times in sim time (``use_sim_time``), so the bag's
+    duration is the run's sim time.
+    """
+    from neony_ros.bag import BagReader
+
+    with BagReader(bag_dir) as reader:
+        facts = {'bag_complete': bool(reader.complete),
+                 'bag_messages': int(reader.message_count),
+                 'sim_time_s': round(reader.duration_ns / 1e9, 3)}
+        if reader.notice:
+            facts['bag_notice'] = reader.notice
+    return facts

@@ -1,7 +1,8 @@
 """The paper's figures in the paper's own form, the claims' statistics, and their sensitivity.
 
-Pure (numpy, matplotlib; no rclpy): everything takes :class:`neony_ros.report.Run` objects
-already read from bags, so :func:`neony_ros.report.write_figures` calls it for every report.
+Pure (numpy, matplotlib; no rclpy): everything takes :class:`neony_ros.analysis.runs.Run`
+objects already read from bags, so :func:`neony_ros.analysis.report.write_figures` calls it for
+every report.
 
 - **Fig. 6/7 after the onset** (``choices_after_onset.png``): the share of each choice per
   epoch from the first mature epoch on, as the paper plots them, one panel per condition.
@@ -26,6 +27,10 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from neony_ros.analysis.plots import COLOURS, percent_band, pyplot
+from neony_ros.analysis.runs import after_onset_shares, decided_elated, infant_reach_rates
+from neony_ros.analysis.stats import mean_band, mean_ci, SHARE
+from neony_ros.config.files import given
 from neony_ros.names import OPTIONS, OUTCOME_SUCCESS
 
 FIG2_CM = 60
@@ -34,22 +39,6 @@ WALKERS = ('walker_with_help', 'walker_without_help')
 TWELVE_MONTHS = ('non_walker', *WALKERS)
 # Epochs in a row with walk chosen more than none that make the switch.
 SWITCH_RUN = 3
-SHARE = (0.0, 1.0)  # what a share's interval is clipped to
-
-
-def mean_ci(values: Sequence[float], bounds=(-math.inf, math.inf)) -> dict:
-    """Mean and 95 % t-interval of finite values (``n`` of them); all None when there are none.
-
-    ``bounds`` clips the interval to what the quantity can be (a share: 0-1), as the figures do.
-    """
-    from neony_ros.report import t95
-    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if v.size == 0:
-        return {'mean': None, 'ci95': [None, None], 'n': 0}
-    m = float(v.mean())
-    half = t95(v.size) * float(v.std(ddof=1)) / math.sqrt(v.size) if v.size > 1 else 0.0
-    lo, hi = max(m - half, bounds[0]), min(m + half, bounds[1])
-    return {'mean': round(m, 4), 'ci95': [round(lo, 4), round(hi, 4)], 'n': int(v.size)}
 
 
 def after_onset(run) -> np.ndarray:
@@ -72,7 +61,6 @@ def overtake_epoch(run) -> Optional[int]:
 
 def elated_share(run, after: bool) -> float:
     """Share of a robot run's trials decided while elated, before or after the onset."""
-    from neony_ros.report import decided_elated
     tags = run.data.trial_epochs()
     elated = decided_elated(run)[:len(tags)]
     mask = tags > run.onset_epoch if after else tags <= run.onset_epoch
@@ -124,16 +112,16 @@ def parameter_set(runs) -> dict:
     ``{'node.param': value}`` from the run's effective params file ({} = every default);
     seeds, the condition and what the experimenter sets per trial are not parameters of it.
     """
-    from neony_ros.sweep import node_parameters
+    from neony_ros.config.registry import node_parameters
     if not runs or not runs[0].params:
         return {}
     changed = {}
     for node, table in node_parameters().items():
-        given = runs[0].params.get(node, {}).get('ros__parameters', {})
+        values = given(runs[0].params, node)
         for name, (default, _spec) in table.items():
-            if name in _RUN_IDENTITY or name not in given:
+            if name in _RUN_IDENTITY or name not in values:
                 continue
-            value = given[name]
+            value = values[name]
             same = value == default or (isinstance(default, (list, tuple)) and
                                         list(value) == list(default))
             if not same:
@@ -147,7 +135,6 @@ def _seeds(runs) -> list:
 
 def robot_claims(runs) -> dict:
     """Return a condition's after-onset walk and none shares per seed and its switch epoch."""
-    from neony_ros.report import after_onset_shares
     shares = [after_onset_shares(r) for r in runs]
     switch = [overtake_epoch(r) for r in runs]
     return {
@@ -173,7 +160,6 @@ def _group_name(run) -> str:
 
 def infant_values(run, distances_cm: Sequence[int], time: int) -> float:
     """Return a run's share of presentations with a reach at ``distances_cm`` at ``time``."""
-    from neony_ros.report import infant_reach_rates
     rates = infant_reach_rates(run)
     values = [rates[(d, time)] for d in distances_cm if (d, time) in rates]
     return float(np.mean(values)) if values else math.nan
@@ -214,8 +200,7 @@ def infant_claims(pools: Dict[str, list]) -> dict:
 
 def plot_after_onset(groups: Dict[str, list], path) -> object:
     """Fig. 6/7 as the paper shows them: choice shares from the first mature epoch on."""
-    from neony_ros.report import _pct, _plt, COLOURS, mean_band, OPTIONS
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 3.8), squeeze=False,
                              sharey=True)
     for ax, (name, runs) in zip(axes[0], groups.items()):
@@ -224,7 +209,7 @@ def plot_after_onset(groups: Dict[str, list], path) -> object:
         x = np.arange(1, n + 1)
         for j, option in enumerate(OPTIONS):
             ax.plot(x, 100 * mean[:, j], color=COLOURS[option], label=option)
-            ax.fill_between(x, *_pct(lo[:, j], hi[:, j]), color=COLOURS[option], alpha=0.2,
+            ax.fill_between(x, *percent_band(lo[:, j], hi[:, j]), color=COLOURS[option], alpha=0.2,
                             linewidth=0)
         switch = robot_claims(runs)['walk_overtakes_none_after_epochs']
         if switch['mean'] is not None:
@@ -249,8 +234,7 @@ GROUP_COLOURS = {'non_walker': '#1f3a93', 'walker_with_help': '#5dade2',
 
 def plot_fig2_paper(pools: Dict[str, list], path) -> object:
     """Fig. 2: % reaches to the 60 cm ball at time 1-3, one line per group; far pooled beside."""
-    from neony_ros.report import _plt
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, distances, title in ((axes[0], (FIG2_CM,), f"{FIG2_CM} cm (the paper's Fig. 2)"),
                                  (axes[1], FAR_CM, 'far distances pooled (47, 60, 70 cm)')):
@@ -281,7 +265,6 @@ def plot_fig2_paper(pools: Dict[str, list], path) -> object:
 
 
 def _rates(run) -> dict:
-    from neony_ros.report import infant_reach_rates
     return infant_reach_rates(run)
 
 
@@ -301,8 +284,7 @@ def _grid_axes(points: List[dict]):
 def plot_heatmaps(panels: Dict[str, Dict[tuple, tuple]], col_key: str, cols, rows, title: str,
                   path, vmax: float = 1.0) -> object:
     """One heat map per panel; a cell is ``(value, label)`` at ``(row, col)``."""
-    from neony_ros.report import _plt
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(panels), figsize=(1.6 + 1.5 * len(cols) * len(panels),
                                                       1.2 + 0.8 * len(rows)), squeeze=False)
     for ax, (name, cells) in zip(axes[0], panels.items()):

@@ -28,6 +28,7 @@ from rclpy.utilities import get_default_context
 import yaml
 
 from neony_ros import params
+from neony_ros.params import UsageError
 
 # The ROS arguments each context was initialised with (rclpy keeps them private): recorded by
 # run_node and InProcessGraph; a context nobody recorded is taken to use sys.argv, as
@@ -35,10 +36,6 @@ from neony_ros import params
 _CONTEXT_ARGS = weakref.WeakKeyDictionary()
 # Declared by rclpy itself on every node.
 _ROS_OWN = {'use_sim_time'}
-
-
-class ConfigError(ValueError):
-    """A parameter value that is not allowed; the message is one sentence for the user."""
 
 
 def _descriptor(name: str, default, spec: params.Spec) -> ParameterDescriptor:
@@ -113,7 +110,7 @@ def addressed_names(node_fqn: str, args: Sequence[str]) -> tuple:
                 with open(value) as f:
                     data = yaml.safe_load(f) or {}
             except (OSError, yaml.YAMLError) as exc:
-                raise ConfigError(f'could not read params file {value}: {exc}') from exc
+                raise UsageError(f'could not read params file {value}: {exc}') from exc
             for key, section in data.items() if isinstance(data, dict) else ():
                 if not isinstance(section, dict) or not isinstance(
                         section.get('ros__parameters'), dict):
@@ -153,7 +150,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     """Declare every parameter of config dataclass ``cls`` on ``node``; return the config.
 
     Values from ``--params-file``/``-p`` are checked here with the project's own sentences
-    (raising :class:`ConfigError`); a name in the node's own params-file section or in a
+    (raising :class:`UsageError`); a name in the node's own params-file section or in a
     ``-p`` that the node does not have is refused rather than ignored, a wildcard-section name
     it does not have is ignored; later ``set_parameters`` calls are validated before they
     apply; after a successful change ``on_change(new_config)`` runs. ``extra`` names
@@ -164,7 +161,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
     known = set(table) | set(extra) | _ROS_OWN
     unknown = sorted(own - known)
     if unknown:
-        raise ConfigError(_no_such_parameters(node.get_name(), unknown, known))
+        raise UsageError(_no_such_parameters(node.get_name(), unknown, known))
     values = {}
     for name, (default, spec) in table.items():
         value = _override(node, name)
@@ -174,7 +171,7 @@ def declare_config(node: Node, cls, on_change: Optional[Callable] = None,
             value = _coerce(value, default, spec)
             why = params.check_value(name, value, default, spec)
             if why:
-                raise ConfigError(why)
+                raise UsageError(why)
         values[name] = value
         if spec.strings and not value:
             # rclpy infers an empty list's type as a byte array: declare a string array, left
@@ -219,6 +216,21 @@ def _value(node: Node, name: str):
         return node.get_parameter(name).value
     except ParameterUninitializedException:
         return None
+
+
+def declare_own(node: Node, name: str) -> dict:
+    """Declare the parameters registry node ``name`` declares beside its config; return them.
+
+    They are read-only (files read at start-up): ``{param: value}``, pass the names as
+    ``declare_config``'s ``extra``.
+    """
+    from neony_ros.config.registry import own_specs
+
+    values = {}
+    for param, (default, spec) in own_specs(name).items():
+        node.declare_parameter(param, default, _descriptor(param, default, spec))
+        values[param] = node.get_parameter(param).value
+    return values
 
 
 def set_parameter(node: Node, name: str, value) -> SetParametersResult:

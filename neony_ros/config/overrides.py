@@ -1,9 +1,10 @@
 """A run set's parameters: ``--set NODE.PARAM=V`` overrides, ``--sweep NODE.PARAM=V1,V2`` grids.
 
 Both are checked here, before any node starts, against the same typed specs the nodes declare
-(:mod:`neony_ros.params`), with the nodes' own sentences: a misspelt node or parameter, a value
-of the wrong type or out of range is one sentence naming the flag, not a node dying seconds
-later in one run of many. Plain Python (no rclpy), so it is tested on its own.
+(:mod:`neony_ros.params`, the table of :mod:`neony_ros.config.registry`), with the nodes' own
+sentences: a misspelt node or parameter, a value of the wrong type or out of range is one
+sentence naming the flag, not a node dying seconds later in one run of many. Plain Python (no
+rclpy), so it is tested on its own.
 
 A grid is the product of every ``--sweep``'s values in the order given; a grid point is a dict
 ``{'node.param': value}`` in that order (plain data: it travels in a RunSpec and summary.json).
@@ -19,6 +20,7 @@ from typing import Any, Dict, List, Sequence, Tuple
 import yaml
 
 from neony_ros import params
+from neony_ros.config.registry import node_parameters
 
 # Parameters the launcher sets itself for every run from its own options: a sweep over them
 # would contradict the run's name (condition, seed) or its progress (epochs).
@@ -32,41 +34,6 @@ LAUNCHER_OWNED = {
     'experimenter.infant_repetitions': '--epochs',
     'recorder.output': '--out',
 }
-
-
-def node_parameters() -> Dict[str, dict]:
-    """Return ``{node: {param: (default, Spec)}}`` for every node of the launcher's graph.
-
-    The config dataclasses are the ones the nodes pass to ``declare_config``, plus the few
-    parameters a node declares itself (the sim's ``model``, the walking node's
-    ``q_table_file``) and ROS's own ``use_sim_time``.
-    """
-    from neony_ros.bag.config import RecorderConfig
-    from neony_ros.live import ViewerConfig
-    from neony_ros.model.affect import AffectConfig
-    from neony_ros.model.decision import DecisionConfig
-    from neony_ros.model.protocol import ExperimenterConfig
-    from neony_ros.model.reaching import ReachingConfig
-    from neony_ros.model.walking import WalkingConfig
-    from neony_ros.physics.config import SimConfig
-
-    # The two the nodes declare themselves, with the descriptions of their descriptors.
-    model = params.Spec('MJCF model file; empty = the package default models/neony.xml.',
-                        words='a file path or empty', read_only=True)
-    q_table = params.Spec('JSON file of the Q-table: loaded at start-up when it exists, saved '
-                          'after every episode; empty = no file.',
-                          words='a file path or empty', read_only=True)
-    sim_time = params.Spec('follow /clock (ROS)')
-    configs = {'sim': (SimConfig, {'model': ('', model)}),
-               'reaching': (ReachingConfig, {}),
-               'walking': (WalkingConfig, {'q_table_file': ('', q_table)}),
-               'affect': (AffectConfig, {}),
-               'decision': (DecisionConfig, {}),
-               'experimenter': (ExperimenterConfig, {}),
-               'recorder': (RecorderConfig, {}),
-               'viewer': (ViewerConfig, {})}
-    return {node: {**params.specs(cls), **extra, 'use_sim_time': (False, sim_time)}
-            for node, (cls, extra) in configs.items()}
 
 
 def _split(item: str, flag: str, example: str) -> Tuple[str, str, str]:

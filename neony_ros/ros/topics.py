@@ -38,19 +38,6 @@ from visualization_msgs.msg import MarkerArray
 
 from neony_ros import names
 
-# The field layouts of the array messages, importable from here as before.
-from neony_ros.names import (  # noqa: F401
-    AFFECT_STATE_FIELDS,
-    DECISION_INPUTS_FIELDS,
-    EXPERIMENT_TRIAL_FIELDS,
-    MOTION_RESULT_KEYS,
-    MOTION_RESULT_TARGET_KEYS,
-    OUTCOME_FIELDS,
-    WALKING_EPISODE_FIELDS,
-    WALKING_REWARD_TERMS,
-    WALKING_TRANSITION_FIELDS,
-)
-
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -4,8 +4,8 @@
 from geometry_msgs.msg import Point, PointStamped
 from rclpy.parameter import Parameter
 
-from neony_ros import interfaces as ifc
-from neony_ros.inprocess import InProcessGraph
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.inprocess import InProcessGraph
 
 
 def overrides(values: dict) -> list:

@@ -10,10 +10,10 @@ import rclpy
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from neony_ros import executor as executors
-from neony_ros.nodes.parameters import remember_args
-from neony_ros.nodes.waiting import STEADY
-from neony_ros.rosenv import apply_ros_defaults
+from neony_ros.ros import executor as executors
+from neony_ros.ros.env import apply_ros_defaults
+from neony_ros.ros.parameters import remember_args
+from neony_ros.ros.waiting import STEADY
 
 #: Longest single wait of :meth:`InProcessGraph.spin_until` (s).
 SPIN_STEP_S = 0.05

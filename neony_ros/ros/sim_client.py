@@ -33,11 +33,12 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
-from neony_ros import interfaces as ifc
+from neony_ros import names
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
-from neony_ros.nodes.messages import stamp_ns, trajectory_message
-from neony_ros.nodes.waiting import call_service, sleep, STEADY, Waiters
-from neony_ros.nodes.wire import decode_diagnostic_status
+from neony_ros.ros import topics as ifc
+from neony_ros.ros.messages import stamp_ns, trajectory_message
+from neony_ros.ros.waiting import call_service, sleep, STEADY, Waiters
+from neony_ros.ros.wire import decode_diagnostic_status
 
 #: Wall time (s) after which a trajectory without a result is sent again (same id).
 RESEND_S = 0.5
@@ -80,7 +81,7 @@ class MotionOutcome:
         def xy(prefix):
             return (float(values[f'{prefix}_x_m']), float(values[f'{prefix}_y_m']))
         targets = {j: float(values[k]) for j, k in zip(
-            LEG_JOINT_NAMES + ARM_JOINT_NAMES, ifc.MOTION_RESULT_TARGET_KEYS, strict=True)}
+            LEG_JOINT_NAMES + ARM_JOINT_NAMES, names.MOTION_RESULT_TARGET_KEYS, strict=True)}
         return cls(command_id=command_id, touched=values['touched'] == 'true',
                    fell=values['fell'] == 'true', advance_m=float(values['advance_m']),
                    start_xy=xy('start'), end_xy=xy('end'), end_z_m=float(values['end_z_m']),

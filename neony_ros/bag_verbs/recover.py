@@ -1,0 +1,28 @@
+"""``neony_bag recover``: copy a bag (also one whose recorder was killed) into a finished one."""
+
+from pathlib import Path
+
+HELP = 'copy a bag (also one whose recorder was killed) into a finished one'
+DESCRIPTION = ('Copy every readable message, with its times, topics, definitions and '
+               'QoS, into a new bag folder with a summary in each file and metadata.yaml, so '
+               'that rosbags, ros2 bag and Foxglove open it. The original is not changed.')
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument('bag', nargs='+', help='bag folder(s) or .mcap file(s)')
+    parser.add_argument('-o', '--output', required=True, help='the new bag folder')
+    parser.add_argument('--compression-format', choices=['none', 'zstd', 'lz4'],
+                        help='MCAP chunk compression of the copy')
+
+
+def main(args) -> int:
+    from neony_ros.bag.recover import recover
+    reader = recover([Path(b) for b in args.bag], Path(args.output),
+                     compression=args.compression_format or 'none',
+                     progress=lambda n: print(f'  {n} messages copied', flush=True))
+    if reader.notice:
+        print(reader.notice)
+    topics = len(reader.topics)
+    print(f'{args.output}: {reader.message_count} messages on {topics} '
+          f'topic{"" if topics == 1 else "s"}, a finished bag.')
+    return 0

@@ -263,12 +263,14 @@ def test_a_coroutine_whose_future_another_coroutine_completes_goes_on_at_once(co
         node.destroy_node()
 
 
-def test_the_lean_executor_runs_only_on_the_rclpy_it_was_written_for(capsys):
+def test_the_lean_executor_runs_only_on_the_rclpy_versions_the_suite_ran_it_on(capsys):
     from neony_ros.ros import executor as executors
     assert executors.lean_unsupported(executors.rclpy_version()) is None  # the pinned rclpy
     assert executors.executor_class() is LeanExecutor
-    assert executors.lean_unsupported('7.1.9') is None
-    assert 'rclpy 8.0.1 is not the 7.1 it was written for' in executors.lean_unsupported('8.0.1')
+    assert executors.lean_unsupported('7.1.6') is None
+    assert 'rclpy 7.1.9 is not a version the suite has run it on (7.1.5, 7.1.6)' in \
+        executors.lean_unsupported('7.1.9')  # a patch release may change what it reads
+    assert 'rclpy 8.0.1 is not a version' in executors.lean_unsupported('8.0.1')
     assert 'cannot be read' in executors.lean_unsupported(None)
     executors._WARNED.clear()
     try:
@@ -277,6 +279,7 @@ def test_the_lean_executor_runs_only_on_the_rclpy_it_was_written_for(capsys):
     finally:
         executors._WARNED.clear()
     lines = capsys.readouterr().err.strip().splitlines()
-    assert lines == ["neony_ros: warning: LeanExecutor not used (rclpy 9.0.0 is not the 7.1 it "
-                     "was written for); spinning on rclpy's SingleThreadedExecutor instead, "
-                     "which is correct but slower."], 'one line, once per process'
+    assert lines == ["neony_ros: warning: LeanExecutor not used (rclpy 9.0.0 is not a version "
+                     "the suite has run it on (7.1.5, 7.1.6)); spinning on rclpy's "
+                     "SingleThreadedExecutor instead, which is correct but slower."], \
+        'one line, once per process'

@@ -171,8 +171,8 @@ def profile_table(profile) -> list:
     return [(k, v, v / total) for k, v in sorted(groups.items(), key=lambda kv: -kv[1])]
 
 
-def main(argv=None) -> int:
-    """Run (a), (b), (c) in interleaved rounds for both conditions; print the table."""
+def _parse(argv):
+    """Parse the command line; a parser error for values the runs cannot take."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--epochs', type=int, default=8)
     p.add_argument('--trials', type=int, default=10, help='trials per epoch')
@@ -188,9 +188,11 @@ def main(argv=None) -> int:
             p.error(f'--{name} must be at least 1.')
     if not 0 <= a.onset <= a.epochs:
         p.error('--onset must be between 0 and --epochs.')
-    from neony_ros.ros.env import apply_ros_defaults
-    apply_ros_defaults(own_domain=True)
+    return a
 
+
+def _measure(a):
+    """Run the interleaved rounds (and the profiled runs); return what the tables print."""
     from rclpy.executors import SingleThreadedExecutor
     results = {c: {'a': [], 'b0': [], 'b': [], 'c0': [], 'c': [], 'd': []}
                for c in a.conditions}
@@ -233,6 +235,11 @@ def main(argv=None) -> int:
         last = results[a.conditions[-1]]['c'][-1]
         n_bag = bag_messages(last['bag'])
 
+    return results, same, profile, node_profiles, node_table, last, n_bag
+
+
+def _print_forms(a, results, same) -> None:
+    """Print each condition's forms against the floor, with the targets recorded."""
     trials = a.epochs * a.trials
     print(f'\nrobot protocol, seed {a.seed}, {a.epochs} epochs x {a.trials} trials '
           f'(onset {a.onset}); median of {a.rounds} interleaved rounds')
@@ -280,6 +287,10 @@ def main(argv=None) -> int:
             print(f'{condition:<11} (c) CPU s per node: '
                   + ', '.join(f'{n} {s:.1f}' for n, s in sorted(cpu.items(), key=lambda x: -x[1]))
                   + f' (sum {sum(cpu.values()):.1f} s in {rec["c"][-1]["wall_s"]:.1f} s wall)')
+
+
+def _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag) -> None:
+    """Print the recorder's load and, with --profile, where (b) and (c) spend their time."""
     peaks = [r['peak'] for rec in results.values() for r in rec['c'] if r['peak'] is not None]
     print(f'recorder: {n_bag} messages in the last (c) bag ({a.conditions[-1]}), '
           f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time; the graph\'s peak '
@@ -301,11 +312,22 @@ def main(argv=None) -> int:
                 print(f'  {label:<44} {secs:7.2f} s  {100 * secs / total:5.1f} % of busy')
             for label, secs, _ in waiting:
                 print(f'  {label:<44} {secs:7.2f} s  (summed over the processes)')
+
+
+def main(argv=None) -> int:
+    """Run (a), (b), (c) in interleaved rounds for both conditions; print the table."""
+    a = _parse(argv)
+    from neony_ros.ros.env import apply_ros_defaults
+    apply_ros_defaults(own_domain=True)
+    results, same, profile, node_profiles, node_table, last, n_bag = _measure(a)
+    _print_forms(a, results, same)
+    _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag)
     if not all(all(v) for v in same.values()):
         print('error: (b0), (b), (c0), (c) and (d) made different choices for the same seed.',
               file=sys.stderr)
         return 1
     return 0
+
 
 
 if __name__ == '__main__':

@@ -174,8 +174,8 @@ def compare_counts(published: dict, bag_counts: dict) -> list:
     return rows
 
 
-def main(argv=None) -> int:
-    """Console entry: run the soak, print the figures, exit 1 when a bound is broken."""
+def _parse(argv):
+    """Parse the command line; a parser error for a soak that cannot be run."""
     parser = argparse.ArgumentParser(prog='python -m neony_ros.bench.soak',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('--trials', type=int, default=10000, help='trials (default 10000)')
@@ -199,6 +199,11 @@ def main(argv=None) -> int:
                      f'--trials-per-epoch ({args.trials_per_epoch}).')
     if args.interval <= 0 or args.warmup < 0 or args.warmup >= args.trials:
         parser.error('--interval must be > 0 and --warmup in [0, --trials).')
+    return args
+
+
+def _run(args):
+    """Run the soak's one long run with the RSS sampler; (folder, sampler, t0), None if failed."""
     epochs = args.trials // args.trials_per_epoch
     domain = os.environ.get('ROS_DOMAIN_ID')
     domain = int(domain) if domain else pick_domains(1, avoid=0)[0]
@@ -239,23 +244,15 @@ def main(argv=None) -> int:
         folder = run_one(spec, progress=progress)
     except (RunFailed, DomainBusy) as exc:
         print(f'soak: the run failed: {exc}', file=sys.stderr)
-        return 1
+        return None
     finally:
         sampler.stop()
-    done['trials'] = args.trials
-    write_samples(sampler.samples, folder / 'rss.csv')
-    summary = json.loads((folder / 'summary.json').read_text())
-    wall_s = summary.get('experiment_wall_time_s') or (time.monotonic() - t0)
-    trials = int(summary.get('trials') or 0)
-    code = 0
-    print(f'\nsoak: {datetime.now():%Y-%m-%d %H:%M}, {platform.node()}, {os.cpu_count()} CPUs, '
-          f'load average {os.getloadavg()[0]:.1f}')
-    print(f'trials done: {trials} of {args.trials} in {wall_s:.0f} s of experiment wall time '
-          f'({trials / wall_s:.2f} trials/s); whole run {summary.get("wall_time_s")} s; '
-          f'sim time {summary.get("sim_time_s")} s')
-    if trials != args.trials:
-        code = 1
+    return folder, sampler, t0
 
+
+def _memory(args, sampler) -> int:
+    """Print the RSS table; 1 when a node grew beyond its bound or no sample was usable."""
+    code = 0
     processes = 1 if args.compose else len(GRAPH_EXECUTABLES)
     table = memory_table(sampler.samples, args.warmup, processes)
     second = memory_table(sampler.samples, args.trials // 2, processes)
@@ -288,6 +285,12 @@ def main(argv=None) -> int:
               f'{args.trials // 2} trials on; the launcher keeps every trial of the run for its '
               'summary, so it grows by design and is not bounded)')
 
+    return code
+
+
+def _messages(args, folder) -> tuple:
+    """Print each node's published counts against the bag; (exit code, lossy topics)."""
+    code = 0
     from neony_ros.bag import BagReader
     from neony_ros.ros.process import parse_published
 
@@ -315,6 +318,29 @@ def main(argv=None) -> int:
         code = 1
     if lost or not complete:
         code = 1
+    return code, lost
+
+
+def main(argv=None) -> int:
+    """Console entry: run the soak, print the figures, exit 1 when a bound is broken."""
+    args = _parse(argv)
+    ran = _run(args)
+    if ran is None:
+        return 1
+    folder, sampler, t0 = ran
+    write_samples(sampler.samples, folder / 'rss.csv')
+    summary = json.loads((folder / 'summary.json').read_text())
+    wall_s = summary.get('experiment_wall_time_s') or (time.monotonic() - t0)
+    trials = int(summary.get('trials') or 0)
+    print(f'\nsoak: {datetime.now():%Y-%m-%d %H:%M}, {platform.node()}, {os.cpu_count()} CPUs, '
+          f'load average {os.getloadavg()[0]:.1f}')
+    print(f'trials done: {trials} of {args.trials} in {wall_s:.0f} s of experiment wall time '
+          f'({trials / wall_s:.2f} trials/s); whole run {summary.get("wall_time_s")} s; '
+          f'sim time {summary.get("sim_time_s")} s')
+    code = int(trials != args.trials)
+    code = _memory(args, sampler) or code
+    messages_code, lost = _messages(args, folder)
+    code = code or messages_code
     print(f'\nsoak: {"PASS" if code == 0 else "FAIL"}: {trials} trials, '
           f'{"no" if not lost else lost} lossless topic(s) with a difference.')
     return code

@@ -144,22 +144,9 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
               flush=True)
 
     if jobs == 1:
-        for spec in specs:
-            try:
-                finished(spec, run_one(spec, progress=progress.event))
-            except DomainBusy as exc:
-                print(f'neony_launch: {exc}', file=sys.stderr)
-                return 2
-            except RunFailed as exc:
-                progress.finish_run(spec.name, spec.epochs)
-                failures.append(str(exc))
-                print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
-                say_bag(spec)
-                return exit_status(failures)
-        return exit_status(failures)
+        return _run_in_turn(specs, progress, finished, failures)
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
-    pending = list(specs)
     # One worker process per domain, for the whole set: it runs the specs it is handed one
     # after another in its domain (a fresh process per run paid its imports every time).
     workers = []  # [process, its task queue, its domain, the spec it runs or None]
@@ -168,47 +155,8 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
         proc = ctx.Process(target=_worker, args=(tasks, events), daemon=False)
         proc.start()
         workers.append([proc, tasks, domain, None])
-    running = {}  # name -> the worker running it
     try:
-        while pending or running:
-            for worker in workers:
-                if pending and worker[3] is None and worker[0].is_alive() and not failures:
-                    spec = with_viewer_port(
-                        replace(pending.pop(0), domain_id=worker[2]),
-                        [w[3].viewer_port for w in workers if w[3] and w[3].viewer_port])
-                    print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID='
-                          f'{spec.domain_id}', flush=True)
-                    worker[1].put(spec)
-                    worker[3] = spec
-                    running[spec.name] = worker
-            if not running:  # a failure stopped the set, or no worker is left to run it
-                if not failures:
-                    failures.append(f'no worker process left to run {len(pending)} run(s).')
-                break
-            try:
-                ev = events.get(timeout=0.2)
-            except queue_module.Empty:
-                for name, worker in list(running.items()):
-                    if not worker[0].is_alive() and events.empty():
-                        failures.append(f'{name}: its worker process exited with code '
-                                        f'{worker[0].exitcode}.')
-                        running.pop(name)
-                        worker[3] = None
-                        pending.clear()  # as any failure: the rest would be incomplete
-                continue
-            if 'end' not in ev:
-                progress.event(ev)
-                continue
-            worker = running.pop(ev['run'])
-            spec, worker[3] = worker[3], None
-            if ev['end'] == 'done':
-                finished(spec, Path(ev['folder']))
-            else:
-                progress.finish_run(spec.name, spec.epochs)
-                failures.append(ev.get('why', f'{spec.name} was interrupted.'))
-                print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
-                say_bag(spec)
-                pending.clear()  # a failure stops the set: the rest would be incomplete
+        _hand_out(list(specs), workers, events, progress, finished, failures)
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         procs = [w[0] for w in workers]
@@ -230,3 +178,67 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
             proc.kill()
             proc.join()
     return exit_status(failures)
+
+
+def _run_in_turn(specs, progress, finished, failures) -> int:
+    """``--jobs 1``: run the specs one after another in this process; the exit code."""
+    for spec in specs:
+        try:
+            finished(spec, run_one(spec, progress=progress.event))
+        except DomainBusy as exc:
+            print(f'neony_launch: {exc}', file=sys.stderr)
+            return 2
+        except RunFailed as exc:
+            progress.finish_run(spec.name, spec.epochs)
+            failures.append(str(exc))
+            print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+            say_bag(spec)
+            return exit_status(failures)
+    return exit_status(failures)
+
+
+def _hand_out(pending, workers, events, progress, finished, failures) -> None:
+    """Hand each idle worker the next spec and follow their events until the set is over.
+
+    A failure stops the set (the rest would be incomplete); ``failures`` gets its sentence.
+    """
+    running = {}  # name -> the worker running it
+    while pending or running:
+        for worker in workers:
+            if pending and worker[3] is None and worker[0].is_alive() and not failures:
+                spec = with_viewer_port(
+                    replace(pending.pop(0), domain_id=worker[2]),
+                    [w[3].viewer_port for w in workers if w[3] and w[3].viewer_port])
+                print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID='
+                      f'{spec.domain_id}', flush=True)
+                worker[1].put(spec)
+                worker[3] = spec
+                running[spec.name] = worker
+        if not running:  # a failure stopped the set, or no worker is left to run it
+            if not failures:
+                failures.append(f'no worker process left to run {len(pending)} run(s).')
+            return
+        try:
+            ev = events.get(timeout=0.2)
+        except queue_module.Empty:
+            for name, worker in list(running.items()):
+                if not worker[0].is_alive() and events.empty():
+                    failures.append(f'{name}: its worker process exited with code '
+                                    f'{worker[0].exitcode}.')
+                    running.pop(name)
+                    worker[3] = None
+                    pending.clear()
+            continue
+        if 'end' not in ev:
+            progress.event(ev)
+            continue
+        worker = running.pop(ev['run'])
+        spec, worker[3] = worker[3], None
+        if ev['end'] == 'done':
+            finished(spec, Path(ev['folder']))
+        else:
+            progress.finish_run(spec.name, spec.epochs)
+            failures.append(ev.get('why', f'{spec.name} was interrupted.'))
+            print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
+            say_bag(spec)
+            pending.clear()

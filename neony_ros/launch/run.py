@@ -1,6 +1,6 @@
 """One run of the whole graph: start it, watch the experiment, summarise it (:func:`run_one`)."""
 
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 import json
 import os
 from pathlib import Path
@@ -75,120 +75,164 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
 
     apply_ros_defaults()
     with probe('neony_launch', domain) as p:
-        return _run(spec, progress, p, folder, bag_dir, params_path, params, domain)
+        session = RunSession(spec=spec, probe=p, folder=folder, params=params, domain=domain,
+                             progress=progress,
+                             launcher=Launcher(params_path, domain_id=domain,
+                                               log_dir=folder / 'logs'))
+        _run(session)
+        return folder
 
 
-def _run(spec, progress, p, folder, bag_dir, params_path, params, domain) -> Path:
-    """:func:`run_one` on the probe ``p``: start the graph, watch the experiment, summarise."""
+@dataclass
+class RunSession:
+    """One run while it lasts: what it is, where it goes, its live record and its timings."""
+
+    spec: RunSpec
+    probe: object            # the launcher's own node (neony_ros.launch.probe.Probe)
+    folder: Path
+    params: dict             # the effective params the nodes read
+    domain: int
+    launcher: Launcher
+    progress: Optional[Callable[[dict], None]] = None
+    data: object = None      # RunData, the run's trials as this launcher hears them
+    readers: dict = field(default_factory=dict)
+    t0: float = field(default_factory=time.monotonic)
+    t_experiment: Optional[float] = None  # the first trial (monotonic)
+    t_done: Optional[float] = None        # /experiment/done (monotonic)
+    last_event: float = field(default_factory=time.monotonic)
+    first_trial: list = field(default_factory=list)
+    ok: bool = False
+    interrupted: bool = False
+
+    @property
+    def bag_dir(self) -> Path:
+        """The run's bag folder."""
+        return self.folder / 'bag'
+
+
+def _watch(session: RunSession) -> None:
+    """Subscribe the probe to the experiment's topics, feeding the session's RunData."""
     from neony_ros.analysis.runs import RunData
     from neony_ros.ros import topics as ifc
 
-    node, spin_until = p.node, p.spin_until
-    data = RunData(name=spec.name, seed=spec.seed)
-    t0 = time.monotonic()
+    spec = session.spec
+    session.data = data = RunData(name=spec.name, seed=spec.seed)
     topics = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_DONE,
               ifc.EXPERIMENT_PROTOCOL, ifc.EXPERIMENT_CONDITION, ifc.CHOICE, ifc.OUTCOME,
               ifc.AFFECT_STATE, ifc.Q_VALUES, ifc.EXPERIMENT_REACH_RATES)
-    last_event = [time.monotonic()]
-    first_trial = []  # when the first /experiment/trial arrived (monotonic)
 
     def on(topic):
         def callback(msg):
             data.add(topic.name, msg, 0)
-            last_event[0] = time.monotonic()
-            if topic is ifc.EXPERIMENT_TRIAL and not first_trial:
-                first_trial.append(last_event[0])
-            if topic is ifc.EXPERIMENT_EPOCH and progress is not None:
-                progress({'run': spec.name, 'epoch': int(msg.data), 'epochs': spec.epochs,
-                          'domain': domain})
+            session.last_event = time.monotonic()
+            if topic is ifc.EXPERIMENT_TRIAL and not session.first_trial:
+                session.first_trial.append(session.last_event)
+            if topic is ifc.EXPERIMENT_EPOCH and session.progress is not None:
+                session.progress({'run': spec.name, 'epoch': int(msg.data),
+                                  'epochs': spec.epochs, 'domain': session.domain})
         return callback
 
-    readers = {topic.name: ifc.subscribe_in_order(node, topic, on(topic), depth=10000)
-               for topic in topics}
+    session.readers = {topic.name: ifc.subscribe_in_order(session.probe.node, topic, on(topic),
+                                                          depth=10000) for topic in topics}
 
-    launcher = Launcher(params_path, domain_id=domain, log_dir=folder / 'logs')
-    status = {'ok': False}
-    # The experiment's own wall time: from its first trial (/experiment/trial) to
-    # /experiment/done. Before it is start-up (the processes, DDS discovery, the experimenter
-    # waiting for its services: summary.json's startup_s); the recorder's settling and the
-    # stops after it are not the experiment's either.
-    t_experiment = t_done = None
+
+def _run(session: RunSession) -> None:
+    """:func:`run_one` on the session's probe: start the graph, watch the experiment, summarise.
+
+    The experiment's own wall time runs from its first trial (/experiment/trial) to
+    /experiment/done. Before it is start-up (the processes, DDS discovery, the experimenter
+    waiting for its services: summary.json's startup_s); the recorder's settling and the
+    stops after it are not the experiment's either.
+    """
+    _watch(session)
     try:
-        _start(spec, p, launcher, readers, params, domain)
-        last_event[0] = time.monotonic()
-        while data.done_value is None:
-            p.spin_once(timeout_sec=0.1)
-            if t_experiment is None and data.trial_tags:
-                t_experiment = time.monotonic()
-            why = launcher.failed()
-            if why:
-                spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
-                if not data.done:
-                    dead = next(exe for exe, proc in launcher.procs.items()
-                                if proc.poll() is not None)
-                    if spec.record and dead != 'recorder_node':  # its bag should say how far
-                        spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 2.0)
-                    tail = launcher.log_tail(dead)
-                    raise RunFailed(f'{spec.name}: {why} during epoch {data.epoch or 0} of '
-                                    f'{spec.epochs}' + (f'; its last output:\n{tail}'
-                                                        if tail else '.'))
-            if time.monotonic() - last_event[0] > max(spec.timeout_s, 300.0):
-                raise RunFailed(f'{spec.name}: no experiment progress for '
-                                f'{max(spec.timeout_s, 300.0):g} s (epoch {data.epoch}).')
-        t_done = time.monotonic()
-        # /experiment/done can overtake the last trial's messages in the executor's queue:
-        # take what is still pending until every topic agrees (bounded).
-        spin_until(data.consistent, 2.0)
-        if t_experiment is None and first_trial:  # a run's only trial came after its done
-            t_experiment = min(first_trial[0], t_done)
-        if spec.record:  # a recorder starved by a busy machine may not have found them yet
-            spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
-        # The recorder is another reader of the same messages and has no acknowledgement to
-        # await: give it a moment to take the last ones before it is stopped (measured: the
-        # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
-        spin_until(lambda: False, RECORDER_SETTLE_S)
-        if not data.done:
-            tail = launcher.log_tail('experimenter_node')
-            raise RunFailed(f'{spec.name}: the experimenter stopped the run during epoch '
-                            f'{data.epoch}' + (f'; its last output:\n{tail}' if tail else '.'))
-        status['ok'] = True
+        _start(session)
+        session.last_event = time.monotonic()
+        _await_done(session)
+        session.ok = True
     except KeyboardInterrupt:
-        status['interrupted'] = True
+        session.interrupted = True
         raise
     except Exception:
         if not interrupted_inside_rclpy():
             raise
-        status['interrupted'] = True
+        session.interrupted = True
         raise KeyboardInterrupt from None
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the stop
         try:
-            grace = INTERRUPT_GRACE_S if status.get('interrupted') else GRACE_S
-            # A finished run stops node by node (its clean end: see Launcher.stop); an
-            # interrupted or failed one, after the recorder, all at once: being gone soon
-            # matters more then (a node that died: 3.5 s by node on a quiet machine, 5.2 s
-            # under a second suite's load).
-            code = launcher.stop(first=['recorder_node', VIEWER.executable], grace_s=grace,
-                                 together=bool(status.get('interrupted')) or not status['ok'])
-            p.close()
-            _write_summary(spec, folder, bag_dir, domain, data, launcher, status['ok'],
-                           (t0, t_experiment, t_done))
-            recorder = launcher.procs.get('recorder_node')
-            if status['ok'] and recorder is not None and recorder.returncode not in (
-                    0, -signal.SIGINT, -signal.SIGTERM):
-                raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
-                                f'{how_it_ended(recorder.returncode)}): its bag is not '
-                                'finalised.')
-            if status['ok'] and code:  # the data is complete: say so, do not fail the run
-                print(f'neony_launch: {spec.name}: a node did not stop cleanly (exit code '
-                      f'{code}; its log in {folder / "logs"} says why); the run and its bag '
-                      'are complete.', file=sys.stderr)
+            _finish(session)
         finally:
             signal.signal(signal.SIGINT, on_stop_signal)
-    return folder
 
 
-def _start(spec, p, launcher, readers, params, domain) -> None:
+def _await_done(session: RunSession) -> None:
+    """Spin until /experiment/done; RunFailed when a node dies or the experiment stalls."""
+    spec, data, launcher = session.spec, session.data, session.launcher
+    p, node, spin_until = session.probe, session.probe.node, session.probe.spin_until
+    stall_s = max(spec.timeout_s, 300.0)
+    while data.done_value is None:
+        p.spin_once(timeout_sec=0.1)
+        if session.t_experiment is None and data.trial_tags:
+            session.t_experiment = time.monotonic()
+        why = launcher.failed()
+        if why:
+            spin_until(lambda: data.done, 0.5)  # the experimenter may end just as it says
+            if not data.done:
+                dead = next(exe for exe, proc in launcher.procs.items()
+                            if proc.poll() is not None)
+                if spec.record and dead != 'recorder_node':  # its bag should say how far
+                    spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 2.0)
+                tail = launcher.log_tail(dead)
+                raise RunFailed(f'{spec.name}: {why} during epoch {data.epoch or 0} of '
+                                f'{spec.epochs}' + (f'; its last output:\n{tail}'
+                                                    if tail else '.'))
+        if time.monotonic() - session.last_event > stall_s:
+            raise RunFailed(f'{spec.name}: no experiment progress for {stall_s:g} s '
+                            f'(epoch {data.epoch}).')
+    session.t_done = time.monotonic()
+    # /experiment/done can overtake the last trial's messages in the executor's queue:
+    # take what is still pending until every topic agrees (bounded).
+    spin_until(data.consistent, 2.0)
+    if session.t_experiment is None and session.first_trial:  # its only trial came after done
+        session.t_experiment = min(session.first_trial[0], session.t_done)
+    if spec.record:  # a recorder starved by a busy machine may not have found them yet
+        spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
+    # The recorder is another reader of the same messages and has no acknowledgement to
+    # await: give it a moment to take the last ones before it is stopped (measured: the
+    # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
+    spin_until(lambda: False, RECORDER_SETTLE_S)
+    if not data.done:
+        tail = launcher.log_tail('experimenter_node')
+        raise RunFailed(f'{spec.name}: the experimenter stopped the run during epoch '
+                        f'{data.epoch}' + (f'; its last output:\n{tail}' if tail else '.'))
+
+
+def _finish(session: RunSession) -> None:
+    """Stop the nodes, write summary.json; RunFailed when the recorder's bag is not final.
+
+    A finished run stops node by node (its clean end: see Launcher.stop); an interrupted or
+    failed one, after the recorder, all at once: being gone soon matters more then (a node
+    that died: 3.5 s by node on a quiet machine, 5.2 s under a second suite's load).
+    """
+    spec, launcher, folder = session.spec, session.launcher, session.folder
+    grace = INTERRUPT_GRACE_S if session.interrupted else GRACE_S
+    code = launcher.stop(first=['recorder_node', VIEWER.executable], grace_s=grace,
+                         together=session.interrupted or not session.ok)
+    session.probe.close()
+    _write_summary(session)
+    recorder = launcher.procs.get('recorder_node')
+    if session.ok and recorder is not None and recorder.returncode not in (
+            0, -signal.SIGINT, -signal.SIGTERM):
+        raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
+                        f'{how_it_ended(recorder.returncode)}): its bag is not finalised.')
+    if session.ok and code:  # the data is complete: say so, do not fail the run
+        print(f'neony_launch: {spec.name}: a node did not stop cleanly (exit code '
+              f'{code}; its log in {folder / "logs"} says why); the run and its bag '
+              'are complete.', file=sys.stderr)
+
+
+def _start(session: RunSession) -> None:
     """Start the graph, check it is ready, then release the experimenter.
 
     Every process, the experimenter's too, starts at once behind a gate
@@ -209,7 +253,9 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     """
     from neony_ros.ros import topics as ifc
 
-    node, spin_until = p.node, p.spin_until
+    spec, launcher, readers = session.spec, session.launcher, session.readers
+    params, domain = session.params, session.domain
+    node, spin_until = session.probe.node, session.probe.spin_until
     everything = ((['recorder_node'] if spec.record else [])
                   + ([VIEWER.executable] if spec.view else []) + list(TRIAL_NEEDS))
     # Every process starts now, behind a gate: it imports (most of its start-up CPU) while
@@ -249,26 +295,27 @@ def _start(spec, p, launcher, readers, params, domain) -> None:
     _wait_up(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
 
 
-def _write_summary(spec, folder, bag_dir, domain, data, launcher, ok, times) -> None:
-    """Write the run's summary.json; ``times``: (start, first trial, done) monotonic."""
-    t0, t_experiment, t_done = times
-    wall_s = time.monotonic() - t0
+def _write_summary(session: RunSession) -> None:
+    """Write the run's summary.json: its identity, timings, CPU per node and the bag's facts."""
+    spec, bag_dir = session.spec, session.bag_dir
+    wall_s = time.monotonic() - session.t0
+    t_experiment = session.t_experiment
     experiment_s = (None if t_experiment is None else
-                    (t_done or time.monotonic()) - t_experiment)
-    summary = data.summary()
+                    (session.t_done or time.monotonic()) - t_experiment)
+    summary = session.data.summary()
     summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
-                   group=spec.group, seed=spec.seed, domain_id=domain,
+                   group=spec.group, seed=spec.seed, domain_id=session.domain,
                    grid=spec.grid, host=socket.gethostname(),
-                   wall_time_s=round(wall_s, 3), finished=ok,
+                   wall_time_s=round(wall_s, 3), finished=session.ok,
                    experiment_wall_time_s=experiment_s and round(experiment_s, 3),
-                   startup_s=t_experiment and round(t_experiment - t0, 3),
+                   startup_s=t_experiment and round(t_experiment - session.t0, 3),
                    bag=str(bag_dir) if spec.record else None, spec=asdict(spec),
-                   cpu_s=launcher.cpu_s)
+                   cpu_s=session.launcher.cpu_s)
     if spec.record and bag_dir.exists():
         summary.update(_bag_facts(bag_dir))
     if summary.get('sim_time_s') and experiment_s:  # sim time per wall second
         summary['real_time_factor'] = round(summary['sim_time_s'] / experiment_s, 3)
-    (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+    (session.folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
 
 
 def to_record(node, params: dict) -> list:

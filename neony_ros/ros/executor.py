@@ -358,64 +358,11 @@ class LeanExecutor(SingleThreadedExecutor):
         while not yielded_work and not self._is_shutdown and not condition():
             nodes_to_use = self.get_nodes() if nodes is None else nodes
             # Tasks in progress (coroutines awaiting a future) before waiting for new work.
-            with self._tasks_lock:
-                tasks = list(self._tasks)
-            if tasks:
-                for task, entity, node in reversed(tasks):
-                    if (not task.executing() and not task.done() and
-                            (node is None or node in nodes_to_use) and
-                            not _waiting_on_pending(task)):
-                        yielded_work = True
-                        yield task, entity, node
-                with self._tasks_lock:
-                    self._tasks = [t for t in self._tasks
-                                   if not t[0].done() and not t[0].cancelled()]
-
+            for item in self._ready_tasks(nodes_to_use):
+                yielded_work = True
+                yield item
             plans = self._plan(nodes_to_use)
-            wait_set = self._wait_set  # entries not added this turn stay empty
-            wait_set.clear_entities()
-            add = {kind: getattr(wait_set, name) for kind, name in _ADD.items()}
-            for plan in plans:
-                for group, items in plan.groups:
-                    free = _group_free(group)
-                    if free is False:
-                        continue
-                    for kind, handle, entity in items:
-                        if free is None and not group.can_execute(entity):
-                            continue
-                        if kind == 'guards' and entity._executor_triggered:
-                            entity.trigger()  # triggered but not handled: again
-                        add[kind](handle)
-            add['guards'](self._guard.handle)
-            add['guards'](self._sigint_gc.handle)
-            if timeout_timer is not None:
-                add['timers'](timeout_timer.handle)
-            now = time.monotonic()
-            events = now >= self._events_due
-            if events:
-                self._events_due = now + EVENT_PERIOD_S
-            waitables = [w for plan in plans
-                         for w in (plan.waitables + plan.events if events else plan.waitables)
-                         if _can_execute(w)]
-            for waitable in waitables:
-                waitable.add_to_wait_set(wait_set)
-
-            if not self._context.ok():  # the kept wait set belongs to a context now gone
-                raise ExternalShutdownException()
-            # A task whose future completed during this turn's tasks (one task ending what
-            # another awaits) runs in the next turn: this wait only polls. Without the QoS
-            # events, the wait ends when they are due.
-            wait_ns = 0 if self._task_unblocked() else timeout_nsec
-            if not events:
-                due_ns = max(0, int((self._events_due - now) * 1e9))
-                if wait_ns < 0 or wait_ns > due_ns:
-                    wait_ns = due_ns
-            wait_set.wait(wait_ns)
-            if self._is_shutdown:
-                raise ShutdownException()
-            if not self._context.ok():
-                raise ExternalShutdownException()
-
+            wait_set, waitables = self._wait(plans, timeout_nsec, timeout_timer)
             ready = {kind: wait_set.get_ready_entities(name) for kind, name in _READY.items()}
             for pointer in ready['guards']:  # guard conditions are taken by the wait
                 for plan in plans:
@@ -433,20 +380,7 @@ class LeanExecutor(SingleThreadedExecutor):
                         yielded_work = True
                         yield self._make_handler(wt, plan.node, self._take_waitable), wt, \
                             plan.node
-            hits = []
-            for place, plan in enumerate(plans):
-                entries = plan.entries
-                for kind in ('timers', 'subscriptions', 'clients', 'services'):
-                    for pointer in ready[kind]:
-                        entry = entries.get((kind, pointer))
-                        if entry is not None:
-                            hits.append(((place,) + entry[0], kind, entry[1], entry[2], plan))
-                for i, guard, plain in plan.guards:
-                    if guard._executor_triggered:
-                        hits.append(((place, _KINDS.index('guards'), i), 'guards', guard,
-                                     plain, plan))
-            hits.sort(key=lambda hit: hit[0])
-            for _, kind, entity, plain, plan in hits:
+            for _, kind, entity, plain, plan in _hits(plans, ready):
                 # is_timer_ready: rcl reports a cancelled timer as ready
                 if kind == 'timers' and not entity.handle.is_timer_ready():
                     continue
@@ -464,9 +398,90 @@ class LeanExecutor(SingleThreadedExecutor):
         if condition():
             raise ConditionReachedException()
 
+    def _ready_tasks(self, nodes_to_use):
+        """Yield the tasks that may run now (as rclpy does, newest first), then prune done ones."""
+        with self._tasks_lock:
+            tasks = list(self._tasks)
+        if not tasks:
+            return
+        for task, entity, node in reversed(tasks):
+            if (not task.executing() and not task.done() and
+                    (node is None or node in nodes_to_use) and
+                    not _waiting_on_pending(task)):
+                yield task, entity, node
+        with self._tasks_lock:
+            self._tasks = [t for t in self._tasks if not t[0].done() and not t[0].cancelled()]
 
-#: The rclpy release line (major, minor) LeanExecutor was written and tested against: Jazzy's.
-WRITTEN_FOR = (7, 1)
+    def _wait(self, plans, timeout_nsec, timeout_timer):
+        """Fill the kept wait set from the plans and wait; return it and this turn's waitables."""
+        wait_set = self._wait_set  # entries not added this turn stay empty
+        wait_set.clear_entities()
+        add = {kind: getattr(wait_set, name) for kind, name in _ADD.items()}
+        for plan in plans:
+            for group, items in plan.groups:
+                free = _group_free(group)
+                if free is False:
+                    continue
+                for kind, handle, entity in items:
+                    if free is None and not group.can_execute(entity):
+                        continue
+                    if kind == 'guards' and entity._executor_triggered:
+                        entity.trigger()  # triggered but not handled: again
+                    add[kind](handle)
+        add['guards'](self._guard.handle)
+        add['guards'](self._sigint_gc.handle)
+        if timeout_timer is not None:
+            add['timers'](timeout_timer.handle)
+        now = time.monotonic()
+        events = now >= self._events_due
+        if events:
+            self._events_due = now + EVENT_PERIOD_S
+        waitables = [w for plan in plans
+                     for w in (plan.waitables + plan.events if events else plan.waitables)
+                     if _can_execute(w)]
+        for waitable in waitables:
+            waitable.add_to_wait_set(wait_set)
+
+        if not self._context.ok():  # the kept wait set belongs to a context now gone
+            raise ExternalShutdownException()
+        # A task whose future completed during this turn's tasks (one task ending what
+        # another awaits) runs in the next turn: this wait only polls. Without the QoS
+        # events, the wait ends when they are due.
+        wait_ns = 0 if self._task_unblocked() else timeout_nsec
+        if not events:
+            due_ns = max(0, int((self._events_due - now) * 1e9))
+            if wait_ns < 0 or wait_ns > due_ns:
+                wait_ns = due_ns
+        wait_set.wait(wait_ns)
+        if self._is_shutdown:
+            raise ShutdownException()
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        return wait_set, waitables
+
+
+def _hits(plans, ready) -> list:
+    """Return the ready timers, subscriptions, clients, services and guards, in rclpy's order."""
+    hits = []
+    for place, plan in enumerate(plans):
+        entries = plan.entries
+        for kind in ('timers', 'subscriptions', 'clients', 'services'):
+            for pointer in ready[kind]:
+                entry = entries.get((kind, pointer))
+                if entry is not None:
+                    hits.append(((place,) + entry[0], kind, entry[1], entry[2], plan))
+        for i, guard, plain in plan.guards:
+            if guard._executor_triggered:
+                hits.append(((place, _KINDS.index('guards'), i), 'guards', guard, plain, plan))
+    hits.sort(key=lambda hit: hit[0])
+    return hits
+
+
+#: The exact rclpy versions the suite has run LeanExecutor on (it reads rclpy internals that a
+#: patch release may change): the PyPI wheel ros-jazzy-rclpy 7.1.6, whose rclpy distribution
+#: says 7.1.5, and the 7.1.6 of a ROS install's package.xml. Add a version only after
+#: ``make test`` passed on it.
+TESTED_ON = ('7.1.5', '7.1.6')
 _WARNED = []  # the fallback's line is printed once per process
 
 
@@ -489,17 +504,14 @@ def lean_unsupported(version: Optional[str]) -> Optional[str]:
     """Return why LeanExecutor must not run on rclpy ``version``, or None when it may."""
     if version is None:
         return 'the version of rclpy cannot be read'
-    try:
-        line = tuple(int(part) for part in version.split('.')[:2])
-    except ValueError:
-        return f'rclpy {version} is not a version it knows'
-    if line != WRITTEN_FOR:
-        return f'rclpy {version} is not the {WRITTEN_FOR[0]}.{WRITTEN_FOR[1]} it was written for'
+    if version not in TESTED_ON:
+        return (f'rclpy {version} is not a version the suite has run it on '
+                f'({", ".join(TESTED_ON)})')
     return None
 
 
 def executor_class(version: Optional[str] = None, stream=None):
-    """Return LeanExecutor on the rclpy it was written for, else rclpy's executor, with a line.
+    """Return LeanExecutor on an rclpy the suite ran it on, else rclpy's executor, with a line.
 
     ``version``: the rclpy version to judge (default: the one in use, :func:`rclpy_version`).
     """

@@ -16,7 +16,7 @@ from harness import CONFIG, executable, Graph, start_process
 from neony_ros.bag import BagReader
 from neony_ros.bench.soak import compare_counts
 from neony_ros.launch.processes import CONTAINER, Launcher
-from neony_ros.ros.process import parse_published
+from neony_ros.ros.counting import parse_published
 
 RUN = 'robot-elation-seed0'
 

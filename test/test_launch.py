@@ -16,7 +16,7 @@ from neony_ros.bag import BagReader
 from neony_ros.bench.soak import compare_counts
 from neony_ros.config.registry import GRAPH_EXECUTABLES, GRAPH_NAMES
 from neony_ros.launch import installed_executables
-from neony_ros.ros.process import parse_published
+from neony_ros.ros.counting import parse_published
 
 # The shortest run that still has a young and a mature epoch: 2 epochs x 2 trials, onset after 1.
 SHORT = ('--protocol', 'robot', '--epochs', '2', '--trials-per-epoch', '2', '--onset-epoch', '1')

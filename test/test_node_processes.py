@@ -31,7 +31,8 @@ from neony_ros.model.affect import Affect, AffectConfig
 from neony_ros.model.learning import steady_state_q
 from neony_ros.names import Outcome
 from neony_ros.ros import topics as ifc
-from neony_ros.ros.process import parse_published, TEARDOWN_S
+from neony_ros.ros.counting import parse_published
+from neony_ros.ros.process import TEARDOWN_S
 
 REACH_P, WALK_P = 0.7, 0.5
 N_TRIALS = 3000
@@ -142,10 +143,10 @@ def test_a_node_exits_cleanly_on_ctrl_c():
 STUCK_NODE = """
 import time
 from std_msgs.msg import Int32
-from rclpy.node import Node
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.process import run_node
 
-class Stuck(Node):
+class Stuck(CountedNode):
     def __init__(self):
         super().__init__('stuck')
         self.create_publisher(Int32, 'stuck_count', 1).publish(Int32(data=1))

@@ -58,7 +58,7 @@ def test_model_is_a_newborn_sized_humanoid(fresh):
     assert fresh.leg_joint_names == LEG_JOINT_NAMES and len(LEG_JOINT_NAMES) == 8
     assert fresh.arm_joint_names == ARM_JOINT_NAMES and len(ARM_JOINT_NAMES) == 6
     assert fresh.joint_names == LEG_JOINT_NAMES + ARM_JOINT_NAMES
-    assert gait.LEG_JOINT_NAMES == LEG_JOINT_NAMES and gait.ARM_JOINT_NAMES == ARM_JOINT_NAMES
+    assert all(len(p) == len(LEG_JOINT_NAMES) for p in gait.POSTURES_DEG.values())
     assert fresh.timestep_s == pytest.approx(0.005)
     for name, (lo, hi) in fresh.joint_limits_rad.items():
         assert lo < hi, name

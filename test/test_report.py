@@ -136,3 +136,30 @@ def test_an_infant_row_says_how_many_test_presentations_were_decided_elated():
     assert rows['elation']['elated_at_presentations'] == pytest.approx(11 / 12, abs=1e-4)
     assert rows['no_elation']['elated_at_presentations'] == 0.0
     assert 'walks_after_onset' not in rows['elation']  # robot-only columns stay robot's
+
+
+def test_parameters_csv_has_every_node_parameter_with_the_files_value_or_the_code_default(
+        tmp_path):
+    import csv
+
+    from neony_ros.config.registry import node_parameters
+    from neony_ros.model.affect import AffectConfig
+
+    run = synthetic_run('no_elation', 0)
+    run.params['decision'] = {'ros__parameters': {'learning_rate': 0.25}}
+    write_figures([run], tmp_path)
+    with open(tmp_path / 'parameters.csv') as stream:
+        rows = list(csv.DictReader(stream))
+    columns = [f'{node}.{name}' for node, table in node_parameters().items() for name in table]
+    assert list(rows[0]) == ['run', *columns]
+    assert rows[0]['decision.learning_rate'] == '0.25'              # the run's file
+    assert rows[0]['affect.spell_trials'] == str(AffectConfig().spell_trials)  # the default
+    assert rows[0]['experimenter.onset_epoch'] == '3'
+
+
+def test_a_run_reports_the_default_of_a_parameter_its_file_leaves_out():
+    from neony_ros.model.decision import DecisionConfig
+    run = synthetic_run('no_elation', 0)
+    assert run.param('decision', 'learning_rate') == DecisionConfig().learning_rate
+    with pytest.raises(KeyError):
+        run.param('decision', 'no_such_parameter')

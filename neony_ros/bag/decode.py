@@ -3,10 +3,11 @@
 rosbag2 writes each type's full definition into the MCAP file (its ``.msg`` text and every type
 it depends on, separated by ``MSG: pkg/Type`` sections), so a bag can be read where its types
 are not installed, as rosbags, mcap-ros2-support and Foxglove read it. The decoding is the
-``rosbags`` type store's (``python -m neony_ros.bench.schema_decode`` measured it 2.6x faster
-than mcap-ros2-support; docs/bags.md has the figure): the definition is parsed once per text
-and the store generates a decoder per type. Messages come back as rosbags' dataclasses, with
-the fields of the definition (fixed and primitive sequences as numpy arrays). No rclpy.
+``rosbags`` type store's (2.6x faster than mcap-ros2-support, as
+``python -m neony_ros.bench.schema_decode`` measures; docs/bags.md has the figure): the
+definition is parsed once per text and the store generates a decoder per type. Messages
+come back as rosbags' dataclasses, with the fields of the definition (fixed and primitive
+sequences as numpy arrays). No rclpy.
 """
 
 from collections.abc import Callable

@@ -12,7 +12,7 @@ process (the launcher's side), every ``--interval`` seconds. At the end it print
   against ``--bound-mib`` (MiB per 1,000 trials; exceeded: exit 1);
 - every sample in ``rss.csv`` of the run folder (wall s, trials, kB per process);
 - lost messages: every node prints when it stops how many messages it published per topic
-  (:func:`neony_ros.ros.process.published_line`); for every *lossless* topic (the project's
+  (:func:`neony_ros.ros.counting.published_line`); for every *lossless* topic (the project's
   event and trace QoS: reliable with a 1000-deep history, ``neony_ros.ros.topics``) the bag
   must hold exactly what its publishers published (any difference: exit 1). Latched state
   topics (history depth 1: the current value) and the sampled sensor streams (``/clock``,
@@ -292,7 +292,7 @@ def _messages(args, folder) -> tuple:
     """Print each node's published counts against the bag; (exit code, lossy topics)."""
     code = 0
     from neony_ros.bag import BagReader
-    from neony_ros.ros.process import parse_published
+    from neony_ros.ros.counting import parse_published
 
     published, silent = {}, []
     for node in [CONTAINER_LOG] if args.compose else [node_of(e) for e in GRAPH_EXECUTABLES]:

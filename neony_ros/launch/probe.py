@@ -38,7 +38,7 @@ class Probe:
 
         Returns the value that ended the wait, not a second evaluation: a predicate over the
         graph can flip back (a topic that appeared meanwhile is not yet recorded), and a wait
-        that was met said 'the recorder did not subscribe ... within 60 s' 5 s into a loaded run.
+        that was met must not be reported as one that timed out.
         """
         deadline = time.monotonic() + timeout_s
         while True:

@@ -14,7 +14,8 @@ import psutil
 
 from neony_ros.config.registry import node_of
 from neony_ros.launch.spec import unfinished_bags
-from neony_ros.ros.env import apply_ros_defaults, START_GATE_ENV, START_LINE
+from neony_ros.ros.env import apply_ros_defaults
+from neony_ros.ros.gate import gate_env, go_line
 
 GRACE_S = 10.0          # normal end: how long a node may take to stop after Ctrl-C
 INTERRUPT_GRACE_S = 4.0  # Ctrl-C of the launcher: everything gone within 5 s
@@ -114,7 +115,7 @@ class Launcher:
         """Start one node from its executable with the params file (and the seed).
 
         ``gated``: the process imports, then waits for :meth:`release` before it joins the
-        graph (``nodes.process.START_GATE_ENV``); a stop before that ends it without DDS.
+        graph (:mod:`neony_ros.ros.gate`); a stop before that ends it without DDS.
         """
         self.procs[exe] = self._popen([executable_path(exe)], [(node, seeded)], node, gated)
         self._log_of[exe] = node
@@ -150,7 +151,7 @@ class Launcher:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out = open(self.log_dir / f'{log}.log', 'w')
             self._logs.append(out)
-        env = dict(self.env, **{START_GATE_ENV: 'stdin'}) if gated else self.env
+        env = gate_env(self.env) if gated else self.env
         return subprocess.Popen(argv, env=env, stdout=out,
                                 stderr=subprocess.STDOUT if out else None,
                                 stdin=subprocess.PIPE if gated else None,
@@ -164,11 +165,11 @@ class Launcher:
         """
         for exe in exes:
             if exe not in self._hosted:
-                self._close_gate(exe, START_LINE + '\n')
+                self._close_gate(exe, go_line())
             elif exe in self._unreleased:
                 now = [e for e in exes if e in self._unreleased]
                 self._unreleased.difference_update(now)
-                self._close_gate(exe, ' '.join([START_LINE, *now]) + '\n',
+                self._close_gate(exe, go_line(now),
                                  end=not self._unreleased)
 
     def _close_gate(self, exe: str, line: str = '', end: bool = True) -> None:
@@ -227,8 +228,8 @@ class Launcher:
 
         Each gets SIGINT (a node's clean Ctrl-C) and is awaited before the next one gets its
         signal: a node deleting its DDS participant while other participants leave is what
-        can livelock Fast DDS 2.14 (``neony_ros.ros.process._bounded_teardown``; 2 of 25
-        runs stopped all at once hung a node). ``together`` signals them all at once instead,
+        can livelock Fast DDS 2.14 (docs/known-issues.md; each node's teardown is bounded in
+        :mod:`neony_ros.ros.process`). ``together`` signals them all at once instead,
         ``first`` included (a Ctrl-C or a failed run, where being gone soon matters more: the
         recorder finishing its bag took 1 s of the 2.7 s a Ctrl-C of two graphs took before
         the others were signalled). A node still
@@ -298,8 +299,8 @@ def interrupted_inside_rclpy() -> bool:
     """Whether an exception being handled is a stop signal that surfaced as another one.
 
     The KeyboardInterrupt of a signal can be raised while pybind11 converts an argument of an
-    rclpy call, which turns it into "RuntimeError: Unable to convert call argument" (seen
-    once in about 60 Ctrl-Cs of the quick look). After a stop signal, any exception is the
+    rclpy call, which turns it into "RuntimeError: Unable to convert call argument"
+    (docs/known-issues.md). After a stop signal, any exception is the
     stop.
     """
     return bool(STOP_SIGNALS)

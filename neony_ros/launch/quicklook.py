@@ -108,7 +108,8 @@ def listening(proc, timeout_s: float, period_s: float = 0.05) -> bool:
     """Wait until the process ``proc`` listens on a TCP port; False if it exits first.
 
     The viewer is on the graph a moment before it binds its port: a port in use makes it
-    exit 2 only then (seen under load: the quick look went on and ended with exit 1).
+    exit 2 only then, so being on the graph does not mean it serves (or the quick look goes
+    on and a port in use ends it with exit 1, not 2).
     """
     deadline = time.monotonic() + timeout_s
     while proc.poll() is None and time.monotonic() < deadline:

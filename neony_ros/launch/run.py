@@ -199,8 +199,8 @@ def _await_done(session: RunSession) -> None:
     if spec.record:  # a recorder starved by a busy machine may not have found them yet
         spin_until(lambda: recorder_listens(node, EXPERIMENT_TOPICS), 5.0)
     # The recorder is another reader of the same messages and has no acknowledgement to
-    # await: give it a moment to take the last ones before it is stopped (measured: the
-    # last /affect/state was missing from 1 bag in 3 when it was stopped at once).
+    # await: it gets RECORDER_SETTLE_S to take the last ones (stopped at once, it can miss
+    # the last /affect/state).
     spin_until(lambda: False, RECORDER_SETTLE_S)
     if not data.done:
         tail = launcher.log_tail('experimenter_node')
@@ -212,8 +212,8 @@ def _finish(session: RunSession) -> None:
     """Stop the nodes, write summary.json; RunFailed when the recorder's bag is not final.
 
     A finished run stops node by node (its clean end: see Launcher.stop); an interrupted or
-    failed one, after the recorder, all at once: being gone soon matters more then (a node
-    that died: 3.5 s by node on a quiet machine, 5.2 s under a second suite's load).
+    failed one, after the recorder, all at once: being gone soon matters more then (node by
+    node takes seconds, and over 5 s on a loaded machine).
     """
     spec, launcher, folder = session.spec, session.launcher, session.folder
     grace = INTERRUPT_GRACE_S if session.interrupted else GRACE_S
@@ -245,10 +245,9 @@ def _start(session: RunSession) -> None:
     of the experiment. The experimenter is released once the recorder has subscribed to
     every topic the graph publishes and this launcher's readers are matched: its own start-up
     is the time the publishers need to match the recorder's new readers (a publisher
-    delivers only to readers it has matched; with the experimenter released together with
-    the rest, a loaded machine once lost 17 of a run's 18 /neony/motion_result). Its first
-    trial waits for this launcher's and the
-    recorder's readers of ``/experiment/trial`` (``trial_subscribers``).
+    delivers only to readers it has matched: released together with the rest, the
+    experimenter's first trials can reach no recorder). Its first trial waits for this
+    launcher's and the recorder's readers of ``/experiment/trial`` (``trial_subscribers``).
     RunFailed (DomainBusy) when the domain is taken, a node dies or does not come up.
     """
     from neony_ros.ros import topics as ifc
@@ -282,8 +281,7 @@ def _start(session: RunSession) -> None:
                         f'{spec.timeout_s:g} s.')
     # This node's readers of what the running nodes publish are matched before the first
     # trial: a reader that matches a writer late gets the writer's first samples late or
-    # not at all (seen under --jobs 2: a run's first choice was counted in its second
-    # epoch).
+    # not at all (the run's first choice would be counted in a later epoch, or not at all).
     running = (ifc.CHOICE, ifc.OUTCOME, ifc.AFFECT_STATE, ifc.Q_VALUES)
     if not spin_until(lambda: launcher.failed() or all(
             readers[t.name].get_publisher_count() > 0 for t in running), spec.timeout_s):
@@ -324,8 +322,8 @@ def to_record(node, params: dict) -> list:
     Every topic the running nodes of the graph publish and the run's recorder is set to
     record (its ``topics`` and ``exclude``), and the trial events. A subscription on the graph
     shows the recorder has discovered the publishers' endpoints; before that, what a volatile
-    publisher sends is lost to the bag (measured in the suite on a loaded machine: the walking
-    node's 12 trajectories, rewards and transitions of a short run were all missing).
+    publisher sends is lost to the bag (on a loaded machine, every trajectory, reward and
+    transition of a short run's walking node).
     """
     import re
 
@@ -359,7 +357,7 @@ def _raise_if_a_node_died(launcher, when: str) -> None:
     """RunFailed naming the first node that exited and its last output, if one did.
 
     A wait that ends because a node died must say so, not that something did not appear in
-    time (a start-up once said 'the recorder did not subscribe ... within 60 s' after 8 s).
+    time (a timeout sentence would name the wrong cause and a time limit not reached).
     """
     why = launcher.failed()
     if why:

@@ -31,8 +31,8 @@ for the next ``duration_trials`` outcomes when
 
 A new trigger renews the count; nothing else extends it, so elation is temporary.
 
-Mode ``any_spell`` keeps the detector this project used before 2026-12-23 under a name that says
-what it does: error suppression after *any* frustrated spell ended by a one-step drop of at
+Mode ``any_spell`` is this project's earlier detector, kept under a name that says what it
+does: error suppression after *any* frustrated spell ended by a one-step drop of at
 least ``drop``, whatever the outcome and its state (a close success after far failures
 triggers it). It is not the paper's elation (docs/mechanism.md). Modes ``off`` (never elated)
 and ``on`` (always elated: the paper's "with elation" condition, set by the experimenter)

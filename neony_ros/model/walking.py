@@ -4,8 +4,8 @@ States and actions are the same 6 predefined postures (8 leg angles each, ``post
 ... ``posture_p6_deg``): the state is the posture the legs are in, the action the posture to
 move to next. Staying put is not an action: the diagonal of the 6x6 table is -inf, so it is
 never chosen nor taken as the best next value in the TD target. Holding a posture is safe and
-earns 0, so with falls costing -30 a learner that may hold learns to stand still for good (a
-first tuning run did). One transition moves for ``transition_s`` and holds for ``hold_s``.
+earns 0, so with falls costing -30 a learner that may hold learns to stand still for good.
+One transition moves for ``transition_s`` and holds for ``hold_s``.
 The update is :class:`~neony_ros.model.learning.QTable`'s one-step Q-learning,
 ``Q(s,a) <- Q(s,a) + alpha*(r + gamma*max_b Q(s',b) - Q(s,a))``, with the ``gamma`` term
 dropped when the transition ends the episode (goal, fall, passed). Running out of the step
@@ -20,9 +20,9 @@ projected on the direction to the object at the start (metres), so the trunk's s
 - ``closer`` (``reward_progress``): the advance exceeds the *record* by more than
   ``progress_deadband_m``; the record then becomes this advance. The record starts at 0 and
   only rises, so only new ground is paid: a forward-back shuffle cannot farm +10 -3 +10 ...
-  (with the paper's asymmetric rewards any oscillation would otherwise be profitable, and a
-  first learner did learn to rock on the spot), and small gains inside the deadband add up
-  until they pass it.
+  (with the paper's asymmetric rewards any oscillation would otherwise be profitable: a
+  learner learns to rock on the spot), and small gains inside the deadband add up until they
+  pass it.
 - ``backwards`` (``reward_backwards``): the transition itself moved the torso back by more
   than ``progress_deadband_m``. Measured on the model, the correct cycle moves the torso
   +4.9 cm on the weight shifts (into P1 and P4) and -0.6 cm on each of the other four

@@ -14,19 +14,19 @@ A restarted affect node starts afresh: frustration 0, no elation spell, index (0
 integrates the decision node's last outcome (sent again until echoed) and goes on from there.
 """
 
-from rclpy.node import Node
 from std_msgs.msg import Bool, Float64
 
 from neony_ros import names
 from neony_ros.model.affect import Affect, AffectConfig
 from neony_ros.names import Outcome
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.messages import labelled_array
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 
 
-class AffectNode(Node):
+class AffectNode(CountedNode):
     """Holds the :class:`Affect` model and translates outcomes into affect topics."""
 
     def __init__(self, **node_kwargs):

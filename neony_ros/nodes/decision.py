@@ -26,13 +26,13 @@ the trial: it fails, is logged, and is not learned from.
 import secrets
 
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.node import Node
 from std_msgs.msg import Float64, Int32MultiArray, MultiArrayDimension, String
 
 from neony_ros import names
 from neony_ros.model.decision import DecisionConfig, DecisionModule, OPTIONS
 from neony_ros.names import Outcome, SEED_MAX
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.messages import labelled_array
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
@@ -43,7 +43,7 @@ Q_LABELS = ('distance_state', 'option:' + ','.join(OPTIONS))
 RESEND_S = 0.25
 
 
-class DecisionNode(Node):
+class DecisionNode(CountedNode):
     """Holds the :class:`DecisionModule`; runs trials on request."""
 
     def __init__(self, **node_kwargs):
@@ -61,7 +61,9 @@ class DecisionNode(Node):
         self._io = ReentrantCallbackGroup()
         self._waiters = Waiters(self)
         ifc.subscribe(self, ifc.OBJECT_DISTANCE, self._on_distance, self._io)
-        ifc.subscribe(self, ifc.AFFECT_STATE, self._on_affect, self._io)
+        # Newest only: the affect node's start-up state, replayed late to the transient-local
+        # reader, must not replace the elation the experimenter set just after (make bench).
+        ifc.subscribe(self, ifc.AFFECT_STATE, self._on_affect, self._io, newest_only=True)
         self._choice = ifc.advertise(self, ifc.CHOICE)
         self._reward = ifc.advertise(self, ifc.REWARD)
         self._q = ifc.advertise(self, ifc.Q_VALUES)

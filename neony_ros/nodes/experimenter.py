@@ -30,7 +30,6 @@ import time
 
 from geometry_msgs.msg import Point, PointStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Int32, Int32MultiArray, MultiArrayDimension, String
 
@@ -39,6 +38,7 @@ from neony_ros.model import protocol as proto
 from neony_ros.model.decision import OPTIONS
 from neony_ros.physics.robot import arm_length_m, Robot
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.messages import labelled_array
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
@@ -57,7 +57,7 @@ class ExperimentAborted(RuntimeError):
     """A peer refused or did not answer: the run stops with this sentence."""
 
 
-class ExperimenterNode(Node):
+class ExperimenterNode(CountedNode):
     """Runs one protocol run (a schedule of trials) once its peers are up."""
 
     def __init__(self, **node_kwargs):

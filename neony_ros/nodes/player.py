@@ -26,7 +26,6 @@ named in ``topics`` is refused.
 import time
 
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -35,6 +34,7 @@ from neony_ros.bag.config import PlayerConfig
 from neony_ros.params import UsageError
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.bag_qos import offer_for_records
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.waiting import STEADY
@@ -104,7 +104,7 @@ def _steady_ns() -> int:
     return STEADY.now().nanoseconds
 
 
-class PlayerNode(Node):
+class PlayerNode(CountedNode):
     """Holds the :class:`BagReader`, one publisher per replayed topic and the timeline.
 
     ``exit_at_end``: shut the context down when the replay ends (the executable's

@@ -15,17 +15,17 @@ over when its own result arrives. A sim that is missing or does not finish withi
 ``motion_timeout_s`` (wall clock) fails the reach with a message saying so.
 """
 
-from rclpy.node import Node
 
 from neony_ros.joints import HIP_PITCH_JOINT_NAMES
 from neony_ros.model.reaching import reach_motion, ReachingConfig, return_motion
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.sim_client import SimClient, SimError
 
 
-class ReachingNode(Node):
+class ReachingNode(CountedNode):
     """Runs the predefined reach on request."""
 
     def __init__(self, **node_kwargs):

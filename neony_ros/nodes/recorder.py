@@ -8,10 +8,9 @@ raw (the CDR bytes go to the bag untouched) with a QoS adapted to what the publi
 (:func:`neony_ros.ros.bag_qos.request_for_offers`), and those offered profiles are stored.
 
 The subscriptions are never in the executor's wait set: a steady timer takes what each holds
-every ``DRAIN_PERIOD_S`` (5 ms). Woken per message, rebuilding the wait set of every recorded
-topic cost most of the recorder's CPU (profiled: 5,470 waits for 13,349 messages of a short
-experiment, 4 of its 5 CPU seconds); a drain costs about 3 us per topic and takes every
-message that arrived meanwhile.
+every ``DRAIN_PERIOD_S`` (5 ms). Woken per message, the recorder would spend most of its CPU
+rebuilding the wait set of every recorded topic; a drain costs about 3 us per topic and takes
+every message that arrived meanwhile.
 
 A message's log time is the time it was taken (at most ``DRAIN_PERIOD_S`` after it arrived)
 on the node's clock (sim time under ``use_sim_time``), its publish time the publisher's source
@@ -30,7 +29,6 @@ import threading
 import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from neony_ros.bag import BagError, BagWriter, message_class
@@ -38,6 +36,7 @@ from neony_ros.bag.config import RecorderConfig
 from neony_ros.params import UsageError
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.bag_qos import qos_to_record, request_for_offers, selects
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.waiting import STEADY
@@ -62,7 +61,7 @@ def default_output(now: datetime = None) -> Path:
     return Path('runs') / stamp / 'bag'
 
 
-class RecorderNode(Node):
+class RecorderNode(CountedNode):
     """Holds the :class:`BagWriter` and one raw subscription per recorded topic."""
 
     def __init__(self, **node_kwargs):

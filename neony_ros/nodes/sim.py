@@ -67,12 +67,12 @@ condition that re-arms itself), so services, placements and parameter changes ar
 served between slices while lockstep determinism is untouched (slicing never changes the
 physics). In lockstep the state samples of a slice (``/clock``, ``/joint_states``) are encoded
 as they are stepped and sent together when the slice ends or the motion finishes, in the same
-order with the same stamps: a DDS send between two physics steps evicted the physics' working
-set from the caches (the sim node's speed went from 0.72 to about 0.78 of raw ``mj_step``;
-``bench/sim_throughput``). With ``odom_every_sample`` every sample goes out at once (the
-odometry message is reused). The stepping itself is ``Robot.advance_steps`` (slice-at-once
-interpolation, cheap per-step touch/fall watch), so a node motion is bit-identical to
-``Robot.execute``.
+order with the same stamps: a DDS send between two physics steps evicts the physics' working
+set from the caches (batched, the sim node runs at about 0.78 of raw ``mj_step``'s speed,
+sending per step at 0.72; ``bench/sim_throughput``). With ``odom_every_sample`` every sample
+goes out at once (the odometry message is reused). The stepping itself is
+``Robot.advance_steps`` (slice-at-once interpolation, cheap per-step touch/fall watch), so a
+node motion is bit-identical to ``Robot.execute``.
 
 ``mode: realtime`` free-runs physics on a wall-clock (steady) timer at ``real_time_factor``,
 holding the targets when no motion runs; the sim itself never uses sim time for its timers.
@@ -88,7 +88,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from neony_ros import names
@@ -97,6 +96,7 @@ from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
 from neony_ros.physics.scene import scene_shapes, ScenePoses
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.parameters import declare_config, declare_own
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.scene_wire import SceneWire
@@ -148,7 +148,7 @@ def trajectory_arrays(msg) -> tuple[list, np.ndarray, np.ndarray]:
     return names, times, positions.reshape(len(msg.points), len(names))
 
 
-class SimNode(Node):
+class SimNode(CountedNode):
     """Owns one :class:`Robot`; runs commanded motions and publishes the simulated world."""
 
     def __init__(self, **node_kwargs):

@@ -26,7 +26,6 @@ import threading
 from typing import Collection
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
 from neony_ros.bag import BagError, message_class
@@ -35,6 +34,7 @@ from neony_ros.bag.definitions import channel_schema, MESSAGE_ENCODING
 from neony_ros.params import UsageError
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.bag_qos import request_for_offers, selects
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.waiting import STEADY
@@ -105,7 +105,7 @@ class _Forwarded:
         self.count = 0
 
 
-class ViewerNode(Node):
+class ViewerNode(CountedNode):
     """Holds the WebSocket server and one channel and raw subscription per served topic."""
 
     def __init__(self, **node_kwargs):

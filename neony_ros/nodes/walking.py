@@ -35,7 +35,6 @@ from the unfinished transition.
 import json
 import os
 
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from neony_ros import names
@@ -49,6 +48,7 @@ from neony_ros.model.walking import (
 )
 from neony_ros.params import UsageError
 from neony_ros.ros import topics as ifc
+from neony_ros.ros.counting import CountedNode
 from neony_ros.ros.messages import labelled_array
 from neony_ros.ros.parameters import declare_config, declare_own
 from neony_ros.ros.process import end_process, run_node
@@ -57,7 +57,7 @@ from neony_ros.ros.sim_client import SimClient, SimError
 Q_LABELS = ('posture:' + ','.join(POSTURE_NAMES), 'next_posture:' + ','.join(POSTURE_NAMES))
 
 
-class WalkingNode(Node):
+class WalkingNode(CountedNode):
     """Holds the :class:`WalkingLearner`; runs walking episodes on request."""
 
     def __init__(self, **node_kwargs):

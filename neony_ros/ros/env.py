@@ -3,23 +3,14 @@
 ROS domains on one host are claimed with a lock file per domain (``flock``: released when the
 holder exits, however it ends), by the launcher's runs and by every process that asks for a
 domain of its own here (the suite, benchmarks, experiments), so none of them ever shares a
-domain with another: a suite started while ``neony_launch --jobs 2`` runs used to pick
-``20 + pid % 80`` blindly, landed on a run's domain, and its experimenter's ``/experiment/done``
-ended that run early.
+domain with another (two graphs on one domain hear each other: one's ``/experiment/done``
+would end the other's run).
 """
 
 import fcntl
 import os
 from pathlib import Path
 import tempfile
-
-#: Set by a launcher (``neony_launch``) to ``stdin``: a node process imports everything, then
-#: waits for the line :data:`START_LINE` on its standard input before it joins the ROS graph
-#: (end of input: it exits 0 without having touched DDS). The launcher starts a run's processes
-#: while it looks whether the domain is taken and releases them once it is not, so their
-#: imports, most of a node's start-up CPU, overlap the look.
-START_GATE_ENV = 'NEONY_START_GATE'
-START_LINE = 'go'
 
 #: The ROS domains the project's processes use on one host.
 DOMAIN_RANGE = range(1, 102)

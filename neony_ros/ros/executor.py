@@ -4,7 +4,7 @@ rclpy 7.1's executor rebuilds everything for every wait: it filters each entity 
 through its callback group (a MutuallyExclusiveCallbackGroup asserts membership by building a
 weak reference per entity), enters every handle's context manager, creates a new rcl wait
 set, adds every entity, and after the wait reads every entity's handle pointer to find the
-ready ones. With about 200 entities (the six nodes of one process) that was 0.4 ms of CPU per
+ready ones. With about 200 entities (the six nodes of one process) that is 0.4 ms of CPU per
 turn, and a trial is a chain of 20-35 turns: more than the trial's physics.
 
 :class:`LeanExecutor` keeps the same semantics (the same order of callbacks, the same tasks
@@ -16,15 +16,15 @@ adds the entities to the kept wait set, waits, and looks up the ready pointers.
 A turn adds each node's entities to the wait set by callback group (one check per group, not
 per entity) and, after the wait, looks up only the handles that are ready and sorts them into
 rclpy's order, instead of testing every entity. A turn of the five-node graph (a guard
-condition and its callback): 103 us, 43 us after these changes (rclpy's: about 400 us of
-CPU, measured earlier).
+condition and its callback) costs about 43 us of CPU, 103 us without these two, about 400 us
+with rclpy's executor.
 
 Three more differences in how the work runs, not in what runs:
 
 - A plain (not ``async``) callback runs at once, without rclpy's Task and coroutines around
   it (a Task, a handler coroutine, an ``_execute`` coroutine and ``await_or_execute`` per
   callback), and without triggering the executor's guard condition twice per callback, which
-  woke the next wait at once only to rebuild the wait set: with one thread, the next turn
+  wakes the next wait at once only to rebuild the wait set: with one thread, the next turn
   rebuilds it anyway. Callback groups are honoured (``beginning_execution`` /
   ``ending_execution``) and an exception reaches ``spin_once``'s caller as with rclpy.
   ``async`` callbacks and waitables run as rclpy runs them.
@@ -42,8 +42,9 @@ create and destroy entities only between waits (every node of this package); an 
 destroyed from another thread while it waits is not supported.
 
 It uses about 30 private names of rclpy 7.1 (Jazzy) and reads coroutine frames, so it is used
-only on the rclpy it was written for (:data:`WRITTEN_FOR`); on any other, or when the version
-cannot be read, :func:`executor_class` says so in one line and returns rclpy's executor.
+only on the rclpy versions the suite has run it on (:data:`TESTED_ON`); on any other, or when
+the version cannot be read, :func:`executor_class` says so in one line and returns rclpy's
+executor.
 """
 
 from importlib import metadata

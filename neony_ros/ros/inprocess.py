@@ -48,7 +48,7 @@ class InProcessGraph:
             if time.monotonic() >= deadline:
                 return bool(predicate())
             # No timeout here: rclpy makes (and later destroys) an rcl timer for every wait
-            # with a timeout, which cost a trial more than its physics (profiled). The probe's
+            # with a timeout, which costs a trial more than its physics. The probe's
             # steady wake timer ends a wait at least every SPIN_STEP_S instead, so the deadline
             # is still checked.
             self.executor.spin_once()

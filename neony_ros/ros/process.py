@@ -1,69 +1,23 @@
 """A node's process: init rclpy, build the node, spin, stop cleanly; the exit code."""
 
-from collections import Counter
 from contextlib import contextmanager
 import faulthandler
-import json
 import os
-import queue
 import signal
 import sys
-import threading
 from typing import Callable, Dict, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.publisher import Publisher
 from rclpy.signals import uninstall_signal_handlers
 
 from neony_ros.params import UsageError
-from neony_ros.ros.env import apply_ros_defaults, START_GATE_ENV, START_LINE
+from neony_ros.ros.counting import published_line
+from neony_ros.ros.env import apply_ros_defaults
 from neony_ros.ros.executor import executor_class
+from neony_ros.ros.gate import GATE_STDIN, go_words, LaterReleases, START_GATE_ENV
 from neony_ros.ros.parameters import remember_args
-
-#: The line a node prints when it stops spinning: this prefix, then JSON {topic: messages}.
-PUBLISHED_PREFIX = 'published per topic: '
-#: Messages this process published per topic (through rclpy's Python publishers).
-PUBLISHED = Counter()
-
-
-def count_publications() -> None:
-    """Count every ``Publisher.publish`` of this process, per topic (idempotent).
-
-    A node's own count of what it published is what a bag is checked against (``make soak``):
-    nothing else knows how many messages left a publisher. Counting is patched into the class
-    once per node process (a dict increment, under 1 us per message), so messages published in
-    a node's constructor are counted too (rclpy's own ``/parameter_events`` publisher among
-    them); ``/rosout`` is published by rcl itself and is not counted.
-    """
-    if getattr(Publisher.publish, 'counted', False):
-        return
-    plain = Publisher.publish
-
-    def publish(self, msg) -> None:
-        plain(self, msg)
-        PUBLISHED[self.topic_name] += 1
-    publish.counted = True
-    Publisher.publish = publish
-
-
-def published_line() -> str:
-    """Return the end-of-process line: :data:`PUBLISHED_PREFIX`, then the counts as JSON."""
-    return PUBLISHED_PREFIX + json.dumps(dict(sorted(PUBLISHED.items())))
-
-
-def parse_published(text: str):
-    """Return the counts of the last end-of-process line in a node's output, or None."""
-    found = None
-    for line in text.splitlines():
-        at = line.find(PUBLISHED_PREFIX)
-        if at >= 0:
-            try:
-                found = json.loads(line[at + len(PUBLISHED_PREFIX):])
-            except ValueError:
-                continue
-    return found
 
 
 @contextmanager
@@ -71,8 +25,7 @@ def _signals_held():
     """Hold SIGINT/SIGTERM for a moment; a signal that came meanwhile is delivered after.
 
     rclpy 7.1 segfaults when Ctrl-C interrupts the construction of an executor (its
-    signal-handler guard condition is finalised half-registered): measured here, 1 start in
-    5 stopped right after start-up died with SIGSEGV.
+    signal-handler guard condition is finalised half-registered): docs/known-issues.md.
     """
     held = {signal.SIGINT, signal.SIGTERM}
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
@@ -112,8 +65,8 @@ EXECUTOR_ENV = 'NEONY_EXECUTOR'
 EXECUTORS = {'lean': executor_class, 'rclpy': lambda: SingleThreadedExecutor}
 
 #: Longest the DDS teardown of a stopping node may take before the process is cut short.
-TEARDOWN_S = 1.5  # a teardown takes ~4 ms quiet; livelocked it never ends (3 s was the Ctrl-C
-#                   of two graphs at once under load: 5.5 s, over the launcher's promised 5 s)
+TEARDOWN_S = 1.5  # a teardown takes ~4 ms; livelocked it never ends. The launcher promises a
+#                   Ctrl-C of a whole graph in 5 s, this bound included.
 
 
 @contextmanager
@@ -124,10 +77,10 @@ def _bounded_teardown(limit_s: float = TEARDOWN_S):
     participant's listener with no time limit, and that detach spins on a mutex a discovery
     thread needs to finish the listener callback it is in, so the two wait on each other. It
     happens when other participants leave at the same moment (a whole graph stopped at
-    once): seen under gdb in 2 of 25 short launcher runs on the loaded 2-core VM, the node
-    then sat there until killed. The thread holding the GIL is stuck in C, so no Python
-    thread can act; faulthandler's watchdog is a C thread and can. By then the node's work is
-    done (its counts printed, the recorder's bag finished): only the goodbye to the other
+    once; docs/known-issues.md), and the node then sits there until killed. The thread
+    holding the GIL is stuck in C, so no Python thread can act; faulthandler's watchdog is a
+    C thread and can. By then the node's work is done (its counts printed, the recorder's bag
+    finished): only the goodbye to the other
     participants is lost, and they drop this one when its lease runs out.
     """
     faulthandler.dump_traceback_later(limit_s, exit=True)
@@ -161,8 +114,8 @@ def _stop_without_raising() -> _Stop:
 
     Python's default SIGINT handler raises KeyboardInterrupt in whatever Python code runs,
     also inside rclpy's conversion of a message it is taking, where pybind11 turns it into
-    "RuntimeError: Unable to convert call argument" and the node died with a traceback (seen
-    in 2 of 5 Ctrl-Cs during trials). Installed before ``rclpy.init``, this handler is the one
+    "RuntimeError: Unable to convert call argument" and the node dies with a traceback
+    (docs/known-issues.md). Installed before ``rclpy.init``, this handler is the one
     rclpy's own chains to: the first signal only marks the stop and wakes the executor
     (:func:`run_node` spins until a stop is marked). rclpy alone cannot be relied on to end
     ``spin``: its signal thread first wakes the executor and only then shuts the context down,
@@ -185,8 +138,8 @@ def _released(stopping: _Stop) -> Optional[list]:
     gate = os.environ.pop(START_GATE_ENV, None)
     if gate is None:
         return []
-    if gate != 'stdin':
-        print(f'error: {START_GATE_ENV}={gate!r}; allowed: stdin.', file=sys.stderr)
+    if gate != GATE_STDIN:
+        print(f'error: {START_GATE_ENV}={gate!r}; allowed: {GATE_STDIN}.', file=sys.stderr)
         return None
     stopping.gated = True
     try:
@@ -195,42 +148,8 @@ def _released(stopping: _Stop) -> Optional[list]:
         return None
     finally:
         stopping.gated = False
-    words = line.split()
-    if not words or words[0] != START_LINE or stopping:
-        return None
-    return words[1:]
-
-
-class _LaterReleases:
-    """The go lines a gated process hosting several nodes reads while it spins.
-
-    A thread reads standard input; each ``go exe ...`` line queues those executables and
-    wakes the executor, whose thread then builds their nodes (:func:`run_nodes`).
-    """
-
-    def __init__(self):
-        self.queue = queue.SimpleQueue()
-        self.wake = None  # the executor's wake-up, once a node exists
-
-    def start(self) -> None:
-        threading.Thread(target=self._read, name='neony-gate', daemon=True).start()
-
-    def _read(self) -> None:
-        for line in sys.stdin:
-            words = line.split()
-            if words and words[0] == START_LINE:
-                self.queue.put(words[1:])
-                if self.wake is not None:
-                    self.wake()
-
-    def due(self) -> list:
-        """Return the executables released since the last call, in order."""
-        names = []
-        while True:
-            try:
-                names += self.queue.get_nowait()
-            except queue.Empty:
-                return names
+    released = go_words(line)
+    return None if released is None or stopping else released
 
 
 def run_node(make_node: Callable[[], Node], args=None) -> int:
@@ -247,7 +166,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     ``makers`` maps each executable to what builds its node, in start order. Behind the
     launcher's gate (:data:`START_GATE_ENV`) a go line naming executables builds those nodes
     and ``go`` alone every one not built yet; the rest wait for later go lines, read while the
-    built ones spin (:class:`_LaterReleases`: a container is released in steps, as a run's
+    built ones spin (:class:`LaterReleases`: a container is released in steps, as a run's
     processes are). A bad ``--params-file`` or a refused parameter value prints one sentence
     and returns 2. Ctrl-C and SIGTERM stop alike (:func:`_stop_without_raising`; rclpy's own
     handlers shut the context down besides): spinning ends, further signals are ignored, and
@@ -259,8 +178,9 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     trial and motion services are coroutines awaiting nested calls, which the EventsExecutor
     of rclpy 7.1 does not run, and spun in a node's process the EventsExecutor ignored Ctrl-C
     and kept a core busy after shutdown. A process that ran prints, once spinning ended, how
-    many messages it published on each topic (:func:`published_line`), so a bag can be
-    checked against its publishers.
+    many messages its nodes published on each topic (:func:`neony_ros.ros.counting.published_line`:
+    every node of the package is a :class:`~neony_ros.ros.counting.CountedNode`), so a bag
+    can be checked against its publishers.
     """
     apply_ros_defaults()
     choice = os.environ.get(EXECUTOR_ENV, 'lean')
@@ -268,7 +188,6 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         print(f'error: {EXECUTOR_ENV}={choice!r} is not an executor; allowed: '
               f'{", ".join(EXECUTORS)}.', file=sys.stderr)
         return 2
-    count_publications()
     stopping = _stop_without_raising()
     gated = START_GATE_ENV in os.environ
     first = _released(stopping)
@@ -283,7 +202,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         return 2
     pending = dict(makers)
     due = first or list(pending)
-    later = _LaterReleases() if gated and len(due) < len(pending) else None
+    later = LaterReleases() if gated and len(due) < len(pending) else None
     if later is not None:
         later.start()
     try:
@@ -312,8 +231,8 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         # First stop rclpy's signal thread (uninstalling joins it): a signal wakes that thread
         # and the main thread at once, and the thread may still be triggering the executor's
         # signal guard condition while executor.shutdown() frees it. rclpy 7.1 orders it the
-        # other way round (try_shutdown uninstalls last): measured here, 6 of 40 recorders
-        # stopped with Ctrl-C died with SIGSEGV in rcl_trigger_guard_condition that way.
+        # other way round (try_shutdown uninstalls last), which can segfault in
+        # rcl_trigger_guard_condition (docs/known-issues.md).
         uninstall_signal_handlers()
         for sig in (signal.SIGINT, signal.SIGTERM):  # the stop is bounded: let it finish
             signal.signal(sig, signal.SIG_IGN)
@@ -335,7 +254,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
 
 
 def _spin_releases(executor, pending: dict, due: list, nodes: list, stopping: _Stop,
-                   later: Optional[_LaterReleases]) -> None:
+                   later: Optional[LaterReleases]) -> None:
     """Build the released nodes (into ``nodes``) and spin them; again at each later release."""
     while True:
         for exe in due:
@@ -374,9 +293,9 @@ def end_process(code: int):
 
     Its node is destroyed, its DDS participant deleted and its last lines printed by then;
     what is left is Python's finalisation of the interpreter (rclpy, numpy, MuJoCo), 0.1-0.2 s
-    of CPU per node process that a stopping graph of 7 to 16 processes paid on 2 cores (a
-    Ctrl-C of two graphs at once took 5.5 s under a second suite's load, over the launcher's
-    promised 5 s). Inside another command (:func:`inside_command`) it raises SystemExit.
+    of CPU per node process, which a stopping graph of 7 to 16 processes would pay on 2 cores
+    within the launcher's 5 s for a Ctrl-C. Inside another command (:func:`inside_command`)
+    it raises SystemExit.
     """
     if _IN_COMMAND:
         raise SystemExit(code)

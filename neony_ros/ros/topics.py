@@ -15,7 +15,7 @@ latched topic is read by two readers (transient-local and volatile) whose copies
 are delivered once (:func:`subscribe`). rclpy's ``BEST_AVAILABLE`` policies cannot do this:
 they are resolved once, from the publishers discovered when the subscription is created, and a
 node usually starts before its publishers (then the reader is transient-local and a default-QoS
-publisher that comes later is ignored; measured with Fast DDS and rclpy 7.1).
+publisher that comes later is ignored: Fast DDS 2.14, rclpy 7.1).
 """
 
 from collections import deque
@@ -96,11 +96,13 @@ class Subscriptions:
     SEEN = 4096
 
     def __init__(self, node, topic: Topic, callback, callback_group=None,
-                 depth: Optional[int] = None, raw: bool = False):
+                 depth: Optional[int] = None, raw: bool = False, newest_only: bool = False):
         self.topic = topic
         self._callback = callback
         profiles = reader_profiles(topic.qos, depth) if depth is not None else topic.sub_qos
         self._seen, self._order = set(), deque()
+        # newest_only: a sample stamped before one already passed on is dropped (see _once).
+        self._newest_only, self._newest_t = newest_only, None
         handler = callback if len(profiles) == 1 else self._once
         # In a pair, the transient-local reader is incompatible with every volatile writer by
         # design (the volatile reader hears those): without a QoS-event handler it does not
@@ -123,6 +125,13 @@ class Subscriptions:
         self._order.append(key)
         if len(self._order) > self.SEEN:
             self._seen.discard(self._order.popleft())
+        if self._newest_only and key[0] is not None:
+            # A transient-local reader that matched the writer after the volatile one gets the
+            # history later, from Fast DDS's own thread: its older samples come after a newer
+            # one the volatile reader delivered. For a state, that older value is stale.
+            if self._newest_t is not None and key[0] < self._newest_t:
+                return
+            self._newest_t = key[0]
         self._callback(msg)
 
     def take_latest(self):
@@ -180,14 +189,16 @@ def _never_called(msg) -> None:
 
 
 def subscribe(node, topic: Topic, callback, callback_group=None,
-              depth: Optional[int] = None, raw: bool = False):
+              depth: Optional[int] = None, raw: bool = False, newest_only: bool = False):
     """Subscribe ``callback`` to ``topic`` with its ``sub_qos``; return the Subscriptions.
 
     Every node's subscriptions go through here, so a plain default-QoS publisher is heard and a
     latched value arrives. ``depth`` overrides the queue depth (a recorder that loses nothing);
-    ``raw`` hands the callback the CDR bytes.
+    ``raw`` hands the callback the CDR bytes. ``newest_only``: for a state whose latest value
+    is all that counts, a sample older (by source timestamp) than one already handed on is
+    dropped, as the pair may deliver a late-matched history after newer live samples.
     """
-    return Subscriptions(node, topic, callback, callback_group, depth, raw)
+    return Subscriptions(node, topic, callback, callback_group, depth, raw, newest_only)
 
 
 def subscribe_in_order(node, topic: Topic, callback, depth: int):
@@ -209,10 +220,10 @@ def advertise(node, topic: Topic):
     """Create the node's publisher of ``topic`` with its QoS; return it.
 
     Without rclpy's default QoS-event handler: each one is a waitable that every executor turn
-    adds to its wait set, and the publishers are most of a node's entities (measured: the
-    wait-set cost of a turn of the five-node graph halves, 0.66 -> 0.35 ms). An incompatible
-    pairing is still reported, once, by the subscription's handler (every node's, through
-    :func:`subscribe`, and any ``ros2 topic echo``).
+    adds to its wait set, and the publishers are most of a node's entities (without them the
+    wait-set cost of a turn of the five-node graph is 0.35 ms, with them 0.66 ms). An
+    incompatible pairing is still reported, once, by the subscription's handler (every
+    node's, through :func:`subscribe`, and any ``ros2 topic echo``).
     """
     return node.create_publisher(topic.type, topic.name, topic.qos,
                                  event_callbacks=_QUIET_PUBLISHER)
@@ -316,8 +327,8 @@ DECISION_SET_PARAMETERS = Service(names.DECISION_SET_PARAMETERS, SetParameters)
 # experimenter node
 # Traces, not volatile events: the experimenter publishes its first epoch and trial within
 # milliseconds of starting, before a recorder or launcher has matched its new publishers; a
-# transient-local history hands them the ones they missed (measured: the first 2 of 3 trials
-# of a run were lost to a volatile subscriber started before the experimenter).
+# transient-local history hands them the ones they missed (a volatile reader started before
+# the experimenter misses them).
 EXPERIMENT_EPOCH = Topic(names.EXPERIMENT_EPOCH, Int32, TRACE)
 # [epoch, trial]: published before the trial's /decision/act.
 EXPERIMENT_TRIAL = Topic(names.EXPERIMENT_TRIAL, Int32MultiArray, TRACE)

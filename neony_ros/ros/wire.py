@@ -1,18 +1,18 @@
 """Pre-serialised messages for the sim node's hot path: the CDR bytes of what it publishes.
 
 rclpy's ``publish(msg)`` converts the Python message to a C struct and serialises it on every
-call (measured here: 12-18 us of CPU per JointState of 14 joints, about 3x the publish of the
-same message as bytes). The sim publishes both topics at every state sample, so a lockstep
-motion pays that hundreds of times per second of wall time. These encoders lay out the CDR
-once (XCDR1 little endian, the ROS 2 wire format: 4-byte encapsulation header, each primitive
-aligned to its size from the end of that header) and patch only the stamp and the numbers into
-it; ``Publisher.publish(bytes)`` sends them unchanged. Padding is zeroed, so equal values give
+call (12-18 us of CPU per JointState of 14 joints, about 3x the publish of the same message
+as bytes). The sim publishes both topics at every state sample, so a lockstep motion pays
+that hundreds of times per second of wall time. These encoders lay out the CDR once (XCDR1
+little endian, the ROS 2 wire format: 4-byte encapsulation header, each primitive aligned to
+its size from the end of that header) and patch only the stamp and the numbers into it;
+``Publisher.publish(bytes)`` sends them unchanged. Padding is zeroed, so equal values give
 equal bytes (rclpy's serializer leaves whatever was in memory there). test_wire checks the bytes
 against an independent CDR implementation (``rosbags``) and rclpy's deserializer.
 
 Besides /clock and /joint_states (every state sample): what a motion's end publishes once per
 motion (/neony/joint_targets, /neony/odom, /neony/touch, /neony/fallen, /object/distance and the
-motion's result, a DiagnosticStatus of 33 key/value strings, which rclpy converted from 33
+motion's result, a DiagnosticStatus of 33 key/value strings, which rclpy converts from 33
 Python KeyValue objects in about 0.25 ms), and the reading of a result's bytes by the client.
 """
 

@@ -90,11 +90,42 @@ def _check_out(out: Path, parser) -> None:
         parser.error(f'--out {out} is not a folder you can write in; choose one where you can.')
 
 
-# Options of one mode only: given in the other they would be ignored, so they are refused.
-TRIALS_ONLY = ('trials', 'seed', 'nodes')
-PROTOCOL_ONLY = ('condition', 'group', 'epochs', 'trials_per_epoch', 'onset_epoch',
-                 'elation_from_epoch')
+RUNS, QUICK = 'runs', 'quick'
+#: The mode each option of one mode belongs to: experiment runs (``--protocol``) or the quick
+#: look (``--trials N``, or supervision without either). Given in the other mode an option
+#: would be ignored, so it is refused; every option not named here applies in both. The parser's
+#: help and the tests read this table.
+OPTION_MODES = {
+    'condition': RUNS, 'group': RUNS, 'seeds': RUNS, 'seed0': RUNS, 'epochs': RUNS,
+    'trials_per_epoch': RUNS, 'onset_epoch': RUNS, 'elation_from_epoch': RUNS, 'sweep': RUNS,
+    'jobs': RUNS, 'engine': RUNS, 'ray_address': RUNS, 'compose': RUNS, 'no_report': RUNS,
+    'trials': QUICK, 'seed': QUICK, 'nodes': QUICK,
+}
+#: Where an option of the runs mode is not given: its value (the parser's defaults are None,
+#: so that a given option is told from a default one).
+RUN_DEFAULTS = {'seeds': 1, 'seed0': 0, 'jobs': 1, 'engine': 'local'}
+MODE_HELP = {RUNS: ' [experiment runs]', QUICK: ' [quick look]'}
+# Options of the robot protocol only: refused with --protocol infant.
 ROBOT_ONLY = ('condition', 'trials_per_epoch', 'onset_epoch', 'elation_from_epoch')
+
+
+def refuse_other_mode(args, parser) -> None:
+    """Refuse (parser error) every option given that belongs to the other mode."""
+    mode = RUNS if args.protocol is not None else QUICK
+    wrong = _given(args, [name for name, m in OPTION_MODES.items() if m != mode])
+    if wrong and mode == RUNS:
+        parser.error(f'{_belong(wrong)} to the quick look without --protocol; '
+                     'experiment runs take --seeds and --seed0.')
+    if wrong:
+        parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '
+                     'infant); the quick look (--trials) takes --seed and --nodes.')
+
+
+def fill_run_defaults(args) -> None:
+    """Give the runs mode's options not given their defaults (:data:`RUN_DEFAULTS`)."""
+    for name, value in RUN_DEFAULTS.items():
+        if getattr(args, name, None) is None:
+            setattr(args, name, value)
 
 
 def _belong(options) -> str:
@@ -137,10 +168,8 @@ def build_specs(args, parser) -> list:
     """Return the run specs of the command line in run order (bad values: a parser error)."""
     if args.protocol not in PROTOCOLS:
         parser.error(f"--protocol is '{args.protocol}'; allowed: {', '.join(PROTOCOLS)}.")
-    wrong = _given(args, TRIALS_ONLY)
-    if wrong:
-        parser.error(f'{_belong(wrong)} to the quick look without --protocol; '
-                     'experiment runs take --seeds and --seed0.')
+    refuse_other_mode(args, parser)
+    fill_run_defaults(args)
     wrong = _given(args, ROBOT_ONLY) if args.protocol == 'infant' else []
     if wrong:
         parser.error(f'{_belong(wrong)} to the robot protocol; the infant '
@@ -213,8 +242,8 @@ def make_parser() -> argparse.ArgumentParser:
                         help='no_elation, elation, dynamic or any_spell; repeat for several')
     parser.add_argument('--group', action='append',
                         help='infant protocol: the simulated group; repeat for several')
-    parser.add_argument('--seeds', type=int, default=1, help='seeds per condition (default 1)')
-    parser.add_argument('--seed0', type=int, default=0, help='first seed (default 0)')
+    parser.add_argument('--seeds', type=int, default=None, help='seeds per condition (default 1)')
+    parser.add_argument('--seed0', type=int, default=None, help='first seed (default 0)')
     parser.add_argument('--epochs', type=int, default=None,
                         help='epochs per run (default: 100 robot, 3 infant)')
     parser.add_argument('--trials-per-epoch', type=int, default=None,
@@ -228,10 +257,10 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument('--sweep', action='append', metavar='NODE.PARAM=V1,V2,...',
                         help='run every condition and seed at each of these values; repeat '
                              'for a grid (the product)')
-    parser.add_argument('--jobs', type=int, default=1,
+    parser.add_argument('--jobs', type=int, default=None,
                         help="runs at once (default 1; --engine ray: the local instance's "
                              'CPUs)')
-    parser.add_argument('--engine', default='local',
+    parser.add_argument('--engine', default=None,
                         help="local (a process pool, default) or ray (Ray tasks; pip install "
                              "'.[ray]')")
     parser.add_argument('--ray-address', default=None, metavar='ADDR',
@@ -258,11 +287,14 @@ def make_parser() -> argparse.ArgumentParser:
                         help='--trials mode: seed for every seeded node')
     parser.add_argument('--nodes', default=None,
                         help='--trials mode: comma-separated executables to start')
-    parser.add_argument('--trials', type=int, default=0,
+    parser.add_argument('--trials', type=int, default=None,
                         help='start the graph without the experimenter, run this many '
                              '/decision/act trials, then stop')
     parser.add_argument('--timeout', type=float, default=60.0,
                         help='seconds to wait for a node, a service or a trial (default 60)')
+    for action in parser._actions:  # the mode of each option, from the one table
+        if action.dest in OPTION_MODES and action.help:
+            action.help += MODE_HELP[OPTION_MODES[action.dest]]
     return parser
 
 
@@ -283,14 +315,10 @@ def main(argv=None) -> int:
         parser.error(str(exc))
     if args.out is not None:
         _check_out(args.out, parser)
-    if args.trials < 0:
+    if args.trials is not None and args.trials < 0:
         parser.error(f'--trials must be >= 0, got {args.trials}.')
+    refuse_other_mode(args, parser)
     if args.protocol is None:
-        wrong = _given(args, PROTOCOL_ONLY + ('sweep', 'ray_address', 'compose')) + (
-            ['--engine'] if args.engine != 'local' else [])
-        if wrong:
-            parser.error(f'{_belong(wrong)} to experiment runs (--protocol robot or '
-                         'infant); the quick look (--trials) takes --seed and --nodes.')
         if not args.timeout > 0:
             parser.error(f'--timeout must be a positive number of seconds, got '
                          f'{args.timeout:g}.')
@@ -301,6 +329,7 @@ def main(argv=None) -> int:
             return run_graph(args, extra, overrides)
         except UsageError as exc:
             parser.error(str(exc))
+    fill_run_defaults(args)
     if args.engine not in ENGINES:
         parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
     if args.ray_address and args.engine != 'ray':

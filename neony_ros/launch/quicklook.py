@@ -14,7 +14,7 @@ import psutil
 import yaml
 
 from neony_ros import names
-from neony_ros.config.files import node_section, read_params_file
+from neony_ros.config.files import given, node_section, read_params_file
 from neony_ros.config.registry import GRAPH, node_of, TRIAL_NEEDS, VIEWER
 from neony_ros.launch.domains import domain_check
 from neony_ros.launch.probe import probe
@@ -34,13 +34,88 @@ from neony_ros.paths import default_params_file
 from neony_ros.ros.env import dds_scope
 
 
-def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = False) -> int:
-    """Call ``/decision/act`` n times; print each trial and a summary. Return an exit code."""
+def quick_look_schedule(n: int, params: dict, seed: Optional[int]) -> tuple:
+    """Return the first ``n`` trials of a young robot's protocol and the object's height.
+
+    The object close or far, jittered, as the robot protocol places it before the onset
+    (``experimenter`` parameters from the session's params: distances, switch probability,
+    jitter, height), seeded by ``seed`` (default 0).
+    """
+    from neony_ros.model import protocol as proto
+    from neony_ros.params import build
+
+    own = {k: v for k, v in given(params, 'experimenter').items()
+           if k in ('close_distance_m', 'far_distance_m', 'switch_probability', 'jitter_m',
+                    'trials_per_epoch', 'object_height_m')}
+    per = int(own.get('trials_per_epoch', 10))
+    epochs = max(1, -(-n // per))
+    config = build(proto.ExperimenterConfig, {**own, 'protocol': 'robot',
+                                              'condition': 'no_elation', 'epochs': epochs,
+                                              'onset_epoch': epochs, 'seed': seed or 0})
+    return proto.robot_schedule(config)[:n], config.object_height_m
+
+
+class Placer:
+    """Puts the object where a trial wants it: ``/sim/reset``, then ``/object/place``.
+
+    A placement is done once the decision node's ``/decision/inputs`` reports the placed
+    distance (what the experimenter awaits too).
+    """
+
+    def __init__(self, node, spin_until, timeout_s: float, height_m: float):
+        from std_srvs.srv import Trigger
+
+        from neony_ros.physics.robot import Robot
+        from neony_ros.ros import topics as ifc
+
+        self.node, self.spin_until, self.timeout_s, self.height_m = node, spin_until, \
+            timeout_s, height_m
+        self.torso_xy = tuple(float(v) for v in Robot().torso_position()[:2])  # after a reset
+        self.reset = node.create_client(Trigger, ifc.SIM_RESET.name)
+        self.place_pub = ifc.advertise(node, ifc.OBJECT_PLACE)
+        self.inputs = []
+        ifc.subscribe(node, ifc.DECISION_INPUTS, lambda m: self.inputs.append(tuple(m.data)))
+
+    def place(self, trial) -> Optional[str]:
+        """Place the object for ``trial``; None when done, else why not (one sentence)."""
+        from geometry_msgs.msg import Point, PointStamped
+        from std_srvs.srv import Trigger
+
+        if not self.spin_until(self.reset.service_is_ready, self.timeout_s):
+            return f'/sim/reset did not appear within {self.timeout_s:g} s.'
+        future = self.reset.call_async(Trigger.Request())
+        if not self.spin_until(future.done, self.timeout_s) or not future.result().success:
+            return f'/sim/reset failed before trial {trial.index}.'
+        x0, y0 = self.torso_xy
+        msg = PointStamped(point=Point(x=x0 + trial.dx_m, y=y0 + trial.dy_m, z=self.height_m))
+        msg.header.frame_id = 'world'
+        target, seen = trial.placed_distance_m, len(self.inputs)
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            if self.place_pub.get_subscription_count() > 0:
+                self.place_pub.publish(msg)
+            if self.spin_until(lambda: any(abs(i[0] - target) <= 1e-6
+                                           for i in self.inputs[seen:]), 1.0):
+                return None
+        return (f'the decision node did not report the object at {target:.3f} m within '
+                f'{self.timeout_s:g} s.')
+
+
+def run_trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool = False,
+               params: Optional[dict] = None, seed: Optional[int] = None,
+               place: bool = True) -> int:
+    """Run n decision trials (``/decision/act``); print each and a summary; an exit code.
+
+    ``place``: before each trial the object is placed as the young robot's protocol places it
+    (:func:`quick_look_schedule`: close or far, so successes and failures both show); without
+    it the object stays where the sim put it.
+    """
     with probe('neony_launch') as p:
-        return _trials(n, timeout_s, launcher, recorded, p)
+        return _trials(n, timeout_s, launcher, recorded, p, params or {}, seed, place)
 
 
-def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p) -> int:
+def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p, params: dict,
+            seed: Optional[int], place: bool) -> int:
     from std_srvs.srv import Trigger
 
     from neony_ros.ros import topics as ifc
@@ -55,6 +130,9 @@ def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p) -> 
     def spin_until(done, limit_s):
         return p.spin_until(done, limit_s, stop=launcher.failed)
 
+    schedule, height = quick_look_schedule(n, params, seed) if place else ([], 0.0)
+    placer = Placer(node, spin_until, timeout_s, height) if place else None
+
     if not spin_until(client.service_is_ready, timeout_s):
         if not launcher.failed():
             print(f'neony_launch: {ifc.DECISION_ACT.name} did not appear within '
@@ -67,6 +145,11 @@ def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p) -> 
         return 1
     counts, successes = {}, 0
     for k in range(1, n + 1):
+        why = placer.place(schedule[k - 1]) if placer is not None else None
+        if why is not None:
+            if not launcher.failed():
+                print(f'neony_launch: {why}', file=sys.stderr)
+            return 1
         future = client.call_async(Trigger.Request())
         if not spin_until(future.done, timeout_s):
             if not launcher.failed():
@@ -82,7 +165,8 @@ def _trials(n: int, timeout_s: float, launcher: Launcher, recorded: bool, p) -> 
         f, elated = last['frustration'], last['elation'] > 0.5
         result = 'success' if r.success else 'no response' if r.message == 'none' \
             else 'failure'
-        print(f'trial {k:3d}: {r.message:<6s} -> {result:<11s}  frustration {f:.3f}'
+        where = f'{schedule[k - 1].label:<5s} ' if placer is not None else ''
+        print(f'trial {k:3d}: {where}{r.message:<6s} -> {result:<11s}  frustration {f:.3f}'
               f'{"  elated" if elated else ""}', flush=True)
     print(f'{n} trials: {successes} successes; choices {counts}')
     return 0
@@ -232,7 +316,7 @@ def _start(session: Session, launcher: Launcher, args) -> Optional[int]:
     return None
 
 
-def _supervise(launcher: Launcher, args) -> int:
+def _supervise(launcher: Launcher, args, session_params: dict) -> int:
     """Run the trials (or supervise until the nodes exit); the session's exit status."""
     code = 0
     needed = [exe for exe in TRIAL_NEEDS if exe not in launcher.procs]
@@ -242,7 +326,8 @@ def _supervise(launcher: Launcher, args) -> int:
         code = wait_for_nodes([node_of(exe) for exe in launcher.procs], args.timeout, launcher)
     elif args.trials:
         code = run_trials(args.trials, args.timeout, launcher,
-                          recorded='recorder_node' in launcher.procs)
+                          recorded='recorder_node' in launcher.procs, params=session_params,
+                          seed=args.seed)
     else:
         while launcher.procs and not launcher.failed():
             time.sleep(0.2)  # idle supervision loop: nothing to await but child exits
@@ -269,7 +354,7 @@ def run_graph(args, extra, overrides=None) -> int:
         code = _start(session, launcher, args)
         if code is not None:
             return code
-        code = _supervise(launcher, args)
+        code = _supervise(launcher, args, session.params)
     except KeyboardInterrupt:
         interrupted = True
     except Exception:

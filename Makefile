@@ -46,7 +46,7 @@ run: $(STAMP)
 	  --out $(RUN_OUT) && \
 	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 3 --no-report --out $(RUN_OUT) && \
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
-	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report"
+	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report; open $(RUN_OUT)/report/index.html"
 
 paper: $(TEST_STAMP)
 	rm -rf $(PAPER_OUT)
@@ -95,7 +95,7 @@ test-strict: $(TEST_STAMP)
 	done
 
 lint: $(TEST_STAMP)
-	$(PY) -m ruff check neony_ros test setup.py
+	$(PY) -m ruff check neony_ros test setup.py examples
 
 # Regenerate the parameter tables of docs/nodes.md from the typed specs.
 docs: $(TEST_STAMP)

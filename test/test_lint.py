@@ -9,6 +9,7 @@ from harness import REPO
 
 def test_ruff_reports_no_problems():
     ruff = os.path.join(os.path.dirname(sys.executable), 'ruff')
-    result = subprocess.run([ruff, 'check', 'neony_ros', 'test', 'setup.py'], cwd=REPO,
+    result = subprocess.run([ruff, 'check', 'neony_ros', 'test', 'setup.py', 'examples'],
+                            cwd=REPO,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr

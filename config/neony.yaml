@@ -90,7 +90,7 @@ reaching:
 experimenter:
   ros__parameters:
     protocol: "robot"       # robot (paper Sec. V) | infant (paper Sec. II)
-    condition: "elation"    # robot: no_elation | elation | dynamic | any_spell
+    condition: "no_elation" # robot: no_elation | elation | dynamic | any_spell
     group: "non_walker"     # infant: nine_month | non_walker | walker_with_help | walker_without_help
     seed: 0                 # schedule and placement jitter
     epochs: 100

@@ -1,11 +1,12 @@
 """neony_report's figure logic on synthetic runs: the shares, bands and tables a reader sees."""
 
+import json
 from types import SimpleNamespace as Msg
 
 import numpy as np
 import pytest
 
-from neony_ros.analysis.report import summary_rows, write_figures
+from neony_ros.analysis.report import main as report_main, summary_rows, write_figures
 from neony_ros.analysis.runs import (
     after_onset_shares,
     group_runs,
@@ -24,8 +25,24 @@ def _dims(*sizes):
 def synthetic_run(condition, seed, epochs=6, trials=4, onset=3, walk_after=True,
                   shuffle_topics=False, protocol='robot'):
     """Build a run's messages as a bag holds them; after onset the choice follows walk_after."""
-    rng = np.random.default_rng(seed)
     data = RunData(name=f'{protocol}-{condition}-seed{seed}', seed=seed)
+    msgs = synthetic_messages(condition, seed, epochs, trials, onset, walk_after, protocol)
+    if shuffle_topics:  # a bag interleaves topics by log time: only each topic's order holds
+        by_topic = {}
+        for topic, m in msgs:
+            by_topic.setdefault(topic, []).append(m)
+        msgs = [(topic, m) for topic, ms in reversed(list(by_topic.items())) for m in ms]
+    for topic, m in msgs:
+        data.add(topic, m, 0)
+    params = {'experimenter': {'ros__parameters': {'epochs': epochs, 'onset_epoch': onset,
+                                                   'condition': condition}}}
+    return Run(data, protocol, condition, seed, params)
+
+
+def synthetic_messages(condition, seed, epochs=6, trials=4, onset=3, walk_after=True,
+                       protocol='robot'):
+    """Return a run's ``(topic, message)`` list in publication order (see synthetic_run)."""
+    rng = np.random.default_rng(seed)
     msgs = [('/experiment/protocol', Msg(data=protocol)),
             ('/experiment/condition', Msg(data=condition))]
     k = 0
@@ -46,16 +63,7 @@ def synthetic_run(condition, seed, epochs=6, trials=4, onset=3, walk_after=True,
     msgs.append(('/decision/q_values', Msg(data=list(np.arange(18.0) + seed),
                                            layout=_dims(6, 3))))
     msgs.append(('/experiment/done', Msg(data=True)))
-    if shuffle_topics:  # a bag interleaves topics by log time: only each topic's order holds
-        by_topic = {}
-        for topic, m in msgs:
-            by_topic.setdefault(topic, []).append(m)
-        msgs = [(topic, m) for topic, ms in reversed(list(by_topic.items())) for m in ms]
-    for topic, m in msgs:
-        data.add(topic, m, 0)
-    params = {'experimenter': {'ros__parameters': {'epochs': epochs, 'onset_epoch': onset,
-                                                   'condition': condition}}}
-    return Run(data, protocol, condition, seed, params)
+    return msgs
 
 
 def test_choice_shares_per_epoch_follow_each_topics_own_order_not_the_interleaving():
@@ -163,3 +171,137 @@ def test_a_run_reports_the_default_of_a_parameter_its_file_leaves_out():
     assert run.param('decision', 'learning_rate') == DecisionConfig().learning_rate
     with pytest.raises(KeyError):
         run.param('decision', 'no_such_parameter')
+
+
+# ------------------------------------ neony_report on bags: refused or reported, no traceback
+
+# The type of each topic synthetic_messages publishes, as the recorder writes them.
+_TYPES = {'/experiment/protocol': 'String', '/experiment/condition': 'String',
+          '/experiment/epoch': 'Int32', '/experiment/trial': 'Int32MultiArray',
+          '/experiment/done': 'Bool', '/decision/choice': 'String',
+          '/decision/outcome': 'Int32MultiArray', '/affect/state': 'Float64MultiArray',
+          '/decision/q_values': 'Float64MultiArray'}
+
+
+def write_run_folder(folder, msgs, params=None, chunk_size=None):
+    """Write ``msgs`` (``(topic, Msg)``) as a run folder's ``bag/``; every topic is declared."""
+    from rclpy.serialization import serialize_message
+    import std_msgs.msg as std
+    import yaml
+
+    from neony_ros.bag import BagWriter, QosRecord
+
+    kwargs = {'chunk_size': chunk_size} if chunk_size else {}
+    with BagWriter(folder / 'bag', **kwargs) as writer:
+        for topic, kind in _TYPES.items():
+            writer.add_topic(topic, f'std_msgs/msg/{kind}', [QosRecord(depth=1000)])
+        for t, (topic, m) in enumerate(msgs):
+            msg = getattr(std, _TYPES[topic])()
+            msg.data = m.data
+            if hasattr(m, 'layout'):
+                msg.layout.dim = [std.MultiArrayDimension(label=d.label, size=d.size)
+                                  for d in m.layout.dim]
+            writer.write(topic, serialize_message(msg), 1_000_000 * (t + 1))
+    if params is not None:
+        (folder / 'params.yaml').write_text(yaml.safe_dump(params))
+    return folder
+
+
+def quick_look_messages(n=10):
+    """Return a quick look's trials (neony_launch --trials): decisions, no experimenter message."""
+    return [(topic, m) for topic, m in synthetic_messages('elation', 0, epochs=1, trials=n)
+            if not topic.startswith('/experiment/')]
+
+
+def report_cli(capsys, *argv):
+    """Call ``neony_report`` in this process; return (exit code, stdout lines, stderr lines)."""
+    try:
+        code = report_main([str(a) for a in argv])
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out.splitlines(), err.splitlines()
+
+
+def no_experiment(path, several=False):
+    """Return the sentence neony_report refuses a run folder without an experiment with."""
+    holds, bags = ('hold', 'their bags have') if several else ('holds', 'its bag has')
+    return (f'neony_report: {path} {holds} no experiment: {bags} no /experiment/protocol or '
+            '/experiment/trial message, as a quick look (neony_launch --trials N) records, so '
+            'there is nothing to report; run an experiment (neony_launch --protocol robot '
+            '--condition elation --out DIR, or --protocol infant) and report its run folders'
+            f'{", or leave these out" if several else ""}.')
+
+
+def test_a_quick_looks_bag_without_an_experiment_is_refused_in_one_sentence(capsys, tmp_path):
+    quick = write_run_folder(tmp_path / 'quick', quick_look_messages())
+    code, out, err = report_cli(capsys, quick, '--out', tmp_path / 'r')
+    assert (code, out, err) == (2, [], [no_experiment(quick)])
+    assert not (tmp_path / 'r').exists()
+    code, out, err = report_cli(capsys, quick / 'bag', '--out', tmp_path / 'r')  # the bag alone
+    assert (code, err) == (2, [no_experiment(quick / 'bag')]) and not (tmp_path / 'r').exists()
+
+
+def test_runs_of_which_some_lack_an_experiment_are_all_refused_naming_those(capsys, tmp_path):
+    good = write_run_folder(tmp_path / 'robot-elation-seed0', synthetic_messages('elation', 0))
+    quick = [write_run_folder(tmp_path / f'quick{k}', quick_look_messages()) for k in (1, 2)]
+    code, out, err = report_cli(capsys, good, *quick, '--out', tmp_path / 'r')
+    assert (code, out) == (2, [])
+    assert err == [no_experiment(f'{quick[0]}, {quick[1]}', several=True)]
+    assert not (tmp_path / 'r').exists()
+
+
+def test_a_refused_report_leaves_no_output_folder_behind(capsys, tmp_path):
+    good = write_run_folder(tmp_path / 'robot-elation-seed0', synthetic_messages('elation', 0))
+    (tmp_path / 'empty').mkdir()
+    damaged = tmp_path / 'damaged' / 'bag'
+    damaged.mkdir(parents=True)
+    (damaged / 'bag_0.mcap').write_bytes(b'not an mcap file at all')
+    for bad, said in ((tmp_path / 'empty', f'{tmp_path / "empty"} is not a bag: it holds '
+                       'neither metadata.yaml nor .mcap files.'),
+                      (damaged.parent, f'{damaged / "bag_0.mcap"} is not an MCAP file (it does '
+                       'not start with the MCAP magic).')):
+        code, out, err = report_cli(capsys, good, bad, '--out', tmp_path / 'r0')
+        assert (code, out, err) == (2, [], [f'neony_report: {said}'])
+        assert not (tmp_path / 'r0').exists()
+    (tmp_path / 'mine').mkdir()  # an --out the user made stays, empty
+    assert report_cli(capsys, tmp_path / 'empty', '--out', tmp_path / 'mine')[0] == 2
+    assert (tmp_path / 'mine').is_dir() and not any((tmp_path / 'mine').iterdir())
+
+
+def test_mean_band_of_no_runs_or_runs_of_no_epochs_is_empty_not_an_error():
+    for rows, shape in (([], (0,)), ([np.zeros((0, 3))], (0, 3)),
+                        ([np.zeros((0, 3))] * 3, (0, 3))):
+        mean, lo, hi, n = mean_band(rows)
+        assert mean.shape == lo.shape == hi.shape == n.shape == shape
+
+
+def test_an_experiment_cut_short_before_its_onset_is_reported_not_a_traceback(capsys, tmp_path):
+    # a bag alone (no params.yaml: the onset is the default, epoch 40) that stopped in epoch 1
+    cut = [(t, m) for t, m in synthetic_messages('elation', 0, epochs=1, trials=3)
+           if t != '/experiment/done']
+    bag = write_run_folder(tmp_path / 'cut', cut)
+    code, out, err = report_cli(capsys, bag, '--out', tmp_path / 'r')
+    assert code == 0 and err == []
+    assert out[-1] == f'neony_report: wrote {tmp_path / "r" / "index.html"}'
+    assert json.loads((tmp_path / 'r' / 'summary.json').read_text())['runs'][0]['trials'] == 3
+
+
+@pytest.mark.parametrize('keep', [0.97, 0.6, 0.3, 0.02])
+def test_a_truncated_bag_gives_a_report_or_one_sentence_never_a_traceback(capsys, tmp_path, keep):
+    folder = write_run_folder(tmp_path / 'robot-elation-seed0',
+                              synthetic_messages('elation', 0, epochs=8, trials=6),
+                              params={'experimenter': {'ros__parameters': {
+                                  'epochs': 8, 'onset_epoch': 4, 'condition': 'elation'}}},
+                              chunk_size=2000)
+    mcap = folder / 'bag' / 'bag_0.mcap'
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:int(len(data) * keep)])  # the recorder was killed
+    (folder / 'bag' / 'metadata.yaml').unlink()      # before it wrote metadata.yaml
+    code, out, err = report_cli(capsys, folder, '--out', tmp_path / 'r')
+    if code == 0:
+        assert out[-1] == f'neony_report: wrote {tmp_path / "r" / "index.html"}'
+        assert err == [] and any('the bag is unfinished' in line for line in out)
+    else:
+        assert code == 2 and out == [] and len(err) == 1 and err[0].startswith('neony_report: ')
+        assert not (tmp_path / 'r').exists()

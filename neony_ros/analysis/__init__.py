@@ -2,5 +2,5 @@
 
 ``runs`` (RunData from messages, Run from a run folder), ``stats`` (95 % t-intervals),
 ``plots`` (what the figures share), ``report`` (``neony_report``), ``paper`` (the paper's own
-figure forms and claims).
+figure forms and claims), ``page`` (the report's one page, ``index.html``).
 """

@@ -17,7 +17,14 @@
   ``fig2_paper.png`` (Fig. 2: time 1-3 at 60 cm, one line per group), and over a sweep's grid
   ``sensitivity_robot.png`` / ``sensitivity_infant.png``; ``claims`` in ``summary.json``;
 - ``summary.csv`` (one row per run) and ``summary.json`` (runs and per-condition figures);
-- ``parameters.csv``: per run, the value each node parameter ran with (file or default).
+- ``parameters.csv``: per run, the value each node parameter ran with (file or default);
+- ``index.html`` (:mod:`neony_ros.analysis.page`): one self-contained page of it all (the
+  claims with their 95 % intervals, every figure with its caption, each pool's parameter set,
+  the runs table, the date and command line), printed last.
+
+Every run is read and checked before ``--out`` is created: a bag that cannot be read, or one
+without an experiment (no ``/experiment/protocol`` and no ``/experiment/trial`` message, as a
+quick look records), refuses the whole report in one sentence (exit 2) and leaves no folder.
 
 The figure logic is pure (numpy, matplotlib; no rclpy): :class:`RunData` and :class:`Run` (in
 :mod:`neony_ros.analysis.runs`) take messages as ``(topic, msg, t_ns)`` from a bag or a live
@@ -29,11 +36,14 @@ import csv
 import json
 import math
 from pathlib import Path
+import shlex
+import shutil
 import sys
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from neony_ros.analysis.page import write_page
 from neony_ros.analysis.paper import chain_facts, claims_summary, write_paper_figures
 from neony_ros.analysis.plots import COLOURS, percent_band, pyplot
 from neony_ros.analysis.runs import (
@@ -48,6 +58,7 @@ from neony_ros.analysis.runs import (
 from neony_ros.analysis.stats import mean_band, mean_ci, nanmean, rounded
 from neony_ros.config.registry import node_parameters
 from neony_ros.names import CONDITIONS, OPTIONS
+from neony_ros.params import UsageError
 
 # ------------------------------------------------------------------------------- statistics
 
@@ -346,30 +357,86 @@ def group_summary(groups: Dict[str, List[Run]]) -> dict:
 # ------------------------------------------------------------------------------- bags
 
 
-def write_report(paths: Sequence[Path], out: Path, log=print) -> List[Path]:
-    """Read the runs, write the figures and tables into ``out``; return the files written."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = []
+def read_runs(paths: Sequence[Path], log=print) -> List[Run]:
+    """Read every run given and check it is one the report can show; write nothing.
+
+    A bag that cannot be read (:class:`neony_ros.bag.BagError`) and a bag without an
+    experiment (:attr:`Run.has_experiment` false: no ``/experiment/protocol`` and no
+    ``/experiment/trial`` message, as a quick look records) refuse the whole report:
+    :class:`neony_ros.params.UsageError`, one sentence naming the path(s). An unfinished bag
+    is read as far as it goes, with one line through ``log``.
+    """
+    from neony_ros.bag import BagError
+
+    runs, without = [], []
     for path in paths:
-        run = read_run(path)
+        try:
+            run = read_run(path)
+        except BagError as exc:
+            said = str(exc)
+            raise UsageError(said if str(path) in said else f'{path}: {said}') from None
+        if not run.has_experiment:
+            without.append(run)
+            continue
         if not run.complete:
             log(f'neony_report: {path}: the bag is unfinished (not finalised'
                 f'{": " + run.notice if run.notice else ""}); read what it holds.')
         runs.append(run)
-    return write_figures(runs, out, log=log)
+    if without:
+        raise UsageError(no_experiment_sentence(without))
+    return runs
 
 
-def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
-    """Write the figures and tables of runs already read (the pure part).
+def no_experiment_sentence(runs: Sequence[Run]) -> str:
+    """Say in one sentence which runs hold no experiment and what to do instead."""
+    one = len(runs) == 1
+    where = ', '.join(r.source for r in runs)
+    holds, bags = ('holds', 'its bag has') if one else ('hold', 'their bags have')
+    cut = ' (cut short before any)' if all(not r.complete for r in runs) else ''
+    rest = '' if one else ', or leave these out'
+    return (f'{where} {holds} no experiment: {bags} no /experiment/protocol or '
+            f'/experiment/trial message{cut}, as a quick look (neony_launch --trials N) '
+            'records, so there is nothing to report; run an experiment (neony_launch --protocol '
+            'robot --condition elation --out DIR, or --protocol infant) and report its run '
+            f'folders{rest}.')
+
+
+def write_report(paths: Sequence[Path], out: Path, log=print,
+                 command: Optional[str] = None) -> List[Path]:
+    """Read the runs, write the figures, tables and page into ``out``; return the files written.
+
+    Every run is read and checked (:func:`read_runs`) before ``out`` is created, so a refused
+    report (UsageError) leaves no folder behind; a folder this call created is removed again
+    if writing fails. ``command``: the command line to show on the page (None: not shown).
+    """
+    runs = read_runs(paths, log=log)
+    out = Path(out)
+    created = not out.exists()
+    try:
+        return write_figures(runs, out, log=log, command=command)
+    except BaseException:
+        if created and out.is_dir():
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def write_figures(runs: Sequence[Run], out: Path, log=print,
+                  command: Optional[str] = None) -> List[Path]:
+    """Write the figures, tables and page of runs already read (the pure part).
 
     A sweep of more than :data:`MAX_POINTS_SHOWN` grid points shows the first ones in the
     figures that put every pool side by side (and says so); every pool still gets its own
-    ``choices_*.png`` and its rows in the tables.
+    ``choices_*.png`` and its rows in the tables. The page, ``index.html``
+    (:func:`neony_ros.analysis.page.write_page`, showing ``command`` if given), is written
+    last and is the last path returned.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    written, notes = [], []
+
+    def say(line: str) -> None:
+        notes.append(line)
+        log(line)
     robot = group_runs(r for r in runs if r.protocol == 'robot' and r.data.n_trials)
     order = CONDITIONS  # the paper's order, then the variants
     points = list(dict.fromkeys(r.grid_label for r in runs))  # a sweep's grid points, in order
@@ -382,7 +449,7 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
         keep = set(points[:MAX_POINTS_SHOWN])
         robot_shown = {k: v for k, v in robot.items() if v[0].grid_label in keep}
         infant_shown = {k: v for k, v in infant.items() if v[0].grid_label in keep}
-        log(f'neony_report: {len(points)} grid points: the side-by-side figures show the first '
+        say(f'neony_report: {len(points)} grid points: the side-by-side figures show the first '
             f'{MAX_POINTS_SHOWN}; every point has its choices_*.png and its rows in '
             'summary.csv and summary.json.')
     for name, group in robot.items():
@@ -406,10 +473,13 @@ def write_figures(runs: Sequence[Run], out: Path, log=print) -> List[Path]:
         writer.writerows(rows)
     written.append(out / 'summary.csv')
     written.append(write_parameters(runs, out / 'parameters.csv'))
+    claims = claims_summary(robot, infant)
     (out / 'summary.json').write_text(json.dumps(
         {'runs': rows, 'groups': group_summary({**robot, **infant}),
-         'claims': claims_summary(robot, infant)}, indent=1, default=_json_number) + '\n')
+         'claims': claims}, indent=1, default=_json_number) + '\n')
     written.append(out / 'summary.json')
+    written.append(write_page(out, written, rows, json.loads(json.dumps(
+        claims, default=_json_number)), robot, command=command, notes=notes))
     return written
 
 
@@ -427,7 +497,11 @@ def main(argv=None) -> int:
     if args.out.exists() and not args.out.is_dir():
         parser.error(f'--out {args.out} is a file; give a folder for the figures and tables.')
     try:
-        written = write_report(args.runs, args.out)
+        written = write_report(args.runs, args.out, command=shlex.join(
+            ['neony_report', *(sys.argv[1:] if argv is None else [str(a) for a in argv])]))
+    except UsageError as exc:
+        print(f'neony_report: {exc}', file=sys.stderr)
+        return 2
     except Exception as exc:
         from neony_ros.bag import BagError
         if isinstance(exc, BagError):

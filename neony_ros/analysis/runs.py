@@ -226,6 +226,15 @@ class Run:
         return values[name] if name in values else parameter_default(node, name)
 
     @property
+    def has_experiment(self) -> bool:
+        """Whether an experimenter ran the run (what neony_report requires).
+
+        True when its bag holds an ``/experiment/protocol`` or an ``/experiment/trial``
+        message; a quick look (``neony_launch --trials``) records neither.
+        """
+        return self.data.protocol is not None or bool(self.data.trial_tags)
+
+    @property
     def grid(self) -> dict:
         """The run's ``neony_launch --sweep`` grid point, ``{'node.param': value}`` ({}: none)."""
         return dict(self.extra.get('grid') or {})

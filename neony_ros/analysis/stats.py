@@ -32,15 +32,21 @@ def nanmean(values) -> float:
 def mean_band(rows: Sequence[np.ndarray]):
     """Mean over runs and its 95 % confidence band (t interval), ignoring NaN entries.
 
-    Returns (mean, low, high, n) arrays; with one run the band is the mean itself.
+    Returns (mean, low, high, n) arrays; with one run the band is the mean itself. No run,
+    or runs of no epochs (a bag cut short), give empty arrays of the rows' shape, never an
+    error.
     """
     stack = np.asarray(rows, dtype=float)
+    if stack.ndim == 0 or stack.shape[0] == 0:  # no run at all: nothing to average
+        empty = np.zeros(stack.shape[1:] or (0,))
+        return empty, empty.copy(), empty.copy(), np.zeros(empty.shape, dtype=int)
     n = np.sum(~np.isnan(stack), axis=0)
     with warnings.catch_warnings(), np.errstate(invalid='ignore', divide='ignore'):
         warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN columns: no seed had it
-        mean = np.nanmean(stack, axis=0) if stack.size else stack
+        mean = np.nanmean(stack, axis=0)
         sd = np.nanstd(stack, axis=0, ddof=1) if stack.shape[0] > 1 else np.zeros_like(mean)
-        half = np.vectorize(t95)(np.maximum(n, 1)) * sd / np.sqrt(np.maximum(n, 1))
+        half = (np.vectorize(t95, otypes=[float])(np.maximum(n, 1)) * sd
+                / np.sqrt(np.maximum(n, 1)))
     half = np.where(n > 1, half, 0.0)
     return mean, mean - half, mean + half, n
 

@@ -51,6 +51,9 @@ class SchemaDecoders:
                 ) -> Callable[[bytes], object]:
         """Return ``decode(cdr_bytes) -> message`` for ``type_name`` from ``definition``.
 
+        ``encoding`` is the schema's (``''``: the bag has no schema for the type). An empty
+        ros2msg text is the definition of a message with no fields (``test_msgs/msg/Empty``,
+        ``std_srvs/srv/Empty_Request``): decoded as one, its one-byte CDR body is no field.
         BagError (one sentence) when the bag has no ros2msg definition of the type or the
         definition does not parse.
         """
@@ -58,7 +61,7 @@ class SchemaDecoders:
         found = self._decoders.get(key)
         if found is not None:
             return found
-        if not definition.strip():
+        if not encoding and not definition.strip():
             raise BagError(f'The message type {type_name} is not installed and the bag carries '
                            'no definition of it, so its messages can only be read as bytes.')
         if encoding != ROS2MSG:

@@ -134,11 +134,31 @@ class BagMetadata:
                 ros_distro=info.get('ros_distro') or '',
                 version=version,
                 storage_identifier=info['storage_identifier'])
-        except BagError:
-            raise
-        except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
-            raise BagError(f'{source} is not rosbag2 metadata ({type(exc).__name__}: '
-                           f'{exc}).') from None
+        except BagError as exc:  # a malformed QoS profile
+            text = str(exc)
+            raise BagError(f'{source} is not rosbag2 metadata: {text[:1].lower()}{text[1:]}'
+                           ) from None
+        except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise BagError(f'{source} is not rosbag2 metadata: {yaml_problem(exc)}.') from None
+
+
+def yaml_problem(exc: Exception) -> str:
+    """Say in one line why a text is not the YAML (or the mapping) it should be.
+
+    ``it is not YAML at line 3, column 5 (found character '%' that cannot start any token)``;
+    ``it has no key 'version'``; else the error's type and first line.
+    """
+    if isinstance(exc, yaml.YAMLError):
+        mark = getattr(exc, 'problem_mark', None)
+        lines = str(exc).strip().splitlines()
+        problem = getattr(exc, 'problem', None) or (lines[0].rstrip('.:') if lines else
+                                                     type(exc).__name__)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        return f'it is not YAML{where} ({problem})'
+    if isinstance(exc, KeyError):
+        return f'it has no key {exc.args[0]!r}' if exc.args else 'a key is missing'
+    lines = str(exc).strip().splitlines()
+    return f'{type(exc).__name__}: {lines[0] if lines else "malformed"}'
 
 
 def qos_yaml(profiles: list[QosRecord]) -> str:
@@ -153,7 +173,8 @@ def parse_qos_yaml(text: str) -> list[QosRecord]:
     try:
         items = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise BagError(f"A channel's offered_qos_profiles is not YAML ({exc}).") from None
+        raise BagError(f"A channel's offered_qos_profiles is not YAML: "
+                       f'{yaml_problem(exc)}.') from None
     if not isinstance(items, list):
         raise BagError(f"A channel's offered_qos_profiles is not a list: {text[:60]!r}.")
     return [QosRecord.from_dict(q) for q in items]

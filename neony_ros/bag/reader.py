@@ -2,9 +2,14 @@
 
 A finished file is read through its summary (seeking). A file without one (its writer was
 killed) is read by a forward scan of its complete chunks; what follows the last complete chunk
-is lost, and ``notice`` says so in one sentence. ``deserialized`` decodes a type that is
-installed here with rclpy and any other from the ``ros2msg`` definition the bag carries
-(:mod:`neony_ros.bag.decode`), so a bag from another recorder, with its own types, is read too.
+is lost, and ``notice`` says so in one sentence. A damaged file is bad input, never a
+traceback: a summary that fails its CRC check is read by a scan instead, a scan passes over a
+chunk that does not decompress (both said in ``notice``), an unreadable metadata.yaml is read
+around, and a damaged chunk that a finished file's messages are read from is a BagError naming
+the file and the chunk (:mod:`neony_ros.bag.chunks`), unless ``records(skip_damaged=True)``.
+``deserialized`` decodes a type that is installed here with rclpy and any other from the
+``ros2msg`` definition the bag carries (:mod:`neony_ros.bag.decode`), so a bag from another
+recorder, with its own types, is read too.
 """
 
 from dataclasses import dataclass, field
@@ -12,23 +17,27 @@ import heapq
 import importlib
 from pathlib import Path
 import re
-import struct
 
-from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk, StreamReader
+from mcap.records import Channel, Chunk, DataEnd, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 import yaml
 
+from neony_ros.bag.chunks import (
+    chunk_records,
+    DamagedChunk,
+    indexed_messages,
+    READ_ERRORS,
+    RECOVER_HINT,
+    summary_problem,
+)
 from neony_ros.bag.decode import decode_error, SchemaDecoders
 from neony_ros.bag.errors import BagError
 from neony_ros.bag.metadata import BagMetadata, parse_qos_yaml
 from neony_ros.bag.qos import QosRecord
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
-# What the mcap library raises on a cut or corrupt record: where a scan stops.
-_READ_ERRORS = (McapError, ValueError, EOFError, OSError, UnicodeDecodeError, KeyError,
-                IndexError, OverflowError, MemoryError, struct.error)
 
 
 @dataclass(frozen=True)
@@ -58,6 +67,9 @@ class _File:
     end_ns: int | None = None
     chunks: int = 0
     ros_distro: str = ''  # from the file's rosbag2 metadata record, if any
+    summary: Summary | None = None  # a finished file's summary (its chunk indexes)
+    damaged: int = 0  # chunks a scan passed over: they do not decompress or parse
+    summary_problem: str | None = None  # why a finished file's summary was not used
 
     def take_metadata(self, record: Metadata) -> None:
         if record.name != 'rosbag2' or 'serialized_metadata' not in record.metadata:
@@ -105,43 +117,94 @@ def _scan(path: Path, keep_messages: bool = False) -> tuple[_File, list[Message]
                 messages.append(record)
 
     with path.open('rb') as stream:
+        records = StreamReader(stream, emit_chunks=True, validate_crcs=True,
+                               record_size_limit=path.stat().st_size).records
         try:
-            for record in StreamReader(stream, emit_chunks=True, validate_crcs=True).records:
+            for record in records:
                 if isinstance(record, Chunk):
-                    inner = breakup_chunk(record, validate_crc=True)
+                    try:
+                        inner = chunk_records(record, path, 0)
+                    except DamagedChunk:
+                        index.damaged += 1  # complete but unreadable: the next may be fine
+                        continue
                     index.chunks += 1
                     for item in inner:
                         take(item)
+                elif isinstance(record, DataEnd):
+                    _take_summary_records(index, records)
+                    break
                 else:
                     take(record)
-        except _READ_ERRORS:
+        except READ_ERRORS:
             pass  # the end of what the writer completed (or the start of garbage)
     return index, messages
 
 
-def _summarised(path: Path) -> _File | None:
-    """Index ``path`` from its summary; None when it has none (an unfinished file)."""
+def _take_summary_records(index: _File, records) -> None:
+    """After a scan's DataEnd: take the schemas and channels the data section lacked.
+
+    The summary of a file read by a scan may be the damaged part, so it only fills in
+    (the channels of a damaged first chunk, say), and a channel whose QoS text does not
+    parse is left out.
+    """
+    try:
+        for record in records:
+            if isinstance(record, Schema) and record.id not in index.schemas:
+                index.schemas[record.id] = record
+            elif isinstance(record, Channel) and record.id not in index.channels:
+                try:
+                    parse_qos_yaml(record.metadata.get('offered_qos_profiles') or '')
+                except BagError:
+                    continue
+                index.channels[record.id] = record
+    except READ_ERRORS:
+        pass  # the rest of the summary cannot be read
+
+
+def _summarised(path: Path) -> tuple[_File | None, str | None]:
+    """Index ``path`` from its summary: ``(index, None)``; without one, ``(None, why)``.
+
+    ``why`` is None for a file without a footer (unfinished), else what is wrong with the
+    summary of a finished file (``'fails its CRC check'``, ...).
+    """
+    problem = summary_problem(path)
+    if problem is not None:
+        return None, problem
+    finished = _ends_with_magic(path)
     try:
         with path.open('rb') as stream:
             reader = SeekingReader(stream, validate_crcs=True)
             summary = reader.get_summary()
             if summary is None or summary.statistics is None:
-                return None
+                return None, None  # read by a scan, as an unfinished file is
             stats = summary.statistics
             index = _File(path, complete=True, schemas=dict(summary.schemas),
                           channels=dict(summary.channels),
                           counts={k: v for k, v in stats.channel_message_counts.items() if v},
-                          chunks=len(summary.chunk_indexes))
+                          chunks=len(summary.chunk_indexes), summary=summary)
             if stats.message_count:
                 index.start_ns, index.end_ns = stats.message_start_time, stats.message_end_time
             try:
                 for record in reader.iter_metadata():
                     index.take_metadata(record)
-            except _READ_ERRORS:
+            except READ_ERRORS:
                 pass  # an unreadable metadata record costs only the distro's name
-            return index
-    except _READ_ERRORS:
-        return None
+            return index, None
+    except READ_ERRORS:
+        return None, 'cannot be read' if finished else None
+
+
+def _ends_with_magic(path: Path) -> bool:
+    """Whether ``path`` ends as a finished MCAP file does (its writer wrote the footer)."""
+    try:
+        with path.open('rb') as stream:
+            stream.seek(0, 2)
+            if stream.tell() < 2 * len(MCAP_MAGIC):
+                return False
+            stream.seek(-len(MCAP_MAGIC), 2)
+            return stream.read() == MCAP_MAGIC
+    except OSError:
+        return False
 
 
 def _numbered(path: Path) -> tuple:
@@ -167,32 +230,31 @@ class BagReader:
             raise BagError('No bag was given.')
         self.metadata: dict[Path, BagMetadata] = {}
         self.size_bytes = 0
+        #: The damaged chunks that ``records(skip_damaged=True)`` passed over, as it met them.
+        self.skipped: list[DamagedChunk] = []
         files: list[Path] = []
-        problems: list[str] = []
+        problems: list[tuple[str, str]] = []  # (unfinished | damaged, what)
         for item in map(Path, paths):
             files.extend(self._expand(item, problems))
         self.files = files
         self._index: list[_File] = []
-        unfinished = []
         for path in files:
             _check_magic(path)
-            index = _summarised(path)
+            index, problem = _summarised(path)
             if index is None:
                 index, _ = _scan(path)
-                unfinished.append(index)
+                index.summary_problem = problem
+                problems.append(_scan_problem(index))
             self._index.append(index)
         if not any(ix.complete or ix.chunks or ix.counts for ix in self._index):
             names = ', '.join(str(p) for p in files)
+            damaged = sum(ix.damaged for ix in self._index)
             raise BagError(f'{names} hold{"s" if len(files) == 1 else ""} no complete MCAP '
-                           'chunk: truncated, or not a bag.')
-        for index in unfinished:
-            chunks = (f'{index.chunks} complete chunks were' if index.chunks != 1
-                      else 'one complete chunk was')
-            problems.append(f'{index.path.name} has no summary, so its {chunks} read by a '
-                            'scan and anything written after them is lost')
+                           'chunk: truncated, or not a bag.' if not damaged else
+                           f'{names} is damaged: none of its chunks can be read (they do not '
+                           'decompress or fail their CRC check).')
         self.complete = not problems
-        self.notice = (f'This bag was not finished by its writer: {"; ".join(problems)}.'
-                       if problems else None)
+        self.notice = _notice(problems)
         self.topics = self._merge_topics()
         self._schemas = SchemaDecoders()
         starts = [ix.start_ns for ix in self._index if ix.start_ns is not None]
@@ -215,8 +277,15 @@ class BagReader:
             return [path]
         self.size_bytes += sum(p.stat().st_size for p in path.rglob('*') if p.is_file())
         meta_path = path / 'metadata.yaml'
+        meta, unreadable = None, None
         if meta_path.is_file():
-            meta = BagMetadata.from_yaml(meta_path.read_text(), str(meta_path))
+            try:
+                meta = BagMetadata.from_yaml(meta_path.read_bytes().decode(), str(meta_path))
+            except UnicodeDecodeError:
+                unreadable = f'{meta_path} is not text'
+            except BagError as exc:
+                unreadable = str(exc).rstrip('.')
+        if meta is not None:
             if meta.storage_identifier != 'mcap':
                 raise BagError(f'{path} is a {meta.storage_identifier!r} bag; only MCAP bags '
                                'can be read.')
@@ -228,10 +297,17 @@ class BagReader:
                                f'{", ".join(missing)}.')
             return listed
         found = sorted(path.glob('*.mcap'), key=_numbered)
+        if unreadable is not None:  # the .mcap files describe themselves: read them without it
+            if not found:
+                raise BagError(f'{unreadable}, and the folder holds no .mcap file to read '
+                               'without it.')
+            problems.append(('damaged', f'{unreadable}, so the .mcap files of {path} were read '
+                                        'without it'))
+            return found
         if not found:
             raise BagError(f'{path} is not a bag: it holds neither metadata.yaml nor .mcap '
                            'files.')
-        problems.append(f'{path} has no metadata.yaml')
+        problems.append(('unfinished', f'{path} has no metadata.yaml'))
         return found
 
     def _merge_topics(self) -> dict[str, TopicInfo]:
@@ -249,13 +325,19 @@ class BagReader:
                 if entry is None:
                     recorded = from_metadata.get(channel.topic)
                     qos_text = channel.metadata.get('offered_qos_profiles')
+                    try:
+                        offered = (parse_qos_yaml(qos_text) if qos_text is not None else
+                                   (recorded.offered_qos if recorded else []))
+                    except BagError as exc:
+                        raise BagError(f'{index.path} is damaged: the channel of '
+                                       f'{channel.topic} says {str(exc)[0].lower()}'
+                                       f'{str(exc)[1:-1]}; {RECOVER_HINT}.') from None
                     entry = merged[channel.topic] = {
                         'name': channel.topic,
                         'type_name': schema.name if schema else
                         (recorded.type_name if recorded else ''),
                         'serialization_format': channel.message_encoding,
-                        'offered_qos': (parse_qos_yaml(qos_text) if qos_text is not None else
-                                        (recorded.offered_qos if recorded else [])),
+                        'offered_qos': offered,
                         'type_hash': channel.metadata.get('topic_type_hash') or
                         (recorded.type_hash if recorded else ''),
                         'message_count': 0,
@@ -274,22 +356,22 @@ class BagReader:
         unknown = sorted(wanted - set(self.topics))
         if unknown:
             verb = 'Topics {} are' if len(unknown) > 1 else 'Topic {} is'
+            why = f'; {self.notice[0].lower()}{self.notice[1:-1]}' if self.notice else ''
             raise BagError(f'{verb.format(", ".join(unknown))} not in the bag; it has '
-                           f'{", ".join(self.topics) or "no topics"}.')
+                           f'{", ".join(self.topics) or "no topics"}{why}.')
         return wanted
 
-    def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None):
+    def _file_messages(self, index: _File, wanted: set[str] | None, start_ns: int | None,
+                       skipped: list | None = None):
         """(log_time, topic, data, publish_time) of one file in log-time order.
 
-        A finished file is read chunk by chunk through its index; an unfinished one has no
-        index, so its messages are scanned into memory and sorted (a recovery path only).
+        A finished file is read chunk by chunk through its index (a damaged chunk: a
+        BagError when it is reached, or appended to ``skipped`` and passed over); an
+        unfinished one has no index, so its messages are scanned into memory and sorted (a
+        recovery path only: its damaged chunks are passed over, as ``notice`` says).
         """
         if index.complete:
-            with index.path.open('rb') as stream:
-                reader = SeekingReader(stream, validate_crcs=True)
-                for _schema, channel, message in reader.iter_messages(
-                        topics=wanted, log_time_order=True, starting_at=start_ns):
-                    yield message.log_time, channel.topic, message.data, message.publish_time
+            yield from indexed_messages(index.path, index.summary, wanted, start_ns, skipped)
             return
         scanned, messages = _scan(index.path, keep_messages=True)
         messages.sort(key=lambda m: m.log_time)  # stable: file order among equal times
@@ -303,23 +385,30 @@ class BagReader:
                 continue
             yield message.log_time, channel.topic, message.data, message.publish_time
 
-    def _merged(self, topics, start_ns):
+    def _merged(self, topics, start_ns, skip_damaged: bool = False):
         wanted = self._check_topics(topics)
-        streams = [self._file_messages(ix, wanted, start_ns) for ix in self._index]
+        skipped = self.skipped if skip_damaged else None
+        streams = [self._file_messages(ix, wanted, start_ns, skipped) for ix in self._index]
         return heapq.merge(*streams, key=lambda m: m[0])
 
     def messages(self, topics=None, start_ns: int | None = None):
         """Return an iterator of ``(topic, data, log_time_ns)`` in log-time order, all files.
 
         ``topics``: only these (an unknown topic is a BagError, raised here at once);
-        ``start_ns``: skip messages logged before this time.
+        ``start_ns``: skip messages logged before this time. A damaged chunk of a finished
+        file is a BagError (one sentence: the file, the chunk's byte offset, what to do) when
+        the iteration reaches it.
         """
         merged = self._merged(topics, start_ns)
         return ((topic, data, log_time) for log_time, topic, data, _pub in merged)
 
-    def records(self, topics=None, start_ns: int | None = None):
-        """Like :meth:`messages`, with the publish time: ``(topic, data, log_ns, publish_ns)``."""
-        merged = self._merged(topics, start_ns)
+    def records(self, topics=None, start_ns: int | None = None, skip_damaged: bool = False):
+        """Like :meth:`messages`, with the publish time: ``(topic, data, log_ns, publish_ns)``.
+
+        ``skip_damaged``: pass over a damaged chunk instead of raising, appending it to
+        ``skipped`` (how ``neony_bag recover`` copies what can still be read).
+        """
+        merged = self._merged(topics, start_ns, skip_damaged)
         return ((topic, data, log_time, pub) for log_time, topic, data, pub in merged)
 
     def decoders(self, topics=None) -> dict:
@@ -374,6 +463,31 @@ class BagReader:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _scan_problem(index: _File) -> tuple[str, str]:
+    """Return what the notice says of a file read by a scan: ``(unfinished | damaged, what)``."""
+    chunks = (f'{index.chunks} complete chunks were' if index.chunks != 1
+              else 'one complete chunk was')
+    passed = (f' ({index.damaged} damaged chunk{"s" if index.damaged != 1 else ""} that '
+              'could not be read passed over)' if index.damaged else '')
+    if index.summary_problem is not None:
+        return ('damaged', f'the summary of {index.path.name} {index.summary_problem}, so its '
+                           f'{chunks} read by a scan{passed}')
+    return ('unfinished', f'{index.path.name} has no summary, so its {chunks} read by a '
+                          f'scan{passed} and anything written after them is lost')
+
+
+def _notice(problems: list[tuple[str, str]]) -> str | None:
+    """Return the one sentence of ``notice``: what was unfinished or damaged, or None."""
+    if not problems:
+        return None
+    kinds = {kind for kind, _ in problems}
+    opening = {frozenset({'unfinished'}): 'This bag was not finished by its writer',
+               frozenset({'damaged'}): 'This bag is damaged'}.get(
+        frozenset(kinds), 'This bag was not finished by its writer and is damaged')
+    hint = f' ({RECOVER_HINT})' if 'damaged' in kinds else ''
+    return f'{opening}: {"; ".join(what for _, what in problems)}{hint}.'
 
 
 # pkg/msg/Type (rosbag2 since Galactic), pkg/Type (Foxy and earlier), pkg/srv/Type_Event

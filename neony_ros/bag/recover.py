@@ -19,7 +19,8 @@ def recover(source, output, compression: str = 'none', chunk_size: int = DEFAULT
     """Write every readable message of ``source`` into the new bag folder ``output``.
 
     ``progress(count)`` is called every 10000 messages. Returns the reader of the source (its
-    ``notice`` says what was unfinished). A source and an output that are the same folder is a
+    ``notice`` says what was unfinished or damaged; its ``skipped`` lists the damaged chunks
+    whose messages are not in the copy). A source and an output that are the same folder is a
     BagError.
     """
     reader = BagReader(source)
@@ -31,13 +32,13 @@ def recover(source, output, compression: str = 'none', chunk_size: int = DEFAULT
     with BagWriter(output, compression=compression, chunk_size=chunk_size,
                    custom_data=_custom_data(reader)) as writer:
         for info in reader.topics.values():
-            if not info.definition:
+            if not info.definition_encoding:  # an empty ros2msg text is a definition
                 raise BagError(f'{info.name} has no message definition in the bag, so the copy '
                                'could not describe it.')
             writer.add_topic(info.name, info.type_name, info.offered_qos,
                              definition=info.definition, type_hash=info.type_hash)
         count = 0
-        for topic, data, log_ns, publish_ns in reader.records():
+        for topic, data, log_ns, publish_ns in reader.records(skip_damaged=True):
             writer.write(topic, data, log_ns, publish_ns)
             count += 1
             if progress is not None and count % 10000 == 0:

@@ -15,6 +15,10 @@ DESCRIPTION = ("Write each topic's messages as CSV rows: log_time_ns, log_time_s
                '--csv is the file; with several, each goes to <csv stem>_<topic with / as _>'
                '.csv beside it.')
 
+#: The one member rosbags gives a message with no fields (the IDL's dummy member; the CDR's
+#: one byte), which rclpy does not list.
+EMPTY_PLACEHOLDER = 'structure_needs_at_least_one_member'
+
 
 def add_arguments(parser) -> None:
     parser.add_argument('bag', nargs='+', help='bag folder(s) or .mcap file(s)')
@@ -34,11 +38,13 @@ def flatten(msg, prefix: str = '') -> dict:
             out.update(flatten(getattr(msg, name), f'{prefix}{name}.'))
         return out
     if dataclasses.is_dataclass(msg) and not isinstance(msg, type):  # decoded from the bag
-        for f in dataclasses.fields(msg):
-            # rosbags annotates constants and __msgtype__ as 'ClassVar[...]' strings, which
-            # dataclasses takes for fields: they are not (rclpy lists no constants either)
-            if 'ClassVar' not in str(f.type):
-                out.update(flatten(getattr(msg, f.name), f'{prefix}{f.name}.'))
+        # rosbags annotates constants and __msgtype__ as 'ClassVar[...]' strings, which
+        # dataclasses takes for fields: they are not (rclpy lists no constants either)
+        names = [f.name for f in dataclasses.fields(msg) if 'ClassVar' not in str(f.type)]
+        if names == [EMPTY_PLACEHOLDER]:  # a message with no fields, as rclpy has it
+            names = []
+        for name in names:
+            out.update(flatten(getattr(msg, name), f'{prefix}{name}.'))
         return out
     key = prefix[:-1]
     if isinstance(msg, (bytes, bytearray)):

@@ -22,6 +22,10 @@ def main(args) -> int:
                      progress=lambda n: print(f'  {n} messages copied', flush=True))
     if reader.notice:
         print(reader.notice)
+    if reader.skipped:
+        lost = ', '.join(f'{c.path.name} at byte {c.offset}' for c in reader.skipped)
+        print(f'{len(reader.skipped)} damaged chunk{"s" if len(reader.skipped) != 1 else ""} '
+              f'could not be read, so their messages are not in the copy: {lost}.')
     topics = len(reader.topics)
     print(f'{args.output}: {reader.message_count} messages on {topics} '
           f'topic{"" if topics == 1 else "s"}, a finished bag.')

@@ -12,16 +12,20 @@ parameter with its default, the values it allows (the words of the node's own re
 sentence; read-only marked) and the spec's description. ``--check`` changes nothing and exits
 1 when a table differs from the specs; the suite runs the same comparison
 (``test/test_docs_params.py``).
+
+The same texts, as plain text, are every node executable's ``--help`` (:func:`node_help`,
+:func:`container_help`; :func:`wants_help` tells whether a command line asks for it).
 """
 
 import argparse
 from pathlib import Path
 import re
 import sys
+import textwrap
 from typing import Any, Dict, Optional, Sequence
 
 from neony_ros import params
-from neony_ros.config.registry import node_parameters, NODES as ENTRIES
+from neony_ros.config.registry import entry, HOSTABLE, node_parameters, NODES as ENTRIES
 
 #: The nodes of docs/nodes.md (the registry's).
 NODES = tuple(n.name for n in ENTRIES)
@@ -98,6 +102,84 @@ def render(text: str) -> str:
                          f'missing: {missing}, unknown: {unknown}, found: {found}.')
     return _BLOCK.sub(lambda m: m.group(1) + table(m.group(2), specs[m.group(2)])
                       + m.group(4), text)
+
+
+#: The arguments that ask an executable for its help instead of starting it.
+HELP_FLAGS = ('--help', '-h')
+#: Width of the help text.
+HELP_WIDTH = 79
+
+
+def wants_help(argv: Sequence[str]) -> bool:
+    """Return True when ``argv`` (without the program name) asks for help.
+
+    Only a :data:`HELP_FLAGS` argument before any ``--ros-args`` counts: after it, arguments
+    are ROS's (rcl's own ``--help`` among them is not ours to answer).
+    """
+    argv = list(argv)
+    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    return any(a in HELP_FLAGS for a in argv[:cut])
+
+
+def _plain(text: str) -> str:
+    """Return a table cell's text for a terminal: a quoted word, not a Markdown code span."""
+    return f"'{text[1:-1]}'" if len(text) > 1 and text[0] == text[-1] == '`' else text
+
+
+def parameters_text(node: str, width: int = HELP_WIDTH) -> str:
+    """Return node ``node``'s parameters as plain text: what docs/nodes.md's table says.
+
+    One entry per parameter, in the spec order, ROS's ``use_sim_time`` last: its name, its
+    default (:func:`default_text`) and the values it allows (:func:`allowed_text`), then its
+    description, each wrapped to ``width`` columns. KeyError for a name not in the registry.
+    """
+    out = []
+    for name, (default, spec) in node_parameters(graph_only=False)[entry(node).name].items():
+        head = f'{name} = {_plain(default_text(default))}  ({allowed_text(default, spec)})'
+        out += textwrap.wrap(head, width, initial_indent='  ', subsequent_indent='      ')
+        out += textwrap.wrap(spec.description, width, initial_indent='      ',
+                             subsequent_indent='      ')
+    return '\n'.join(out) + '\n'
+
+
+def node_help(node: str, summary: str = '') -> str:
+    """Return the ``--help`` of node ``node``'s executable: what it is, usage, parameters.
+
+    ``summary``: one more line of what it is (its module docstring's first line). Plain data
+    of the registry and the specs: nothing is started, no file is read or written.
+    """
+    e = entry(node)
+    lines = [f'{e.executable}: {e.what}.'] + ([summary] if summary else [])
+    usage = f'usage: ros2 run neony_ros {e.executable} '
+    lines += ['', usage + '[--ros-args -p name:=value ...',
+              ' ' * (len(usage) + 12) + '--params-file FILE]',
+              f'       {e.executable} --help    this text (nothing is started)', '']
+    lines += textwrap.wrap(f'ROS parameters of node {e.name!r} (-p name:=value, or under '
+                           f'{e.name}: ros__parameters: in a params file; config/neony.yaml '
+                           'holds every default):', HELP_WIDTH)
+    return '\n'.join(lines) + '\n' + parameters_text(e.name)
+
+
+def container_help(summary: str = '', exes: Sequence[str] = ()) -> str:
+    """Return the ``--help`` of ``neony_container``: usage, what it hosts, their parameters.
+
+    ``exes``: the executables named on the command line (their parameters only); none: every
+    one it can host. ``summary``: what it is (its module docstring's first line).
+    """
+    lines = ['neony_container: ' + (summary or 'several nodes in one process.'), '',
+             'usage: neony_container EXE [EXE ...] [--ros-args -p node:name:=value ...',
+             ' ' * 49 + '--params-file FILE]',
+             '       neony_container [EXE ...] --help    this text (nothing is started)', '',
+             'EXE: an executable it can host (each node keeps its name, parameters, topics',
+             'and services; a params file addresses each by its node name):']
+    lines += [f'  {e.executable:<18} {e.what}' for e in ENTRIES if e.executable in HOSTABLE]
+    text = '\n'.join(lines) + '\n'
+    for exe in exes or HOSTABLE:
+        name = entry(exe).name
+        text += '\n' + '\n'.join(textwrap.wrap(
+            f'ROS parameters of node {name!r} ({exe}; -p {name}:name:=value, or under {name}: '
+            'ros__parameters: in a params file):', HELP_WIDTH)) + '\n' + parameters_text(name)
+    return text
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -9,6 +9,10 @@ participant), but no process boundary: no wake-up of another process, no copy th
 memory, one interpreter's start-up instead of one per node. ``neony_launch --compose`` runs a
 whole run's graph in one such process (:mod:`neony_ros.launch.run`).
 
+``neony_container [EXE ...] --help`` (or ``-h``, before any ``--ros-args``) prints the usage,
+what it can host and the parameters of the nodes named (none named: of every one it can host),
+and starts nothing.
+
 On Ctrl-C or SIGTERM every node is finished in start order (the recorder's bag), then
 destroyed (:func:`neony_ros.ros.process.run_nodes`). Behind the launcher's start gate, a go
 line names the executables to build: a run releases its trial nodes first and the
@@ -19,6 +23,7 @@ import importlib
 import inspect
 import sys
 
+from neony_ros.config.docs import container_help, HELP_FLAGS, wants_help
 from neony_ros.config.registry import BY_EXECUTABLE, HOSTABLE
 
 
@@ -56,11 +61,35 @@ def parse(argv) -> tuple:
     return exes, rest
 
 
+def _help(argv) -> int:
+    """Print the help for the executables named in ``argv`` (help flags left out); exit code.
+
+    An executable it cannot host is the usual sentence and 2; none named: every one it can.
+    """
+    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    exes = [a for a in argv[:cut] if a not in HELP_FLAGS]
+    if exes:
+        try:
+            exes, _ = parse(exes)
+        except ValueError as exc:
+            print(f'neony_container: {exc}', file=sys.stderr)
+            return 2
+    print(container_help(__doc__.splitlines()[0], exes), end='', flush=True)
+    return 0
+
+
 def main(argv=None):
-    """Console script ``neony_container``: host the named nodes until Ctrl-C."""
+    """Console script ``neony_container``: host the named nodes until Ctrl-C.
+
+    ``--help``/``-h`` before any ``--ros-args``: print the help (:func:`_help`) and exit,
+    before rclpy is imported.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if wants_help(argv):
+        sys.stdout.flush()
+        raise SystemExit(_help(argv))
     from neony_ros.ros.process import end_process, run_nodes
 
-    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         exes, rest = parse(argv)
     except ValueError as exc:

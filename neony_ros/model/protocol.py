@@ -89,7 +89,7 @@ class ExperimenterConfig:
                           "after the walking onset) or 'infant' (paper Sec. II, the reaching "
                           'study).', choices=PROTOCOLS, read_only=True)
     condition: str = param(
-        'elation', "Robot protocol: 'no_elation' (affect elation_mode off), 'elation' (on "
+        'no_elation', "Robot protocol: 'no_elation' (affect elation_mode off), 'elation' (on "
         "from elation_from_epoch), 'dynamic' (the affect node's detector of the paper's "
         "elation decides), 'any_spell' (the detector before 2026-12-23 decides).",
         choices=CONDITIONS, read_only=True)

@@ -5,11 +5,14 @@ Nothing else knows how many messages left a publisher. Every node of the package
 those made in its constructor) are :class:`CountingPublisher`\ s, which add one to
 :data:`PUBLISHED` per message (a dict increment, under 1 us). ``/rosout`` is published by rcl
 itself and is not counted. A node process prints the counts once it stops spinning
-(:func:`published_line`); :func:`parse_published` reads them back from its log.
+(:func:`print_published`), into its log: only when its standard output is not a terminal (a
+launcher's log file, a pipe), never on a user's terminal; :func:`parse_published` reads them
+back from the log.
 """
 
 from collections import Counter
 import json
+import sys
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -41,6 +44,23 @@ class CountedNode(Node):
 def published_line() -> str:
     """Return the end-of-process line: :data:`PUBLISHED_PREFIX`, then the counts as JSON."""
     return PUBLISHED_PREFIX + json.dumps(dict(sorted(PUBLISHED.items())))
+
+
+def print_published(stream=None) -> bool:
+    """Print :func:`published_line` to ``stream`` (sys.stdout) unless it is a terminal.
+
+    The line is for logs (``make soak``, the launcher's tests read it from a node's log file),
+    not for a user who pressed Ctrl-C: on a terminal nothing is printed. Returns whether it
+    was printed (not when there is no stream, or one already closed).
+    """
+    stream = sys.stdout if stream is None else stream
+    try:
+        if stream is None or stream.isatty():
+            return False
+        print(published_line(), file=stream, flush=True)
+    except (OSError, ValueError):  # closed, or a pipe whose reader went away
+        return False
+    return True
 
 
 def parse_published(text: str):

@@ -1,4 +1,8 @@
-"""A node's process: init rclpy, build the node, spin, stop cleanly; the exit code."""
+"""A node's process: init rclpy, build the node, spin, stop cleanly; the exit code.
+
+``--help`` or ``-h`` before any ``--ros-args`` prints the node's help instead
+(:func:`run_node`: what it is, its usage and parameters) and starts nothing.
+"""
 
 from contextlib import contextmanager
 import faulthandler
@@ -12,8 +16,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import uninstall_signal_handlers
 
+from neony_ros.config.docs import node_help, wants_help
+from neony_ros.config.registry import BY_NAME
 from neony_ros.params import UsageError
-from neony_ros.ros.counting import published_line
+from neony_ros.ros.counting import print_published
 from neony_ros.ros.env import apply_ros_defaults
 from neony_ros.ros.executor import executor_class
 from neony_ros.ros.gate import GATE_STDIN, go_words, LaterReleases, START_GATE_ENV
@@ -152,12 +158,52 @@ def _released(stopping: _Stop) -> Optional[list]:
     return None if released is None or stopping else released
 
 
+def _init_failure(exc: Exception) -> str:
+    """Return what ``rclpy.init`` refused, as a sentence: rcl's own, or the unknown arguments.
+
+    rclpy's UnknownROSArgsError says only the list (``['--help']``): arguments after
+    ``--ros-args`` that are not ROS's, such as a node's ``--help``, which goes before it.
+    """
+    if type(exc).__name__ != 'UnknownROSArgsError':
+        return str(exc)
+    return (f'unknown ROS argument(s) {exc} after --ros-args; a node\'s own arguments (--help) '
+            'go before --ros-args.')
+
+
 def run_node(make_node: Callable[[], Node], args=None) -> int:
     """Init rclpy, build the node, spin until Ctrl-C or shutdown; return a process exit code.
 
-    :func:`run_nodes` with one node (it is released by a plain ``go`` line).
+    :func:`run_nodes` with one node (it is released by a plain ``go`` line). A command line
+    (``args``, else ``sys.argv``) asking for help (:func:`neony_ros.config.docs.wants_help`)
+    prints it and returns 0 at once, before anything starts (no rclpy.init, no file): see
+    :func:`print_help`.
     """
+    argv = sys.argv if args is None else list(args)
+    if wants_help(argv[1:]):
+        return print_help(make_node, argv[0] if argv else '')
     return run_nodes({'': make_node}, args)
+
+
+def print_help(make_node: Callable, prog: str = '') -> int:
+    """Print the ``--help`` of the node ``make_node`` builds; return 0 (the exit code).
+
+    The node is the one of the module ``make_node`` is defined in (``neony_ros.nodes.<name>``,
+    the registry's node ``<name>``, also when run as ``python -m``):
+    :func:`neony_ros.config.docs.node_help`, with the first line of the module's docstring.
+    Another module's node gets its docstring's first line and a generic usage.
+    """
+    module = sys.modules.get(getattr(make_node, '__module__', ''), None)
+    summary = ((getattr(module, '__doc__', None) or '').strip().splitlines() or [''])[0]
+    summary = summary.replace('``', '')  # reST code marks: plain text on a terminal
+    spec = getattr(module, '__spec__', None)  # python -m neony_ros.nodes.<name>: __main__
+    dotted = getattr(spec, 'name', None) or getattr(module, '__name__', '')
+    name = dotted.rpartition('.')[2]
+    if name in BY_NAME and dotted == BY_NAME[name].module:
+        print(node_help(name, summary), end='', flush=True)
+    else:
+        print(f'{summary}\n\nusage: {os.path.basename(prog) or "node"} '
+              '[--ros-args -p name:=value ... --params-file FILE]', flush=True)
+    return 0
 
 
 def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') -> int:
@@ -180,7 +226,8 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     and kept a core busy after shutdown. A process that ran prints, once spinning ended, how
     many messages its nodes published on each topic (:func:`neony_ros.ros.counting.published_line`:
     every node of the package is a :class:`~neony_ros.ros.counting.CountedNode`), so a bag
-    can be checked against its publishers.
+    can be checked against its publishers: into its log only, when stdout is not a terminal
+    (:func:`neony_ros.ros.counting.print_published`).
     """
     apply_ros_defaults()
     choice = os.environ.get(EXECUTOR_ENV, 'lean')
@@ -209,7 +256,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         rclpy.init(args=args)
         remember_args(rclpy.get_default_context(), args)
     except Exception as exc:  # rclpy raises RCLError for unparsable --ros-args/params files
-        print(f'error: could not start ROS: {exc}', file=sys.stderr)
+        print(f'error: could not start ROS: {_init_failure(exc)}', file=sys.stderr)
         return 2
     nodes, executor = [], None
     try:
@@ -237,7 +284,7 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
         for sig in (signal.SIGINT, signal.SIGTERM):  # the stop is bounded: let it finish
             signal.signal(sig, signal.SIG_IGN)
         if nodes:  # final now: nothing publishes once spinning ended
-            print(published_line(), flush=True)
+            print_published()
         if executor is not None:
             executor.shutdown()
         for node in nodes:

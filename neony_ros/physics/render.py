@@ -107,7 +107,7 @@ def render_strip(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Render the robot standing with the ball in front, and optionally a gait strip."""
-    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser = argparse.ArgumentParser(prog='neony_render', description=main.__doc__)
     parser.add_argument('--out', required=True, help='PNG file for the standing robot')
     parser.add_argument(
         '--object-distance', type=float, default=0.3,
@@ -117,6 +117,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--strip', help='PNG file for a strip of four gait cycles')
     parser.add_argument('--frames', type=int, default=6, help='frames in the strip')
     args = parser.parse_args(argv)
+    for option, path in (('--out', args.out), ('--strip', args.strip)):
+        if path is not None:
+            why = _unwritable(path)
+            if why:
+                parser.error(f'{option} {path}: {why}; give a .png file in a folder you can '
+                             'write in.')
+    if args.frames < 1:
+        parser.error(f'--frames must be at least 1, got {args.frames}.')
     try:
         robot = Robot()
         p = robot.torso_position()
@@ -126,11 +134,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             robot.place_object(p[0] + 0.45, p[1])
             joints, times, positions = gait.cycle(4)
             render_strip(robot, joints, times, positions, args.strip, frames=args.frames)
-    except (ValueError, OSError, mujoco.FatalError) as exc:
+    except OSError as exc:
+        where = exc.filename or args.out
+        print(f'neony_render: error: could not write {where} ({exc.strerror or exc}); give a '
+              '.png file in a folder you can write in.', file=sys.stderr)
+        return 2
+    except (ValueError, mujoco.FatalError) as exc:
         print(f'render: {exc}', file=sys.stderr)
         return 1
     return 0
 
+
+def _unwritable(path: str) -> str:
+    """Say why a PNG cannot be written at ``path`` ('' when it can)."""
+    target = Path(path)
+    if target.suffix.lower() != '.png':
+        return 'not a .png file'
+    folder = target.parent
+    if not folder.is_dir():
+        return f'the folder {folder} does not exist'
+    if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        return 'not writable here'
+    return ''
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -1,0 +1,225 @@
+"""The report's one page of results: ``REPORT/index.html`` (stdlib only, no rclpy).
+
+:func:`write_page` writes a self-contained page next to the figures and tables it shows: no
+server, no network, no external asset. The figures are relative links to the PNGs in the same
+folder, the CSS is inline, and nothing on the page is an ``http(s)://`` URL. Its sections:
+what the report is (date, command line, runs read), the claims (``summary.json``'s ``claims``:
+mean, 95 % interval, n and seeds), every figure with a caption, each pool's parameter set (the
+values that differ from the code defaults, :func:`neony_ros.analysis.paper.parameter_set`),
+the runs table (``summary.csv``'s rows) and every file written.
+"""
+
+from datetime import datetime
+import html
+from pathlib import Path
+from typing import Dict, Optional, Sequence
+from urllib.parse import quote
+
+PAGE = 'index.html'
+
+_CSS = """
+body { font-family: sans-serif; margin: 1.5em auto; max-width: 1200px; padding: 0 1em;
+       color: #222; line-height: 1.4; }
+h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccc; margin-top: 1.8em; }
+nav a { margin-right: 1em; }
+table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.85em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+th { background: #f2f2f2; }
+.wide { overflow-x: auto; }
+figure { margin: 1em 0 2em; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #444; max-width: 60em; }
+code { background: #f5f5f5; padding: 0 0.2em; } .note { color: #8a4b00; }
+"""
+
+# What each figure shows; choices_<pool>.png is captioned per pool (see :func:`caption`).
+CAPTIONS = {
+    'conditions.png': "Every robot pool's choice shares per epoch side by side, on the same "
+                      'axes (a sweep: one row per grid point, one column per condition).',
+    'affect.png': 'Top: frustration after each trial (mean over seeds, 95 % band); middle: the '
+                  '% of seeds elated after each trial; bottom: per epoch, the % of trials '
+                  'decided while elated (dotted: the walking onset).',
+    'walking_success.png': 'Per epoch, the % of walk trials that succeeded (the walk reached '
+                           'its goal and the reach after it touched the ball), mean over the '
+                           'seeds that walked with 95 % bands; epochs without a walk are gaps.',
+    'q_values.png': 'The decision Q-values at the end of the runs: per distance state (near to '
+                    'far) and option, mean over seeds with 95 % intervals.',
+    'fig2_infant.png': 'Infant protocol: the % of presentations with a reach per ball distance, '
+                       'one line per time (1-3), mean over seeds with 95 % intervals (Fig. 2).',
+    'choices_after_onset.png': "Fig. 6/7 as the paper plots them: each choice's share from the "
+                               'first mature epoch on, per pool (95 % bands); dotted: the mean '
+                               'number of epochs until walk leads none three epochs in a row.',
+    'fig2_paper.png': 'Fig. 2 as the paper draws it: the % of presentations with a reach to the '
+                      '60 cm ball at time 1-3, one line per group (95 % intervals); right: the '
+                      'far distances (47, 60, 70 cm) pooled.',
+    'sensitivity_robot.png': "Over the sweep's grid, per condition: the after-onset walk share "
+                             '(mean over seeds) and how many seeds meet the claim.',
+    'sensitivity_infant.png': "Over the sweep's grid: Fig. 2's two ratios at 60 cm, walkers / "
+                              'non-walkers at times 2-3 and 12- / 9-month-olds at time 1 '
+                              '(colour capped at 4).',
+}
+
+_PAPER_FIGURE = {'no_elation': " (the paper's Fig. 6)", 'elation': " (the paper's Fig. 7)"}
+
+
+def esc(value) -> str:
+    """Return ``value`` as HTML text (None as a dash)."""
+    return '–' if value is None else html.escape(str(value))
+
+
+def link(name: str, text: Optional[str] = None) -> str:
+    """Return an ``<a>`` to a file of the report's own folder (a relative link)."""
+    return f'<a href="{html.escape(quote(name))}">{esc(text or name)}</a>'
+
+
+def caption(name: str, pools: Dict[str, list]) -> str:
+    """Say what the figure file ``name`` shows; ``pools`` are the report's robot pools."""
+    if name in CAPTIONS:
+        return CAPTIONS[name]
+    for pool, runs in pools.items():
+        if name == f'choices_{pool.replace(" ", "_")}.png':
+            seeds = len(runs)
+            return (f'{pool}{_PAPER_FIGURE.get(pool, "")}: the % of trials choosing reach, walk '
+                    f'and none per epoch, mean over {seeds} seed{"s" if seeds != 1 else ""} '
+                    f'with 95 % t-interval bands; dashed: the walking onset (after epoch '
+                    f'{runs[0].onset_epoch}).')
+    return f'{name}.'
+
+
+class _Raw(str):
+    """A table cell that is already HTML."""
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence], wide: bool = False) -> str:
+    cells = ''.join(f'<th>{esc(h)}</th>' for h in head)
+    body = ''.join('<tr>' + ''.join(f'<td>{c if isinstance(c, _Raw) else esc(c)}</td>'
+                                    for c in row) + '</tr>' for row in rows)
+    table = f'<table><thead><tr>{cells}</tr></thead><tbody>{body}</tbody></table>'
+    return f'<div class="wide">{table}</div>' if wide else table
+
+
+def _interval(stats: Optional[dict]) -> tuple:
+    """(mean, '[lo, hi]', n) of a :func:`neony_ros.analysis.stats.mean_ci` dict."""
+    stats = stats or {}
+    lo, hi = (stats.get('ci95') or [None, None])[:2]
+    ci = None if lo is None or hi is None else f'[{lo}, {hi}]'
+    return stats.get('mean'), ci, stats.get('n')
+
+
+_ROBOT_QUANTITIES = (
+    ('walk', 'after-onset share of walk (per seed: mean over the mature epochs)'),
+    ('none', 'after-onset share of none'),
+    ('elated_before_onset', 'share of trials decided elated before the onset'),
+    ('elated_after_onset', 'share of trials decided elated after the onset'),
+    ('walk_overtakes_none_after_epochs', 'epochs after the onset until walk leads none '
+                                         '(n: seeds that switched)'),
+)
+
+
+def robot_claims_html(name: str, claims: dict) -> str:
+    """Return one robot pool's claims: a table of mean, 95 % interval and n, and its seeds."""
+    rows = [(label, *_interval(claims.get(key))) for key, label in _ROBOT_QUANTITIES]
+    seeds = claims.get('seeds', 0)
+    facts = (f"{esc(seeds)} seeds ({esc(', '.join(str(s) for s in claims.get('seed_list', [])))}"
+             f"), {esc(claims.get('epochs'))} epochs, walking onset after epoch "
+             f"{esc(claims.get('onset_epoch'))}; seeds with walk ≥ 0.6: "
+             f"{esc(claims.get('seeds_walk_at_least_0.6'))}/{esc(seeds)}, with none ≥ 0.8: "
+             f"{esc(claims.get('seeds_none_at_least_0.8'))}/{esc(seeds)}.")
+    return (f'<h3>{esc(name)}</h3><p>{facts}</p>'
+            + _table(('quantity', 'mean', '95 % interval', 'n'), rows))
+
+
+def infant_claims_html(point: str, claims: dict) -> str:
+    """Return one infant grid point's claims: the 60 cm reach rates per group, the two ratios."""
+    seeds = claims.get('seeds', {})
+    rows = []
+    for group in dict.fromkeys([*claims.get('time1_60cm', {}), *claims.get('times2_3_60cm', {})]):
+        t1 = _interval(claims.get('time1_60cm', {}).get(group))
+        later = _interval(claims.get('times2_3_60cm', {}).get(group))
+        listed = ', '.join(str(s) for s in seeds.get(group, []))
+        rows.append((group, *t1, *later, f'{len(seeds.get(group, []))} ({listed})'))
+    table = _table(('group', 'time 1: mean', '95 % interval', 'n', 'times 2-3: mean',
+                    '95 % interval', 'n', 'seeds'), rows)
+    ratios = (f"12- / 9-month-olds at time 1: {esc(claims.get('ratio_12_to_9_time1'))} "
+              "(claim: ≥ 2); walkers / non-walkers at times 2-3: "
+              f"{esc(claims.get('ratio_walkers_to_non_walkers'))} (claim: ≥ 1.5).")
+    title = 'infant protocol' if point == 'all' else f'infant protocol, {point}'
+    return (f'<h3>{esc(title)}</h3><p>Share of presentations with a reach to the 60 cm ball.'
+            f'</p>{table}<p>Ratios of the means: {ratios}</p>')
+
+
+def claims_html(claims: dict) -> str:
+    """Return the claims section: every robot pool's, every infant grid point's."""
+    parts = [robot_claims_html(name, c) for name, c in claims.get('robot', {}).items()]
+    parts += [infant_claims_html(point, c) for point, c in claims.get('infant', {}).items()]
+    return ''.join(parts) or '<p>No pool with trials: no claim to state.</p>'
+
+
+def parameters_html(claims: dict) -> str:
+    """Return each pool's parameter set (values that differ from the code defaults)."""
+    sets = [(name, c.get('parameters') or {}) for name, c in claims.get('robot', {}).items()]
+    sets += [(f'infant {point}' if point != 'all' else 'infant protocol',
+              c.get('parameters') or {}) for point, c in claims.get('infant', {}).items()]
+    rows = [(name, _Raw('every code default' if not values else '<br>'.join(
+        f'<code>{esc(k)}</code> = {esc(v)}' for k, v in values.items()))) for name, values in sets]
+    intro = ('<p>Per pool, the model parameters its (first) run set away from the code '
+             "defaults; every run's every value is in " + link('parameters.csv') + '.</p>')
+    return intro + (_table(('pool', 'parameters that differ from the defaults'), rows)
+                    if rows else '')
+
+
+def figures_html(figures: Sequence[Path], pools: Dict[str, list]) -> str:
+    """Return every figure, linked to its PNG, with its caption."""
+    parts = []
+    for path in figures:
+        name = Path(path).name
+        src = html.escape(quote(name))
+        parts.append(f'<figure id="{html.escape(Path(name).stem)}"><a href="{src}"><img '
+                     f'src="{src}" alt="{esc(name)}"></a><figcaption><b>{esc(name)}</b>: '
+                     f'{esc(caption(name, pools))}</figcaption></figure>')
+    return ''.join(parts) or '<p>No figure: no run had trials.</p>'
+
+
+def runs_html(rows: Sequence[dict]) -> str:
+    """Return the runs table: summary.csv's rows and columns."""
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    return _table(columns, [[row.get(c) for c in columns] for row in rows], wide=True)
+
+
+def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims: dict,
+               pools: Dict[str, list], command: Optional[str] = None,
+               notes: Sequence[str] = ()) -> Path:
+    """Write ``out/index.html`` showing the report's files; return its path.
+
+    ``written``: the files already in ``out`` (the PNGs become the figures section, the rest
+    the files section); ``rows``: summary.csv's rows; ``claims``: summary.json's ``claims``;
+    ``pools``: the robot pools (pool name -> runs) for the choice figures' captions;
+    ``command``: the command line (None: not shown); ``notes``: lines the report said.
+    """
+    out = Path(out)
+    figures = [p for p in written if Path(p).suffix == '.png']
+    when = datetime.now().astimezone().isoformat(timespec='seconds')
+    head = [f'<p>Written {esc(when)} from {len(rows)} run{"s" if len(rows) != 1 else ""}.</p>']
+    if command:
+        head.append(f'<p>Command: <code>{esc(command)}</code></p>')
+    head += [f'<p class="note">{esc(n)}</p>' for n in notes]
+    files = ', '.join(link(Path(p).name) for p in written)
+    sections = [
+        ('claims', 'Claims', '<p>Mean over seeds with its 95 % t-interval (shares clipped to '
+         '0-1) and n, the seeds it counted (' + link('summary.json') + ', <code>claims</code>).'
+         '</p>' + claims_html(claims)),
+        ('figures', 'Figures', figures_html(figures, pools)),
+        ('parameters', 'Parameter sets', parameters_html(claims)),
+        ('runs', 'Runs', '<p>One row per run, as in ' + link('summary.csv') + '.</p>'
+         + runs_html(rows)),
+        ('files', 'Files', f'<p>{files}</p>'),
+    ]
+    nav = ' '.join(f'<a href="#{key}">{title}</a>' for key, title, _ in sections)
+    body = ''.join(f'<h2 id="{key}">{title}</h2>{content}' for key, title, content in sections)
+    page = ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+            '<meta name="viewport" content="width=device-width, initial-scale=1">'
+            f'<title>neony_report: {esc(out.name)}</title><style>{_CSS}</style></head>'
+            f'<body><h1>neony_report</h1>{"".join(head)}<nav>{nav}</nav>{body}</body></html>\n')
+    path = out / PAGE
+    path.write_text(page, encoding='utf-8')
+    return path

@@ -2,25 +2,36 @@
 
 import os
 from pathlib import Path
-import shutil
+import re
 import subprocess
 import sys
 import time
 
 from harness import REPO, start_process, stop_process
 
-IGNORE = shutil.ignore_patterns('.venv', '.git', 'build', 'install', 'log', '__pycache__',
-                                '*.egg-info', '.pytest_cache', '.ruff_cache', 'results')
+
+def _readme_recipe() -> list:
+    """Return the README's colcon commands up to the build (``ros2 run`` needs ROS)."""
+    text = (Path(REPO) / 'README.md').read_text()
+    block = re.search(r'### With a system ROS 2 Jazzy \(colcon\).*?```bash\n(.*?)```', text,
+                      re.DOTALL)
+    assert block, 'the README has no colcon recipe'
+    lines = block.group(1).splitlines()
+    return [line for line in lines if not line.startswith('ros2 ')]
 
 
 def test_colcon_build_installs_runnable_executables_and_config(tmp_path):
-    src = tmp_path / 'src' / 'neony_ros'
-    shutil.copytree(REPO, src, ignore=IGNORE)
-    colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
-    result = subprocess.run([colcon, 'build'], cwd=tmp_path, capture_output=True, text=True,
-                            timeout=300)
+    # The README's commands as written, from the repository's root, with ~ in tmp_path.
+    commands = _readme_recipe()
+    assert commands[0].startswith('mkdir -p ~/ws/src') and 'colcon build' in commands[1]
+    colcon_bin = os.path.dirname(sys.executable)
+    env = dict(os.environ, HOME=str(tmp_path), PATH=colcon_bin + os.pathsep + os.environ['PATH'])
+    result = subprocess.run(['bash', '-ec', ' && '.join(commands)], cwd=REPO, env=env,
+                            capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
-    prefix = tmp_path / 'install' / 'neony_ros'
+    src = tmp_path / 'ws' / 'src' / 'neony_ros'
+    assert (src / 'package.xml').is_file() and (src / 'setup.py').is_file()
+    prefix = tmp_path / 'ws' / 'install' / 'neony_ros'
     exes = sorted(p.name for p in (prefix / 'lib' / 'neony_ros').iterdir())
     for exe in ('affect_node', 'decision_node'):
         assert exe in exes, exes

@@ -31,6 +31,7 @@ import sys
 from typing import Sequence
 
 from neony_ros.config.files import given, read_params_file
+from neony_ros.config.registry import parameter_default
 from neony_ros.launch.domains import pick_domains
 from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import interrupted_inside_rclpy, on_stop_signal, say_interrupted
@@ -174,7 +175,8 @@ def build_specs(args, parser) -> list:
     if wrong:
         parser.error(f'{_belong(wrong)} to the robot protocol; the infant '
                      'protocol takes --group and --epochs (its repetitions).')
-    conditions = args.condition or (['no_elation'] if args.protocol == 'robot' else ['elation'])
+    # The experimenter's default condition is the launcher's (one default per parameter).
+    conditions = args.condition or [parameter_default('experimenter', 'condition')]
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad:
         parser.error(f"--condition '{bad[0]}' is not a condition; allowed: "

@@ -166,7 +166,7 @@ def _init_failure(exc: Exception) -> str:
     """
     if type(exc).__name__ != 'UnknownROSArgsError':
         return str(exc)
-    return (f'unknown ROS argument(s) {exc} after --ros-args; a node\'s own arguments (--help) '
+    return (f"unknown ROS argument(s) {exc} after --ros-args; a node's own arguments (--help) "
             'go before --ros-args.')
 
 

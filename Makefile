@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity chain test test-strict lint docs bench bench-all soak experiments facts setup clean
+.PHONY: run paper sensitivity chain test test-strict lint docs docs-figures bench bench-all soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -125,12 +125,20 @@ soak: $(TEST_STAMP)
 	$(PY) -m neony_ros.bench.soak $(SOAK_ARGS)
 
 # The physical facts the README states, measured on the model (about a minute).
+docs-figures: $(STAMP)
+	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
+	$(LAUNCH:--compose=) --trials 10 --out runs/docs-figures --force
+	$(PY) -m neony_ros.experiments.live_view --bag runs/docs-figures/trials-seed0/bag \
+	  --out docs/live_view.png
+
 facts: $(TEST_STAMP)
 	$(PY) -m neony_ros.experiments.physics_facts
 
 # Long experiments (minutes): they print their figures and write the PNGs under docs/.
+# The studies behind docs/results.md, into runs/ (about 20 minutes: the walking curve alone
+# takes about 18). `make docs-figures` redraws the figures the docs show, into docs/.
 experiments: $(TEST_STAMP)
-	$(PY) -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
+	$(PY) -m neony_ros.experiments.walking_curve --out runs/experiments/walking_curve.png
 	$(PY) -m neony_ros.experiments.reaching_distances
 	$(PY) -m neony_ros.experiments.walk_then_reach
 	$(PY) -m neony_ros.experiments.reach_region

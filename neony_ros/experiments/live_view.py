@@ -124,7 +124,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument('--bag', type=Path, default=None,
                         help='a bag with /neony/scene (default: the model in its stand pose)')
-    parser.add_argument('--out', type=Path, default=Path('docs/live_view.png'))
+    parser.add_argument('--out', type=Path, default=Path('runs/live_view.png'),
+                        help='the PNG (default runs/live_view.png; make docs-figures: docs/)')
     args = parser.parse_args(argv)
     try:
         if args.bag is not None:
@@ -136,6 +137,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except Exception as exc:  # a missing or unreadable bag: one sentence
         print(f'live_view: {exc}', file=sys.stderr)
         return 2
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     draw(markers, args.out, title)
     print(f'live_view: {len(markers)} markers drawn into {args.out}')
     return 0

@@ -9,10 +9,11 @@ different. Each episode's figures are read from the walking node's ``/walking/ep
 ``mature`` false (the young robot). Prints the figures and saves the plot (success rate, falls
 and advance per episode, mean over seeds)::
 
-    python -m neony_ros.experiments.walking_curve --out docs/walking_curve.png
+    python -m neony_ros.experiments.walking_curve --out runs/walking_curve.png
 """
 
 import argparse
+from pathlib import Path
 import sys
 import time
 
@@ -129,6 +130,7 @@ def plot(results: np.ndarray, falls: np.ndarray, advance: np.ndarray, path: str,
     axes[2].set_xlabel('episode (/walking/walk call)')
     fig.suptitle(f'walking module learning through the physics ({results.shape[0]} seeds)')
     fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
 
 
@@ -143,7 +145,8 @@ def main(argv=None) -> int:
     p.add_argument('--jitter', type=float, default=CURVE_JITTER_M,
                    help='+- ball placement jitter (m)')
     p.add_argument('--reset-noise-deg', type=float, default=CURVE_RESET_NOISE_DEG)
-    p.add_argument('--out', default='docs/walking_curve.png')
+    p.add_argument('--out', default='runs/walking_curve.png',
+                   help='the PNG (default runs/walking_curve.png; make docs-figures: docs/)')
     a = p.parse_args(argv)
     if a.episodes < 20:
         p.error(f'--episodes must be at least 20 (the report compares the first and the last '

@@ -2,7 +2,9 @@
 
 ``neony_launch --protocol robot --condition no_elation --condition elation --seeds 3
 --epochs 20 --out runs`` runs every (condition, seed) as one run of the whole graph: each node
-its own process, ``use_sim_time``, the recorder on, in a DDS domain of its own. Each run writes
+its own process (``--compose``: all in one), ``use_sim_time``, the recorder on; with ``--jobs``
+above 1 each run in a DDS domain of its own, with ``--jobs 1`` in the caller's
+``ROS_DOMAIN_ID``. Each run writes
 ``OUT/<protocol>-<condition>-seed<k>/`` with its bag (``bag/``), the effective params file
 (``params.yaml``), the nodes' output (``logs/``) and ``summary.json``; at the end the launcher
 writes the report (``OUT/report/``, see ``neony_report``).

@@ -95,6 +95,19 @@ def _flatten(values: dict, prefix: str = '') -> Iterable[str]:
             yield f'{prefix}{name}'
 
 
+def check_params_files(args: Sequence[str]) -> None:
+    """Refuse (UsageError, one sentence) a ``--params-file`` that is missing or not one.
+
+    Checked before ``rclpy.init``, whose refusal of such a file is rcl's own two lines.
+    """
+    from neony_ros.config.files import read_params_file
+
+    ros = _ros_args(args)
+    for flag, value in zip(ros, ros[1:]):
+        if flag == '--params-file':
+            read_params_file(value)
+
+
 def addressed_names(node_fqn: str, args: Sequence[str]) -> tuple:
     """Return (own, shared): the parameter names the command line gives node ``node_fqn``.
 

@@ -23,7 +23,7 @@ from neony_ros.ros.counting import print_published
 from neony_ros.ros.env import apply_ros_defaults
 from neony_ros.ros.executor import executor_class
 from neony_ros.ros.gate import GATE_STDIN, go_words, LaterReleases, START_GATE_ENV
-from neony_ros.ros.parameters import remember_args
+from neony_ros.ros.parameters import check_params_files, remember_args
 
 
 @contextmanager
@@ -234,6 +234,11 @@ def run_nodes(makers: Dict[str, Callable[[], Node]], args=None, name: str = '') 
     if choice not in EXECUTORS:
         print(f'error: {EXECUTOR_ENV}={choice!r} is not an executor; allowed: '
               f'{", ".join(EXECUTORS)}.', file=sys.stderr)
+        return 2
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except UsageError as exc:
+        print(f'error: {exc}', file=sys.stderr)
         return 2
     stopping = _stop_without_raising()
     gated = START_GATE_ENV in os.environ

@@ -284,6 +284,33 @@ def test_a_definition_that_does_not_parse_or_fit_is_one_sentence_and_exit_2(
     assert not (tmp_path / 'x.csv').exists()
 
 
+def test_an_empty_definition_is_a_message_with_no_fields(capsys, tmp_path):
+    """rosbag2 (and rosbags) store a type with no fields, test_msgs/msg/Empty, as ''."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('', 'test_msgs/msg/Empty'))
+    with RosbagsWriter(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        empty = w.add_connection('/empty', 'test_msgs/msg/Empty', typestore=store)
+        message = store.types['test_msgs/msg/Empty']()
+        for i in range(3):
+            w.write(empty, T0 + i, store.serialize_cdr(message, 'test_msgs/msg/Empty'))
+    reader = BagReader(tmp_path / 'bag')
+    info = reader.topics['/empty']
+    assert (info.definition, info.definition_encoding) == ('', 'ros2msg')
+    assert [(t, n) for t, _m, n in reader.deserialized()] == [('/empty', T0 + i)
+                                                             for i in range(3)]
+    code, out, err = run(capsys, 'export', tmp_path / 'bag', '--topics', '/empty', '--csv',
+                         tmp_path / 'e.csv')
+    assert code == 0 and err == '' and out.startswith('/empty: 3 rows x 2 columns')
+    with (tmp_path / 'e.csv').open(newline='') as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0] == ['log_time_ns', 'log_time_s'] and len(rows) == 4
+    code, out, err = run(capsys, 'recover', tmp_path / 'bag', '-o', tmp_path / 'copy')
+    assert code == 0 and err == ''
+    copied = BagReader(tmp_path / 'copy').topics['/empty']
+    assert (copied.definition, copied.definition_encoding, copied.message_count) == (
+        '', 'ros2msg', 3)
+
+
 def test_a_definition_in_another_encoding_is_named_in_the_sentence(tmp_path):
     bag = _raw_mcap(tmp_path / 'b.mcap', 'test_msgs/msg/Idl', 'module test_msgs {};',
                     bytes(12), encoding='ros2idl')

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from neony_ros.bag.reader import BagReader
+
 HELP = 'copy a bag (also one whose recorder was killed) into a finished one'
 DESCRIPTION = ('Copy every readable message, with its times, topics, definitions and '
                'QoS, into a new bag folder with a summary in each file and metadata.yaml, so '
@@ -24,9 +26,11 @@ def main(args) -> int:
         print(reader.notice)
     if reader.skipped:
         lost = ', '.join(f'{c.path.name} at byte {c.offset}' for c in reader.skipped)
-        print(f'{len(reader.skipped)} damaged chunk{"s" if len(reader.skipped) != 1 else ""} '
-              f'could not be read, so their messages are not in the copy: {lost}.')
-    topics = len(reader.topics)
-    print(f'{args.output}: {reader.message_count} messages on {topics} '
+        many = len(reader.skipped) != 1
+        print(f'{len(reader.skipped)} damaged chunk{"s" if many else ""} could not be read, '
+              f'so {"their" if many else "its"} messages are not in the copy: {lost}.')
+    copy = BagReader(Path(args.output))  # what was copied (less than the source's count if
+    topics = len(copy.topics)            # chunks were damaged)
+    print(f'{args.output}: {copy.message_count} messages on {topics} '
           f'topic{"" if topics == 1 else "s"}, a finished bag.')
     return 0

@@ -256,7 +256,11 @@ class PlayerNode(CountedNode):
         self._publish_clock(log_time)
         self._replaying[topic].publish(data)
         self.published += 1
-        self._next = next(self._messages, None)
+        try:
+            self._next = next(self._messages, None)
+        except BagError as exc:  # a damaged chunk mid-bag: the replay ends there, and says so
+            self.get_logger().error(f'replay stopped after {self.published} messages: {exc}')
+            self._next = None
 
     def _publish_clock(self, bag_ns: int) -> None:
         if self._clock_pub is None:

@@ -118,7 +118,8 @@ recorder:
     output: ""              # bag folder (must not exist or be empty); "" = runs/<date-time>/bag
     topics: []              # absolute names; [] = every topic, including ones appearing later
     exclude: []             # regular expressions (re.search) of topics not to record
-    compression: "lz4"      # none | zstd | lz4 (MCAP chunk compression)
+    throttle: "/neony/scene=1"  # TOPIC=HZ,...: at most this rate in the bag (sim time)
+    compression: "zstd"     # none | zstd | lz4 (MCAP chunk compression)
     chunk_size: 786432      # bytes per MCAP chunk (rosbag2's default, 768 KiB)
     max_chunk_age_s: 1.0    # wall time after which an open chunk is written: what SIGKILL can lose
     polling_interval_s: 0.1 # how often the graph is searched for new topics (wall time)

@@ -364,3 +364,43 @@ def test_qos_profiles_survive_the_trip_through_the_bag_form():
         back = record_to_qos(qos_to_record(profile))
         assert qos_to_record(back) == qos_to_record(profile)
 
+
+
+def test_a_throttled_topic_is_recorded_at_most_at_its_rate_in_the_recorders_clock(graph,
+                                                                                  tmp_path):
+    rec = recorder_node(graph, tmp_path / 'bag', topics=['/fast', '/slow'], use_sim_time=True,
+                        throttle='/fast=2')
+    clock = graph.probe.create_publisher(Clock, ifc.CLOCK.name, ifc.CLOCK.qos)
+    fast = graph.probe.create_publisher(Float64, '/fast', ifc.EVENTS)
+    slow = graph.probe.create_publisher(Float64, '/slow', ifc.EVENTS)
+    matched(graph, [clock, fast, slow], 1)
+    sent = 0
+    for k in range(21):  # 2 s of sim time in 0.1 s steps, one message per topic per step
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(10**9 + k * 10**8, 10**9)
+        clock.publish(msg)
+        assert graph.spin_until(
+            lambda: rec.get_clock().now().nanoseconds == 10**9 + k * 10**8, 10.0)
+        fast.publish(Float64(data=float(k)))
+        slow.publish(Float64(data=float(k)))
+        sent += 1
+        assert graph.spin_until(lambda: rec.writer.message_counts.get('/slow') == sent, 10.0)
+    rec.finish()
+    times = [t for topic, _d, t in BagReader(tmp_path / 'bag').messages() if topic == '/fast']
+    assert [t - 10**9 for t in times] == [0, 5 * 10**8, 10**9, 15 * 10**8, 2 * 10**9]
+    assert rec.throttled == 21 - 5
+    assert rec.writer.message_counts['/slow'] == 21  # other topics: every message
+
+
+def test_an_empty_throttle_records_every_message(graph, tmp_path):
+    rec = recorder_node(graph, tmp_path / 'bag', throttle='')
+    assert rec.config.throttle == '' and not rec._throttle
+    rec.finish()
+
+
+@pytest.mark.parametrize('item', ['/fast', 'fast=2', '/fast=0', '/fast=x', '/a=1,/a=2'])
+def test_a_bad_throttle_is_refused_with_one_sentence(graph, tmp_path, item):
+    with pytest.raises(UsageError, match=r"parameter 'throttle' (has .*not TOPIC=HZ|names /a)"):
+        RecorderNode(context=graph.context, parameter_overrides=[
+            Parameter('output', value=str(tmp_path / 'bag')), Parameter('throttle', value=item)])
+    assert not (tmp_path / 'bag').exists()

@@ -384,6 +384,10 @@ def read_runs(paths: Sequence[Path], log=print) -> List[Run]:
         runs.append(run)
     if without:
         raise UsageError(no_experiment_sentence(without))
+    from_bags = [r for r in runs if r.from_bag]
+    if from_bags and len(runs) > 1:
+        log(f'neony_report: {len(from_bags)} of {len(runs)} run(s) read from their bags (no '
+            'run.json written from the bag they hold); the rest from their run.json.')
     return runs
 
 

@@ -32,6 +32,11 @@ _AFFECT_TRIAL = names.AFFECT_STATE_FIELDS.index('trial')
 _AFFECT_FRUSTRATION = names.AFFECT_STATE_FIELDS.index('frustration')
 _AFFECT_ELATION = names.AFFECT_STATE_FIELDS.index('elation')
 
+def _nan_none(array: np.ndarray) -> list:
+    """Return a 2-D float array as nested lists, NaN as None (JSON has no NaN)."""
+    return [[None if math.isnan(v) else float(v) for v in row] for row in array.tolist()]
+
+
 class RunData:
     """One run's trials, rebuilt from its messages in the order each topic was published.
 
@@ -197,6 +202,44 @@ class RunData:
         }
 
 
+    # -- as a file ------------------------------------------------------------------------
+
+    def to_record(self) -> dict:
+        """Return everything the report reads of the run, as JSON data (columns as lists)."""
+        return {
+            'protocol': self.protocol, 'condition': self.condition, 'epoch': self.epoch,
+            'epochs_started': self.epochs_started, 'trial_tags': self.trial_tags,
+            'choices': self.choices,
+            'outcomes': [[k, v] for k, v in sorted(self.outcomes.items())],
+            'affect': [[k, f, e] for k, (f, e) in sorted(self.affect.items())],
+            'states': [[k, v] for k, v in sorted(self.states.items())],
+            'q_history': [q.tolist() for q in self.q_history], 'q_labels': self.q_labels,
+            'reach_rates': None if self.reach_rates is None else _nan_none(self.reach_rates),
+            'reach_distances_cm': self.reach_distances_cm, 'done': self.done_value,
+            'end_ns': self.end_ns,
+        }
+
+    @classmethod
+    def from_record(cls, record: dict, name: str = '', seed: Optional[int] = None) -> 'RunData':
+        """Rebuild the RunData :meth:`to_record` wrote (the same trials, exactly)."""
+        data = cls(name=name, seed=seed)
+        data.protocol, data.condition = record['protocol'], record['condition']
+        data.epoch, data.epochs_started = record['epoch'], list(record['epochs_started'])
+        data.trial_tags = [list(tag) for tag in record['trial_tags']]
+        data.choices = list(record['choices'])
+        data.outcomes = {int(k): int(v) for k, v in record['outcomes']}
+        data.affect = {int(k): (float(f), bool(e)) for k, f, e in record['affect']}
+        data.states = {int(k): int(v) for k, v in record['states']}
+        data.q_history = [np.asarray(q, dtype=float) for q in record['q_history']]
+        data.q_labels = list(record['q_labels'])
+        rates = record['reach_rates']
+        data.reach_rates = None if rates is None else np.asarray(
+            [[math.nan if v is None else v for v in row] for row in rates], dtype=float)
+        data.reach_distances_cm = list(record['reach_distances_cm'])
+        data.done_value, data.end_ns = record['done'], int(record['end_ns'])
+        return data
+
+
 # ------------------------------------------------------------------------------- runs
 
 # The topics a run's trials are rebuilt from (read from a bag, or subscribed to live).
@@ -211,6 +254,7 @@ class Run:
         self.data, self.protocol, self.condition, self.seed = data, protocol, condition, seed
         self.params, self.complete, self.notice, self.source = params, complete, notice, source
         self.extra = extra or {}
+        self.from_bag = True  # read from its bag (False: from its run.json)
 
     def experimenter(self, name: str, default=None):
         """Return an experimenter parameter as the run's params file gives it, else ``default``."""
@@ -330,10 +374,13 @@ def find_bag(path: Path) -> Path:
 
 
 def read_run(path: Path) -> Run:
-    """Read one run (a run folder or a bag folder) with the project's bag reader."""
-    import yaml
+    """Read one run (a run folder or a bag folder): from its ``run.json``, else its bag.
 
-    from neony_ros.bag import BagReader
+    A run folder's :data:`RUN_RECORD` holds what the report reads of its bag; it is used when
+    it was written from the bag the folder holds now (:func:`bag_fingerprint`), and the bag is
+    read otherwise (:attr:`Run.from_bag` says which).
+    """
+    import yaml
 
     path = Path(path)
     bag = find_bag(path)
@@ -343,18 +390,84 @@ def read_run(path: Path) -> Run:
         params = yaml.safe_load((folder / 'params.yaml').read_text()) or {}
     if (folder / 'summary.json').exists():
         extra = json.loads((folder / 'summary.json').read_text())
-    with BagReader(bag) as reader:
-        data = RunData(name=extra.get('run', folder.name), seed=extra.get('seed'))
-        wanted = [t for t in TOPICS if t in reader.topics]
-        for topic, msg, t_ns in reader.deserialized(topics=wanted):
-            data.add(topic, msg, t_ns)
-        complete, notice = reader.complete, reader.notice
+    name, seed = extra.get('run', folder.name), extra.get('seed')
+    record = _matching_record(folder / RUN_RECORD, bag)
+    if record is not None:
+        data = RunData.from_record(record['data'], name, seed)
+        complete, notice = record['bag']['complete'], record['bag']['notice']
+    else:
+        data, facts = read_bag_data(bag, name, seed)
+        complete, notice = facts['bag_complete'], facts.get('bag_notice', '')
     exp = given(params, 'experimenter')
     protocol = data.protocol or exp.get('protocol') or extra.get('protocol') or 'robot'
     condition = data.condition or exp.get('condition') or extra.get('condition') or '?'
     seed = extra.get('seed', exp.get('seed'))
-    return Run(data, protocol, condition, seed, params, complete=complete, notice=notice,
-               source=str(path), extra=extra)
+    run = Run(data, protocol, condition, seed, params, complete=complete, notice=notice,
+              source=str(path), extra=extra)
+    run.from_bag = record is None
+    return run
+
+
+#: The file beside a run's bag that holds what the report reads of it.
+RUN_RECORD = 'run.json'
+RUN_RECORD_FORMAT = 'neony_ros.run/1'
+
+
+def bag_fingerprint(bag_dir: Path) -> list:
+    """Return the bag's files, sizes and modification times: what a record was made from."""
+    files = sorted(p for p in Path(bag_dir).iterdir() if p.is_file())
+    return [[p.name, p.stat().st_size, p.stat().st_mtime_ns] for p in files]
+
+
+def _matching_record(path: Path, bag: Path) -> Optional[dict]:
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get('format') != RUN_RECORD_FORMAT:
+        return None
+    try:
+        same = record['bag']['files'] == bag_fingerprint(bag)
+    except (OSError, KeyError, TypeError):
+        return None
+    return record if same else None
+
+
+def read_bag_data(bag: Path, name: str = '', seed: Optional[int] = None) -> tuple:
+    """Read a bag's trials with the project's reader: (RunData, the bag's facts)."""
+    from neony_ros.bag import BagReader
+
+    with BagReader(bag) as reader:
+        data = RunData(name=name, seed=seed)
+        wanted = [t for t in TOPICS if t in reader.topics]
+        for topic, msg, t_ns in reader.deserialized(topics=wanted):
+            data.add(topic, msg, t_ns)
+        facts = {'bag_complete': bool(reader.complete),
+                 'bag_messages': int(reader.message_count),
+                 'sim_time_s': round(reader.duration_ns / 1e9, 3)}
+        if reader.notice:
+            facts['bag_notice'] = reader.notice
+    return data, facts
+
+
+def write_run_record(folder: Path) -> dict:
+    """Read the run's bag once and write :data:`RUN_RECORD` beside it; return the bag's facts.
+
+    The record holds the trials (:meth:`RunData.to_record`: choices, outcomes, affect, decision
+    states, Q-values, reach rates) and the bag's completeness, stamped with
+    :func:`bag_fingerprint`, so that :func:`read_run` need not open the bag again. pandas
+    reads the trial columns with ``pd.DataFrame(json.load(f)['data']['trial_tags'])`` and
+    the like.
+    """
+    folder = Path(folder)
+    bag = folder / 'bag'
+    data, facts = read_bag_data(bag)
+    record = {'format': RUN_RECORD_FORMAT,
+              'bag': {'files': bag_fingerprint(bag), 'complete': facts['bag_complete'],
+                      'notice': facts.get('bag_notice', '')},
+              'data': data.to_record()}
+    (folder / RUN_RECORD).write_text(json.dumps(record, separators=(',', ':')) + '\n')
+    return facts
 
 
 def read_bag_facts(bag_dir: Path) -> dict:

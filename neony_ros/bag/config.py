@@ -23,6 +23,33 @@ def topic_names(value) -> str:
     return ''
 
 
+def _throttle_items(value: str) -> list:
+    return [item.strip() for item in value.split(',') if item.strip()]
+
+
+def _throttles(value) -> str:
+    items = _throttle_items(value)
+    for item in items:
+        topic, sep, rate = item.partition('=')
+        try:
+            ok = sep and float(rate) > 0 and not topic_names([topic])
+        except ValueError:
+            ok = False
+        if not ok:
+            return f'has {item!r}, not TOPIC=HZ (an absolute topic name, a rate above 0)'
+    topics = [item.partition('=')[0] for item in items]
+    twice = sorted({t for t in topics if topics.count(t) > 1})
+    if twice:
+        return f'names {twice[0]} twice'
+    return ''
+
+
+def throttle_periods(value: str) -> dict:
+    """Return ``{topic: least log-time interval (ns)}`` of a checked ``throttle`` value."""
+    return {topic: int(1e9 / float(rate))
+            for topic, _, rate in (item.partition('=') for item in _throttle_items(value))}
+
+
 def _patterns(value) -> str:
     for pattern in value:
         try:
@@ -50,11 +77,18 @@ class RecorderConfig:
         [], 'Regular expressions (Python re.search); a topic matching any of them is not '
         'recorded.', strings=True, check=_patterns, words='regular expressions',
         read_only=True)
+    throttle: str = param(
+        '/neony/scene=1', "Topics recorded at most at a rate, as 'TOPIC=HZ' items separated by "
+        "commas (per second of the recorder's clock: sim time in a run): a message comes into "
+        'the bag only when that long has passed since the last one of its topic. The default '
+        "keeps the scene (8 KB a message, 89 % of a run's bytes at its 10 Hz) to 1 Hz: enough "
+        "to replay the robot, a fifth of the bag. '' = every message of every topic.",
+        check=_throttles, words="'TOPIC=HZ' items separated by commas, each topic once, or ''",
+        read_only=True)
     compression: str = param(
-        'lz4', 'MCAP chunk compression (rosbag2, rosbags and Foxglove read all three). lz4 by '
-        'default: a short run with /neony/scene is 25.8 MB raw, 5.6 MB in lz4 chunks, 3.5 MB '
-        'in zstd ones, but zstd took the recorder enough CPU to slow a run on 2 cores by half '
-        '(docs/viewer.md).',
+        'zstd', 'MCAP chunk compression (rosbag2, rosbags and Foxglove read all three). zstd '
+        "by default: a 30-epoch elation run's bag is half the size of lz4's for little CPU "
+        'once the scene is throttled (docs/launch.md).',
         choices=tuple(COMPRESSIONS), read_only=True)
     chunk_size: int = param(
         DEFAULT_CHUNK_SIZE, 'MCAP chunk size (bytes, uncompressed): a chunk is written when '

@@ -19,6 +19,7 @@ import sys
 import tempfile
 import time
 
+from neony_ros.analysis.runs import RUN_RECORD
 from neony_ros.launch import DOMAIN_RANGE, executable_path
 
 SETTINGS = ('--protocol', 'robot', '--epochs', '30', '--onset-epoch', '15',
@@ -45,6 +46,8 @@ def swept_copies(folders, n: int, where: Path) -> list:
         (folder / 'summary.json').write_text(json.dumps(summary))
         (folder / 'params.yaml').write_text((source / 'params.yaml').read_text())
         (folder / 'bag').symlink_to((source / 'bag').resolve())
+        if (source / RUN_RECORD).exists():  # what the report reads of the bag
+            (folder / RUN_RECORD).write_text((source / RUN_RECORD).read_text())
         out.append(folder)
     return out
 

@@ -393,10 +393,14 @@ def _wait_up(launcher, exes, node, spin_until, timeout_s) -> None:
 
 
 def _bag_facts(bag_dir: Path) -> dict:
-    """Sim time and completeness of a run's bag (read with the project's reader)."""
+    """Read the run's bag once: write its run.json beside it; return its facts (summary.json).
+
+    Sim time and completeness; the record lets the report skip the bag
+    (:func:`neony_ros.analysis.runs.write_run_record`).
+    """
     try:
-        from neony_ros.analysis.runs import read_bag_facts
-        return read_bag_facts(bag_dir)
+        from neony_ros.analysis.runs import write_run_record
+        return write_run_record(bag_dir.parent)
     except Exception as exc:  # a bag that cannot be read is reported, not fatal for the run
         return {'bag_error': str(exc)}
 

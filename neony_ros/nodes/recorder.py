@@ -32,7 +32,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from std_srvs.srv import Trigger
 
 from neony_ros.bag import BagError, BagWriter, message_class
-from neony_ros.bag.config import RecorderConfig
+from neony_ros.bag.config import RecorderConfig, throttle_periods
 from neony_ros.params import UsageError
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.bag_qos import qos_to_record, request_for_offers, selects
@@ -77,6 +77,9 @@ class RecorderNode(CountedNode):
         self.paused = False
         self.dropped_while_paused = 0
         self._exclude = [re.compile(p) for p in self.config.exclude]
+        self._throttle = throttle_periods(self.config.throttle)
+        self._last_ns = {}  # a throttled topic's last log time in the bag
+        self.throttled = 0  # messages a throttle kept out of the bag
         self._recorded = {}
         self._refused = {}  # topic -> the sentence said once about why it is not recorded
         self.create_service(Trigger, ifc.RECORDER_PAUSE.name, self._pause)
@@ -155,8 +158,15 @@ class RecorderNode(CountedNode):
         if self.paused:
             self.dropped_while_paused += 1
             return
-        self.writer.write(topic, data, self.get_clock().now().nanoseconds,
-                          info.get('source_timestamp') or None)
+        now = self.get_clock().now().nanoseconds
+        period = self._throttle.get(topic)
+        if period is not None:
+            last = self._last_ns.get(topic)
+            if last is not None and now - last < period:
+                self.throttled += 1
+                return
+            self._last_ns[topic] = now
+        self.writer.write(topic, data, now, info.get('source_timestamp') or None)
 
     # -- services ---------------------------------------------------------------------------
 
@@ -207,7 +217,8 @@ class RecorderNode(CountedNode):
             self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
         self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
                   f'{len(counts)} topics, {drained} of them taken at the stop, at most '
-                  f'{self.peak_rate} in one second of wall time; '
+                  f'{self.peak_rate} in one second of wall time; {self.throttled} kept out by '
+                  f'its throttle; '
                   f'{len(self.writer.files)} file(s))')
 
     def _say(self, sentence: str) -> None:

@@ -117,7 +117,7 @@ def test_a_bad_params_file_value_exits_non_zero_with_one_sentence(tmp_path, exe)
 
 @pytest.mark.parametrize('content, fragment', [
     ('decision:\n  ros__parameters:\n    tau_mni: 1.0\n', 'has no parameter(s) tau_mni'),
-    ('decision:\n  ros__parameters:\n    seed: [1, 2\n', "Couldn't parse params file"),
+    ('decision:\n  ros__parameters:\n    seed: [1, 2\n', 'is not YAML at line 4.'),
 ])
 def test_a_broken_params_file_exits_non_zero(tmp_path, content, fragment):
     bad = tmp_path / 'bad.yaml'

@@ -72,6 +72,9 @@ from neony_ros.params import UsageError
 # A figure with a panel per pool stays readable (and within what Agg draws) up to this many
 # grid points of a sweep.
 MAX_POINTS_SHOWN = 12
+#: A pool's own choices_*.png is drawn for at most this many pools (each costs ~0.3 s); every
+#: pool has its rows in summary.csv and summary.json.
+MAX_POOL_FIGURES = 48
 
 
 def _choices_axes(ax, runs: List[Run], title: str) -> None:
@@ -456,7 +459,10 @@ def write_figures(runs: Sequence[Run], out: Path, log=print,
         say(f'neony_report: {len(points)} grid points: the side-by-side figures show the first '
             f'{MAX_POINTS_SHOWN}; every point has its choices_*.png and its rows in '
             'summary.csv and summary.json.')
-    for name, group in robot.items():
+    if len(robot) > MAX_POOL_FIGURES:
+        say(f'neony_report: {len(robot)} pools: the first {MAX_POOL_FIGURES} have their '
+            'choices_*.png; every pool has its rows in summary.csv and summary.json.')
+    for name, group in list(robot.items())[:MAX_POOL_FIGURES]:
         slug = name.replace(' ', '_')
         figure = {'no_elation': 'Fig. 6: without elation', 'elation': 'Fig. 7: with elation'}
         written.append(plot_choices(group, figure.get(name, name), out / f'choices_{slug}.png'))

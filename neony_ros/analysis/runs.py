@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Optional
 
 import numpy as np
+import yaml
 
 from neony_ros import names
 from neony_ros.analysis.stats import mean_band, rounded
@@ -380,14 +381,12 @@ def read_run(path: Path) -> Run:
     it was written from the bag the folder holds now (:func:`bag_fingerprint`), and the bag is
     read otherwise (:attr:`Run.from_bag` says which).
     """
-    import yaml
-
     path = Path(path)
     bag = find_bag(path)
     folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
     params, extra = {}, {}
     if (folder / 'params.yaml').exists():
-        params = yaml.safe_load((folder / 'params.yaml').read_text()) or {}
+        params = yaml.load((folder / 'params.yaml').read_text(), Loader=_YAML_LOADER) or {}
     if (folder / 'summary.json').exists():
         extra = json.loads((folder / 'summary.json').read_text())
     name, seed = extra.get('run', folder.name), extra.get('seed')
@@ -408,6 +407,8 @@ def read_run(path: Path) -> Run:
     return run
 
 
+#: libyaml's safe loader where PyYAML has it (10x the pure-Python one's speed).
+_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: The file beside a run's bag that holds what the report reads of it.
 RUN_RECORD = 'run.json'
 RUN_RECORD_FORMAT = 'neony_ros.run/1'

@@ -319,6 +319,9 @@ def test_the_quick_look_with_view_serves_the_scene_and_says_where(tmp_path):
         sub = client.subscribe(scene['id'])
         while not client.messages.get(sub) and time.monotonic() < deadline:
             client.pump(0.1)
+            again = client.channel(ifc.SCENE.name)
+            if again is not None and again['id'] != scene['id']:  # advertised anew: subscribe
+                scene, sub = again, client.subscribe(again['id'])  # again, as Foxglove does
         assert client.messages.get(sub), 'no scene within 60 s'
         markers = deserialize_message(client.messages[sub][0][1], MarkerArray).markers
         assert len(markers) == 34 and {m.header.frame_id for m in markers} == {'world'}

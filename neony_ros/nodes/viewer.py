@@ -14,6 +14,12 @@ with the QoS the recorder requests for the publishers' offers
 last message of each latched topic is sent again when a client subscribes to it, so a view
 opened later shows the latched state as a late ROS subscriber would.
 
+A client that subscribes the moment a channel is advertised can be refused by foxglove-sdk
+0.30.3 (it sends the advertisement before it records the channel for that client; the client gets
+the status ``Unknown channel ID: N`` and no message ever). The SDK logs the refusal
+(:data:`SDK_LOGGER`, :data:`REFUSED_SUBSCRIPTION`); the viewer hears it and advertises that
+channel again (a new id, to every client), so the client subscribes once more.
+
 The server advertises the ``time`` capability and sends the time of every ``/clock`` message
 (sim time); a message's log time is the node's clock when it arrived (sim time under
 ``use_sim_time``, which ``neony_launch --view`` sets).
@@ -21,6 +27,8 @@ The server advertises the ``time`` capability and sends the time of every ``/clo
 A port in use is one sentence and exit 2 (:func:`port_in_use`).
 """
 
+import logging
+import re
 import socket
 import threading
 from typing import Collection
@@ -45,6 +53,9 @@ _NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 #: The pip requirement of the WebSocket server (pinned as in requirements.txt).
 FOXGLOVE_REQUIREMENT = 'foxglove-sdk==0.30.3'
+#: The logger foxglove-sdk (through pyo3-log) logs a refused subscription to, and the text.
+SDK_LOGGER = 'foxglove.websocket.connected_client'
+REFUSED_SUBSCRIPTION = re.compile(r'attempted to subscribe to unknown channel: (\d+)$')
 FOXGLOVE_INSTALL = (f"the live view needs the foxglove-sdk package, which is not installed: "
                     f"pip install '{FOXGLOVE_REQUIREMENT}'.")
 
@@ -79,12 +90,18 @@ def free_port(address: str, start: int, taken: Collection[int] = (), tries: int 
                      'choose another start with --set viewer.port=N.')
 
 
-class _Listener:
-    """The server's callbacks (its own thread): note which channels a client subscribed to."""
+class _Listener(logging.Filter):
+    """The server's callbacks (its own threads): note subscriptions and refused subscriptions.
+
+    As a filter of :data:`SDK_LOGGER` it notes the channel id of each refused subscription
+    (:data:`REFUSED_SUBSCRIPTION`) and lets every record through unchanged.
+    """
 
     def __init__(self, wake):
+        super().__init__()
         self.lock = threading.Lock()
         self.subscribed = []  # channel ids a client subscribed to, not yet answered
+        self.refused = []     # channel ids a client's subscription to was refused
         self._wake = wake
 
     def on_subscribe(self, client, channel) -> None:
@@ -92,12 +109,24 @@ class _Listener:
             self.subscribed.append(channel.id)
         self._wake()
 
+    def on_unsubscribe(self, client, channel) -> None:
+        """Nothing to do (defined: the server calls it, and says so when it is missing)."""
+
+    def filter(self, record) -> bool:
+        match = REFUSED_SUBSCRIPTION.search(record.getMessage())
+        if match:
+            with self.lock:
+                self.refused.append(int(match.group(1)))
+            self._wake()
+        return True
+
 
 class _Forwarded:
     """One served topic: its channel, raw subscription and (latched) last message."""
 
-    def __init__(self, channel, subscription, type_name: str, latched: bool):
+    def __init__(self, channel, subscription, type_name: str, latched: bool, schema):
         self.channel = channel
+        self.schema = schema  # the channel's foxglove Schema, to advertise it again
         self.subscription = subscription
         self.type_name = type_name
         self.latched = latched
@@ -134,6 +163,7 @@ class ViewerNode(CountedNode):
             raise UsageError(f'the viewer could not serve on {c.address}:{c.port}: '
                               f'{exc}.') from None
         self.port = self.server.port
+        logging.getLogger(SDK_LOGGER).addFilter(self._listener)  # hears refused subscriptions
         ifc.subscribe(self, ifc.CLOCK, self._on_clock)
         self.create_timer(c.polling_interval_s, self._poll, clock=STEADY)
         what = ', '.join(c.topics) if c.topics else 'every topic'
@@ -169,19 +199,39 @@ class ViewerNode(CountedNode):
             self._serve(topic, cls, name, encoding, text, offers)
 
     def _serve(self, topic, cls, type_name, encoding, text, offers) -> None:
-        fg = self._foxglove
-        channel = fg.Channel(topic, schema=fg.Schema(name=type_name, encoding=encoding,
-                                                     data=text.encode()),
-                             message_encoding=MESSAGE_ENCODING, context=self._fg_context)
+        schema = self._foxglove.Schema(name=type_name, encoding=encoding, data=text.encode())
+        channel = self._channel(topic, schema)
         qos = request_for_offers(offers, QUEUE_DEPTH)
         latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        served = _Forwarded(channel, None, type_name, latched)
+        served = _Forwarded(channel, None, type_name, latched, schema)
         served.subscription = self.create_subscription(
             cls, topic, lambda data, s=served: self._forward(s, data), qos, raw=True,
             event_callbacks=_NO_EVENTS)
         self._served[topic] = served
         self._by_channel[channel.id()] = topic
         self.get_logger().info(f'serving {topic} ({type_name}, {qos.durability.name.lower()})')
+
+    def _channel(self, topic: str, schema):
+        """Open (advertise to every client) a new channel of ``topic`` in the node's context."""
+        return self._foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
+                                      context=self._fg_context)
+
+    def _advertise_again(self, topic: str) -> None:
+        """Close ``topic``'s channel and advertise a new one (a new id); the subscription stays.
+
+        Every client sees the channel unadvertised and advertised again, and subscribes to it
+        again if it wants the topic (Foxglove and Lichtblick do).
+        """
+        served = self._served[topic]
+        old = served.channel.id()
+        self._by_channel.pop(old, None)
+        served.channel.close()  # first: a channel like an open one is that one, not a new one
+        served.channel = self._channel(topic, served.schema)
+        self._by_channel[served.channel.id()] = topic
+        self.get_logger().info(
+            f'a client subscribed to {topic} (channel {old}) before the server had recorded the '
+            f'channel for it, and was refused: advertised again as channel '
+            f'{served.channel.id()}')
 
     def _unserve(self, topic: str) -> None:
         served = self._served.pop(topic)
@@ -209,9 +259,19 @@ class ViewerNode(CountedNode):
         self.server.broadcast_time(ns)
 
     def _answer_subscriptions(self) -> None:
-        """Send a latched topic's last message again to the channel a client subscribed to."""
+        """Answer what the server's threads noted since the last call.
+
+        A channel of ours a client's subscription was refused for is advertised again (once
+        however many clients were refused: :meth:`_advertise_again`); a latched topic's last
+        message is sent again to the channel a client subscribed to (not to a channel closed
+        meanwhile).
+        """
         with self._listener.lock:
             ids, self._listener.subscribed = self._listener.subscribed, []
+            refused, self._listener.refused = self._listener.refused, []
+        for topic in dict.fromkeys(self._by_channel.get(i) for i in refused):
+            if topic is not None:
+                self._advertise_again(topic)
         for channel_id in ids:
             served = self._served.get(self._by_channel.get(channel_id))
             if served is not None and served.last is not None:
@@ -227,6 +287,9 @@ class ViewerNode(CountedNode):
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()
+        listener = getattr(self, '_listener', None)
+        if listener is not None:
+            logging.getLogger(SDK_LOGGER).removeFilter(listener)
         return super().destroy_node()
 
 

@@ -38,7 +38,7 @@ from neony_ros.launch.domains import pick_domains
 from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import interrupted_inside_rclpy, on_stop_signal, say_interrupted
 from neony_ros.launch.quicklook import run_graph
-from neony_ros.launch.ray_engine import import_ray, RAY_INSTALL, run_ray
+from neony_ros.launch.ray_engine import import_ray, on_loopback, RAY_INSTALL, run_ray
 from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
 from neony_ros.params import UsageError
@@ -338,7 +338,7 @@ def main(argv=None) -> int:
         parser.error(f"--engine is '{args.engine}'; allowed: {', '.join(ENGINES)}.")
     if args.ray_address and args.engine != 'ray':
         parser.error('--ray-address belongs to --engine ray.')
-    if args.engine == 'ray' and import_ray(local=args.ray_address is None) is None:
+    if args.engine == 'ray' and import_ray(local=on_loopback(args.ray_address)) is None:
         parser.error(f'--engine ray needs Ray, which is not installed: {RAY_INSTALL}.')
     if extra:
         parser.error(f'unknown argument(s) {" ".join(extra)}; use --set NODE.PARAM=VALUE for '

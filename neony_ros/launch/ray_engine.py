@@ -22,6 +22,12 @@ RAY_LOCAL_ENV = {'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER': '0', 'RAY_USAGE_STATS_ENAB
 CANCEL_GRACE_S = 15.0
 
 
+def on_loopback(address: Optional[str]) -> bool:
+    """Whether ``--ray-address`` is a cluster on this machine's loopback (or None: local)."""
+    return address is None or address.rsplit(':', 1)[0].strip('[]') in (
+        '127.0.0.1', 'localhost', '::1')
+
+
 def import_ray(local: bool = True):
     """Return the ``ray`` module, or None when the optional extra is not installed.
 
@@ -65,6 +71,8 @@ def ray_run(spec: RunSpec) -> dict:
                 if attempt == 2:
                     raise
         summary = json.loads((folder / 'summary.json').read_text())
+        summary['ray_node_id'] = _ray_node_id()  # which raylet ran it (several on one host)
+        (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
         return {'run': spec.name, 'end': 'done', 'folder': str(folder), 'host': host,
                 'domain': domain, 'summary': summary}
     except (RunFailed, DomainBusy) as exc:
@@ -77,6 +85,15 @@ def ray_run(spec: RunSpec) -> dict:
             lock.close()
 
 
+def _ray_node_id() -> Optional[str]:
+    """Return the id of the Ray node this task runs on (None outside a Ray worker)."""
+    try:
+        import ray
+        return ray.get_runtime_context().get_node_id()
+    except Exception:  # not in a Ray worker: nothing to say
+        return None
+
+
 def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) -> int:
     """Run every spec as a Ray task; print one line per finished run; return an exit code.
 
@@ -85,7 +102,9 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
     failed run cancels the runs not finished (a set stops at its first failure, as with the
     local pool); Ctrl-C cancels every task, waits for their ordered stops, and re-raises.
     """
-    ray = import_ray(local=address is None)
+    # On loopback (a local instance, or a cluster at 127.0.0.1) Ray must keep 127.0.0.1: its
+    # cluster mode would resolve it to the machine's first interface and connect there.
+    ray = import_ray(local=on_loopback(address))
     if address is None:
         from ray._private import ray_constants
         if ray_constants.ENABLE_RAY_CLUSTER:  # imported before the environment was set
@@ -94,6 +113,8 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
         options = dict(num_cpus=jobs, include_dashboard=False, _node_ip_address='127.0.0.1')
     else:
         options = dict(address=address)
+        if on_loopback(address):  # the driver's own node address too
+            options['_node_ip_address'] = '127.0.0.1'
     try:
         ray.init(**options, logging_level='warning')
     except Exception as exc:

@@ -1,6 +1,7 @@
 """Suite-wide environment: DDS on loopback and a ROS domain of the suite's own."""
 
 import os
+import signal
 import sys
 
 import pytest
@@ -21,6 +22,23 @@ def no_child_outlives_its_test():
     yield
     from harness import kill_stragglers
     kill_stragglers()
+
+
+# A call of neony_launch in the test's process (test_bad_input, test_launch_modes).
+@pytest.fixture
+def launcher(capsys):
+    """Call ``neony_launch`` in this process; return (exit code, its last stderr line)."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def call(*argv):
+        with pytest.raises(SystemExit) as info:
+            from neony_ros import launch
+            launch.main([str(a) for a in argv])
+        err = capsys.readouterr().err.strip().splitlines()
+        return info.value.code, err[-1] if err else ''
+    yield call
+    for sig, handler in saved.items():  # main() installs its own Ctrl-C and SIGTERM handlers
+        signal.signal(sig, handler)
 
 
 # The sample bag of the bag-format suites (test_bag_format, test_bag_recovery): one message of

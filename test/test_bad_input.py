@@ -20,22 +20,6 @@ from neony_ros import launch
 from neony_ros.analysis import report
 from neony_ros.paths import default_params_file
 
-
-@pytest.fixture
-def launcher(capsys, tmp_path):
-    """Call ``neony_launch`` in this process; return (exit code, its last stderr line)."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def call(*argv):
-        with pytest.raises(SystemExit) as info:
-            launch.main([str(a) for a in argv])
-        err = capsys.readouterr().err.strip().splitlines()
-        return info.value.code, err[-1] if err else ''
-    yield call
-    for sig, handler in saved.items():  # main() installs its own Ctrl-C and SIGTERM handlers
-        signal.signal(sig, handler)
-
-
 ROBOT = ('--protocol', 'robot')
 BAD_COMMAND_LINES = [
     (('--protocol', 'walk'), "--protocol is 'walk'; allowed: robot, infant."),

@@ -6,11 +6,9 @@ read it. Given in the other mode, such an option would be ignored, so it is refu
 sentence and exit 2, before anything starts.
 """
 
-import signal
 
 import pytest
 
-from neony_ros import launch
 from neony_ros.launch.cli import make_parser, OPTION_MODES, QUICK, RUNS
 
 # A value each option accepts (None: a flag).
@@ -21,19 +19,6 @@ SAMPLE = {'condition': 'elation', 'group': 'non_walker', 'seeds': '3', 'seed0': 
           'trials': '5', 'seed': '1', 'nodes': 'sim_node'}
 
 
-@pytest.fixture
-def launcher(capsys):
-    """Call ``neony_launch`` in this process; return (exit code, its last stderr line)."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def call(*argv):
-        with pytest.raises(SystemExit) as info:
-            launch.main([str(a) for a in argv])
-        err = capsys.readouterr().err.strip().splitlines()
-        return info.value.code, err[-1] if err else ''
-    yield call
-    for sig, handler in saved.items():  # main() installs its own Ctrl-C and SIGTERM handlers
-        signal.signal(sig, handler)
 
 
 def _flag(name):

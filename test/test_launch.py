@@ -345,6 +345,13 @@ def test_neony_report_reads_real_run_bags_into_figures_and_tables(runs, tmp_path
 def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_path):
     proc, lines = _start_long_run(tmp_path)
     try:
+        # A killed recorder loses at most its open chunk (max_chunk_age_s): wait for a first
+        # chunk in the file (beyond the header's few hundred bytes) before killing it.
+        mcap = tmp_path / 'robot-elation-seed0' / 'bag' / 'bag_0.mcap'
+        deadline = time.monotonic() + 30.0
+        while mcap.stat().st_size < 2048 and time.monotonic() < deadline:
+            time.sleep(0.05)  # the file grows in another process: nothing to await
+        assert mcap.stat().st_size >= 2048, 'no chunk written within 30 s'
         _, out = kill_child(proc, 'recorder_node')
         assert 'recorder_node (node recorder) was killed by SIGKILL' in out
         folder = tmp_path / 'robot-elation-seed0'

@@ -27,6 +27,9 @@ class Outcome(enum.IntEnum):
     SUCCESS = OUTCOME_SUCCESS
 
 
+#: The frame of every pose the graph publishes or takes (the MuJoCo world's).
+WORLD_FRAME = 'world'
+
 PROTOCOLS = ('robot', 'infant')
 CONDITIONS = ('no_elation', 'elation', 'dynamic', 'any_spell')
 #: The infant groups of the study (neony_ros.model.protocol.GROUPS says how each is modelled).

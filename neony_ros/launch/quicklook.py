@@ -78,8 +78,10 @@ class Placer:
 
     def place(self, trial) -> Optional[str]:
         """Place the object for ``trial``; None when done, else why not (one sentence)."""
-        from geometry_msgs.msg import Point, PointStamped
         from std_srvs.srv import Trigger
+
+        from neony_ros.model.protocol import PLACED_MATCH_M
+        from neony_ros.ros.messages import place_message
 
         if not self.spin_until(self.reset.service_is_ready, self.timeout_s):
             return f'/sim/reset did not appear within {self.timeout_s:g} s.'
@@ -87,14 +89,13 @@ class Placer:
         if not self.spin_until(future.done, self.timeout_s) or not future.result().success:
             return f'/sim/reset failed before trial {trial.index}.'
         x0, y0 = self.torso_xy
-        msg = PointStamped(point=Point(x=x0 + trial.dx_m, y=y0 + trial.dy_m, z=self.height_m))
-        msg.header.frame_id = 'world'
+        msg = place_message(x0 + trial.dx_m, y0 + trial.dy_m, self.height_m)
         target, seen = trial.placed_distance_m, len(self.inputs)
         deadline = time.monotonic() + self.timeout_s
         while time.monotonic() < deadline:
             if self.place_pub.get_subscription_count() > 0:
                 self.place_pub.publish(msg)
-            if self.spin_until(lambda: any(abs(i[0] - target) <= 1e-6
+            if self.spin_until(lambda: any(abs(i[0] - target) <= PLACED_MATCH_M
                                            for i in self.inputs[seen:]), 1.0):
                 return None
         return (f'the decision node did not report the object at {target:.3f} m within '

@@ -42,6 +42,10 @@ from neony_ros.names import (
 )
 from neony_ros.params import param
 
+#: How near the decision node's reported distance must be to a placement's to acknowledge it
+#: (the sim computes it from the same numbers).
+PLACED_MATCH_M = 1e-9
+
 #: The infant study's distances (cm) and which of them the infants could reach.
 INFANT_DISTANCES_CM = (30, 37, 47, 60, 70)
 INFANT_CLOSE_CM = (30, 37)

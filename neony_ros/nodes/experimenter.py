@@ -28,7 +28,6 @@ the infant protocol, ``/experiment/reach_rates`` (latched, percent, dims ``dista
 import math
 import time
 
-from geometry_msgs.msg import Point, PointStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Int32, Int32MultiArray, MultiArrayDimension, String
@@ -39,14 +38,10 @@ from neony_ros.model.decision import OPTIONS
 from neony_ros.physics.robot import arm_length_m, Robot
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.counting import CountedNode
-from neony_ros.ros.messages import labelled_array
+from neony_ros.ros.messages import labelled_array, place_message
 from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.waiting import call_service, sleep, STEADY, Waiters
-
-#: A placement is acknowledged when the decision holds its distance to within this (m).
-DISTANCE_MATCH_M = 1e-9
-WORLD_FRAME = 'world'
 
 
 def _param_message(name: str, value):
@@ -160,15 +155,13 @@ class ExperimenterNode(CountedNode):
         x0, y0 = self.torso_xy
         target = trial.placed_distance_m
         n = self.inputs_count
-        place = PointStamped(point=Point(x=x0 + trial.dx_m, y=y0 + trial.dy_m,
-                                         z=self.config.object_height_m))
-        place.header.frame_id = WORLD_FRAME
+        place = place_message(x0 + trial.dx_m, y0 + trial.dy_m, self.config.object_height_m)
 
         def acknowledged():
             if self.inputs_count <= n or self.inputs is None:
                 return False
             d, _trial, _f, elated = self.inputs
-            if not abs(d - target) <= DISTANCE_MATCH_M:
+            if not abs(d - target) <= proto.PLACED_MATCH_M:
                 return False
             return expected_elated is None or (elated > 0.5) == expected_elated
 

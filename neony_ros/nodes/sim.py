@@ -91,6 +91,7 @@ from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Float64
 
 from neony_ros import names
+from neony_ros.names import WORLD_FRAME
 from neony_ros.params import UsageError
 from neony_ros.physics import robot as rb
 from neony_ros.physics.config import SimConfig
@@ -116,7 +117,6 @@ KNOWN_IDS = 1000
 SLICE_STEPS = 1000
 #: Highest ball centre the dowel supports (m).
 OBJECT_MAX_HEIGHT_M = 0.6
-WORLD_FRAME = 'world'
 
 
 @dataclasses.dataclass

@@ -3,8 +3,11 @@
 from typing import Sequence
 
 from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, PointStamped
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from neony_ros.names import WORLD_FRAME
 
 
 def labelled_array(values, labels: Sequence[str]) -> Float64MultiArray:
@@ -19,6 +22,13 @@ def labelled_array(values, labels: Sequence[str]) -> Float64MultiArray:
         msg.layout.dim.append(MultiArrayDimension(label=label, size=size, stride=stride))
         stride //= max(size, 1)
     msg.data = a.ravel().tolist()
+    return msg
+
+
+def place_message(x: float, y: float, z: float) -> PointStamped:
+    """Return the ``/object/place`` request for the ball at (x, y, z) in the world frame."""
+    msg = PointStamped(point=Point(x=float(x), y=float(y), z=float(z)))
+    msg.header.frame_id = WORLD_FRAME
     return msg
 
 

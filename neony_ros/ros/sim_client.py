@@ -36,7 +36,7 @@ from rclpy.node import Node
 from neony_ros import names
 from neony_ros.joints import ARM_JOINT_NAMES, LEG_JOINT_NAMES
 from neony_ros.ros import topics as ifc
-from neony_ros.ros.messages import stamp_ns, trajectory_message
+from neony_ros.ros.messages import place_message, stamp_ns, trajectory_message
 from neony_ros.ros.waiting import call_service, sleep, STEADY, Waiters
 from neony_ros.ros.wire import decode_diagnostic_status
 
@@ -216,10 +216,8 @@ class SimClient:
 
     async def place(self, x: float, y: float, z: float, timeout_s: float) -> None:
         """Move the ball (world frame) and await the sim's ``/object/pose`` showing it there."""
-        from geometry_msgs.msg import Point, PointStamped
         await self._until_subscribed(self._place, timeout_s)
-        msg = PointStamped(point=Point(x=float(x), y=float(y), z=float(z)))
-        msg.header.frame_id = 'world'
+        msg = place_message(x, y, z)
         self._place.publish(msg)
         wanted = (msg.point.x, msg.point.y, msg.point.z)
         start = STEADY.now().nanoseconds

@@ -469,20 +469,3 @@ def write_run_record(folder: Path) -> dict:
               'data': data.to_record()}
     (folder / RUN_RECORD).write_text(json.dumps(record, separators=(',', ':')) + '\n')
     return facts
-
-
-def read_bag_facts(bag_dir: Path) -> dict:
-    """Sim time covered by a bag and whether it is finalised (for a run's summary.json).
-
-    Log times are the recorder's receive times in sim time (``use_sim_time``), so the bag's
-    duration is the run's sim time.
-    """
-    from neony_ros.bag import BagReader
-
-    with BagReader(bag_dir) as reader:
-        facts = {'bag_complete': bool(reader.complete),
-                 'bag_messages': int(reader.message_count),
-                 'sim_time_s': round(reader.duration_ns / 1e9, 3)}
-        if reader.notice:
-            facts['bag_notice'] = reader.notice
-    return facts

@@ -25,9 +25,9 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import get_default_context
-import yaml
 
 from neony_ros import params
+from neony_ros.config.files import read_params_file, ROS_PARAMETERS
 from neony_ros.params import UsageError
 
 # The ROS arguments each context was initialised with (rclpy keeps them private): recorded by
@@ -100,8 +100,6 @@ def check_params_files(args: Sequence[str]) -> None:
 
     Checked before ``rclpy.init``, whose refusal of such a file is rcl's own two lines.
     """
-    from neony_ros.config.files import read_params_file
-
     ros = _ros_args(args)
     for flag, value in zip(ros, ros[1:]):
         if flag == '--params-file':
@@ -119,18 +117,10 @@ def addressed_names(node_fqn: str, args: Sequence[str]) -> tuple:
     ros = _ros_args(args)
     for flag, value in zip(ros, ros[1:]):
         if flag == '--params-file':
-            try:
-                with open(value) as f:
-                    data = yaml.safe_load(f) or {}
-            except (OSError, yaml.YAMLError) as exc:
-                raise UsageError(f'could not read params file {value}: {exc}') from exc
-            for key, section in data.items() if isinstance(data, dict) else ():
-                if not isinstance(section, dict) or not isinstance(
-                        section.get('ros__parameters'), dict):
-                    continue
+            for key, section in read_params_file(value).items():
                 if not _node_pattern(str(key)).match(node_fqn):
                     continue
-                names = set(_flatten(section['ros__parameters']))
+                names = set(_flatten(section.get(ROS_PARAMETERS) or {}))
                 (shared if '*' in str(key) else own).update(names)
         elif flag in ('-p', '--param') and ':=' in value:
             target = value.split(':=', 1)[0]

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Optional
 
 import numpy as np
-import yaml
 
 from neony_ros import names
 from neony_ros.analysis.stats import mean_band, rounded
+from neony_ros.bag.metadata import load_yaml
 from neony_ros.config.files import given
 from neony_ros.config.registry import parameter_default
 from neony_ros.names import (
@@ -386,7 +386,7 @@ def read_run(path: Path) -> Run:
     folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
     params, extra = {}, {}
     if (folder / 'params.yaml').exists():
-        params = yaml.load((folder / 'params.yaml').read_text(), Loader=_YAML_LOADER) or {}
+        params = load_yaml((folder / 'params.yaml').read_text()) or {}
     if (folder / 'summary.json').exists():
         extra = json.loads((folder / 'summary.json').read_text())
     name, seed = extra.get('run', folder.name), extra.get('seed')
@@ -407,8 +407,6 @@ def read_run(path: Path) -> Run:
     return run
 
 
-#: libyaml's safe loader where PyYAML has it (10x the pure-Python one's speed).
-_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: The file beside a run's bag that holds what the report reads of it.
 RUN_RECORD = 'run.json'
 RUN_RECORD_FORMAT = 'neony_ros.run/1'

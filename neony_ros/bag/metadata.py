@@ -19,6 +19,21 @@ SERIALIZATION_FORMAT = 'cdr'
 # rosbag2 starts both times at the largest time point and leaves them there in a bag with no
 # messages; such a bag's metadata says exactly that.
 NO_TIME = 2**63 - 1
+#: libyaml's safe loader where PyYAML has it (about 10x the pure-Python one's speed: reading a
+#: bag's metadata and QoS profiles was most of the time a run spent writing its run.json).
+YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def load_yaml(text: str):
+    """``yaml.safe_load`` with :data:`YAML_LOADER`: the same objects, the same errors.
+
+    Text libyaml refuses is parsed again by the pure-Python loader, whose error (raised) names
+    the problem in the words the damage notices quote.
+    """
+    try:
+        return yaml.load(text, Loader=YAML_LOADER)
+    except yaml.YAMLError:
+        return yaml.load(text, Loader=yaml.SafeLoader)
 
 
 @dataclass
@@ -102,14 +117,14 @@ class BagMetadata:
     def from_yaml(cls, text: str, source: str) -> 'BagMetadata':
         """Parse metadata.yaml text; ``source`` names the file in the error sentence."""
         try:
-            info = yaml.safe_load(text)['rosbag2_bagfile_information']
+            info = load_yaml(text)['rosbag2_bagfile_information']
             version = int(info['version'])
             topics = []
             for entry in info['topics_with_message_count']:
                 meta = entry['topic_metadata']
                 qos = meta.get('offered_qos_profiles') or []
                 if isinstance(qos, str):  # versions before 9 stored a YAML string
-                    qos = yaml.safe_load(qos) or []
+                    qos = load_yaml(qos) or []
                 topics.append(TopicRecord(
                     name=meta['name'], type_name=meta['type'],
                     serialization_format=meta['serialization_format'],
@@ -171,7 +186,7 @@ def parse_qos_yaml(text: str) -> list[QosRecord]:
     if not text.strip():
         return []
     try:
-        items = yaml.safe_load(text)
+        items = load_yaml(text)
     except yaml.YAMLError as exc:
         raise BagError(f"A channel's offered_qos_profiles is not YAML: "
                        f'{yaml_problem(exc)}.') from None
@@ -197,7 +212,7 @@ def _represent_none(dumper, _):
 
 
 def _represent_str(dumper, text):
-    plain = _PLAIN.fullmatch(text) and yaml.safe_load(text) == text
+    plain = _PLAIN.fullmatch(text) and load_yaml(text) == text
     return dumper.represent_scalar('tag:yaml.org,2002:str', text, style=None if plain else '"')
 
 

@@ -34,7 +34,7 @@ from neony_ros.bag.chunks import (
 )
 from neony_ros.bag.decode import decode_error, SchemaDecoders
 from neony_ros.bag.errors import BagError
-from neony_ros.bag.metadata import BagMetadata, parse_qos_yaml
+from neony_ros.bag.metadata import BagMetadata, load_yaml, parse_qos_yaml
 from neony_ros.bag.qos import QosRecord
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -75,7 +75,7 @@ class _File:
         if record.name != 'rosbag2' or 'serialized_metadata' not in record.metadata:
             return
         try:
-            info = yaml.safe_load(record.metadata['serialized_metadata'])
+            info = load_yaml(record.metadata['serialized_metadata'])
             self.ros_distro = str(info.get('ros_distro') or '') or self.ros_distro
         except (yaml.YAMLError, AttributeError):
             pass  # a foreign record of that name: its distro stays unknown

@@ -34,7 +34,7 @@ from typing import Sequence
 
 from neony_ros.config.files import given, read_params_file
 from neony_ros.config.registry import parameter_default
-from neony_ros.launch.domains import pick_domains
+from neony_ros.launch.domains import lock_domains
 from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import interrupted_inside_rclpy, on_stop_signal, say_interrupted
 from neony_ros.launch.quicklook import run_graph
@@ -358,7 +358,9 @@ def main(argv=None) -> int:
             print(f'neony_launch: {len(specs)} run(s) in ROS_DOMAIN_ID={caller}, one at a time',
                   flush=True)
         else:
-            domains = pick_domains(min(args.jobs, len(specs)), avoid=caller)
+            # Twice as many domains as jobs: a run starts in one while the run before stops
+            # in another (pool.run_all).
+            domains = lock_domains(min(2 * args.jobs, len(specs)), avoid=caller)
             print(f'neony_launch: {len(specs)} run(s), {args.jobs} at a time, in ROS domains '
                   f'{", ".join(map(str, domains))} (one each while it runs)', flush=True)
         for s in specs:

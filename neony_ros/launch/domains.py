@@ -50,6 +50,26 @@ def pick_domains(n: int, avoid: int) -> list:
 _HELD_DOMAINS: list = []  # the local pool's claims, held until the launcher exits
 
 
+def lock_domains(n: int, avoid: int) -> list:
+    """Claim ``n`` domains on this host (:func:`lock_domain`) without looking at them.
+
+    The local pool's workers look at their domain themselves, each from its start, while the
+    other workers import (a look here would be one more second before any run): a domain that
+    shows another program's nodes is then left for another (``pool.Watch``).
+    """
+    start = os.getpid() % len(DOMAIN_RANGE)
+    chosen = []
+    for i in range(len(DOMAIN_RANGE)):
+        domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
+        if domain != avoid and (lock := lock_domain(domain)):
+            chosen.append(domain)
+            _HELD_DOMAINS.append(lock)
+            if len(chosen) == n:
+                return chosen
+    raise RunFailed(f'no {n} unclaimed ROS domains in {DOMAIN_RANGE.start}-'
+                    f'{DOMAIN_RANGE.stop - 1} on {socket.gethostname()}.')
+
+
 def claim_domain(avoid=()) -> tuple:
     """Claim a ROS domain for one run on this host: ``(domain, the lock that holds it)``.
 

@@ -1,6 +1,6 @@
 """The local engine: runs one after another, or ``--jobs`` at a time in spawned processes."""
 
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 import multiprocessing
 import os
 from pathlib import Path
@@ -8,10 +8,11 @@ import queue as queue_module
 import signal
 import sys
 import time
-from typing import Sequence
+from typing import Optional, Sequence
 
 from tqdm import tqdm
 
+from neony_ros.launch.domains import claim_domain
 from neony_ros.launch.processes import die_with_parent, INTERRUPT_GRACE_S
 from neony_ros.launch.run import exit_status, run_one, say_bag
 from neony_ros.launch.spec import (
@@ -23,31 +24,82 @@ from neony_ros.launch.spec import (
 )
 
 
-def _worker(tasks, events) -> None:  # pragma: no cover - runs in a child process
+def _worker(tasks, events, domain: int) -> None:  # pragma: no cover - a child process
     """Run the specs a pool process is given, one after another, until None; report each end.
 
     A worker lives for the whole run set (its imports, rclpy's among them, are paid once, not
-    once per run) and ends after a Ctrl-C, which stops the run it is in.
+    once per run) and ends after a Ctrl-C, which stops the run it is in. It watches its domain
+    from its start (:class:`Watch`): that is the set's one look at the domain, and a domain
+    found taken by another program is left for another one, the run retried there.
     """
     die_with_parent()  # the launcher alone hears Ctrl-C and forwards it exactly once
-    while True:
+    watch = Watch(domain)
+    try:
+        while True:
+            try:
+                spec = tasks.get()
+            except KeyboardInterrupt:
+                return
+            if spec is None:
+                return
+            try:
+                folder = watch.run(spec, events.put)
+                events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
+            except KeyboardInterrupt:
+                events.put({'run': spec.name, 'end': 'interrupted'})
+                return
+            except (RunFailed, DomainBusy) as exc:
+                events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
+            except Exception as exc:
+                events.put({'run': spec.name, 'end': 'failed',
+                            'why': f'{type(exc).__name__}: {exc}'})
+    finally:
+        watch.close()
+
+
+class Watch:
+    """A worker's domain and the probe that watches it for all the worker's runs.
+
+    The probe is made at once, so discovery on the domain runs while the worker waits for its
+    first spec; each run after the first starts without a look of its own. When the domain
+    turns out to hold another program's graph, the watch claims another free domain on this
+    host (:func:`claim_domain`, which looks at it) and the run is retried there, once.
+    """
+
+    def __init__(self, domain: int):
+        from neony_ros.launch.probe import Probe
+        from neony_ros.ros.env import apply_ros_defaults
+
+        apply_ros_defaults()
+        self._probe_class = Probe
+        self.domain = domain
+        self.probe = Probe('neony_launch', domain)
+        self.taken = {domain}  # domains this watch held or found busy: not tried again
+        self.lock = None       # the lock of a domain claimed here (the first is the pool's)
+
+    def run(self, spec: RunSpec, say) -> Path:
+        """:func:`run_one` in this watch's domain; moved and retried once when it is busy."""
         try:
-            spec = tasks.get()
-        except KeyboardInterrupt:
-            return
-        if spec is None:
-            return
-        try:
-            folder = run_one(spec, progress=events.put)
-            events.put({'run': spec.name, 'end': 'done', 'folder': str(folder)})
-        except KeyboardInterrupt:
-            events.put({'run': spec.name, 'end': 'interrupted'})
-            return
-        except (RunFailed, DomainBusy) as exc:
-            events.put({'run': spec.name, 'end': 'failed', 'why': str(exc)})
-        except Exception as exc:
-            events.put({'run': spec.name, 'end': 'failed',
-                        'why': f'{type(exc).__name__}: {exc}'})
+            return run_one(replace(spec, domain_id=self.domain), progress=say, watch=self.probe)
+        except DomainBusy as exc:
+            busy = (f'ROS_DOMAIN_ID={self.domain} shows another graph (node(s) '
+                    f'{", ".join(exc.seen)} visible)')
+        self.probe.close()
+        domain, lock = claim_domain(avoid=self.taken)
+        if self.lock is not None:
+            self.lock.close()
+        self.domain, self.lock = domain, lock
+        self.taken.add(domain)
+        self.probe = self._probe_class('neony_launch', domain)
+        say({'run': spec.name, 'moved': domain, 'why': busy})
+        return run_one(replace(spec, domain_id=domain, force=True), progress=say,
+                       watch=self.probe)
+
+    def close(self) -> None:
+        """Close the probe and give up a domain claimed here."""
+        self.probe.close()
+        if self.lock is not None:
+            self.lock.close()
 
 
 class Progress:
@@ -68,6 +120,8 @@ class Progress:
 
     def event(self, ev: dict) -> None:
         """Take an event of a run (an epoch started, or a run ended) and show it."""
+        if 'epoch' not in ev and not ev.get('end'):  # its experiment is over, or it moved
+            return
         if ev.get('end'):
             self.done_runs += 1
             spec_epochs = self.epochs.get(ev['run'], 0)
@@ -132,7 +186,11 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
 
     With ``jobs`` > 1 a worker process per domain of ``domains`` runs the specs it is handed,
-    one after another, in its domain: two runs never share a domain at the same time.
+    one after another, in its domain: two runs never share a domain at the same time. At most
+    ``jobs`` runs are starting or in their experiment at once; a run whose experiment is over
+    (its recorder settling, its nodes stopping, its summary being written) does not count, so
+    with more domains than ``jobs`` (the launcher gives 2 x ``jobs``) the next run starts
+    while the one before stops.
     """
     progress = Progress(specs)
     failures = []
@@ -149,17 +207,17 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     events = ctx.Queue()
     # One worker process per domain, for the whole set: it runs the specs it is handed one
     # after another in its domain (a fresh process per run paid its imports every time).
-    workers = []  # [process, its task queue, its domain, the spec it runs or None]
-    for domain in list(domains)[:max(1, min(jobs, len(specs)))]:
+    workers = []
+    for domain in list(domains)[:max(1, len(specs))]:
         tasks = ctx.Queue()
-        proc = ctx.Process(target=_worker, args=(tasks, events), daemon=False)
+        proc = ctx.Process(target=_worker, args=(tasks, events, domain), daemon=False)
         proc.start()
-        workers.append([proc, tasks, domain, None])
+        workers.append(Slot(proc, tasks, domain))
     try:
-        _hand_out(list(specs), workers, events, progress, finished, failures)
+        _hand_out(list(specs), workers, jobs, events, progress, finished, failures)
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        procs = [w[0] for w in workers]
+        procs = [w.proc for w in workers]
         for proc in procs:
             if proc.is_alive():
                 os.kill(proc.pid, signal.SIGINT)
@@ -169,51 +227,76 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
             if proc.is_alive():
                 proc.kill()
         raise
-    for proc, tasks, _domain, _spec in workers:  # the set is over: each worker ends
-        if proc.is_alive():
-            tasks.put(None)
-    for proc, *_ in workers:
-        proc.join(10.0)
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
+    for w in workers:  # the set is over: each worker ends
+        if w.proc.is_alive():
+            w.tasks.put(None)
+    for w in workers:
+        w.proc.join(10.0)
+        if w.proc.is_alive():
+            w.proc.kill()
+            w.proc.join()
     return exit_status(failures)
+
+
+@dataclass
+class Slot:
+    """A worker process of the pool: its task queue, its domain and the run it has."""
+
+    proc: object
+    tasks: object
+    domain: int
+    spec: Optional[RunSpec] = None
+    stopping: bool = False  # its run's experiment is over: only the stop is left
+    free_since: float = field(default_factory=time.monotonic)
 
 
 def _run_in_turn(specs, progress, finished, failures) -> int:
-    """``--jobs 1``: run the specs one after another in this process; the exit code."""
-    for spec in specs:
-        try:
-            finished(spec, run_one(spec, progress=progress.event))
-        except DomainBusy as exc:
-            print(f'neony_launch: {exc}', file=sys.stderr)
-            return 2
-        except RunFailed as exc:
-            progress.finish_run(spec.name, spec.epochs)
-            failures.append(str(exc))
-            print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
-            say_bag(spec)
-            return exit_status(failures)
+    """``--jobs 1``: run the specs one after another in this process; the exit code.
+
+    One probe watches the domain for the whole set: only the first run looks at it for
+    discovery's second.
+    """
+    from neony_ros.launch.probe import Probe
+    from neony_ros.ros.env import apply_ros_defaults
+
+    apply_ros_defaults()
+    watch = None
+    try:
+        for spec in specs:
+            domain = spec.domain_id if spec.domain_id is not None else int(
+                os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+            if watch is None or watch.domain_id != domain:
+                if watch is not None:
+                    watch.close()
+                watch = Probe('neony_launch', domain)
+            try:
+                finished(spec, run_one(replace(spec, domain_id=domain),
+                                       progress=progress.event, watch=watch))
+            except DomainBusy as exc:
+                print(f'neony_launch: {exc}', file=sys.stderr)
+                return 2
+            except RunFailed as exc:
+                progress.finish_run(spec.name, spec.epochs)
+                failures.append(str(exc))
+                print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+                say_bag(spec)
+                return exit_status(failures)
+    finally:
+        if watch is not None:
+            watch.close()
     return exit_status(failures)
 
 
-def _hand_out(pending, workers, events, progress, finished, failures) -> None:
-    """Hand each idle worker the next spec and follow their events until the set is over.
+def _hand_out(pending, workers, jobs, events, progress, finished, failures) -> None:
+    """Hand idle workers the next specs and follow their events until the set is over.
 
-    A failure stops the set (the rest would be incomplete); ``failures`` gets its sentence.
+    A spec goes out while fewer than ``jobs`` runs are starting or in their experiment, to the
+    worker idle longest (its domain's last graph has had the most time to leave). A failure
+    stops the set (the rest would be incomplete); ``failures`` gets its sentence.
     """
     running = {}  # name -> the worker running it
     while pending or running:
-        for worker in workers:
-            if pending and worker[3] is None and worker[0].is_alive() and not failures:
-                spec = with_viewer_port(
-                    replace(pending.pop(0), domain_id=worker[2]),
-                    [w[3].viewer_port for w in workers if w[3] and w[3].viewer_port])
-                print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID='
-                      f'{spec.domain_id}', flush=True)
-                worker[1].put(spec)
-                worker[3] = spec
-                running[spec.name] = worker
+        _start_next(pending, workers, jobs, running, failures)
         if not running:  # a failure stopped the set, or no worker is left to run it
             if not failures:
                 failures.append(f'no worker process left to run {len(pending)} run(s).')
@@ -222,18 +305,29 @@ def _hand_out(pending, workers, events, progress, finished, failures) -> None:
             ev = events.get(timeout=0.2)
         except queue_module.Empty:
             for name, worker in list(running.items()):
-                if not worker[0].is_alive() and events.empty():
+                if not worker.proc.is_alive() and events.empty():
                     failures.append(f'{name}: its worker process exited with code '
-                                    f'{worker[0].exitcode}.')
+                                    f'{worker.proc.exitcode}.')
                     running.pop(name)
-                    worker[3] = None
+                    worker.spec = None
                     pending.clear()
+            continue
+        if ev.get('experiment_done'):
+            running[ev['run']].stopping = True
+            continue
+        if 'moved' in ev:
+            worker = running[ev['run']]
+            print(f'neony_launch: {ev["why"]}: {ev["run"]} moves to ROS_DOMAIN_ID='
+                  f'{ev["moved"]}.', flush=True)
+            worker.domain = ev['moved']
+            worker.spec = replace(worker.spec, domain_id=ev['moved'])
             continue
         if 'end' not in ev:
             progress.event(ev)
             continue
         worker = running.pop(ev['run'])
-        spec, worker[3] = worker[3], None
+        spec, worker.spec, worker.stopping = worker.spec, None, False
+        worker.free_since = time.monotonic()
         if ev['end'] == 'done':
             finished(spec, Path(ev['folder']))
         else:
@@ -242,3 +336,21 @@ def _hand_out(pending, workers, events, progress, finished, failures) -> None:
             print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
             say_bag(spec)
             pending.clear()
+
+
+def _start_next(pending, workers, jobs, running, failures) -> None:
+    """Give specs to idle workers while fewer than ``jobs`` runs start or experiment."""
+    while pending and not failures:
+        busy = sum(1 for w in workers if w.spec is not None and not w.stopping)
+        idle = [w for w in workers if w.spec is None and w.proc.is_alive()]
+        if busy >= jobs or not idle:
+            return
+        worker = min(idle, key=lambda w: w.free_since)
+        spec = with_viewer_port(
+            replace(pending.pop(0), domain_id=worker.domain),
+            [w.spec.viewer_port for w in workers if w.spec and w.spec.viewer_port])
+        print(f'neony_launch: starting {spec.name} in ROS_DOMAIN_ID={spec.domain_id}',
+              flush=True)
+        worker.tasks.put(spec)
+        worker.spec = spec
+        running[spec.name] = worker

@@ -2,7 +2,10 @@
 
 Every place the launcher looks at a graph (a run's readers, the quick look's trials, a check
 that a domain is free) makes its node with :func:`probe`: a context of its own (no rclpy
-signal handlers: the launcher handles Ctrl-C), torn down in order when the block ends.
+signal handlers: the launcher handles Ctrl-C), torn down in order when the block ends. A run
+set keeps one probe per domain for all the runs it holds there (:func:`neony_ros.launch.run.
+run_one`'s ``watch``): the probe has looked at the domain since it was made, so only its first
+run waits for discovery.
 """
 
 from contextlib import contextmanager
@@ -27,6 +30,13 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._open = True
+        self.domain_id = self.context.get_domain_id()
+        self.born = time.monotonic()  # discovery on the domain runs from here
+        self.runs = 0  # runs that this probe watched to their end (a kept probe: several)
+
+    def looked_s(self) -> float:
+        """How long this probe has been discovering its domain (s)."""
+        return time.monotonic() - self.born
 
     def spin_once(self, timeout_sec: float) -> None:
         """Take at most one callback, waiting up to ``timeout_sec``."""

@@ -41,16 +41,27 @@ from neony_ros.names import EXPERIMENT_TOPICS, RECORDED_EVENTS
 from neony_ros.ros.env import apply_ros_defaults
 
 RECORDER_SETTLE_S = 0.5  # after the last message, before the recorder is stopped
+#: How long a kept probe waits for the run before it in the domain to leave the graph (s). A
+#: stopped node deletes its participant, which the probe hears within milliseconds; a graph
+#: still there after this is another program's.
+LEAVE_S = 3.0
 
 
-def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) -> Path:
+def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None,
+            watch=None) -> Path:
     """Run one (protocol, condition, seed) as a whole graph; return its folder.
 
     No state is shared with the caller: everything comes from ``spec`` and goes to the folder
-    (and the optional ``progress`` callback, which gets plain dicts). Raises
+    (and the optional ``progress`` callback, which gets plain dicts: an epoch's start, and
+    ``{'run', 'experiment_done': True}`` when only the stop is left). Raises
     :class:`DomainBusy` when the domain already has nodes of the graph, :class:`RunFailed`
     naming the node when one dies, and lets KeyboardInterrupt through after the same ordered
     stop (the bag is finalised either way).
+
+    ``watch``: a :class:`neony_ros.launch.probe.Probe` on the run's domain that the caller
+    keeps for a run set (it is not closed). It has been discovering the domain since it was
+    made, so a run it watched before needs no look at the domain of its own (1 s): the next
+    waits only until the run before has left the graph.
     """
     folder = Path(spec.out) / spec.name
     if folder.exists():
@@ -74,12 +85,21 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None) ->
                         'needs the whole graph.')
 
     apply_ros_defaults()
+
+    def session_on(p, kept):
+        return RunSession(spec=spec, probe=p, folder=folder, params=params, domain=domain,
+                          progress=progress, kept=kept,
+                          launcher=Launcher(params_path, domain_id=domain,
+                                            log_dir=folder / 'logs'))
+
+    if watch is not None:
+        if watch.domain_id != domain:
+            raise RunFailed(f'{spec.name}: its watch is on ROS_DOMAIN_ID={watch.domain_id}, '
+                            f'the run on {domain}.')
+        _run(session_on(watch, kept=True))
+        return folder
     with probe('neony_launch', domain) as p:
-        session = RunSession(spec=spec, probe=p, folder=folder, params=params, domain=domain,
-                             progress=progress,
-                             launcher=Launcher(params_path, domain_id=domain,
-                                               log_dir=folder / 'logs'))
-        _run(session)
+        _run(session_on(p, kept=False))
         return folder
 
 
@@ -94,6 +114,7 @@ class RunSession:
     domain: int
     launcher: Launcher
     progress: Optional[Callable[[dict], None]] = None
+    kept: bool = False       # the probe is the caller's (a run set's): not closed at the end
     data: object = None      # RunData, the run's trials as this launcher hears them
     readers: dict = field(default_factory=dict)
     t0: float = field(default_factory=time.monotonic)
@@ -191,6 +212,8 @@ def _await_done(session: RunSession) -> None:
             raise RunFailed(f'{spec.name}: no experiment progress for {stall_s:g} s '
                             f'(epoch {data.epoch}).')
     session.t_done = time.monotonic()
+    if session.progress is not None:  # only the stop is left: a run set may start the next
+        session.progress({'run': spec.name, 'experiment_done': True})
     # /experiment/done can overtake the last trial's messages in the executor's queue:
     # take what is still pending until every topic agrees (bounded).
     spin_until(data.consistent, 2.0)
@@ -219,7 +242,13 @@ def _finish(session: RunSession) -> None:
     grace = INTERRUPT_GRACE_S if session.interrupted else GRACE_S
     code = launcher.stop(first=['recorder_node', VIEWER.executable], grace_s=grace,
                          together=session.interrupted or not session.ok)
-    session.probe.close()
+    if session.kept:  # the probe stays for the set's next run in this domain
+        for reader in session.readers.values():
+            session.probe.node.destroy_subscription(reader)
+        session.readers = {}
+        session.probe.runs += 1
+    else:
+        session.probe.close()
     _write_summary(session)
     recorder = launcher.procs.get('recorder_node')
     if session.ok and recorder is not None and recorder.returncode not in (
@@ -260,9 +289,9 @@ def _start(session: RunSession) -> None:
     # Every process starts now, behind a gate: it imports (most of its start-up CPU) while
     # this looks whether the domain is taken, and joins the graph only when released.
     _start_gated(launcher, everything + ['experimenter_node'], spec.compose)
-    seen = spin_until(lambda: graph_nodes(node), DISCOVERY_S)
+    seen = _nodes_already_there(session.probe)
     if seen:
-        raise DomainBusy(busy_sentence(domain, seen))
+        raise DomainBusy(busy_sentence(domain, seen), seen)
     launcher.release(everything)
     _wait_up(launcher, everything, node, spin_until, spec.timeout_s)
     if spec.view:
@@ -291,6 +320,22 @@ def _start(session: RunSession) -> None:
                         f'within {spec.timeout_s:g} s.')
     launcher.release(['experimenter_node'])
     _wait_up(launcher, ['experimenter_node'], node, spin_until, spec.timeout_s)
+
+
+def _nodes_already_there(p) -> list:
+    """Return the graph's nodes on the probe's domain before this run's join it ([]: free).
+
+    Discovery has no "done" event: a probe looks for :data:`DISCOVERY_S` from when it was made
+    (the gated processes import meanwhile). A probe that watched a run before has looked
+    already; that run's nodes may still be leaving, for at most :data:`LEAVE_S`.
+    """
+    look = DISCOVERY_S - p.looked_s()
+    seen = p.spin_until(lambda: graph_nodes(p.node), look) if look > 0 else graph_nodes(p.node)
+    if seen and p.runs:
+        if p.spin_until(lambda: not graph_nodes(p.node), LEAVE_S):
+            return []
+        seen = graph_nodes(p.node)
+    return seen
 
 
 def _write_summary(session: RunSession) -> None:

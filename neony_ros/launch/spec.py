@@ -19,6 +19,10 @@ class RunFailed(RuntimeError):
 class DomainBusy(RuntimeError):
     """The chosen ROS domain already has nodes of the graph: joining them would mix runs."""
 
+    def __init__(self, message: str, seen: Sequence[str] = ()):
+        super().__init__(message)
+        self.seen = list(seen)  # the graph's node names visible there
+
 
 @dataclass(frozen=True)
 class RunSpec:

@@ -6,6 +6,12 @@ schema per message type (encoding ``ros2msg``, the full definition text); one ch
 metadata record ``rosbag2`` with ``serialized_metadata`` written when a file is opened and again
 when it is closed; chunked messages with message indexes and a summary at the end.
 
+The MCAP records are those the ``mcap`` library writes, byte for byte, written by
+:class:`neony_ros.bag.mcap_out.McapOut`, which packs each message record into the open chunk
+with one ``struct.pack`` instead of the library's Python per message; :meth:`BagWriter.write_many`
+takes a whole batch of one topic's messages logged at one time (a recorder's drain), so the
+bag's counts, times and chunk age are kept once per batch.
+
 Chunks are written to the file as soon as they end (by size, or by age through
 ``flush_due``), straight to the file descriptor: a writer killed with SIGKILL leaves every
 complete chunk readable and loses at most the open chunk.
@@ -18,23 +24,19 @@ from pathlib import Path
 import re
 import time
 
-from mcap.writer import CompressionType, Writer as McapWriter
-
 from neony_ros.bag import definitions
 from neony_ros.bag.errors import BagError
+from neony_ros.bag.mcap_out import COMPRESSION_NAMES, McapOut
 from neony_ros.bag.metadata import BagMetadata, FileInfo, NO_TIME, qos_yaml, TopicRecord
 from neony_ros.bag.qos import QosRecord
 
 PROFILE = 'ros2'
 SCHEMA_ENCODING = 'ros2msg'
 MESSAGE_ENCODING = 'cdr'
-COMPRESSIONS = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD,
-                'lz4': CompressionType.LZ4}
+#: The chunk compressions, by the name the recorder's ``compression`` parameter takes.
+COMPRESSIONS = COMPRESSION_NAMES
 # rosbag2's MCAP plugin inherits the MCAP C++ writer's default chunk size (768 KiB).
 DEFAULT_CHUNK_SIZE = 768 * 1024
-# Bytes a message record adds to the chunk besides its data (opcode, length, channel id,
-# sequence, log and publish time).
-_MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
 
 
 def _library() -> str:
@@ -64,9 +66,8 @@ def _wheel_distro() -> str:
 class _DirectFile:
     """A write-only file without a user-space buffer: each write reaches the kernel at once.
 
-    The mcap writer wraps raw files in a BufferedWriter, which would hold finished chunks in
-    this process's memory where SIGKILL loses them; this object is not a RawIOBase, so it is
-    used as given.
+    A BufferedWriter would hold finished chunks in this process's memory, where SIGKILL loses
+    them.
     """
 
     def __init__(self, path: Path):
@@ -138,7 +139,7 @@ class BagWriter:
         self._chunk_started: float | None = None
         self._closed = False
         self._file: _DirectFile | None = None
-        self._mcap: McapWriter | None = None
+        self._mcap: McapOut | None = None
         self._open_file()
 
     # -- topics and messages --------------------------------------------------------------
@@ -178,26 +179,40 @@ class BagWriter:
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Append one serialised (CDR) message; ``log_time_ns`` is its receive time."""
+        self.write_many(topic, log_time_ns, ((data, publish_time_ns),))
+
+    def write_many(self, topic: str, log_time_ns: int, items) -> None:
+        """Append serialised (CDR) messages of ``topic``, all received at ``log_time_ns``.
+
+        ``items``: a sequence of ``(data, publish_time_ns)``, a publish time of None meaning
+        the log time. A chunk ends when its messages reach ``chunk_size`` (within the batch,
+        at the message that reaches it) or, after the batch, when it is ``max_chunk_age_s``
+        old.
+        """
         self._check_open()
         channel = self._channel_ids.get(topic)
         if channel is None:
             raise BagError(f'Topic {topic} was not added to the bag: call add_topic first.')
         if log_time_ns < 0:
             raise BagError(f'Log time {log_time_ns} of a message on {topic} is negative.')
-        self._mcap.add_message(channel_id=channel, log_time=log_time_ns, data=data,
-                               publish_time=log_time_ns if publish_time_ns is None
-                               else publish_time_ns)
-        record = self._topics[topic]
-        record.message_count += 1
+        n = len(items)
+        if not n:
+            return
+        self._topics[topic].message_count += n
         info = self._metadata.files[-1]
         self._note_time(info, log_time_ns)
-        info.message_count += 1
+        info.message_count += n
         now = time.monotonic()
-        if self._chunk_started is None:
-            self._chunk_started = now
-        self._chunk_bytes += len(data) + _MESSAGE_OVERHEAD
-        if (self._chunk_bytes >= self.chunk_size
-                or now - self._chunk_started >= self.max_chunk_age_s):
+        done = 0
+        while done < n:
+            if self._chunk_started is None:
+                self._chunk_started = now
+            done, spent = self._mcap.add_messages(channel, log_time_ns, items, done,
+                                                  self.chunk_size - self._chunk_bytes)
+            self._chunk_bytes += spent
+            if self._chunk_bytes >= self.chunk_size:
+                self._end_chunk()
+        if self._chunk_started is not None and now - self._chunk_started >= self.max_chunk_age_s:
             self._end_chunk()
 
     def _note_time(self, info: FileInfo, t: int) -> None:
@@ -273,8 +288,7 @@ class BagWriter:
             self._file = _DirectFile(path)
         except OSError as exc:
             raise BagError(f'Cannot create {path}: {exc.strerror}.') from None
-        self._mcap = McapWriter(self._file, chunk_size=2**62,  # chunks are ended here
-                                compression=COMPRESSIONS[self.compression])
+        self._mcap = McapOut(self._file, compression=self.compression)
         self._mcap.start(profile=PROFILE, library=_library())
         self._metadata.files.append(FileInfo(relative))
         self._schema_ids = {}
@@ -298,7 +312,7 @@ class BagWriter:
                       'topic_type_hash': record.type_hash})
 
     def _end_chunk(self) -> None:
-        self._mcap.flush()
+        self._mcap.end_chunk()
         self._chunk_bytes = 0
         self._chunk_started = None
 

@@ -112,6 +112,8 @@ bench-all:
 	$(PY) -m neony_ros.bench.end_to_end --profile
 	$(PY) -m neony_ros.bench.startup --runs 10
 	$(PY) -m neony_ros.bench.jobs_scaling
+	$(PY) -m neony_ros.bench.jobs_scaling --epochs 30 --onset 15 --forms composed \
+	  --label "30 epochs (make run's size)"
 	$(PY) -m neony_ros.bench.sim_throughput --rounds 7
 	$(PY) -m neony_ros.bench.sim_throughput --odom-every-sample --rounds 3
 	$(PY) -m neony_ros.bench.decision_overhead

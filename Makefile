@@ -119,6 +119,7 @@ bench-all:
 	$(PY) -m neony_ros.bench.decision_overhead
 	$(PY) -m neony_ros.bench.recorder_throughput
 	$(PY) -m neony_ros.bench.bag_throughput
+	$(PY) -m neony_ros.experiments.sweep_cost --out runs/bench-sweep-cost --report-n 1,16,64,1000
 
 # 10,000 trials through the multi-process graph with recording: memory growth of every node
 # process and lost messages (published counts against the bag); 15-40 minutes. SOAK_ARGS adds

@@ -8,6 +8,11 @@ on N run folders (the measured folders repeated to reach N: the report holds eve
 reads, so its memory grows with N whatever the runs are); then, on paper, a sweep of
 ``--runs`` runs on N machines: runs x mean wall time / (N x jobs per machine).
 ``--reuse`` measures folders already there instead of running them again.
+
+In ``make bench`` it records two targets of issue 26 in the table
+(:mod:`neony_ros.bench.figures`): the largest elation bag <= :data:`BAG_TARGET_MB` MB, and the
+report over 1,000 run folders, each a grid point of its own, in <= :data:`REPORT_TARGET_S` s
+(when 1000 is among ``--report-n``).
 """
 
 import argparse
@@ -20,7 +25,11 @@ import tempfile
 import time
 
 from neony_ros.analysis.runs import RUN_RECORD
+from neony_ros.bench.figures import record
 from neony_ros.launch import DOMAIN_RANGE, executable_path
+
+BAG_TARGET_MB = 10.0     # a 30-epoch elation run's bag, with the default throttle and zstd
+REPORT_TARGET_S = 60.0   # neony_report over 1,000 run folders on one core
 
 SETTINGS = ('--protocol', 'robot', '--epochs', '30', '--onset-epoch', '15',
             '--trials-per-epoch', '10', '--jobs', '1', '--no-report')
@@ -106,6 +115,10 @@ def main(argv=None) -> int:
               f'{s["trials"]:6d} {mb:7.2f}')
     wall, bag = statistics.mean(walls), statistics.mean(bags)
     print(f'{"mean":<28} {wall:7.1f} {"":>12} {"":>6} {bag:7.2f}')
+    elation = [mb for folder, mb in zip(folders, bags) if '-elation-' in folder.name]
+    if elation:
+        record("a 30-epoch elation run's bag (largest)", max(elation), f'<= {BAG_TARGET_MB:g} MB',
+               max(elation) <= BAG_TARGET_MB, 'MB')
     sizes = sorted(int(v) for v in args.report_n.split(','))
     for kind in ('one pool', 'a grid point each'):
         rss, walls_s = [], []
@@ -118,6 +131,9 @@ def main(argv=None) -> int:
             walls_s.append(wall_s)
             print(f'neony_report on {n:4d} run folders ({kind}): peak RSS {mb:6.0f} MB, '
                   f'{wall_s:5.1f} s', flush=True)
+            if n == 1000 and kind == 'a grid point each':
+                record('neony_report on 1,000 run folders (a grid point each)', wall_s,
+                       f'<= {REPORT_TARGET_S:g} s', wall_s <= REPORT_TARGET_S, 's')
         # The slope of the two largest: below MAX_POINTS_SHOWN grid points the side-by-side
         # figures still grow; beyond it only the runs held and the tables do.
         (n0, m0), (n1, m1) = rss[-2], rss[-1]

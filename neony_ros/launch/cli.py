@@ -262,8 +262,9 @@ def make_parser() -> argparse.ArgumentParser:
                         help='run every condition and seed at each of these values; repeat '
                              'for a grid (the product)')
     parser.add_argument('--jobs', type=int, default=None,
-                        help="runs at once (default 1; --engine ray: the local instance's "
-                             'CPUs)')
+                        help='runs at once (default 1; a run whose experiment is over and '
+                             "that is stopping does not count; --engine ray: the local "
+                             "instance's CPUs)")
     parser.add_argument('--engine', default=None,
                         help="local (a process pool, default) or ray (Ray tasks; pip install "
                              "'.[ray]')")

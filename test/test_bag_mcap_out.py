@@ -113,16 +113,16 @@ def test_a_budget_cuts_a_batch_at_the_message_that_reaches_it():
     assert writer.chunk_messages == 5
 
 
-def test_a_bag_written_in_batches_is_the_bag_written_message_by_message(tmp_path):
+def test_a_bag_written_in_batches_or_drains_is_the_bag_written_message_by_message(tmp_path):
     from neony_ros.bag import BagReader, BagWriter, QosRecord
     rng = random.Random(7)
     t0 = 1_765_000_000_000_000_000
-    batches = [(rng.choice(['/a', '/b']), t0 + k * 1000,
+    batches = [(rng.choice(['/a', '/b']), t0 + k // 3 * 1000,  # a drain: 3 batches, one time
                 [(bytes(rng.randrange(256) for _ in range(rng.randrange(4, 300))),
                   rng.choice([None, t0])) for _ in range(rng.randrange(1, 9))])
                for k in range(200)]
     folders = []
-    for how in ('single', 'batch'):
+    for how in ('single', 'batch', 'drain'):
         folder = tmp_path / how / 'bag'
         with BagWriter(folder, compression='zstd', chunk_size=2000,
                        max_chunk_age_s=3600) as writer:
@@ -131,13 +131,20 @@ def test_a_bag_written_in_batches_is_the_bag_written_message_by_message(tmp_path
             for topic, t, batch in batches:
                 if how == 'batch':
                     writer.write_many(topic, t, batch)
+                elif how == 'drain':
+                    continue
                 else:
                     for data, publish in batch:
                         writer.write(topic, data, t, publish)
+            if how == 'drain':
+                for k in range(0, len(batches), 3):
+                    writer.write_batches(batches[k][1], [(topic, batch)
+                                                         for topic, _, batch in batches[k:k + 3]])
         folders.append(folder)
-    single, batch = folders
-    assert (single / 'bag_0.mcap').read_bytes() == (batch / 'bag_0.mcap').read_bytes()
-    assert (single / 'metadata.yaml').read_text() == (batch / 'metadata.yaml').read_text()
+    single, batch, drain = folders
+    for other in (batch, drain):
+        assert (single / 'bag_0.mcap').read_bytes() == (other / 'bag_0.mcap').read_bytes()
+        assert (single / 'metadata.yaml').read_text() == (other / 'metadata.yaml').read_text()
     expected = [(topic, data, t, t if publish is None else publish)
                 for topic, t, items in batches for data, publish in items]
     assert list(BagReader(batch).records()) == expected

@@ -8,9 +8,9 @@ when it is closed; chunked messages with message indexes and a summary at the en
 
 The MCAP records are those the ``mcap`` library writes, byte for byte, written by
 :class:`neony_ros.bag.mcap_out.McapOut`, which packs each message record into the open chunk
-with one ``struct.pack`` instead of the library's Python per message; :meth:`BagWriter.write_many`
-takes a whole batch of one topic's messages logged at one time (a recorder's drain), so the
-bag's counts, times and chunk age are kept once per batch.
+with one ``struct.pack`` instead of the library's Python per message;
+:meth:`BagWriter.write_batches` takes what a recorder's drain took, every topic's messages
+logged at one time, so the bag's counts, times and chunk age are kept once per drain.
 
 Chunks are written to the file as soon as they end (by size, or by age through
 ``flush_due``), straight to the file descriptor: a writer killed with SIGKILL leaves every
@@ -189,29 +189,43 @@ class BagWriter:
         at the message that reaches it) or, after the batch, when it is ``max_chunk_age_s``
         old.
         """
+        self.write_batches(log_time_ns, ((topic, items),))
+
+    def write_batches(self, log_time_ns: int, batches) -> None:
+        """Append several topics' messages, all received at ``log_time_ns`` (a drain's).
+
+        ``batches``: ``(topic, items)`` pairs, ``items`` as :meth:`write_many` takes them; the
+        messages are written in that order, and chunks end as :meth:`write_many` ends them.
+        """
         self._check_open()
-        channel = self._channel_ids.get(topic)
-        if channel is None:
-            raise BagError(f'Topic {topic} was not added to the bag: call add_topic first.')
+        channels = self._channel_ids
+        for topic, _items in batches:
+            if topic not in channels:
+                raise BagError(f'Topic {topic} was not added to the bag: call add_topic first.')
         if log_time_ns < 0:
-            raise BagError(f'Log time {log_time_ns} of a message on {topic} is negative.')
-        n = len(items)
-        if not n:
+            raise BagError(f'Log time {log_time_ns} of a message on '
+                           f'{", ".join(t for t, _ in batches)} is negative.')
+        total = sum(len(items) for _topic, items in batches)
+        if not total:
             return
-        self._topics[topic].message_count += n
         info = self._metadata.files[-1]
         self._note_time(info, log_time_ns)
-        info.message_count += n
+        info.message_count += total
         now = time.monotonic()
-        done = 0
-        while done < n:
-            if self._chunk_started is None:
-                self._chunk_started = now
-            done, spent = self._mcap.add_messages(channel, log_time_ns, items, done,
-                                                  self.chunk_size - self._chunk_bytes)
-            self._chunk_bytes += spent
-            if self._chunk_bytes >= self.chunk_size:
-                self._end_chunk()
+        add = self._mcap.add_messages
+        for topic, items in batches:
+            n = len(items)
+            self._topics[topic].message_count += n
+            channel = channels[topic]
+            done = 0
+            while done < n:
+                if self._chunk_started is None:
+                    self._chunk_started = now
+                done, spent = add(channel, log_time_ns, items, done,
+                                  self.chunk_size - self._chunk_bytes)
+                self._chunk_bytes += spent
+                if self._chunk_bytes >= self.chunk_size:
+                    self._end_chunk()
         if self._chunk_started is not None and now - self._chunk_started >= self.max_chunk_age_s:
             self._end_chunk()
 

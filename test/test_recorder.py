@@ -392,6 +392,31 @@ def test_a_throttled_topic_is_recorded_at_most_at_its_rate_in_the_recorders_cloc
     assert rec.writer.message_counts['/slow'] == 21  # other topics: every message
 
 
+def test_one_clock_reading_per_drain_logs_and_throttles_every_message_taken_alike(graph,
+                                                                                tmp_path):
+    rec = recorder_node(graph, tmp_path / 'bag', topics=['/fast', '/slow'], use_sim_time=True,
+                        throttle='/fast=2')
+    clock = graph.probe.create_publisher(Clock, ifc.CLOCK.name, ifc.CLOCK.qos)
+    fast = graph.probe.create_publisher(Float64, '/fast', ifc.EVENTS)
+    slow = graph.probe.create_publisher(Float64, '/slow', ifc.EVENTS)
+    matched(graph, [clock, fast, slow], 1)
+    msg = Clock()
+    msg.clock.sec = 7
+    clock.publish(msg)
+    assert graph.spin_until(lambda: rec.get_clock().now().nanoseconds == 7 * 10**9, 10.0)
+    for k in range(40):  # sim time stands still: one log time, whichever drains take them
+        fast.publish(Float64(data=float(k)))
+        slow.publish(Float64(data=float(k)))
+    assert graph.spin_until(lambda: rec.writer.message_counts.get('/slow') == 40, 10.0)
+    assert graph.spin_until(lambda: rec.throttled == 39, 10.0)
+    rec.finish()
+    got = [(topic, deserialize_message(d, Float64).data, t)
+           for topic, d, t in BagReader(tmp_path / 'bag').messages()]
+    assert {t for _, _, t in got} == {7 * 10**9}
+    assert [v for topic, v, _ in got if topic == '/fast'] == [0.0]  # the first, as before
+    assert [v for topic, v, _ in got if topic == '/slow'] == [float(k) for k in range(40)]
+
+
 def test_an_empty_throttle_records_every_message(graph, tmp_path):
     rec = recorder_node(graph, tmp_path / 'bag', throttle='')
     assert rec.config.throttle == '' and not rec._throttle

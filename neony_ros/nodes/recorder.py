@@ -7,14 +7,23 @@ stands still), hidden topics (a name part starting with ``_``) left out, ``/roso
 raw (the CDR bytes go to the bag untouched) with a QoS adapted to what the publishers offer
 (:func:`neony_ros.ros.bag_qos.request_for_offers`), and those offered profiles are stored.
 
-The subscriptions are never in the executor's wait set: a steady timer takes what each holds
-every ``DRAIN_PERIOD_S`` (5 ms). Woken per message, the recorder would spend most of its CPU
-rebuilding the wait set of every recorded topic; a drain costs about 3 us per topic and takes
-every message that arrived meanwhile.
+The subscriptions are never in the executor's wait set: a steady timer drains them every
+``DRAIN_PERIOD_S`` (5 ms), taking what each holds and then writing each topic's messages as one
+batch (:meth:`neony_ros.bag.BagWriter.write_batches`, which packs the MCAP message records
+with one ``struct.pack`` each). Woken per message, the recorder would spend most of its CPU
+rebuilding the wait set of every recorded topic. Every topic is polled in every drain: a take
+that finds nothing costs about 0.5 us (each subscription's handle is held in use from its
+creation to :meth:`RecorderNode.finish`, not entered per take), 36 topics about 20 us a drain,
+less than asking an rcl wait set with a zero timeout which of them hold messages (about 75 us
+when none does), and polling keeps every topic's log times within ``DRAIN_PERIOD_S``.
 
-A message's log time is the time it was taken (at most ``DRAIN_PERIOD_S`` after it arrived)
-on the node's clock (sim time under ``use_sim_time``), its publish time the publisher's source
-timestamp, as rosbag2 writes them (receive time and source timestamp).
+A message's log time is the time of its drain on the node's clock (sim time under
+``use_sim_time``): the clock is read once per drain, after the takes, so each message of the
+drain arrived before that time, at most ``DRAIN_PERIOD_S`` (and the drain's own takes) earlier.
+Its publish time is the publisher's source timestamp, as rosbag2 writes them (receive time and
+source timestamp). A throttled topic keeps the first message of a drain that comes at least its
+period after the last one in the bag, and the rest of that drain (logged 0 ns after it) out.
+
 Chunks older than ``max_chunk_age_s`` of wall time are written out by a steady timer, so a
 SIGKILL loses at most that much. A normal stop, Ctrl-C or SIGTERM (rclpy's signal handlers
 shut the context down; :func:`neony_ros.ros.process.run_node` then destroys the node) first
@@ -81,12 +90,15 @@ class RecorderNode(CountedNode):
         self._last_ns = {}  # a throttled topic's last log time in the bag
         self.throttled = 0  # messages a throttle kept out of the bag
         self._recorded = {}
+        self._takers = []  # (topic, its subscription's take_message, message class)
+        self._held = []  # the subscriptions' handles, held in use while they are drained
         self._refused = {}  # topic -> the sentence said once about why it is not recorded
         self.create_service(Trigger, ifc.RECORDER_PAUSE.name, self._pause)
         self.create_service(Trigger, ifc.RECORDER_RESUME.name, self._resume)
         self.create_service(Trigger, ifc.RECORDER_SPLIT.name, self._split)
         self._drained = ifc.Polled()
         self.peak_rate = 0  # most messages taken within one whole second of steady time
+        self.drain_s = 0.0  # wall time spent in the drains (taking and writing)
         self._second, self._in_second = None, 0
         self.create_timer(self.config.polling_interval_s, self._poll, clock=STEADY)
         self.create_timer(DRAIN_PERIOD_S, self._drain_tick, clock=STEADY)
@@ -123,9 +135,14 @@ class RecorderNode(CountedNode):
             qos = request_for_offers(offers, self.config.queue_depth)
             # No QoS-event handler: the request is derived from the offers, so it matches
             # every publisher, and each handler would be one more waitable in every turn.
-            self._recorded[topic] = self.create_subscription(
+            sub = self._recorded[topic] = self.create_subscription(
                 cls, topic, _never_called, qos, raw=True, callback_group=self._drained,
                 event_callbacks=_NO_EVENTS)
+            # Held in use until finish() (rclpy then destroys it), so that a take needs no
+            # ``with sub.handle`` of its own: that halves what an empty take costs.
+            self._held.append(sub.handle)
+            sub.handle.__enter__()
+            self._takers.append((topic, sub.handle.take_message, sub.msg_type))
             self.get_logger().info(
                 f'recording {topic} ({types[0]}, {qos.reliability.name.lower()}, '
                 f'{qos.durability.name.lower()})')
@@ -135,38 +152,62 @@ class RecorderNode(CountedNode):
         self.get_logger().warning(sentence)
 
     def _drain_tick(self) -> None:
-        taken = sum(self._take(topic, sub, BATCH) for topic, sub in self._recorded.items())
+        start = time.perf_counter()
+        taken = self._drain(BATCH)
         second = int(time.monotonic())  # the graph's rate, counted per whole steady second
         if second != self._second:
             self._second, self._in_second = second, 0
         self._in_second += taken
         self.peak_rate = max(self.peak_rate, self._in_second)
+        self.drain_s += time.perf_counter() - start
 
-    def _take(self, topic: str, sub, limit: int) -> int:
-        """Write up to ``limit`` messages the subscription holds (taken without the executor)."""
+    def _drain(self, limit: int) -> int:
+        """Take up to ``limit`` messages from each subscription, then write them; return how many.
+
+        The clock is read once, after the takes, for every message of the drain: each was
+        taken (and so had arrived) before that reading.
+        """
+        batches = []
         taken = 0
-        while taken < limit:
-            with sub.handle:
-                item = sub.handle.take_message(sub.msg_type, sub.raw)
-            if item is None:
-                break
-            self._write(topic, *item)
-            taken += 1
+        for topic, take, cls in self._takers:
+            batch = []
+            while len(batch) < limit:
+                item = take(cls, True)
+                if item is None:
+                    break
+                batch.append((item[0], item[1].get('source_timestamp') or None))
+            if batch:
+                batches.append((topic, batch))
+                taken += len(batch)
+        if batches:
+            now = self.get_clock().now().nanoseconds
+            if self.paused:
+                self.dropped_while_paused += taken
+            else:
+                self.writer.write_batches(now, self._throttled(batches, now))
         return taken
 
-    def _write(self, topic: str, data: bytes, info) -> None:
-        if self.paused:
-            self.dropped_while_paused += 1
-            return
-        now = self.get_clock().now().nanoseconds
-        period = self._throttle.get(topic)
-        if period is not None:
-            last = self._last_ns.get(topic)
-            if last is not None and now - last < period:
-                self.throttled += 1
-                return
-            self._last_ns[topic] = now
-        self.writer.write(topic, data, now, info.get('source_timestamp') or None)
+    def _throttled(self, batches: list, now: int) -> list:
+        """Return the ``(topic, batch)`` pairs of a drain at ``now`` with the throttles applied.
+
+        A throttled topic keeps the first message of a drain that comes at least its period
+        after the last one in the bag (the rest of the drain would be 0 ns after it).
+        """
+        if not self._throttle:
+            return batches
+        kept = []
+        for topic, batch in batches:
+            period = self._throttle.get(topic)
+            if period is not None:
+                last = self._last_ns.get(topic)
+                if last is not None and now - last < period:
+                    self.throttled += len(batch)
+                    continue
+                self._last_ns[topic] = now
+                self.throttled += len(batch) - 1
+                batch = batch[:1]
+            kept.append((topic, batch))
+        return kept
 
     # -- services ---------------------------------------------------------------------------
 
@@ -192,7 +233,17 @@ class RecorderNode(CountedNode):
 
     def drain(self) -> int:
         """Write everything the subscriptions still hold (at the stop)."""
-        return sum(self._take(topic, sub, 2**62) for topic, sub in self._recorded.items())
+        drained = 0
+        while True:
+            taken = self._drain(BATCH)
+            drained += taken
+            if not taken:
+                return drained
+
+    def _release(self) -> None:
+        """Let go of the subscriptions' handles (held since each was created)."""
+        while self._held:
+            self._held.pop().__exit__(None, None, None)
 
     def finish(self) -> None:
         """Drain the subscriptions and finish the bag (summary, metadata.yaml); idempotent.
@@ -210,6 +261,8 @@ class RecorderNode(CountedNode):
             drained = self.drain()
         except Exception as exc:  # a subscription already gone: what was written stays
             self._say(f'warning: could not take the last messages: {exc}')
+        self._takers = []
+        self._release()
         self.writer.close()
         counts = self.writer.message_counts
         missing = [t for t in self.config.topics if t not in counts]
@@ -217,8 +270,8 @@ class RecorderNode(CountedNode):
             self._say(f'warning: never saw a publisher on {", ".join(missing)}.')
         self._say(f'bag finished: {self.folder.resolve()} ({sum(counts.values())} messages on '
                   f'{len(counts)} topics, {drained} of them taken at the stop, at most '
-                  f'{self.peak_rate} in one second of wall time; {self.throttled} kept out by '
-                  f'its throttle; '
+                  f'{self.peak_rate} in one second of wall time, {self.drain_s:.3f} s in its '
+                  f'drains; {self.throttled} kept out by its throttle; '
                   f'{len(self.writer.files)} file(s))')
 
     def _say(self, sentence: str) -> None:

@@ -1,7 +1,8 @@
 """Benchmark: one run of the robot protocol against its physical floor, in four forms.
 
-``python -m neony_ros.bench.end_to_end [--epochs 8] [--trials 10] [--onset 4] [--rounds 2]``
-runs the same fixed-seed run of each condition (no_elation, elation), in interleaved rounds:
+``python -m neony_ros.bench.end_to_end [--epochs 8] [--trials 10] [--onset 4] [--rounds 2]
+[--forms b0,c0,c,d]`` runs the same fixed-seed run of each condition (no_elation, elation), in
+interleaved rounds:
 
 (a) the physical floor: as many raw ``mj_step`` calls as the run took physics steps (its sim
     time over the timestep), on the same model, walking the gait: nothing but physics;
@@ -19,8 +20,10 @@ It prints wall time, trials per second and the real-time factor of each form, th
 (b)/(a) and (c)/(a) (targets 1.5 and 2.0), whether every form made the same choices trial for
 trial, the CPU seconds each node process of (c) used, and the graph's peak message rate
 during (c) from its bag (the recorder must keep up with it). ``--profile`` adds where the time
-of (b) and of (c) goes (cProfile grouped into physics, publishing, taking messages, executor,
-...; for (c) every node process profiles itself, see ``nodes/process.py`` NEONY_PROFILE_DIR).
+of (b), of (c) and of (d) goes (cProfile grouped into physics, publishing, taking messages,
+executor, ...; for (c) and (d) every node process profiles itself, see ``ros/process.py``
+NEONY_PROFILE_DIR), and the recorder's share of (d)'s busy time. ``--forms`` runs only some
+of the forms besides (a) and (b), which every round runs (the floor is (b)'s step count).
 Everything runs in a ROS domain of its own (loopback only) unless ``ROS_DOMAIN_ID`` is set.
 """
 
@@ -39,6 +42,9 @@ from neony_ros import names
 from neony_ros.bench.figures import record
 
 CONDITIONS = names.CONDITIONS[:2]  # no_elation and elation: the two the paper compares
+OPTIONAL_FORMS = ('b0', 'c0', 'c', 'd')
+#: The recorder's timer callbacks (their cumulative time is its share of a composed run).
+RECORDER_CALLBACKS = ('_drain_tick', 'flush_due', '_poll')
 
 
 def _experimenter(a, condition: str) -> dict:
@@ -117,12 +123,14 @@ def multi_process(a, condition: str, out: Path, k, executor: str = 'lean',
     log = (folder / 'logs' / ('container.log' if compose else 'recorder.log')).read_text(
         errors='replace')
     peak = re.search(r'at most (\d+) in one second of wall time', log)
+    drains = re.search(r'([\d.]+) s in its drains', log)
     if not summary.get('experiment_wall_time_s'):
         raise RuntimeError(f'{folder}: neony_launch did not time the experiment (it heard no '
                            '/experiment/trial before /experiment/done).')
     return {'wall_s': summary['experiment_wall_time_s'], 'total_s': wall,
             'startup_s': summary.get('startup_s'),
             'peak': int(peak.group(1)) if peak else None,
+            'drain_s': float(drains.group(1)) if drains else None,
             'sim_s': summary.get('sim_time_s'), 'choices': list(run.data.choices),
             'cpu_s': summary.get('cpu_s', {}), 'folder': folder, 'bag': folder / 'bag'}
 
@@ -171,6 +179,34 @@ def profile_table(profile) -> list:
     return [(k, v, v / total) for k, v in sorted(groups.items(), key=lambda kv: -kv[1])]
 
 
+def _profiled_run(a, tmp: Path, k: str, compose: bool = False) -> list:
+    """Run (c) (or (d)) once with every node process profiling itself; return the .prof files."""
+    from neony_ros.ros.process import PROFILE_DIR_ENV
+    folder = tmp / f'profiles-{k}'
+    os.environ[PROFILE_DIR_ENV] = str(folder)
+    try:
+        multi_process(a, a.conditions[-1], tmp, k, compose=compose)
+    finally:
+        del os.environ[PROFILE_DIR_ENV]
+    return sorted(str(f) for f in folder.glob('*.prof'))
+
+
+def recorder_share(profiles: list) -> tuple:
+    """Return (recorder s, busy s) of saved profiles.
+
+    The recorder's: its timer callbacks' cumulative time; busy: every function's own time
+    except waiting in rcl_wait.
+    """
+    stats = pstats.Stats(*profiles)
+    recorder = busy = 0.0
+    for (filename, _line, func), (_cc, _nc, tottime, cumtime, _callers) in stats.stats.items():
+        if filename.endswith('nodes/recorder.py') and func in RECORDER_CALLBACKS:
+            recorder += cumtime
+        if not _group(filename, func).startswith('waiting'):
+            busy += tottime
+    return recorder, busy
+
+
 def _parse(argv):
     """Parse the command line; a parser error for values the runs cannot take."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -181,8 +217,15 @@ def _parse(argv):
     p.add_argument('--rounds', type=int, default=2, help='interleaved rounds (median taken)')
     p.add_argument('--conditions', nargs='+', choices=CONDITIONS, default=list(CONDITIONS))
     p.add_argument('--timeout', type=float, default=1800.0, help='limit per run (s)')
-    p.add_argument('--profile', action='store_true', help='also profile form (b)')
+    p.add_argument('--profile', action='store_true',
+                   help='also profile forms (b), (c) and (d) (extra runs)')
+    p.add_argument('--forms', default=','.join(OPTIONAL_FORMS),
+                   help='comma-separated forms to run besides (a) and (b): '
+                   f'{",".join(OPTIONAL_FORMS)} (default: all)')
     a = p.parse_args(argv)
+    a.forms = [f for f in a.forms.split(',') if f]
+    if any(f not in OPTIONAL_FORMS for f in a.forms):
+        p.error(f'--forms takes some of {",".join(OPTIONAL_FORMS)}.')
     for name in ('epochs', 'trials', 'rounds'):
         if getattr(a, name) < 1:
             p.error(f'--{name} must be at least 1.')
@@ -202,40 +245,39 @@ def _measure(a):
         for k in range(a.rounds):
             for condition in a.conditions:
                 rec = results[condition]
-                b0 = in_process(a, condition, executor_class=SingleThreadedExecutor)
-                b = in_process(a, condition)
-                rec['a'].append(physics_floor_s(b['steps']))
-                c0 = multi_process(a, condition, Path(tmp), f'{k}-rclpy', executor='rclpy')
-                c = multi_process(a, condition, Path(tmp), k)
-                d = multi_process(a, condition, Path(tmp), f'{k}-composed', compose=True)
-                rec['b0'].append(b0)
-                rec['b'].append(b)
-                rec['c0'].append(c0)
-                rec['c'].append(c)
-                rec['d'].append(d)
+                runs = {}
+                if 'b0' in a.forms:
+                    runs['b0'] = in_process(a, condition, executor_class=SingleThreadedExecutor)
+                runs['b'] = in_process(a, condition)
+                rec['a'].append(physics_floor_s(runs['b']['steps']))
+                if 'c0' in a.forms:
+                    runs['c0'] = multi_process(a, condition, Path(tmp), f'{k}-rclpy',
+                                               executor='rclpy')
+                if 'c' in a.forms:
+                    runs['c'] = multi_process(a, condition, Path(tmp), k)
+                if 'd' in a.forms:
+                    runs['d'] = multi_process(a, condition, Path(tmp), f'{k}-composed',
+                                              compose=True)
+                for form, run in runs.items():
+                    rec[form].append(run)
                 same[condition].append(
-                    b['choices'] == c['choices'] == b0['choices'] == c0['choices']
-                    == d['choices'])
+                    all(r['choices'] == runs['b']['choices'] for r in runs.values()))
                 print(f'round {k + 1}/{a.rounds} {condition}: (a) {rec["a"][-1]:.2f} s, '
-                      f'(b0) {b0["wall_s"]:.2f} s, (b) {b["wall_s"]:.2f} s, '
-                      f'(c0) {c0["wall_s"]:.2f} s, (c) {c["wall_s"]:.2f} s, '
-                      f'(d) {d["wall_s"]:.2f} s', flush=True)
-        node_profiles, node_table = [], []
+                      + ', '.join(f'({f}) {r["wall_s"]:.2f} s' for f, r in runs.items()),
+                      flush=True)
+        node_profiles, node_table, composed = [], [], None
         if profile is not None:  # extra runs: the profiler's overhead stays out of the table
             in_process(a, a.conditions[-1], profile)
-            from neony_ros.ros.process import PROFILE_DIR_ENV
-            folder = Path(tmp) / 'profiles'
-            os.environ[PROFILE_DIR_ENV] = str(folder)
-            try:
-                multi_process(a, a.conditions[-1], Path(tmp), 'profiled')
-            finally:
-                del os.environ[PROFILE_DIR_ENV]
-            node_profiles = sorted(str(f) for f in folder.glob('*.prof'))
-            node_table = profile_table(node_profiles) if node_profiles else []
-        last = results[a.conditions[-1]]['c'][-1]
-        n_bag = bag_messages(last['bag'])
+            if 'c' in a.forms:
+                node_profiles = _profiled_run(a, Path(tmp), 'profiled')
+                node_table = profile_table(node_profiles) if node_profiles else []
+            if 'd' in a.forms:
+                composed = _profiled_run(a, Path(tmp), 'profiled-composed', compose=True)
+        last = (results[a.conditions[-1]]['c'] or results[a.conditions[-1]]['d'] or [None])[-1]
+        n_bag = bag_messages(last['bag']) if last else 0
+        composed = (profile_table(composed), recorder_share(composed)) if composed else None
 
-    return results, same, profile, node_profiles, node_table, last, n_bag
+    return results, same, profile, node_profiles, node_table, last, n_bag, composed
 
 
 def _print_forms(a, results, same) -> None:
@@ -256,6 +298,8 @@ def _print_forms(a, results, same) -> None:
                  ('(c) process per node + recorder', [r['wall_s'] for r in rec['c']]),
                  ('(d) composed (one process) + rec.', [r['wall_s'] for r in rec['d']])]
         for label, walls in forms:
+            if not walls:
+                continue  # a form not run (--forms)
             w = statistics.median(walls)
             ratios = sorted(x / y for x, y in zip(walls, rec['a']))
             print(f'{condition:<11} {label:<32} {w:8.2f} {trials / w:9.1f} {sim_s / w:7.1f} '
@@ -265,10 +309,12 @@ def _print_forms(a, results, same) -> None:
                 ratio = statistics.median(ratios)
                 record(f'{label[:3]} / (a), {condition}', ratio, f'<= {target:g}',
                        ratio <= target)
-        gain = statistics.median(x['wall_s'] / y['wall_s'] for x, y in zip(rec['c0'], rec['c']))
-        print(f'{condition:<11} (c0) / (c): {gain:.2f} (what LeanExecutor saves per process)')
-        print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; (b0), (b), (c0), '
-              '(c), (d) '
+        if rec['c0'] and rec['c']:
+            gain = statistics.median(x['wall_s'] / y['wall_s']
+                                     for x, y in zip(rec['c0'], rec['c']))
+            print(f'{condition:<11} (c0) / (c): {gain:.2f} (what LeanExecutor saves per process)')
+        run = ', '.join(f'({f})' for f in ('b0', 'b', 'c0', 'c', 'd') if rec[f])
+        print(f'{condition:<11} sim time {sim_s:.1f} s = {first["steps"]} steps; {run} '
               f'chose alike in {sum(same[condition])} of {len(same[condition])} rounds; '
               f'floor median {floor:.2f} s')
         startups = [r['startup_s'] for r in rec['c'] if r['startup_s'] is not None]
@@ -277,25 +323,35 @@ def _print_forms(a, results, same) -> None:
                   f'experimenter waiting for services): median {statistics.median(startups):.2f}'
                   f' s; the whole neony_launch run: median '
                   f'{statistics.median(r["total_s"] for r in rec["c"]):.2f} s')
+        drains = [(r['drain_s'], r['wall_s']) for r in rec['d'] if r['drain_s'] is not None]
+        if drains:
+            median_s = statistics.median(d for d, _ in drains)
+            share = statistics.median(100 * d / w for d, w in drains)
+            print(f"{condition:<11} (d) the recorder's drains (taking and writing, its whole "
+                  f"run): median {median_s:.3f} s, {share:.1f} % of the experiment's wall time")
         d_start = [r['startup_s'] for r in rec['d'] if r['startup_s'] is not None]
         if d_start:
             print(f'{condition:<11} (d) before its first trial: median '
                   f'{statistics.median(d_start):.2f} s; the whole run: median '
                   f'{statistics.median(r["total_s"] for r in rec["d"]):.2f} s')
-        cpu = rec['c'][-1]['cpu_s']
+        cpu = rec['c'][-1]['cpu_s'] if rec['c'] else None
         if cpu:
             print(f'{condition:<11} (c) CPU s per node: '
                   + ', '.join(f'{n} {s:.1f}' for n, s in sorted(cpu.items(), key=lambda x: -x[1]))
                   + f' (sum {sum(cpu.values()):.1f} s in {rec["c"][-1]["wall_s"]:.1f} s wall)')
 
 
-def _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag) -> None:
-    """Print the recorder's load and, with --profile, where (b) and (c) spend their time."""
-    peaks = [r['peak'] for rec in results.values() for r in rec['c'] if r['peak'] is not None]
-    print(f'recorder: {n_bag} messages in the last (c) bag ({a.conditions[-1]}), '
-          f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time; the graph\'s peak '
-          f'{max(peaks) if peaks else "?"} msg/s (most the recorder took in one wall second, '
-          'all (c) runs); recorder_throughput measures what it sustains with zero loss')
+def _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag,
+                    composed) -> None:
+    """Print the recorder's load and, with --profile, where (b), (c) and (d) spend their time."""
+    peaks = [r['peak'] for rec in results.values() for r in rec['c'] + rec['d']
+             if r['peak'] is not None]
+    if last is not None:
+        print(f'recorder: {n_bag} messages in the last recorded bag ({a.conditions[-1]}), '
+              f'{n_bag / last["wall_s"]:.0f} msg/s over its wall time; the graph\'s peak '
+              f'{max(peaks) if peaks else "?"} msg/s (most the recorder took in one wall '
+              'second, all (c) and (d) runs); recorder_throughput measures what it sustains '
+              'with zero loss')
     if profile is not None:
         print(f'\nwhere (b) spends its time ({a.conditions[-1]}, an extra run under cProfile, '
               'whose overhead inflates the Python shares):')
@@ -312,6 +368,16 @@ def _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag)
                 print(f'  {label:<44} {secs:7.2f} s  {100 * secs / total:5.1f} % of busy')
             for label, secs, _ in waiting:
                 print(f'  {label:<44} {secs:7.2f} s  (summed over the processes)')
+        if composed:
+            table, (rec_s, busy_s) = composed
+            print(f'\nwhere (d) spends its time ({a.conditions[-1]}, an extra composed run under '
+                  'cProfile):')
+            for label, secs, _ in table:
+                if not label.startswith('waiting'):
+                    print(f'  {label:<44} {secs:7.2f} s  {100 * secs / (busy_s or 1):5.1f} % '
+                          'of busy')
+            print(f'  the recorder (its timers: {", ".join(RECORDER_CALLBACKS)}, cumulative): '
+                  f'{rec_s:.2f} s of {busy_s:.2f} s busy = {100 * rec_s / (busy_s or 1):.1f} %')
 
 
 def main(argv=None) -> int:
@@ -319,11 +385,11 @@ def main(argv=None) -> int:
     a = _parse(argv)
     from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults(own_domain=True)
-    results, same, profile, node_profiles, node_table, last, n_bag = _measure(a)
+    results, same, profile, node_profiles, node_table, last, n_bag, composed = _measure(a)
     _print_forms(a, results, same)
-    _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag)
+    _print_profiles(a, results, profile, node_profiles, node_table, last, n_bag, composed)
     if not all(all(v) for v in same.values()):
-        print('error: (b0), (b), (c0), (c) and (d) made different choices for the same seed.',
+        print('error: the forms made different choices for the same seed.',
               file=sys.stderr)
         return 1
     return 0

@@ -113,3 +113,20 @@ def test_the_next_run_starts_while_the_run_before_stops(tmp_path, capsys):
     first_done = lines.index(next(x for x in lines if ' done in domain ' in x))
     # The third run was handed out when a run's experiment ended, before that run had stopped.
     assert third < first_done, lines
+
+
+def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experiment_is_over(
+        tmp_path):
+    from neony_ros.launch.run import run_one
+
+    events, stops = [], []
+    locks = _free_domains(1)
+    try:
+        run_one(_spec(0, tmp_path, domain_id=next(iter(locks))), progress=events.append,
+                stopping=lambda: stops.append(len(events)))
+    finally:
+        for lock in locks.values():
+            lock.close()
+    assert [e['epoch'] for e in events] == [1, 2]
+    assert all(set(e) == {'run', 'epoch', 'epochs', 'domain'} for e in events), events
+    assert stops == [2]  # once, after the last epoch had started

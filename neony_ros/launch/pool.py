@@ -79,8 +79,12 @@ class Watch:
 
     def run(self, spec: RunSpec, say) -> Path:
         """:func:`run_one` in this watch's domain; moved and retried once when it is busy."""
+        def stopping():
+            say({'run': spec.name, 'experiment_done': True})
+
         try:
-            return run_one(replace(spec, domain_id=self.domain), progress=say, watch=self.probe)
+            return run_one(replace(spec, domain_id=self.domain), progress=say, watch=self.probe,
+                           stopping=stopping)
         except DomainBusy as exc:
             busy = (f'ROS_DOMAIN_ID={self.domain} shows another graph (node(s) '
                     f'{", ".join(exc.seen)} visible)')
@@ -93,7 +97,7 @@ class Watch:
         self.probe = self._probe_class('neony_launch', domain)
         say({'run': spec.name, 'moved': domain, 'why': busy})
         return run_one(replace(spec, domain_id=domain, force=True), progress=say,
-                       watch=self.probe)
+                       watch=self.probe, stopping=stopping)
 
     def close(self) -> None:
         """Close the probe and give up a domain claimed here."""
@@ -120,8 +124,6 @@ class Progress:
 
     def event(self, ev: dict) -> None:
         """Take an event of a run (an epoch started, or a run ended) and show it."""
-        if 'epoch' not in ev and not ev.get('end'):  # its experiment is over, or it moved
-            return
         if ev.get('end'):
             self.done_runs += 1
             spec_epochs = self.epochs.get(ev['run'], 0)

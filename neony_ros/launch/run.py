@@ -48,12 +48,12 @@ LEAVE_S = 3.0
 
 
 def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None,
-            watch=None) -> Path:
+            watch=None, stopping: Optional[Callable[[], None]] = None) -> Path:
     """Run one (protocol, condition, seed) as a whole graph; return its folder.
 
     No state is shared with the caller: everything comes from ``spec`` and goes to the folder
-    (and the optional ``progress`` callback, which gets plain dicts: an epoch's start, and
-    ``{'run', 'experiment_done': True}`` when only the stop is left). Raises
+    (and the optional ``progress`` callback, which gets a plain dict at each epoch's start;
+    ``stopping()`` is called once the experiment is over and only the stop is left). Raises
     :class:`DomainBusy` when the domain already has nodes of the graph, :class:`RunFailed`
     naming the node when one dies, and lets KeyboardInterrupt through after the same ordered
     stop (the bag is finalised either way).
@@ -88,7 +88,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None,
 
     def session_on(p, kept):
         return RunSession(spec=spec, probe=p, folder=folder, params=params, domain=domain,
-                          progress=progress, kept=kept,
+                          progress=progress, stopping=stopping, kept=kept,
                           launcher=Launcher(params_path, domain_id=domain,
                                             log_dir=folder / 'logs'))
 
@@ -114,6 +114,7 @@ class RunSession:
     domain: int
     launcher: Launcher
     progress: Optional[Callable[[dict], None]] = None
+    stopping: Optional[Callable[[], None]] = None  # called once the experiment is over
     kept: bool = False       # the probe is the caller's (a run set's): not closed at the end
     data: object = None      # RunData, the run's trials as this launcher hears them
     readers: dict = field(default_factory=dict)
@@ -212,8 +213,8 @@ def _await_done(session: RunSession) -> None:
             raise RunFailed(f'{spec.name}: no experiment progress for {stall_s:g} s '
                             f'(epoch {data.epoch}).')
     session.t_done = time.monotonic()
-    if session.progress is not None:  # only the stop is left: a run set may start the next
-        session.progress({'run': spec.name, 'experiment_done': True})
+    if session.stopping is not None:  # only the stop is left: a run set may start the next
+        session.stopping()
     # /experiment/done can overtake the last trial's messages in the executor's queue:
     # take what is still pending until every topic agrees (bounded).
     spin_until(data.consistent, 2.0)

@@ -55,6 +55,26 @@ def launch(out: Path, a, jobs: int, form: str = 'processes') -> tuple:
     return wall, cpu
 
 
+_RAW_LOOP = ('from neony_ros.bench.end_to_end import physics_floor_s; physics_floor_s(2000); '
+             'print(physics_floor_s({steps}))')
+
+
+def machine_speedup(jobs: int, steps: int = 100_000) -> float:
+    """Return what ``jobs`` raw mj_step loops at once do, in units of one loop alone.
+
+    The sum of their rates over the rate of one alone: ``jobs`` on idle cores. A shared VM's
+    cores slow each other (a host's hyper-threads, neighbours): a run set cannot beat this, so
+    it is measured beside each round.
+    """
+    def loops(n):
+        procs = [subprocess.Popen([sys.executable, '-c', _RAW_LOOP.format(steps=steps)],
+                                  stdout=subprocess.PIPE, text=True) for _ in range(n)]
+        return [float(proc.communicate()[0]) for proc in procs]
+
+    alone = loops(1)[0]
+    return sum(alone / t for t in loops(jobs))
+
+
 def choices(out: Path) -> dict:
     """Each run's choice counts per epoch, from its summary.json."""
     return {p.parent.name: [e['choices'] for e in json.loads(p.read_text())['per_epoch']]
@@ -86,10 +106,15 @@ def main(argv=None) -> int:
     levels = sorted({1, 2, cores})
     walls = {(form, jobs): [] for form in forms for jobs in levels}
     cpus = {key: [] for key in walls}
+    machine = {jobs: [] for jobs in levels if jobs > 1}
     same = True
     with tempfile.TemporaryDirectory(prefix='neony-jobs-') as tmp:
         for k in range(a.rounds):
             seen = {}
+            for jobs in machine:
+                machine[jobs].append(machine_speedup(min(jobs, cores)))
+                print(f'round {k + 1}/{a.rounds}: the machine: {min(jobs, cores)} raw mj_step '
+                      f'loops at once give {machine[jobs][-1]:.2f} loops alone', flush=True)
             order = [(form, jobs) for form in forms for jobs in levels]
             for form, jobs in order if k % 2 == 0 else order[::-1]:
                 out = Path(tmp) / f'round{k}-{form}-jobs{jobs}'
@@ -110,6 +135,10 @@ def main(argv=None) -> int:
     print(f'\n{2 * a.seeds} runs (elation and no_elation x {a.seeds} seeds, {a.epochs} epochs x '
           f'{a.trials} trials, recording), {cores} CPUs; median of {a.rounds} rounds')
     label = f', {a.label}' if a.label else ''
+    for jobs, values in machine.items():
+        print(f'the machine: {min(jobs, cores)} CPU-bound processes at once (raw mj_step) run '
+              f'{statistics.median(values):.2f} times one alone (rounds '
+              f'{min(values):.2f}-{max(values):.2f}): no run set can beat it')
     for form in forms:
         _print_form(form, levels, walls, cpus, label)
     if 'processes' in forms and 'composed' in forms:

@@ -130,3 +130,20 @@ def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experimen
     assert [e['epoch'] for e in events] == [1, 2]
     assert all(set(e) == {'run', 'epoch', 'epochs', 'domain'} for e in events), events
     assert stops == [2]  # once, after the last epoch had started
+
+
+def test_a_worker_runs_one_run_after_another_in_its_domain_without_taking_it_for_busy(
+        tmp_path, capsys):
+    locks = _free_domains(2)
+    try:
+        code = run_all([_spec(k, tmp_path) for k in range(4)], jobs=2, domains=list(locks))
+    finally:
+        for lock in locks.values():
+            lock.close()
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert 'moves to' not in out and 'already has a running graph' not in out, out
+    domains = [json.loads((tmp_path / f'robot-no_elation-seed{k}' / 'summary.json')
+                          .read_text())['domain_id'] for k in range(4)]
+    # Four runs in two domains: a domain held a run after another, watched by the same probe.
+    assert set(domains) <= set(locks), domains

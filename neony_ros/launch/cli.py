@@ -43,7 +43,7 @@ from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
 from neony_ros.params import UsageError
 from neony_ros.paths import default_params_file
-from neony_ros.ros.env import apply_ros_defaults
+from neony_ros.ros.env import apply_ros_defaults, caller_domain
 
 
 def _parse_set(values: Sequence[str], parser) -> dict:
@@ -346,7 +346,7 @@ def main(argv=None) -> int:
                      'node parameters.')
     args.out = args.out or Path('runs')
     specs = build_specs(args, parser)
-    caller = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    caller = caller_domain()
     try:
         if args.engine == 'ray':  # a worker elsewhere has another working directory
             specs = [replace(s, out=str(Path(s.out).resolve()),

@@ -1,7 +1,6 @@
 """``--trials`` and supervision mode: start the graph without an experiment, drive trials."""
 
 from dataclasses import dataclass
-import os
 from pathlib import Path
 import shutil
 import signal
@@ -31,7 +30,7 @@ from neony_ros.launch.spec import nodes_up, viewer_line
 from neony_ros.names import RECORDED_EVENTS
 from neony_ros.params import UsageError
 from neony_ros.paths import default_params_file
-from neony_ros.ros.env import dds_scope
+from neony_ros.ros.env import caller_domain, dds_scope
 
 
 def quick_look_schedule(n: int, params: dict, seed: Optional[int]) -> tuple:
@@ -268,7 +267,7 @@ def plan_session(args, overrides=None) -> Session:
     if args.view:  # the viewer follows sim time as the other nodes do
         node_section(params, 'viewer')['use_sim_time'] = True
     session = Session(wanted, installed, params, Path(params_file),
-                      int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+                      caller_domain())
     folder = None
     if 'recorder_node' in wanted and 'recorder_node' in installed:
         folder = Path(args.out) / f'trials-seed{args.seed if args.seed is not None else 0}'
@@ -344,7 +343,7 @@ def run_graph(args, extra, overrides=None) -> int:
     UsageError (one sentence) for a node that is not one or a folder that exists; the exit
     status otherwise. ``overrides`` as :func:`plan_session`.
     """
-    busy = domain_check(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    busy = domain_check(caller_domain())
     if busy:
         print(f'neony_launch: {busy}', file=sys.stderr)
         return 2

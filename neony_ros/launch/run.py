@@ -2,7 +2,6 @@
 
 from dataclasses import asdict, dataclass, field
 import json
-import os
 from pathlib import Path
 import shutil
 import signal
@@ -74,8 +73,7 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None,
     params_path = folder / 'params.yaml'
     params = effective_params(spec, bag_dir)
     params_path.write_text(params_header(spec) + yaml.safe_dump(params, sort_keys=False))
-    domain = spec.domain_id if spec.domain_id is not None else int(
-        os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    domain = spec.domain
     installed = installed_executables()
     wanted = [n.executable for n in GRAPH if spec.record or n.executable != 'recorder_node'] + (
         [VIEWER.executable] if spec.view else [])

@@ -7,6 +7,7 @@ from typing import Optional, Sequence
 
 from neony_ros.config.files import given, node_section, read_params_file
 from neony_ros.config.registry import GRAPH, GRAPH_NAMES, VIEWER
+from neony_ros.ros.env import caller_domain
 
 ENGINES = ('local', 'ray')  # what runs a run set: the process pool here, or Ray tasks
 DISCOVERY_S = 1.0       # how long to look for a graph already on the domain (loopback: <= 0.6 s)
@@ -45,6 +46,11 @@ class RunSpec:
     view: bool = False                   # --view: start viewer_node beside the graph
     viewer_port: Optional[int] = None    # the port the launcher chose for it (--jobs > 1)
     compose: bool = False                # --compose: every node in one process
+
+    @property
+    def domain(self) -> int:
+        """The ROS domain the run uses: ``domain_id``, else the caller's ``ROS_DOMAIN_ID``."""
+        return self.domain_id if self.domain_id is not None else caller_domain()
 
     @property
     def name(self) -> str:

@@ -19,6 +19,11 @@ DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'neony_ros-domains'
 _OWN_DOMAIN_LOCKS: list = []  # this process's claim, held until it exits
 
 
+def caller_domain(environ=os.environ) -> int:
+    """Return the ROS domain this process was started in (``ROS_DOMAIN_ID``; unset or empty: 0)."""
+    return int(environ.get('ROS_DOMAIN_ID', '0') or 0)
+
+
 def lock_domain(domain: int):
     """Return an open lock file that claims ``domain`` on this host, or None if it is taken."""
     DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)

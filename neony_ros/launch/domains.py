@@ -24,15 +24,24 @@ def probe_domains(candidates: Sequence[int], wait_s: float = DISCOVERY_S) -> Dic
                 for domain, p in probes.items()}
 
 
+def _search_order(avoid=()) -> list:
+    """Return the host's domains in the order this process tries them, ``avoid`` left out.
+
+    The order starts at a place that depends on the pid, so that launchers started together
+    try different ones first.
+    """
+    start = os.getpid() % len(DOMAIN_RANGE)
+    order = (DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE)))
+    return [d for d in order if d not in avoid]
+
+
 def pick_domains(n: int, avoid: int) -> list:
     """``n`` domains with no node visible, starting at a place that depends on the pid.
 
     Each is also claimed on this host (:func:`lock_domain`) for as long as this process
     lives, so that Ray tasks or another launcher on the host do not take it meanwhile.
     """
-    start = os.getpid() % len(DOMAIN_RANGE)
-    order = [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
-    order = [d for d in order if d != avoid]
+    order = _search_order((avoid,))
     chosen = []
     for i in range(0, len(order), n + 2):
         locks = {d: lock for d in order[i:i + n + 2] if (lock := lock_domain(d))}
@@ -57,11 +66,9 @@ def lock_domains(n: int, avoid: int) -> list:
     other workers import (a look here would be one more second before any run): a domain that
     shows another program's nodes is then left for another (``pool.Watch``).
     """
-    start = os.getpid() % len(DOMAIN_RANGE)
     chosen = []
-    for i in range(len(DOMAIN_RANGE)):
-        domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
-        if domain != avoid and (lock := lock_domain(domain)):
+    for domain in _search_order((avoid,)):
+        if lock := lock_domain(domain):
             chosen.append(domain)
             _HELD_DOMAINS.append(lock)
             if len(chosen) == n:
@@ -76,11 +83,7 @@ def claim_domain(avoid=()) -> tuple:
     Two runs on one host never share a domain: each holds its domain's lock while it runs,
     and a locked domain must still show no node (another program may use it without locks).
     """
-    start = os.getpid() % len(DOMAIN_RANGE)
-    order = [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
-    for domain in order:
-        if domain in avoid:
-            continue
+    for domain in _search_order(avoid):
         lock = lock_domain(domain)
         if lock is None:
             continue

@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 from tqdm import tqdm
 
 from neony_ros.launch.domains import claim_domain
+from neony_ros.launch.probe import Probe
 from neony_ros.launch.processes import die_with_parent, INTERRUPT_GRACE_S
 from neony_ros.launch.run import exit_status, run_one, say_bag
 from neony_ros.launch.spec import (
@@ -22,6 +23,7 @@ from neony_ros.launch.spec import (
     RunSpec,
     viewer_endpoint,
 )
+from neony_ros.ros.env import apply_ros_defaults
 
 
 def _worker(tasks, events, domain: int) -> None:  # pragma: no cover - a child process
@@ -67,11 +69,7 @@ class Watch:
     """
 
     def __init__(self, domain: int):
-        from neony_ros.launch.probe import Probe
-        from neony_ros.ros.env import apply_ros_defaults
-
-        apply_ros_defaults()
-        self._probe_class = Probe
+        apply_ros_defaults()  # before the probe starts DDS
         self.domain = domain
         self.probe = Probe('neony_launch', domain)
         self.taken = {domain}  # domains this watch held or found busy: not tried again
@@ -94,7 +92,7 @@ class Watch:
             self.lock.close()
         self.domain, self.lock = domain, lock
         self.taken.add(domain)
-        self.probe = self._probe_class('neony_launch', domain)
+        self.probe = Probe('neony_launch', domain)
         say({'run': spec.name, 'moved': domain, 'why': busy})
         return run_one(replace(spec, domain_id=domain, force=True), progress=say,
                        watch=self.probe, stopping=stopping)
@@ -258,15 +256,11 @@ def _run_in_turn(specs, progress, finished, failures) -> int:
     One probe watches the domain for the whole set: only the first run looks at it for
     discovery's second.
     """
-    from neony_ros.launch.probe import Probe
-    from neony_ros.ros.env import apply_ros_defaults
-
-    apply_ros_defaults()
+    apply_ros_defaults()  # before the probe starts DDS
     watch = None
     try:
         for spec in specs:
-            domain = spec.domain_id if spec.domain_id is not None else int(
-                os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+            domain = spec.domain
             if watch is None or watch.domain_id != domain:
                 if watch is not None:
                     watch.close()

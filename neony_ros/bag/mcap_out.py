@@ -169,20 +169,14 @@ class McapOut:
         return i, spent
 
     def _note(self, channel: int, log_time: int, count: int) -> None:
-        if self._message_count == 0:
-            self._start = log_time
-        elif log_time < self._start:
-            self._start = log_time
-        if log_time > self._end:
-            self._end = log_time
+        """Count ``count`` messages of ``channel`` at ``log_time`` in the file and the chunk."""
+        self._start = min(self._start, log_time) if self._message_count else log_time
+        self._end = max(self._end, log_time)
         self._message_count += count
         self._counts[channel] = self._counts.get(channel, 0) + count
-        if self._chunk_messages == 0:
-            self._chunk_start = log_time
-        elif log_time < self._chunk_start:
-            self._chunk_start = log_time
-        if log_time > self._chunk_end:
-            self._chunk_end = log_time
+        self._chunk_start = (min(self._chunk_start, log_time) if self._chunk_messages
+                             else log_time)
+        self._chunk_end = max(self._chunk_end, log_time)
         self._chunk_messages += count
 
     def end_chunk(self) -> None:

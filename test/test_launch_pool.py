@@ -1,5 +1,6 @@
 """The local pool (``--jobs`` > 1): how many runs go at once, overlapping starts, busy domains."""
 
+from contextlib import contextmanager
 import json
 from pathlib import Path
 
@@ -59,31 +60,38 @@ def test_the_worker_idle_longest_gets_the_next_run():
     assert running['robot-no_elation-seed0'].domain == 31
 
 
+@contextmanager
 def _free_domains(n):
-    """``n`` domains locked for this test (the pool is handed them; nobody else takes them)."""
+    """Yield ``n`` domains locked for the test; release them at the end.
+
+    The pool is handed them, and nobody else takes them meanwhile.
+    """
     locks = {}
-    for domain in DOMAIN_RANGE:
-        if len(locks) == n:
-            break
-        lock = lock_domain(domain)
-        if lock is not None:
-            locks[domain] = lock
-    return locks
+    try:
+        for domain in DOMAIN_RANGE:
+            if len(locks) == n:
+                break
+            lock = lock_domain(domain)
+            if lock is not None:
+                locks[domain] = lock
+        yield list(locks)
+    finally:
+        for lock in locks.values():
+            lock.close()
 
 
 def test_a_domain_another_graph_holds_is_left_and_the_run_finishes_in_another(tmp_path, capsys):
-    locks = _free_domains(2)
-    busy, free = list(locks)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=busy, signal_handler_options=SignalHandlerOptions.NO)
-    squatter = rclpy.create_node('decision', context=context)
-    try:
-        code = run_all([_spec(0, tmp_path), _spec(1, tmp_path)], jobs=2, domains=[busy, free])
-    finally:
-        squatter.destroy_node()
-        rclpy.try_shutdown(context=context)
-        for lock in locks.values():
-            lock.close()
+    with _free_domains(2) as (busy, free):
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=busy,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        squatter = rclpy.create_node('decision', context=context)
+        try:
+            code = run_all([_spec(0, tmp_path), _spec(1, tmp_path)], jobs=2,
+                           domains=[busy, free])
+        finally:
+            squatter.destroy_node()
+            rclpy.try_shutdown(context=context)
     out = capsys.readouterr().out
     assert code == 0, out
     moved = [line for line in out.splitlines() if 'moves to' in line]
@@ -100,12 +108,8 @@ def test_a_domain_another_graph_holds_is_left_and_the_run_finishes_in_another(tm
 
 
 def test_the_next_run_starts_while_the_run_before_stops(tmp_path, capsys):
-    locks = _free_domains(3)
-    try:
-        code = run_all([_spec(k, tmp_path) for k in range(3)], jobs=2, domains=list(locks))
-    finally:
-        for lock in locks.values():
-            lock.close()
+    with _free_domains(3) as domains:
+        code = run_all([_spec(k, tmp_path) for k in range(3)], jobs=2, domains=domains)
     lines = capsys.readouterr().out.splitlines()
     assert code == 0, lines
     third = lines.index(next(x for x in lines if x.startswith(
@@ -120,13 +124,9 @@ def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experimen
     from neony_ros.launch.run import run_one
 
     events, stops = [], []
-    locks = _free_domains(1)
-    try:
-        run_one(_spec(0, tmp_path, domain_id=next(iter(locks))), progress=events.append,
+    with _free_domains(1) as (domain,):
+        run_one(_spec(0, tmp_path, domain_id=domain), progress=events.append,
                 stopping=lambda: stops.append(len(events)))
-    finally:
-        for lock in locks.values():
-            lock.close()
     assert [e['epoch'] for e in events] == [1, 2]
     assert all(set(e) == {'run', 'epoch', 'epochs', 'domain'} for e in events), events
     assert stops == [2]  # once, after the last epoch had started
@@ -134,16 +134,12 @@ def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experimen
 
 def test_a_worker_runs_one_run_after_another_in_its_domain_without_taking_it_for_busy(
         tmp_path, capsys):
-    locks = _free_domains(2)
-    try:
-        code = run_all([_spec(k, tmp_path) for k in range(4)], jobs=2, domains=list(locks))
-    finally:
-        for lock in locks.values():
-            lock.close()
+    with _free_domains(2) as held:
+        code = run_all([_spec(k, tmp_path) for k in range(4)], jobs=2, domains=held)
     out = capsys.readouterr().out
     assert code == 0, out
     assert 'moves to' not in out and 'already has a running graph' not in out, out
     domains = [json.loads((tmp_path / f'robot-no_elation-seed{k}' / 'summary.json')
                           .read_text())['domain_id'] for k in range(4)]
     # Four runs in two domains: a domain held a run after another, watched by the same probe.
-    assert set(domains) <= set(locks), domains
+    assert set(domains) <= set(held), domains

@@ -366,14 +366,23 @@ def test_qos_profiles_survive_the_trip_through_the_bag_form():
 
 
 
-def test_a_throttled_topic_is_recorded_at_most_at_its_rate_in_the_recorders_clock(graph,
-                                                                                  tmp_path):
+def _throttled_fast_and_slow(graph, tmp_path):
+    """Return a sim-time recorder of /fast (throttled to 2 Hz) and /slow, and its publishers.
+
+    The probe's publishers of /clock, /fast and /slow, each matched to the recorder.
+    """
     rec = recorder_node(graph, tmp_path / 'bag', topics=['/fast', '/slow'], use_sim_time=True,
                         throttle='/fast=2')
     clock = graph.probe.create_publisher(Clock, ifc.CLOCK.name, ifc.CLOCK.qos)
     fast = graph.probe.create_publisher(Float64, '/fast', ifc.EVENTS)
     slow = graph.probe.create_publisher(Float64, '/slow', ifc.EVENTS)
     matched(graph, [clock, fast, slow], 1)
+    return rec, clock, fast, slow
+
+
+def test_a_throttled_topic_is_recorded_at_most_at_its_rate_in_the_recorders_clock(graph,
+                                                                                  tmp_path):
+    rec, clock, fast, slow = _throttled_fast_and_slow(graph, tmp_path)
     sent = 0
     for k in range(21):  # 2 s of sim time in 0.1 s steps, one message per topic per step
         msg = Clock()
@@ -394,12 +403,7 @@ def test_a_throttled_topic_is_recorded_at_most_at_its_rate_in_the_recorders_cloc
 
 def test_one_clock_reading_per_drain_logs_and_throttles_every_message_taken_alike(graph,
                                                                                 tmp_path):
-    rec = recorder_node(graph, tmp_path / 'bag', topics=['/fast', '/slow'], use_sim_time=True,
-                        throttle='/fast=2')
-    clock = graph.probe.create_publisher(Clock, ifc.CLOCK.name, ifc.CLOCK.qos)
-    fast = graph.probe.create_publisher(Float64, '/fast', ifc.EVENTS)
-    slow = graph.probe.create_publisher(Float64, '/slow', ifc.EVENTS)
-    matched(graph, [clock, fast, slow], 1)
+    rec, clock, fast, slow = _throttled_fast_and_slow(graph, tmp_path)
     msg = Clock()
     msg.clock.sec = 7
     clock.publish(msg)

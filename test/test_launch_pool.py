@@ -45,11 +45,14 @@ def test_at_most_jobs_runs_start_or_experiment_at_once_and_a_stopping_run_frees_
         'robot-no_elation-seed2'].domain  # a run goes to its worker's domain
 
 
-def test_a_failure_stops_the_hand_out():
+def test_a_failed_run_stops_the_hand_out_only_with_fail_fast():
+    failed = ['robot-x: it failed.']
     workers = [Slot(_Alive(), _Tasks(), domain) for domain in (30, 31)]
     pending, running = [_spec(0)], {}
-    _start_next(pending, workers, 2, running, failures=['robot-x: it failed.'])
+    _start_next(pending, workers, 2, running, failures=failed, fail_fast=True)
     assert not running and len(pending) == 1
+    _start_next(pending, workers, 2, running, failures=failed)  # a run's failure is its own
+    assert list(running) == ['robot-no_elation-seed0'] and not pending
 
 
 def test_the_worker_idle_longest_gets_the_next_run():

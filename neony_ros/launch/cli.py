@@ -39,7 +39,8 @@ from neony_ros.launch.pool import run_all
 from neony_ros.launch.processes import interrupted_inside_rclpy, on_stop_signal, say_interrupted
 from neony_ros.launch.quicklook import run_graph
 from neony_ros.launch.ray_engine import import_ray, on_loopback, RAY_INSTALL, run_ray
-from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
+from neony_ros.launch.resume import plan_resume, why_not_kept
+from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec, set_end_line
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
 from neony_ros.params import UsageError
 from neony_ros.paths import default_params_file
@@ -102,6 +103,7 @@ OPTION_MODES = {
     'condition': RUNS, 'group': RUNS, 'seeds': RUNS, 'seed0': RUNS, 'epochs': RUNS,
     'trials_per_epoch': RUNS, 'onset_epoch': RUNS, 'elation_from_epoch': RUNS, 'sweep': RUNS,
     'jobs': RUNS, 'engine': RUNS, 'ray_address': RUNS, 'compose': RUNS, 'no_report': RUNS,
+    'resume': RUNS, 'fail_fast': RUNS,
     'trials': QUICK, 'seed': QUICK, 'nodes': QUICK,
 }
 #: Where an option of the runs mode is not given: its value (the parser's defaults are None,
@@ -228,8 +230,11 @@ def build_specs(args, parser) -> list:
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         parser.error('two runs would share a folder; give each condition or group once.')
+    if args.resume and args.force:
+        parser.error('--resume keeps the finished runs and --force replaces every run; give '
+                     'one of the two.')
     taken = [str(Path(s.out) / s.name) for s in specs if (Path(s.out) / s.name).exists()]
-    if taken and not args.force:  # before any run: a set must not stop half-way for this
+    if taken and not (args.force or args.resume):  # before any run: not half-way through
         more = f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''
         parser.error(f'{taken[0]} already exists{more}; remove it, choose another --out, or '
                      'pass --force to replace it.')
@@ -275,6 +280,12 @@ def make_parser() -> argparse.ArgumentParser:
                         help='folder of the run folders and the report (default runs); '
                              '--trials mode: record the trials into OUT/trials-seed<k>/bag')
     parser.add_argument('--force', action='store_true', help='replace existing run folders')
+    parser.add_argument('--resume', action='store_true',
+                        help='finish a set cut short: keep the runs that finished (summary and '
+                             'bag checked), run the others again from scratch')
+    parser.add_argument('--fail-fast', action='store_true',
+                        help='stop the set at its first failed run (default: the set goes on '
+                             'and its last line lists the failed runs)')
     parser.add_argument('--no-record', action='store_true', help='do not start the recorder')
     parser.add_argument('--view', action='store_true',
                         help='start viewer_node with each run: the graph live in Foxglove or '
@@ -346,6 +357,56 @@ def main(argv=None) -> int:
                      'node parameters.')
     args.out = args.out or Path('runs')
     specs = build_specs(args, parser)
+    to_run = specs
+    if args.resume:
+        try:
+            kept, again = plan_resume(specs)
+        except UsageError as exc:
+            parser.error(str(exc))
+        say_resume(kept, again)
+        to_run = [spec for spec, _ in again]
+    failures = []
+    code = 0
+    if to_run:
+        code, go_on = _run_set(args, to_run, failures)
+        if not go_on:
+            return code
+    done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
+            .exists()]
+    if not args.no_report and not args.no_record and done:
+        from neony_ros.analysis.report import write_report
+        report_dir = Path(args.out) / 'report'
+        try:
+            written = write_report(done, report_dir)
+            print(f'neony_launch: report: {report_dir} ({len(written)} files)', flush=True)
+        except UsageError as exc:  # e.g. no run finished: nothing to report
+            print(f'neony_launch: no report: {exc}', file=sys.stderr, flush=True)
+        except Exception as exc:
+            print(f'neony_launch: the report failed: {exc}', file=sys.stderr)
+            code = code or 1
+    if failures:  # the set's last line: every failed run and why
+        failed = {f.run for f in failures}
+        left = [s for s in to_run if args.fail_fast and s.name not in failed
+                and why_not_kept(s) is not None]  # --fail-fast: stopped or never started
+        print(set_end_line(failures, len(specs), len(left)), file=sys.stderr, flush=True)
+        code = code or 1
+    return code
+
+
+def say_resume(kept, again) -> None:
+    """Say what ``--resume`` keeps and what it runs again (one line each run again)."""
+    print(f'neony_launch: --resume: {len(kept)} of {len(kept) + len(again)} run(s) finished '
+          f'and kept (summary.json and bag checked); {len(again)} to run again.', flush=True)
+    for spec, why in again:
+        print(f'neony_launch: --resume: {spec.name} runs again: {why}.', flush=True)
+
+
+def _run_set(args, specs, failures) -> tuple:
+    """Run the specs with the chosen engine; ``(exit code, whether the set went its way)``.
+
+    False: the set was interrupted (Ctrl-C) or could not start; the code is the command's.
+    Each failed run is appended to ``failures``.
+    """
     caller = caller_domain()
     try:
         if args.engine == 'ray':  # a worker elsewhere has another working directory
@@ -368,29 +429,18 @@ def main(argv=None) -> int:
             where = f' (ROS_DOMAIN_ID={s.domain_id})' if s.domain_id is not None else ''
             print(f'neony_launch: {s.name} -> {Path(s.out) / s.name}{where}', flush=True)
         if args.engine == 'ray':
-            code = run_ray(specs, args.jobs, args.ray_address)
-        else:
-            code = run_all(specs, args.jobs, domains if args.jobs > 1 else ())
+            return run_ray(specs, args.jobs, args.ray_address, fail_fast=args.fail_fast,
+                           failures=failures), True
+        return run_all(specs, args.jobs, domains if args.jobs > 1 else (),
+                       fail_fast=args.fail_fast, failures=failures), True
     except RunFailed as exc:
         if not interrupted_inside_rclpy():
             print(f'neony_launch: {exc}', file=sys.stderr)
-            return 1
-        return say_interrupted(specs)
+            return 1, False
+        return say_interrupted(specs), False
     except Exception:
         if not interrupted_inside_rclpy():
             raise
-        return say_interrupted(specs)
+        return say_interrupted(specs), False
     except KeyboardInterrupt:
-        return say_interrupted(specs)
-    done = [Path(s.out) / s.name for s in specs if (Path(s.out) / s.name / 'summary.json')
-            .exists()]
-    if not args.no_report and not args.no_record and done:
-        from neony_ros.analysis.report import write_report
-        report_dir = Path(args.out) / 'report'
-        try:
-            written = write_report(done, report_dir)
-            print(f'neony_launch: report: {report_dir} ({len(written)} files)', flush=True)
-        except Exception as exc:
-            print(f'neony_launch: the report failed: {exc}', file=sys.stderr)
-            code = code or 1
-    return code
+        return say_interrupted(specs), False

@@ -19,6 +19,7 @@ from neony_ros.launch.run import exit_status, run_one, say_bag
 from neony_ros.launch.spec import (
     DomainBusy,
     effective_params,
+    Failure,
     RunFailed,
     RunSpec,
     viewer_endpoint,
@@ -182,8 +183,13 @@ def with_viewer_port(spec: RunSpec, taken: Sequence[int]) -> RunSpec:
         raise RunFailed(f'{spec.name}: {exc}') from None
 
 
-def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) -> int:
+def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = (),
+            fail_fast: bool = False, failures: Optional[list] = None) -> int:
     """Run every spec, ``jobs`` at a time; print where each bag is; return an exit code.
+
+    A run that fails is said in one sentence and the set goes on with the rest (``fail_fast``:
+    the set stops at its first failure, the runs not started stay so); each failure is
+    appended to ``failures`` (a :class:`Failure`), for the set's last line.
 
     With ``jobs`` > 1 a worker process per domain of ``domains`` runs the specs it is handed,
     one after another, in its domain: two runs never share a domain at the same time. At most
@@ -193,7 +199,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
     while the one before stops.
     """
     progress = Progress(specs)
-    failures = []
+    failures = [] if failures is None else failures
 
     def finished(spec, folder):
         progress.finish_run(spec.name, spec.epochs)
@@ -202,7 +208,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
               flush=True)
 
     if jobs == 1:
-        return _run_in_turn(specs, progress, finished, failures)
+        return _run_in_turn(specs, progress, finished, failures, fail_fast)
     ctx = multiprocessing.get_context('spawn')
     events = ctx.Queue()
     # One worker process per domain, for the whole set: it runs the specs it is handed one
@@ -214,7 +220,7 @@ def run_all(specs: Sequence[RunSpec], jobs: int, domains: Sequence[int] = ()) ->
         proc.start()
         workers.append(Slot(proc, tasks, domain))
     try:
-        _hand_out(list(specs), workers, jobs, events, progress, finished, failures)
+        _hand_out(list(specs), workers, jobs, events, progress, finished, failures, fail_fast)
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         procs = [w.proc for w in workers]
@@ -250,11 +256,13 @@ class Slot:
     free_since: float = field(default_factory=time.monotonic)
 
 
-def _run_in_turn(specs, progress, finished, failures) -> int:
+def _run_in_turn(specs, progress, finished, failures, fail_fast=False) -> int:
     """``--jobs 1``: run the specs one after another in this process; the exit code.
 
     One probe watches the domain for the whole set: only the first run looks at it for
-    discovery's second.
+    discovery's second. A failed run is said and the next one starts (``fail_fast``: the set
+    ends there); a domain that holds another graph ends the set (exit 2: every run would
+    meet it).
     """
     apply_ros_defaults()  # before the probe starts DDS
     watch = None
@@ -273,40 +281,44 @@ def _run_in_turn(specs, progress, finished, failures) -> int:
                 return 2
             except RunFailed as exc:
                 progress.finish_run(spec.name, spec.epochs)
-                failures.append(str(exc))
-                print(f'neony_launch: {exc}', file=sys.stderr, flush=True)
+                failures.append(Failure(spec.name, str(exc)))
+                print(f'neony_launch: {failures[-1].line}', file=sys.stderr, flush=True)
                 say_bag(spec)
-                return exit_status(failures)
+                if fail_fast:
+                    return exit_status(failures)
     finally:
         if watch is not None:
             watch.close()
     return exit_status(failures)
 
 
-def _hand_out(pending, workers, jobs, events, progress, finished, failures) -> None:
+def _hand_out(pending, workers, jobs, events, progress, finished, failures,
+              fail_fast=False) -> None:
     """Hand idle workers the next specs and follow their events until the set is over.
 
     A spec goes out while fewer than ``jobs`` runs are starting or in their experiment, to the
-    worker idle longest (its domain's last graph has had the most time to leave). A failure
-    stops the set (the rest would be incomplete); ``failures`` gets its sentence.
+    worker idle longest (its domain's last graph has had the most time to leave). A failed run
+    is said and ``failures`` gets it (a :class:`Failure`); the set goes on with the rest
+    (``fail_fast``: none is started after it).
     """
     running = {}  # name -> the worker running it
     while pending or running:
-        _start_next(pending, workers, jobs, running, failures)
-        if not running:  # a failure stopped the set, or no worker is left to run it
-            if not failures:
-                failures.append(f'no worker process left to run {len(pending)} run(s).')
+        _start_next(pending, workers, jobs, running, failures, fail_fast)
+        if not running:  # --fail-fast stopped the set, or no worker is left to run it
+            if not (fail_fast and failures):
+                failures.extend(Failure(s.name, 'not run: no worker process of the pool was '
+                                        'left to run it.') for s in pending)
             return
         try:
             ev = events.get(timeout=0.2)
         except queue_module.Empty:
             for name, worker in list(running.items()):
                 if not worker.proc.is_alive() and events.empty():
-                    failures.append(f'{name}: its worker process exited with code '
-                                    f'{worker.proc.exitcode}.')
+                    failures.append(Failure(name, 'its worker process exited with code '
+                                            f'{worker.proc.exitcode}.'))
+                    print(f'neony_launch: {failures[-1].line}', file=sys.stderr, flush=True)
                     running.pop(name)
                     worker.spec = None
-                    pending.clear()
             continue
         if ev.get('experiment_done'):
             running[ev['run']].stopping = True
@@ -328,15 +340,17 @@ def _hand_out(pending, workers, jobs, events, progress, finished, failures) -> N
             finished(spec, Path(ev['folder']))
         else:
             progress.finish_run(spec.name, spec.epochs)
-            failures.append(ev.get('why', f'{spec.name} was interrupted.'))
-            print(f'neony_launch: {failures[-1]}', file=sys.stderr, flush=True)
+            failures.append(Failure(spec.name, ev.get('why', 'it was interrupted.')))
+            print(f'neony_launch: {failures[-1].line}', file=sys.stderr, flush=True)
             say_bag(spec)
-            pending.clear()
 
 
-def _start_next(pending, workers, jobs, running, failures) -> None:
-    """Give specs to idle workers while fewer than ``jobs`` runs start or experiment."""
-    while pending and not failures:
+def _start_next(pending, workers, jobs, running, failures, fail_fast=False) -> None:
+    """Give specs to idle workers while fewer than ``jobs`` runs start or experiment.
+
+    ``fail_fast``: nothing more once a run has failed.
+    """
+    while pending and not (fail_fast and failures):
         busy = sum(1 for w in workers if w.spec is not None and not w.stopping)
         idle = [w for w in workers if w.spec is None and w.proc.is_alive()]
         if busy >= jobs or not idle:

@@ -12,8 +12,8 @@ from typing import Optional, Sequence
 
 from neony_ros.launch.domains import claim_domain
 from neony_ros.launch.processes import on_stop_signal
-from neony_ros.launch.run import exit_status, run_one, say_bag
-from neony_ros.launch.spec import DomainBusy, RunFailed, RunSpec
+from neony_ros.launch.run import exit_status, run_one, say_bag, write_summary
+from neony_ros.launch.spec import DomainBusy, Failure, RunFailed, RunSpec
 
 RAY_INSTALL = "pip install '.[ray]' in the source tree (Ray 2.61.0)"
 # A local Ray instance stays on this machine: loopback only, no usage reports, no dashboard.
@@ -72,7 +72,7 @@ def ray_run(spec: RunSpec) -> dict:
                     raise
         summary = json.loads((folder / 'summary.json').read_text())
         summary['ray_node_id'] = _ray_node_id()  # which raylet ran it (several on one host)
-        (folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+        write_summary(folder, summary)
         return {'run': spec.name, 'end': 'done', 'folder': str(folder), 'host': host,
                 'domain': domain, 'summary': summary}
     except (RunFailed, DomainBusy) as exc:
@@ -94,13 +94,16 @@ def _ray_node_id() -> Optional[str]:
         return None
 
 
-def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) -> int:
+def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None,
+            fail_fast: bool = False, failures: Optional[list] = None) -> int:
     """Run every spec as a Ray task; print one line per finished run; return an exit code.
 
     Without ``address`` a local instance is started with ``jobs`` CPUs (one run per CPU),
     on loopback only (:data:`RAY_LOCAL_ENV`, no dashboard); an address is used as given. A
-    failed run cancels the runs not finished (a set stops at its first failure, as with the
-    local pool); Ctrl-C cancels every task, waits for their ordered stops, and re-raises.
+    failed run is said in one line and the other tasks go on, as with the local pool; each
+    failure is appended to ``failures`` (a :class:`Failure`). ``fail_fast``: a failed run
+    cancels the runs not finished. Ctrl-C cancels every task, waits for their ordered stops,
+    and re-raises.
     """
     # On loopback (a local instance, or a cluster at 127.0.0.1) Ray must keep 127.0.0.1: its
     # cluster mode would resolve it to the machine's first interface and connect there.
@@ -121,7 +124,8 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
         raise RunFailed(f'Ray did not start ({address or "local instance"}): '
                         f'{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}')
     task = ray.remote(num_cpus=1, max_retries=0)(ray_run)
-    failures, refs, done, finished = [], {}, set(), 0
+    failures = [] if failures is None else failures
+    refs, done, finished = {}, set(), 0
     try:
         for spec in specs:
             refs[task.remote(spec)] = spec
@@ -134,7 +138,7 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
                 try:
                     ev = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # the worker died, or was cancelled
-                    ev = {'end': 'failed', 'why': f'{spec.name}: its Ray task failed: '
+                    ev = {'end': 'failed', 'why': 'its Ray task failed: '
                                                   f'{str(exc).strip().splitlines()[0]}'}
                 if ev['end'] == 'done':
                     bag = f' (bag {Path(ev["folder"]) / "bag"})' if spec.record else ''
@@ -143,11 +147,11 @@ def run_ray(specs: Sequence[RunSpec], jobs: int, address: Optional[str] = None) 
                           f'{ev["summary"].get("wall_time_s", 0):.1f} s: {ev["folder"]}{bag}',
                           flush=True)
                     continue
-                failures.append(ev['why'])
-                print(f'neony_launch: [{finished}/{len(specs)}] {ev["why"]}', file=sys.stderr,
-                      flush=True)
+                failures.append(Failure(spec.name, ev['why']))
+                print(f'neony_launch: [{finished}/{len(specs)}] {failures[-1].line}',
+                      file=sys.stderr, flush=True)
                 say_bag(spec)
-                if pending:  # the rest would be incomplete: stop them in order
+                if pending and fail_fast:  # --fail-fast: stop the rest in order
                     print(f'neony_launch: cancelling the {len(pending)} run(s) not finished.',
                           file=sys.stderr, flush=True)
                     _cancel(ray, pending, [refs[ref] for ref in pending])

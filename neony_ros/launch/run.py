@@ -24,6 +24,7 @@ from neony_ros.launch.processes import (
     Launcher,
     on_stop_signal,
 )
+from neony_ros.launch.resume import bag_files
 from neony_ros.launch.spec import (
     busy_sentence,
     DISCOVERY_S,
@@ -248,10 +249,13 @@ def _finish(session: RunSession) -> None:
         session.probe.runs += 1
     else:
         session.probe.close()
-    _write_summary(session)
     recorder = launcher.procs.get('recorder_node')
-    if session.ok and recorder is not None and recorder.returncode not in (
-            0, -signal.SIGINT, -signal.SIGTERM):
+    unfinalised = session.ok and recorder is not None and recorder.returncode not in (
+        0, -signal.SIGINT, -signal.SIGTERM)
+    if unfinalised:  # the summary must not say finished (--resume keeps finished runs)
+        session.ok = False
+    _write_summary(session)
+    if unfinalised:
         raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
                         f'{how_it_ended(recorder.returncode)}): its bag is not finalised.')
     if session.ok and code:  # the data is complete: say so, do not fail the run
@@ -355,9 +359,22 @@ def _write_summary(session: RunSession) -> None:
                    cpu_s=session.launcher.cpu_s)
     if spec.record and bag_dir.exists():
         summary.update(_bag_facts(bag_dir))
+        # What --resume checks the bag against: a finished run is kept only with this bag.
+        summary['bag_files'] = bag_files(bag_dir)
     if summary.get('sim_time_s') and experiment_s:  # sim time per wall second
         summary['real_time_factor'] = round(summary['sim_time_s'] / experiment_s, 3)
-    (session.folder / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+    write_summary(session.folder, summary)
+
+
+def write_summary(folder: Path, summary: dict) -> None:
+    """Write a run's summary.json whole or not at all.
+
+    A launcher killed meanwhile leaves none, never half of one.
+    """
+    path = folder / 'summary.json'
+    part = path.with_name(path.name + '.part')
+    part.write_text(json.dumps(summary, indent=1) + '\n')
+    part.replace(path)
 
 
 def to_record(node, params: dict) -> list:

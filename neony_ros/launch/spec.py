@@ -17,6 +17,40 @@ class RunFailed(RuntimeError):
     """A run that could not finish: a node died or never came up; the message says which."""
 
 
+@dataclass(frozen=True)
+class Failure:
+    """A run of a set that failed: its name and the sentence that says why.
+
+    A run's failure is that run's: the set goes on, and its last line lists them
+    (:func:`set_end_line`).
+    """
+
+    run: str
+    sentence: str
+
+    @property
+    def line(self) -> str:
+        """The sentence, naming the run first (a start-up failure's own sentence may not)."""
+        text = self.sentence.strip() or 'it failed.'
+        return text if text.startswith(f'{self.run}: ') else f'{self.run}: {text}'
+
+    @property
+    def reason(self) -> str:
+        """The sentence's first line without the run's name and the node's last output."""
+        first = self.line.splitlines()[0][len(self.run) + 2:]
+        cut = first.find('; its last output:')
+        return (first[:cut] if cut >= 0 else first).rstrip('.: ')
+
+
+def set_end_line(failures: Sequence[Failure], total: int, not_started: int = 0) -> str:
+    """Return a run set's last line when runs failed: each with its reason, and what to do."""
+    listed = '; '.join(f'{f.run} ({f.reason})' for f in failures)
+    rest = (f'; {not_started} other run(s) stopped or never started (--fail-fast)'
+            if not_started else '')
+    return (f'neony_launch: {len(failures)} of {total} run(s) failed: {listed}{rest}; the same '
+            'command with --resume runs them again and keeps the finished ones.')
+
+
 class DomainBusy(RuntimeError):
     """The chosen ROS domain already has nodes of the graph: joining them would mix runs."""
 

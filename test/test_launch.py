@@ -356,11 +356,12 @@ def test_a_killed_recorder_is_named_and_the_report_reads_its_unfinished_bag(tmp_
         assert 'recorder_node (node recorder) was killed by SIGKILL' in out
         folder = tmp_path / 'robot-elation-seed0'
         report = start_process([executable('neony_report'), str(folder), '--out',
-                                str(tmp_path / 'again')])
+                                str(tmp_path / 'again'), '--include-unfinished'])
         text, _ = report.communicate(timeout=120)
         assert report.returncode == 0, text
         assert 'the bag is unfinished' in text
         row = json.loads((tmp_path / 'again' / 'summary.json').read_text())['runs'][0]
+        assert row['finished'] is False  # the failed run, kept by --include-unfinished
         with BagReader(folder / 'bag') as reader:  # a SIGKILL loses the last second's chunk only
             assert not reader.complete
             held = reader.topics['/decision/choice'].message_count \

@@ -159,7 +159,7 @@ def test_parameters_csv_has_every_node_parameter_with_the_files_value_or_the_cod
     with open(tmp_path / 'parameters.csv') as stream:
         rows = list(csv.DictReader(stream))
     columns = [f'{node}.{name}' for node, table in node_parameters().items() for name in table]
-    assert list(rows[0]) == ['run', *columns]
+    assert list(rows[0]) == ['run', 'finished', *columns]
     assert rows[0]['decision.learning_rate'] == '0.25'              # the run's file
     assert rows[0]['affect.spell_trials'] == str(AffectConfig().spell_trials)  # the default
     assert rows[0]['experimenter.onset_epoch'] == '3'

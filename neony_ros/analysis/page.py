@@ -148,18 +148,42 @@ def infant_claims_html(point: str, claims: dict) -> str:
             f'</p>{table}<p>Ratios of the means: {ratios}</p>')
 
 
-def claims_html(claims: dict) -> str:
-    """Return the claims section: every robot pool's, every infant grid point's."""
-    parts = [robot_claims_html(name, c) for name, c in claims.get('robot', {}).items()]
-    parts += [infant_claims_html(point, c) for point, c in claims.get('infant', {}).items()]
+def unfinished_note(runs: Sequence[str]) -> str:
+    """Return the mark of a pool that counts runs that did not finish (--include-unfinished)."""
+    return (f'<p class="note">Counts {len(runs)} unfinished run(s) (finished=False): '
+            f'{esc(", ".join(runs))}.</p>') if runs else ''
+
+
+def claims_html(claims: dict, unfinished: Optional[Dict[str, list]] = None) -> str:
+    """Return the claims section: every robot pool's, every infant grid point's.
+
+    ``unfinished``: per pool (robot pools by name, infant ones as ``infant <point>``), the
+    unfinished runs it counts; each such pool is marked.
+    """
+    unfinished = unfinished or {}
+    parts = [robot_claims_html(name, c) + unfinished_note(unfinished.get(name, []))
+             for name, c in claims.get('robot', {}).items()]
+    parts += [infant_claims_html(point, c) + unfinished_note(unfinished.get(f'infant {point}',
+                                                                            []))
+              for point, c in claims.get('infant', {}).items()]
     return ''.join(parts) or '<p>No pool with trials: no claim to state.</p>'
 
 
-def parameters_html(claims: dict) -> str:
-    """Return each pool's parameter set (values that differ from the code defaults)."""
-    sets = [(name, c.get('parameters') or {}) for name, c in claims.get('robot', {}).items()]
-    sets += [(f'infant {point}' if point != 'all' else 'infant protocol',
-              c.get('parameters') or {}) for point, c in claims.get('infant', {}).items()]
+def parameters_html(claims: dict, unfinished: Optional[Dict[str, list]] = None) -> str:
+    """Return each pool's parameter set (values that differ from the code defaults).
+
+    A pool that counts unfinished runs (``unfinished``, as :func:`claims_html`) says so.
+    """
+    unfinished = unfinished or {}
+
+    def pool(name, key):
+        return name + (' (counts unfinished runs)' if unfinished.get(key) else '')
+
+    sets = [(pool(name, name), c.get('parameters') or {})
+            for name, c in claims.get('robot', {}).items()]
+    sets += [(pool(f'infant {point}' if point != 'all' else 'infant protocol',
+                   f'infant {point}'), c.get('parameters') or {})
+             for point, c in claims.get('infant', {}).items()]
     rows = [(name, _Raw('every code default' if not values else '<br>'.join(
         f'<code>{esc(k)}</code> = {esc(v)}' for k, v in values.items()))) for name, values in sets]
     intro = ('<p>Per pool, the model parameters its (first) run set away from the code '
@@ -188,13 +212,15 @@ def runs_html(rows: Sequence[dict]) -> str:
 
 def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims: dict,
                pools: Dict[str, list], command: Optional[str] = None,
-               notes: Sequence[str] = ()) -> Path:
+               notes: Sequence[str] = (), unfinished: Optional[Dict[str, list]] = None) -> Path:
     """Write ``out/index.html`` showing the report's files; return its path.
 
     ``written``: the files already in ``out`` (the PNGs become the figures section, the rest
     the files section); ``rows``: summary.csv's rows; ``claims``: summary.json's ``claims``;
     ``pools``: the robot pools (pool name -> runs) for the choice figures' captions;
-    ``command``: the command line (None: not shown); ``notes``: lines the report said.
+    ``command``: the command line (None: not shown); ``notes``: lines the report said;
+    ``unfinished``: the pools that count unfinished runs and those runs (marked in the claims
+    and parameter tables; the runs table has its ``finished`` column).
     """
     out = Path(out)
     figures = [p for p in written if Path(p).suffix == '.png']
@@ -207,9 +233,9 @@ def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims:
     sections = [
         ('claims', 'Claims', '<p>Mean over seeds with its 95 % t-interval (shares clipped to '
          '0-1) and n, the seeds it counted (' + link('summary.json') + ', <code>claims</code>).'
-         '</p>' + claims_html(claims)),
+         '</p>' + claims_html(claims, unfinished)),
         ('figures', 'Figures', figures_html(figures, pools)),
-        ('parameters', 'Parameter sets', parameters_html(claims)),
+        ('parameters', 'Parameter sets', parameters_html(claims, unfinished)),
         ('runs', 'Runs', '<p>One row per run, as in ' + link('summary.csv') + '.</p>'
          + runs_html(rows)),
         ('files', 'Files', f'<p>{files}</p>'),

@@ -278,7 +278,8 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
         walk = r.data.walking_success(epochs)[r.onset_epoch:] if robot else np.zeros(0)
         with np.errstate(invalid='ignore'):
             row = {
-                'run': r.data.name or r.source, 'protocol': r.protocol, 'group': r.group,
+                'run': r.data.name or r.source, 'finished': r.finished,
+                'protocol': r.protocol, 'group': r.group,
                 'condition': r.condition, **({'grid': r.grid_label} if swept else {}),
                 'seed': r.seed, 'epochs': epochs,
                 'trials': r.data.n_trials, 'bag_complete': r.complete,
@@ -303,12 +304,13 @@ def parameter_rows(runs: Sequence[Run]) -> List[dict]:
     """One row per run: the value every node parameter of the package ran with.
 
     A column ``node.param`` per parameter of the registry's nodes (those a run configures), in
-    the registry's order: the run's params file's value, else the code default.
+    the registry's order: the run's params file's value, else the code default; ``finished``
+    says whether the run's summary.json says it finished.
     """
     table = node_parameters()
     rows = []
     for r in runs:
-        row = {'run': r.data.name or r.source}
+        row = {'run': r.data.name or r.source, 'finished': r.finished}
         for node, specs in table.items():
             for name in specs:
                 value = r.param(node, name)
@@ -408,19 +410,59 @@ def no_experiment_sentence(runs: Sequence[Run]) -> str:
             f'folders{rest}.')
 
 
+def leave_out_unfinished(runs: Sequence[Run], include: bool = False, log=print) -> tuple:
+    """Return ``(the runs to report, the lines said)``: those that did not finish left out.
+
+    A run whose summary.json says it did not finish is left out, each with one line through
+    ``log`` (the page shows them too); ``include`` keeps them, said in one line, and every
+    table marks them (``finished``). UsageError, one sentence, when no run finished.
+    """
+    unfinished = [r for r in runs if r.finished is False]
+    if not unfinished:
+        return list(runs), []
+    names = ', '.join(_name(r) for r in unfinished)
+    if include:
+        lines = [f'neony_report: {len(unfinished)} unfinished run(s) reported '
+                 f'(--include-unfinished), each marked finished=False in every table: {names}.']
+    elif len(unfinished) == len(runs):
+        one = len(unfinished) == 1
+        raise UsageError(f'no finished run to report: {names} did not finish ('
+                         f'{"its" if one else "their"} summary.json says so); rerun '
+                         f'{"it" if one else "them"} (neony_launch ... --resume) or pass '
+                         '--include-unfinished to report them, marked.')
+    else:
+        lines = [f'neony_report: left out {_name(r)}: its summary.json says it did not finish '
+                 f'({_how_far(r)}); --include-unfinished keeps it, marked.' for r in unfinished]
+    for line in lines:
+        log(line)
+    kept = runs if include else [r for r in runs if r.finished is not False]
+    return list(kept), lines
+
+
+def _name(run: Run) -> str:
+    return run.data.name or run.source
+
+
+def _how_far(run: Run) -> str:
+    planned = (run.extra.get('spec') or {}).get('epochs') or run.epochs
+    return f'its bag goes up to epoch {run.data.epoch} of {planned}'
+
+
 def write_report(paths: Sequence[Path], out: Path, log=print,
-                 command: Optional[str] = None) -> List[Path]:
+                 command: Optional[str] = None, include_unfinished: bool = False) -> List[Path]:
     """Read the runs, write the figures, tables and page into ``out``; return the files written.
 
     Every run is read and checked (:func:`read_runs`) before ``out`` is created, so a refused
     report (UsageError) leaves no folder behind; a folder this call created is removed again
     if writing fails. ``command``: the command line to show on the page (None: not shown).
+    A run whose summary.json says it did not finish is left out, in one line each
+    (:func:`leave_out_unfinished`; ``include_unfinished`` keeps them, marked).
     """
-    runs = read_runs(paths, log=log)
+    runs, notes = leave_out_unfinished(read_runs(paths, log=log), include_unfinished, log)
     out = Path(out)
     created = not out.exists()
     try:
-        return write_figures(runs, out, log=log, command=command)
+        return write_figures(runs, out, log=log, command=command, notes=notes)
     except BaseException:
         if created and out.is_dir():
             shutil.rmtree(out, ignore_errors=True)
@@ -428,18 +470,18 @@ def write_report(paths: Sequence[Path], out: Path, log=print,
 
 
 def write_figures(runs: Sequence[Run], out: Path, log=print,
-                  command: Optional[str] = None) -> List[Path]:
+                  command: Optional[str] = None, notes: Sequence[str] = ()) -> List[Path]:
     """Write the figures, tables and page of runs already read (the pure part).
 
     A sweep of more than :data:`MAX_POINTS_SHOWN` grid points shows the first ones in the
     figures that put every pool side by side (and says so); every pool still gets its own
     ``choices_*.png`` and its rows in the tables. The page, ``index.html``
-    (:func:`neony_ros.analysis.page.write_page`, showing ``command`` if given), is written
-    last and is the last path returned.
+    (:func:`neony_ros.analysis.page.write_page`, showing ``command`` if given, and ``notes``,
+    the lines said while reading the runs), is written last and is the last path returned.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    written, notes = [], []
+    written, notes = [], list(notes)
 
     def say(line: str) -> None:
         notes.append(line)
@@ -489,8 +531,25 @@ def write_figures(runs: Sequence[Run], out: Path, log=print,
          'claims': claims}, indent=1, default=_json_number) + '\n')
     written.append(out / 'summary.json')
     written.append(write_page(out, written, rows, json.loads(json.dumps(
-        claims, default=_json_number)), robot, command=command, notes=notes))
+        claims, default=_json_number)), robot, command=command, notes=notes,
+        unfinished=unfinished_pools(robot, infant)))
     return written
+
+
+def unfinished_pools(robot: Dict[str, List[Run]], infant: Dict[str, List[Run]]) -> dict:
+    """``{pool of the claims: [unfinished run, ...]}`` of the pools that count unfinished runs.
+
+    The robot pools by name, the infant ones by grid point (``all`` without a sweep), as the
+    claims name them.
+    """
+    marked: Dict[str, List[str]] = {}
+    for name, runs in robot.items():
+        marked[name] = [_name(r) for r in runs if r.finished is False]
+    for runs in infant.values():
+        point = runs[0].grid_label or 'all'
+        marked[f'infant {point}'] = marked.get(f'infant {point}', []) + [
+            _name(r) for r in runs if r.finished is False]
+    return {k: v for k, v in marked.items() if v}
 
 
 def main(argv=None) -> int:
@@ -500,6 +559,9 @@ def main(argv=None) -> int:
     parser.add_argument('runs', nargs='+', type=Path, metavar='RUN_OR_BAG',
                         help='run folders (with bag/) or bag folders')
     parser.add_argument('--out', type=Path, required=True, help='folder for PNGs and tables')
+    parser.add_argument('--include-unfinished', action='store_true',
+                        help='report the runs whose summary.json says they did not finish too '
+                             '(default: left out, one line each), marked in every table')
     args = parser.parse_args(argv)
     missing = [str(p) for p in args.runs if not p.exists()]
     if missing:
@@ -508,7 +570,8 @@ def main(argv=None) -> int:
         parser.error(f'--out {args.out} is a file; give a folder for the figures and tables.')
     try:
         written = write_report(args.runs, args.out, command=shlex.join(
-            ['neony_report', *(sys.argv[1:] if argv is None else [str(a) for a in argv])]))
+            ['neony_report', *(sys.argv[1:] if argv is None else [str(a) for a in argv])]),
+            include_unfinished=args.include_unfinished)
     except UsageError as exc:
         print(f'neony_report: {exc}', file=sys.stderr)
         return 2

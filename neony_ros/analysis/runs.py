@@ -271,6 +271,15 @@ class Run:
         return values[name] if name in values else parameter_default(node, name)
 
     @property
+    def finished(self) -> Optional[bool]:
+        """Whether the run's summary.json says it finished (None: no summary.json, a bag alone).
+
+        The launcher writes one saying not when a run starts and the run's own at its end.
+        """
+        said = self.extra.get('finished')
+        return None if said is None else bool(said)
+
+    @property
     def has_experiment(self) -> bool:
         """Whether an experimenter ran the run (what neony_report requires).
 

@@ -171,13 +171,22 @@ def _cancel(ray, refs, specs) -> None:
     """Cancel Ray tasks (KeyboardInterrupt in each) and wait for their runs' ordered stops.
 
     A cancelled task's result is "cancelled" at once, while its run is still stopping: the
-    sign that a run has ended is its summary.json (written last, on shared storage), so wait
-    for every started run's summary (bounded) before Ray is shut down, which kills workers.
+    sign that a run has ended is its summary.json saying ``ended`` (written last, on shared
+    storage), so wait for every started run's (bounded) before Ray is shut down, which kills
+    workers.
     """
     for ref in refs:
         ray.cancel(ref)
     folders = [Path(spec.out) / spec.name for spec in specs]
     deadline = time.monotonic() + CANCEL_GRACE_S
     while time.monotonic() < deadline and any(
-            f.exists() and not (f / 'summary.json').exists() for f in folders):
+            f.exists() and not _ended(f) for f in folders):
         time.sleep(0.2)  # the runs end in other processes, maybe on other machines
+
+
+def _ended(folder: Path) -> bool:
+    """Whether the run in ``folder`` has ended: its summary.json says so."""
+    try:
+        return bool(json.loads((folder / 'summary.json').read_text()).get('ended'))
+    except (OSError, ValueError):
+        return False

@@ -74,6 +74,10 @@ def run_one(spec: RunSpec, progress: Optional[Callable[[dict], None]] = None,
     params_path = folder / 'params.yaml'
     params = effective_params(spec, bag_dir)
     params_path.write_text(params_header(spec) + yaml.safe_dump(params, sort_keys=False))
+    # Until the run ends its summary says it has not: a run whose launcher is killed leaves
+    # this one, which the report and --resume read as unfinished.
+    write_summary(folder, {'run': spec.name, 'finished': False, 'ended': False,
+                           'spec': asdict(spec)})
     domain = spec.domain
     installed = installed_executables()
     wanted = [n.executable for n in GRAPH if spec.record or n.executable != 'recorder_node'] + (
@@ -352,7 +356,7 @@ def _write_summary(session: RunSession) -> None:
     summary.update(run=spec.name, protocol=spec.protocol, condition=spec.condition,
                    group=spec.group, seed=spec.seed, domain_id=session.domain,
                    grid=spec.grid, host=socket.gethostname(),
-                   wall_time_s=round(wall_s, 3), finished=session.ok,
+                   wall_time_s=round(wall_s, 3), finished=session.ok, ended=True,
                    experiment_wall_time_s=experiment_s and round(experiment_s, 3),
                    startup_s=t_experiment and round(t_experiment - session.t0, 3),
                    bag=str(bag_dir) if spec.record else None, spec=asdict(spec),

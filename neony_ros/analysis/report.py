@@ -426,10 +426,11 @@ def leave_out_unfinished(runs: Sequence[Run], include: bool = False, log=print) 
                  f'(--include-unfinished), each marked finished=False in every table: {names}.']
     elif len(unfinished) == len(runs):
         one = len(unfinished) == 1
+        them = 'it' if one else 'them'
         raise UsageError(f'no finished run to report: {names} did not finish ('
-                         f'{"its" if one else "their"} summary.json says so); rerun '
-                         f'{"it" if one else "them"} (neony_launch ... --resume) or pass '
-                         '--include-unfinished to report them, marked.')
+                         f'{"its" if one else "their"} summary.json says so); run {them} '
+                         f'again (neony_launch ... --resume) or pass --include-unfinished to '
+                         f'report {them}, marked.')
     else:
         lines = [f'neony_report: left out {_name(r)}: its summary.json says it did not finish '
                  f'({_how_far(r)}); --include-unfinished keeps it, marked.' for r in unfinished]

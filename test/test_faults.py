@@ -149,7 +149,10 @@ def test_a_node_killed_in_one_run_fails_that_run_only_and_resume_redoes_only_it(
                                'says it did not finish') for line in lines) == 1, text
     kept = {k: untouched(out / f'robot-elation-seed{k}') for k in (1, 2)}
 
-    code, lines = Launch(*SET, '--out', out, '--resume').end()
+    # Resumed composed and without a report (the other test reads the resumed set's report):
+    # how a run's nodes are hosted is no parameter of it, and a composed run chooses as one
+    # with a process per node; it halves the rerun's start-up.
+    code, lines = Launch(*SET, '--out', out, '--resume', '--compose', '--no-report').end()
     text = '\n'.join(lines)
     assert code == 0, text
     assert ('neony_launch: --resume: 2 of 3 run(s) finished and kept (summary.json and bag '
@@ -164,9 +167,6 @@ def test_a_node_killed_in_one_run_fails_that_run_only_and_resume_redoes_only_it(
     # Run again from scratch with its seed, it chooses as it did before the kill.
     before = min(data.n_trials, (epoch - 1) * TRIALS)
     assert again.choices[:before] == data.choices[:before]
-    report = json.loads((out / 'report' / 'summary.json').read_text())
-    assert sorted(r['run'] for r in report['runs']) == [f'robot-elation-seed{k}'
-                                                         for k in range(3)]
 
 
 def test_nothing_a_killed_launcher_started_outlives_it_and_resume_finishes_its_set(tmp_path):

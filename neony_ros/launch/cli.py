@@ -19,8 +19,10 @@ trials itself (a quick look). With neither it starts every node and supervises t
 Ctrl-C.
 
 A run ends in order: the recorder first (its bag is finalised), then every other node. A node
-that dies stops the run the same way and is named; Ctrl-C stops everything within 5 s, says so
-in one line and exits with 130.
+that dies stops the run the same way and is named; the set goes on with the other runs and its
+last line lists the failed ones (exit 1; ``--fail-fast`` stops the set at the first). The same
+command with ``--resume`` keeps the runs that finished and runs the others again. Ctrl-C stops
+everything within 5 s, says so in one line and exits with 130.
 """
 
 import argparse

@@ -146,3 +146,39 @@ def test_a_worker_runs_one_run_after_another_in_its_domain_without_taking_it_for
                           .read_text())['domain_id'] for k in range(4)]
     # Four runs in two domains: a domain held a run after another, watched by the same probe.
     assert set(domains) <= set(held), domains
+
+
+def test_with_jobs_1_a_failed_run_is_said_and_the_next_runs_still_run(monkeypatch, tmp_path,
+                                                                      capsys):
+    from neony_ros.launch import pool
+    from neony_ros.launch.spec import RunFailed
+
+    class Watch:  # no DDS: the runs below are stand-ins
+        def __init__(self, name, domain):
+            self.domain_id = domain
+
+        def close(self):
+            pass
+
+    ran = []
+
+    def run_one(spec, **_):
+        ran.append(spec.name)
+        if spec.seed == 1:
+            raise RunFailed(f'{spec.name}: walking_node (node walking) was killed by SIGKILL '
+                            'during epoch 1 of 2.')
+        return tmp_path / spec.name
+
+    monkeypatch.setattr(pool, 'Probe', Watch)
+    monkeypatch.setattr(pool, 'run_one', run_one)
+    specs = [_spec(k, tmp_path, domain_id=30) for k in range(3)]
+    failures = []
+    assert run_all(specs, jobs=1, failures=failures) == 1
+    assert ran == [s.name for s in specs]
+    assert [f.run for f in failures] == ['robot-no_elation-seed1']
+    assert ('neony_launch: robot-no_elation-seed1: walking_node (node walking) was killed by '
+            'SIGKILL during epoch 1 of 2.') in capsys.readouterr().err
+    ran.clear()
+    failures.clear()
+    assert run_all(specs, jobs=1, failures=failures, fail_fast=True) == 1
+    assert ran == ['robot-no_elation-seed0', 'robot-no_elation-seed1']  # --fail-fast stops there

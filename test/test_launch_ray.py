@@ -93,3 +93,64 @@ def _descendants(pid: int) -> dict:
             found[child] = name
             todo.append(child)
     return found
+
+
+class _FakeRay:
+    """Ray's driver calls as run_ray makes them, each task's end given in advance (no Ray)."""
+
+    class exceptions:  # noqa: N801 - ray.exceptions
+        RayError = RuntimeError
+
+    def __init__(self, ends):
+        self.ends, self.cancelled = ends, []
+
+    def init(self, **_):
+        pass
+
+    def shutdown(self):
+        pass
+
+    def remote(self, **_):
+        fake = self
+
+        class Task:
+            @staticmethod
+            def remote(spec):
+                return spec.name
+        fake.task = Task
+        return lambda function: Task
+
+    def wait(self, pending, num_returns, timeout):
+        return pending[:num_returns], pending[num_returns:]
+
+    def get(self, ref):
+        return self.ends[ref]
+
+    def cancel(self, ref):
+        self.cancelled.append(ref)
+
+
+def test_a_failed_ray_task_is_said_and_the_other_tasks_go_on_unless_fail_fast(
+        monkeypatch, tmp_path, capsys):
+    from neony_ros.launch import ray_engine
+    from neony_ros.launch.spec import RunSpec
+    from neony_ros.paths import default_params_file
+
+    specs = [RunSpec(protocol='robot', condition='elation', seed=k, epochs=2, out=str(tmp_path),
+                     params_file=str(default_params_file())) for k in range(3)]
+    done = {'end': 'done', 'host': 'vm', 'domain': 30, 'summary': {'wall_time_s': 1.0}}
+    ends = {s.name: dict(done, run=s.name, folder=str(tmp_path / s.name)) for s in specs}
+    ends['robot-elation-seed0'] = {'end': 'failed', 'host': 'vm', 'why': 'robot-elation-seed0: '
+                                   'node(s) sim not up within 60 s.'}
+    fake = _FakeRay(ends)
+    monkeypatch.setattr(ray_engine, 'import_ray', lambda local=True: fake)
+    failures = []
+    assert ray_engine.run_ray(specs, 2, '127.0.0.1:6379', failures=failures) == 1
+    out, err = capsys.readouterr()
+    assert [f.run for f in failures] == ['robot-elation-seed0'] and not fake.cancelled
+    assert 'neony_launch: [1/3] robot-elation-seed0: node(s) sim not up within 60 s.' in err
+    assert out.count(' done on vm ') == 2, out
+    failures.clear()
+    assert ray_engine.run_ray(specs, 2, '127.0.0.1:6379', fail_fast=True,
+                              failures=failures) == 1
+    assert fake.cancelled == ['robot-elation-seed1', 'robot-elation-seed2']  # the rest stopped

@@ -3,7 +3,7 @@
 import time
 
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -103,6 +103,54 @@ def test_waits_that_end_early_do_not_pile_up_until_their_deadlines():
         assert task.done() and task.exception() is None
         assert len(deadlines(node)) <= 512
     finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_lost_answer_is_asked_again_only_where_allowed_and_each_retry_is_said():
+    """A server that never answers the first request (as if its answer were lost on the wire)."""
+    from std_srvs.srv import Trigger
+
+    from neony_ros.ros.waiting import call_service
+
+    context, node = _graph('retry_test')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    calls, held = [], Future()
+
+    async def serve(request, response):
+        calls.append(len(calls) + 1)
+        if len(calls) == 1:
+            await held  # never answered: the caller must ask again
+        response.success = True
+        response.message = f'call {calls[-1]}'
+        return response
+
+    group = ReentrantCallbackGroup()  # the held request must not hold up the next ones
+    node.create_service(Trigger, '/retry_test/serve', serve, callback_group=group)
+    client = node.create_client(Trigger, '/retry_test/serve', callback_group=group)
+    said, results = [], []
+
+    async def call(**retry):
+        try:
+            results.append((await call_service(node, client, Trigger.Request(), 3.0,
+                                               **retry)).message)
+        except TimeoutError as exc:
+            results.append(str(exc))
+    try:
+        task = executor.create_task(call(retry_s=0.2, on_retry=said.append))
+        executor.spin_until_future_complete(task, timeout_sec=30.0)
+        assert results == ['call 2'] and len(calls) == 2
+        assert said == ['service /retry_test/serve did not answer within 0.2 s; asking again '
+                        '(an answer can be lost while the server matches this client).']
+        calls.clear()
+        task = executor.create_task(call())  # not allowed to ask twice: one request, timeout
+        executor.spin_until_future_complete(task, timeout_sec=30.0)
+        assert results[-1] == 'service /retry_test/serve did not answer within 3 s.'
+        assert len(calls) == 1
+    finally:
+        held.set_result(None)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)

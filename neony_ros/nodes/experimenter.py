@@ -43,6 +43,9 @@ from neony_ros.ros.parameters import declare_config
 from neony_ros.ros.process import end_process, run_node
 from neony_ros.ros.waiting import call_service, sleep, STEADY, Waiters
 
+#: A parameter set that gets no answer within this long is asked again, the wait doubling
+#: (within start_timeout_s): an answer lost at start-up cost the whole run (docs/known-issues.md).
+SET_RETRY_S = 1.0
 
 def _param_message(name: str, value):
     return Parameter(name, value=value).to_parameter_msg()
@@ -114,16 +117,19 @@ class ExperimenterNode(CountedNode):
         self._waiters.check()
 
     # ----------------------------------------------------------- services
-    async def _call(self, service: ifc.Service, request, timeout_s=None):
+    async def _call(self, service: ifc.Service, request, timeout_s=None, retry_s=None):
         try:
             return await call_service(self, self._peers[service.name], request,
-                                      timeout_s or self.config.service_timeout_s)
+                                      timeout_s or self.config.service_timeout_s, retry_s,
+                                      self.get_logger().warning)
         except TimeoutError as exc:
             raise ExperimentAborted(str(exc)) from exc
 
     async def _set(self, service: ifc.Service, name: str, value) -> None:
         request = service.type.Request(parameters=[_param_message(name, value)])
-        response = await self._call(service, request, self.config.start_timeout_s)
+        # Setting a parameter twice is setting it once: asked again when an answer is lost.
+        response = await self._call(service, request, self.config.start_timeout_s,
+                                    retry_s=SET_RETRY_S)
         result = response.results[0] if response.results else None
         if result is None or not result.successful:
             reason = result.reason if result is not None else 'no result'

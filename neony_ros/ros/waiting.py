@@ -1,6 +1,7 @@
 """Awaiting inside coroutine callbacks: conditions, futures and service calls, with timeouts."""
 
 import heapq
+from typing import Callable, Optional
 import weakref
 
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -130,22 +131,40 @@ async def sleep(node: Node, duration_s: float) -> None:
     await wait_for(node, Future(), duration_s)
 
 
-async def call_service(node: Node, client, request, timeout_s: float):
+async def call_service(node: Node, client, request, timeout_s: float,
+                       retry_s: Optional[float] = None,
+                       on_retry: Optional[Callable[[str], None]] = None):
     """Call ``client`` and await its response; raise TimeoutError with a sentence on failure.
 
     A request sent before the server is discovered would be lost, so readiness is awaited
     first (polled every 5 ms within the same deadline).
+
+    ``retry_s`` (only for a request that may be served twice, e.g. setting a parameter): a
+    request not answered within ``retry_s`` is sent again, the wait doubling each time, until
+    ``timeout_s``; ``on_retry`` gets a sentence each time. A server's answer can be lost at
+    start-up: the client sees the server ready before the server's writer of answers has
+    matched the client's reader (docs/known-issues.md).
     """
     start = STEADY.now().nanoseconds
+
+    def left():
+        return timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
+
     while not client.service_is_ready():
-        left = timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
-        if left <= 0.0:
+        if left() <= 0.0:
             raise TimeoutError(f'service {client.srv_name} is not available '
                                f'(waited {timeout_s:g} s).')
-        await sleep(node, min(0.005, left))
-    left = timeout_s - (STEADY.now().nanoseconds - start) * 1e-9
-    future = client.call_async(request)
-    if not await wait_for(node, future, max(left, 1e-3)):
+        await sleep(node, min(0.005, left()))
+    wait = retry_s
+    while True:
+        future = client.call_async(request)
+        if await wait_for(node, future, max(min(left(), wait or left()), 1e-3)):
+            return future.result()
         client.remove_pending_request(future)
-        raise TimeoutError(f'service {client.srv_name} did not answer within {timeout_s:g} s.')
-    return future.result()
+        if wait is None or left() <= 0.0:
+            raise TimeoutError(f'service {client.srv_name} did not answer within '
+                               f'{timeout_s:g} s.')
+        if on_retry is not None:
+            on_retry(f'service {client.srv_name} did not answer within {wait:g} s; asking '
+                     'again (an answer can be lost while the server matches this client).')
+        wait *= 2

@@ -163,3 +163,20 @@ def test_a_report_of_runs_none_of_which_finished_is_one_sentence_and_exit_2(caps
                    '(its summary.json says so); run it again (neony_launch ... --resume) or '
                    'pass --include-unfinished to report it, marked.']
     assert not (tmp_path / 'r').exists()
+
+
+def test_resume_of_a_sweep_whose_runs_all_finished_runs_nothing_and_keeps_every_folder(
+        launcher, tmp_path, capsys):
+    grid = ({'decision.tau_min': 0.5}, {'decision.tau_min': 1.0})
+    folders = [_made(_spec(0, tmp_path, grid=point)) for point in grid]
+    before = [sorted((p.name, p.stat().st_mtime_ns) for p in f.rglob('*')) for f in folders]
+    from neony_ros.launch import main  # the launcher fixture restores its signal handlers
+    code = main(['--protocol', 'robot', '--condition', 'elation', '--epochs', '4',
+                 '--trials-per-epoch', '2', '--onset-epoch', '1', '--sweep',
+                 'decision.tau_min=0.5,1.0', '--out', str(tmp_path), '--resume', '--no-report'])
+    out, err = capsys.readouterr()
+    assert (code, err) == (0, '')
+    assert out.splitlines() == ['neony_launch: --resume: 2 of 2 run(s) finished and kept '
+                                '(summary.json and bag checked); 0 to run again.']
+    assert [sorted((p.name, p.stat().st_mtime_ns) for p in f.rglob('*'))
+            for f in folders] == before

@@ -16,6 +16,7 @@ SAMPLE = {'condition': 'elation', 'group': 'non_walker', 'seeds': '3', 'seed0': 
           'epochs': '4', 'trials_per_epoch': '5', 'onset_epoch': '1', 'elation_from_epoch': '1',
           'sweep': 'decision.tau_min=0.5,1', 'jobs': '2', 'engine': 'local',
           'ray_address': '127.0.0.1:6379', 'compose': None, 'no_report': None,
+          'resume': None, 'fail_fast': None,
           'trials': '5', 'seed': '1', 'nodes': 'sim_node'}
 
 

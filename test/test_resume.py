@@ -121,7 +121,8 @@ def _report_folders(tmp_path):
             msgs = msgs[:cut]
         folder = write_run_folder(tmp_path / f'robot-elation-seed{seed}', msgs)
         (folder / 'summary.json').write_text(json.dumps({
-            'run': folder.name, 'seed': seed, 'finished': finished, 'spec': {'epochs': 6}}))
+            'run': folder.name, 'seed': seed, 'finished': finished, 'ended': True,
+            'epochs_run': 6 if finished else 2, 'spec': {'epochs': 6}}))
         folders.append(folder)
     return folders
 
@@ -132,7 +133,7 @@ def test_the_report_leaves_out_a_run_that_did_not_finish_and_says_so_in_one_line
     code, out, err = report_cli(capsys, *folders, '--out', tmp_path / 'r')
     assert code == 0, err
     line = ('neony_report: left out robot-elation-seed2: its summary.json says it did not finish '
-            '(its bag goes up to epoch 2 of 6); --include-unfinished keeps it, marked.')
+            '(it stopped during epoch 2 of 6); --include-unfinished keeps it, marked.')
     assert out.count(line) == 1, out
     rows = json.loads((tmp_path / 'r' / 'summary.json').read_text())['runs']
     assert [r['run'] for r in rows] == ['robot-elation-seed0', 'robot-elation-seed1']
@@ -180,3 +181,18 @@ def test_resume_of_a_sweep_whose_runs_all_finished_runs_nothing_and_keeps_every_
                                 '(summary.json and bag checked); 0 to run again.']
     assert [sorted((p.name, p.stat().st_mtime_ns) for p in f.rglob('*'))
             for f in folders] == before
+
+
+def test_a_run_whose_launcher_was_killed_is_left_out_without_its_bag_being_read(
+        capsys, tmp_path):
+    finished = _report_folders(tmp_path)[:2]
+    killed = tmp_path / 'robot-elation-seed3'
+    (killed / 'bag').mkdir(parents=True)
+    (killed / 'bag' / 'bag_0.mcap').write_bytes(b'cut short')  # not a bag the reader can read
+    (killed / 'summary.json').write_text(json.dumps(  # what a run writes when it starts
+        {'run': killed.name, 'finished': False, 'ended': False, 'spec': {'epochs': 6}}))
+    code, out, err = report_cli(capsys, *finished, killed, '--out', tmp_path / 'r')
+    assert code == 0, err
+    assert ('neony_report: left out robot-elation-seed3: its summary.json says it did not finish '
+            '(it has not ended: it still runs, or its launcher was stopped or killed); '
+            '--include-unfinished keeps it, marked.') in out

@@ -54,6 +54,7 @@ from neony_ros.analysis.runs import (
     infant_reach_rates,
     read_run,
     Run,
+    run_summary,
 )
 from neony_ros.analysis.stats import mean_band, mean_ci, nanmean, rounded
 from neony_ros.config.registry import node_parameters
@@ -410,21 +411,23 @@ def no_experiment_sentence(runs: Sequence[Run]) -> str:
             f'folders{rest}.')
 
 
-def leave_out_unfinished(runs: Sequence[Run], include: bool = False, log=print) -> tuple:
-    """Return ``(the runs to report, the lines said)``: those that did not finish left out.
+def leave_out_unfinished(paths: Sequence[Path], include: bool = False, log=print) -> tuple:
+    """Return ``(the runs to read, the lines said)``: those that did not finish left out.
 
-    A run whose summary.json says it did not finish is left out, each with one line through
-    ``log`` (the page shows them too); ``include`` keeps them, said in one line, and every
-    table marks them (``finished``). UsageError, one sentence, when no run finished.
+    A run whose summary.json says it did not finish is left out before its bag is read, each
+    with one line through ``log`` (the page shows them too); ``include`` keeps them, said in
+    one line (every table then marks them, ``finished``). UsageError, one sentence, when no
+    run finished.
     """
-    unfinished = [r for r in runs if r.finished is False]
+    said = {path: run_summary(path) for path in paths}
+    unfinished = [p for p in paths if said[p].get('finished') is False]
     if not unfinished:
-        return list(runs), []
-    names = ', '.join(_name(r) for r in unfinished)
+        return list(paths), []
+    names = ', '.join(said[p].get('run', Path(p).name) for p in unfinished)
     if include:
         lines = [f'neony_report: {len(unfinished)} unfinished run(s) reported '
                  f'(--include-unfinished), each marked finished=False in every table: {names}.']
-    elif len(unfinished) == len(runs):
+    elif len(unfinished) == len(paths):
         one = len(unfinished) == 1
         them = 'it' if one else 'them'
         raise UsageError(f'no finished run to report: {names} did not finish ('
@@ -432,11 +435,12 @@ def leave_out_unfinished(runs: Sequence[Run], include: bool = False, log=print) 
                          f'again (neony_launch ... --resume) or pass --include-unfinished to '
                          f'report {them}, marked.')
     else:
-        lines = [f'neony_report: left out {_name(r)}: its summary.json says it did not finish '
-                 f'({_how_far(r)}); --include-unfinished keeps it, marked.' for r in unfinished]
+        lines = [f'neony_report: left out {said[p].get("run", Path(p).name)}: its summary.json '
+                 f'says it did not finish ({_how_far(said[p])}); --include-unfinished keeps '
+                 'it, marked.' for p in unfinished]
     for line in lines:
         log(line)
-    kept = runs if include else [r for r in runs if r.finished is not False]
+    kept = paths if include else [p for p in paths if said[p].get('finished') is not False]
     return list(kept), lines
 
 
@@ -444,9 +448,17 @@ def _name(run: Run) -> str:
     return run.data.name or run.source
 
 
-def _how_far(run: Run) -> str:
-    planned = (run.extra.get('spec') or {}).get('epochs') or run.epochs
-    return f'its bag goes up to epoch {run.data.epoch} of {planned}'
+def _how_far(summary: dict) -> str:
+    """Say how far an unfinished run went, from its summary.json."""
+    if summary.get('ended') is False:
+        return 'it has not ended: it still runs, or its launcher was stopped or killed'
+    planned = (summary.get('spec') or {}).get('epochs')
+    epoch = summary.get('epochs_run')
+    if epoch is None:
+        return 'how far it went is not recorded'
+    if epoch == 0:
+        return 'it stopped before its first epoch'
+    return f'it stopped during epoch {epoch}' + (f' of {planned}' if planned else '')
 
 
 def write_report(paths: Sequence[Path], out: Path, log=print,
@@ -459,7 +471,8 @@ def write_report(paths: Sequence[Path], out: Path, log=print,
     A run whose summary.json says it did not finish is left out, in one line each
     (:func:`leave_out_unfinished`; ``include_unfinished`` keeps them, marked).
     """
-    runs, notes = leave_out_unfinished(read_runs(paths, log=log), include_unfinished, log)
+    paths, notes = leave_out_unfinished(paths, include_unfinished, log)
+    runs = read_runs(paths, log=log)
     out = Path(out)
     created = not out.exists()
     try:

@@ -383,6 +383,21 @@ def find_bag(path: Path) -> Path:
     return path
 
 
+def _run_folder(path: Path) -> tuple:
+    """Return ``(the run folder, its bag)`` of a run folder or a bag folder."""
+    bag = find_bag(path)
+    folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
+    return folder, bag
+
+
+def run_summary(path: Path) -> dict:
+    """Return the launcher's summary.json of a run folder (or of a bag's), {} if it has none."""
+    folder, _ = _run_folder(Path(path))
+    if not (folder / 'summary.json').exists():
+        return {}
+    return json.loads((folder / 'summary.json').read_text())
+
+
 def read_run(path: Path) -> Run:
     """Read one run (a run folder or a bag folder): from its ``run.json``, else its bag.
 
@@ -391,13 +406,11 @@ def read_run(path: Path) -> Run:
     read otherwise (:attr:`Run.from_bag` says which).
     """
     path = Path(path)
-    bag = find_bag(path)
-    folder = bag.parent if bag.name == 'bag' or (bag.parent / 'params.yaml').exists() else bag
-    params, extra = {}, {}
+    folder, bag = _run_folder(path)
+    params = {}
     if (folder / 'params.yaml').exists():
         params = load_yaml((folder / 'params.yaml').read_text()) or {}
-    if (folder / 'summary.json').exists():
-        extra = json.loads((folder / 'summary.json').read_text())
+    extra = run_summary(path)
     name, seed = extra.get('run', folder.name), extra.get('seed')
     record = _matching_record(folder / RUN_RECORD, bag)
     if record is not None:

@@ -314,6 +314,7 @@ def _hand_out(pending, workers, jobs, events, progress, finished, failures,
         except queue_module.Empty:
             for name, worker in list(running.items()):
                 if not worker.proc.is_alive() and events.empty():
+                    progress.finish_run(name, worker.spec.epochs)
                     failures.append(Failure(name, 'its worker process exited with code '
                                             f'{worker.proc.exitcode}.'))
                     print(f'neony_launch: {failures[-1].line}', file=sys.stderr, flush=True)

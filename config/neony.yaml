@@ -11,6 +11,7 @@ affect:
     elation_mode: "off"     # off | on | dynamic | any_spell
     spell_threshold: 0.6    # detected elation: frustration counted as a frustrated spell
     spell_trials: 10        # detected elation: a prolonged spell, in outcomes (was 2)
+    spell_scope: global     # detected elation: spells counted globally or per_object (per decision state)
     drop: 0.4               # detected elation: a sudden one-step fall of frustration
     duration_trials: 50     # detected elation: outcomes it lasts, temporary (was 200)
 
@@ -63,7 +64,7 @@ walking:
     reward_goal: 60.0       # additional, on reaching the goal distance (paper: 60)
     reward_fall: -30.0      # losing balance, replaces the other terms (paper: -30)
     progress_deadband_m: 0.01
-    learning_rate: 0.5      # alpha
+    learning_rate: 0.2      # alpha (0.5 before 2026-12-25, the exact module's)
     discount: 0.9           # gamma
     temperature: 2.0        # softmax tau
     initial_q: 0.0
@@ -74,6 +75,8 @@ walking:
     stall_transitions: 12   # an episode ends after this many transitions without new ground
     transition_s: 0.4
     hold_s: 0.8             # long enough that a falling transition falls within itself
+    execution_noise_deg: 1.5  # practice: execution error (deg sd) at the first mature walk; 0 = exact
+    practice_walks: 200.0   # ... halved after this many mature walks
     mature: true            # forwarded to the sim before every episode (walking onset)
     motion_timeout_s: 5.0
 

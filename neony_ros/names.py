@@ -116,7 +116,7 @@ WALKING_TRANSITION_FIELDS = ('episode', 'step', 'posture', 'next_posture', *WALK
 WALKING_EPISODE = '/walking/episode'
 WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
                           'start_distance_m', 'end_distance_m', 'end_lateral_m', 'stalled',
-                          'return')
+                          'return', 'practice', 'noise_deg')
 
 # parameter services the experimenter sets (walking onset, elation condition)
 WALKING_SET_PARAMETERS = '/walking/set_parameters'

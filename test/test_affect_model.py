@@ -132,3 +132,39 @@ def test_modes_off_and_on_are_not_changed_by_the_detector():
     outcomes = [Outcome.FAILURE] * 12 + [Outcome.SUCCESS] * 3
     assert not any(_elated_after(outcomes, mode='off', spell_trials=10))
     assert all(_elated_after(outcomes, mode='on', spell_trials=10))
+
+
+def _interleaved(far_outcomes):
+    """Return each far outcome followed by a close success (young trials, close and far)."""
+    out = []
+    for far in far_outcomes:
+        out += [(far, FAR), (Outcome.SUCCESS, CLOSE)]
+    return out
+
+
+def test_a_per_object_spell_outlasts_the_close_successes_between_far_failures():
+    # Far failures and "none" interleaved with close successes, then the far object is got.
+    far = [Outcome.FAILURE] * 3 + [Outcome.NONE] * 8
+    outcomes = _interleaved(far)[:-1] + [(Outcome.SUCCESS, FAR)]
+    per_object = _elated_after(outcomes, spell_trials=10, spell_scope='per_object')
+    assert not any(per_object[:-1]) and per_object[-1]
+    # Counted globally, every close success breaks the spell: never prolonged.
+    assert not any(_elated_after(outcomes, spell_trials=10, spell_scope='global'))
+
+
+def test_a_per_object_spell_needs_a_failure_about_that_object_and_its_own_length():
+    only_none = _interleaved([Outcome.NONE] * 12)[:-1] + [(Outcome.SUCCESS, FAR)]
+    assert not any(_elated_after(only_none, spell_trials=10, spell_scope='per_object'))
+    short = _interleaved([Outcome.FAILURE] * 9)[:-1] + [(Outcome.SUCCESS, FAR)]
+    assert not any(_elated_after(short, spell_trials=10, spell_scope='per_object'))
+    # A close success never triggers it, however long the far spell.
+    close = _interleaved([Outcome.FAILURE] * 15)
+    assert not any(_elated_after(close, spell_trials=10, spell_scope='per_object'))
+
+
+def test_a_far_success_ends_its_per_object_spell():
+    cycle = _interleaved([Outcome.FAILURE] * 10)[:-1] + [(Outcome.SUCCESS, FAR)]
+    trace = _elated_after(cycle + _interleaved([Outcome.FAILURE] * 5)[:-1]
+                          + [(Outcome.SUCCESS, FAR)], spell_trials=10, duration_trials=2,
+                          spell_scope='per_object')
+    assert trace.count(True) == 2  # the first success elates; the second spell is too short

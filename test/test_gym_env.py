@@ -47,8 +47,11 @@ def test_check_env_passes():
 
 
 def test_the_designed_cycle_reaches_the_goal_with_the_modules_rewards():
-    """P1..P6 from the start posture P6 walks to the ball: +10s, -3s, then +10 +60, no fall."""
-    env = gym.make('neony/Walk-v0')
+    """P1..P6 from the start posture P6 walks to the ball: +10s, -3s, then +10 +60, no fall.
+
+    Executed exactly (no execution error): the gait's own facts.
+    """
+    env = gym.make('neony/Walk-v0', walking={'execution_noise_deg': 0.0})
     cycle = [P[n] for n in CORRECT_CYCLE] * 10
     records = run(env, cycle, seed=0)
     _, reward, terminated, truncated, info = records[-1]
@@ -62,6 +65,44 @@ def test_the_designed_cycle_reaches_the_goal_with_the_modules_rewards():
     for _, r, _, _, i in records[1:]:  # the terms are the reward, split
         assert r == sum(i[f'reward_{k}'] for k in REWARD_TERMS)
     env.close()
+
+
+def cycle_goals(env, episodes, practice=None):
+    """Walk the designed cycle in ``episodes`` episodes (seed 0, then resets); their goals.
+
+    ``practice``: the mature walks the legs have done when the first episode starts.
+    """
+    goals = []
+    for e in range(episodes):
+        env.reset(seed=0) if e == 0 else env.reset()
+        if e == 0 and practice is not None:
+            env.execution.practice = practice
+        info = {}
+        for a in [P[n] for n in CORRECT_CYCLE] * 10:
+            _, _, terminated, truncated, info = env.step(a)
+            if terminated or truncated:
+                break
+        goals.append(info['is_success'])
+    return goals
+
+
+def test_the_designed_cycle_succeeds_more_often_as_mature_practice_shrinks_the_error():
+    """The skill improves with practice, in the physics: the same gait, novice and practised.
+
+    A novice's execution error (1.5 deg at the first mature walk) topples the designed cycle
+    in most episodes; after 2,000 mature walks (0.14 deg) it reaches the ball every time.
+    Young legs are executed exactly and gain no practice.
+    """
+    env = gym.make('neony/Walk-v0').unwrapped
+    novice = cycle_goals(env, 12)
+    assert env.execution.practice == 11  # every walked episode but the one under way
+    practised = cycle_goals(env, 12, practice=2000)
+    assert sum(novice) <= 6 and sum(practised) == 12
+    young = gym.make('neony/Walk-v0', mature=False).unwrapped
+    cycle_goals(young, 3)
+    assert young.execution.practice == 0
+    env.close()
+    young.close()
 
 
 def test_a_falling_transition_terminates_with_the_fall_reward():
@@ -141,7 +182,9 @@ def test_the_env_and_the_walking_node_learn_the_same_curve_for_the_same_seed():
         env = gym_baselines.run_policy('q', seed, 30)
         nodes = gym_baselines.node_episodes(seed, 30)
         assert [(e[0], e[1], e[2], e[4]) for e in env] == nodes
-        assert any(e[1] for e in env) and any(e[0] for e in env)  # falls, then goals
+        # Falls, and advances that differ from episode to episode: the execution error is
+        # applied alike (the first goal comes after 30-70 mature walks, docs/physics.md).
+        assert any(e[1] for e in env) and len({e[4] for e in env}) > 10
         assert gym_baselines.same_episodes(env, nodes) == 30
 
 

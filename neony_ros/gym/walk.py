@@ -10,13 +10,17 @@ Its episodes start as ``walking_curve``'s through the sim and walking nodes do, 
 included: ``reset(seed=s)`` seeds the reset noise as the sim node's generator (``seed`` s) and
 the ball placement as ``walking_curve``'s (``PLACEMENT_SEED_BASE + s``); every ``reset()``
 after continues both, and one after a fall first draws the walking node's own reset after a
-fall. So the walking module's learner seeded s sees the same episodes through either.
+fall. The legs execute each posture with the walking module's execution error, which shrinks
+with the mature episodes done (:class:`~neony_ros.model.walking.Execution`, seeded as a
+walking node seeded s at ``reset(seed=s)``). So the walking module's learner seeded s sees the
+same episodes through either.
 No rclpy.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 import math
 from typing import Any
 
@@ -26,6 +30,7 @@ import numpy as np
 
 from neony_ros.model.walking import (
     Episode,
+    Execution,
     N_POSTURES,
     nearest_posture,
     POSTURE_NAMES,
@@ -50,7 +55,8 @@ TASK_PARAMETERS: tuple[str, ...] = tuple(
     [f'posture_{n.lower()}_deg' for n in POSTURE_NAMES]
     + ['reward_progress', 'reward_backwards', 'reward_goal', 'reward_fall',
        'progress_deadband_m', 'goal_distance_m', 'goal_near_m', 'goal_lateral_m',
-       'stall_transitions', 'transition_s', 'hold_s'])
+       'stall_transitions', 'transition_s', 'hold_s', 'execution_noise_deg',
+       'practice_walks'])
 
 #: What choosing the posture the legs are already in does (``same_posture=``).
 SAME_POSTURE_MODES: tuple[str, ...] = ('hold', 'refuse')
@@ -156,7 +162,9 @@ class NeonyWalkEnv(gym.Env):
                                  f'got {value!r}.')
         if camera is not None and not isinstance(camera, str):
             raise ValueError(f'camera must be a model camera name or None, got {camera!r}.')
-        self.config = _walking_config(walking)
+        self.config = replace(_walking_config(walking), mature=bool(mature))
+        #: The legs' execution error and the practice that shrinks it (reseeded by reset(seed)).
+        self.execution = Execution(self.config)
         self.same_posture = same_posture
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), camera
@@ -192,8 +200,11 @@ class NeonyWalkEnv(gym.Env):
         super().reset(seed=seed)
         if options:
             raise ValueError(f'NeonyWalkEnv.reset takes no options, got {sorted(options)}.')
+        if self._episode is not None and self._episode.steps > 0:
+            self.execution.finish_episode()  # an episode walked: practice, when mature
         if seed is not None:
             self._placement = np.random.default_rng(PLACEMENT_SEED_BASE + seed)
+            self.execution = Execution(replace(self.config, seed=seed))
         elif self._placement is None:  # never seeded: fresh entropy, as np_random has
             self._placement = np.random.default_rng()
         noise = math.radians(self.reset_noise_deg)
@@ -225,7 +236,8 @@ class NeonyWalkEnv(gym.Env):
             raise ValueError(
                 f'Action {action} ({POSTURE_NAMES[action]}) is the current posture: staying '
                 "put is not an action of the walking module (see info['action_mask']).")
-        result = self.robot.execute(*transition_trajectory(self.config, action))
+        result = self.robot.execute(*transition_trajectory(
+            self.config, action, self.execution.executed(action)))
         robot = self.robot
         terms = episode.transition(robot.torso_position()[:2], result.fell,
                                    yaw_rad(robot.torso_quaternion()),

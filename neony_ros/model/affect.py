@@ -31,6 +31,17 @@ for the next ``duration_trials`` outcomes when
 
 A new trigger renews the count; nothing else extends it, so elation is temporary.
 
+Where the spell is counted (``spell_scope``): ``global`` counts consecutive frustrated updates
+whatever they were about, so one success about another object (a close reach that lets
+frustration fall below the threshold) ends it. ``per_object`` keeps one spell per decision
+state: the consecutive frustrated outcomes *about that object*, which outcomes about other
+objects neither extend nor break; a success about it (or an outcome about it that leaves
+frustration below the threshold) ends it. Before the robot protocol's walking onset, where
+the close and far objects come in a random order, a global spell is broken by every close
+success, while the far object's own spell lasts as long as the far object is not got.
+The trigger's other conditions (a failure about the object in the spell, the success about
+it, the sudden drop) are the same in both scopes.
+
 Mode ``any_spell`` is this project's earlier detector, kept under a name that says what it
 does: error suppression after *any* frustrated spell ended by a one-step drop of at
 least ``drop``, whatever the outcome and its state (a close success after far failures
@@ -41,12 +52,13 @@ override both detectors.
 
 from dataclasses import dataclass
 import math
-from typing import Hashable, Optional, Set
+from typing import Dict, Hashable, Optional, Set
 
 from neony_ros.names import Outcome
 from neony_ros.params import param
 
 ELATION_MODES = ('off', 'on', 'dynamic', 'any_spell')
+SPELL_SCOPES = ('global', 'per_object')
 #: The modes whose elation a detector decides.
 DETECTED_MODES = ('dynamic', 'any_spell')
 
@@ -83,6 +95,11 @@ class AffectConfig:
         10, "Detected elation: a spell must last at least this many outcomes to be "
         "'prolonged' (10 = a whole epoch of frustration; 2 before 2026-12-23).",
         low=1, high=100000)
+    spell_scope: str = param(
+        'global', "Detected elation ('dynamic'): where a frustrated spell is counted: 'global' "
+        "(consecutive frustrated updates about any object) or 'per_object' (consecutive "
+        "frustrated outcomes about one object; outcomes about other objects do not break it). "
+        "'any_spell' always counts globally.", choices=SPELL_SCOPES)
     drop: float = param(
         0.4, 'Detected elation: minimum one-step fall of frustration that counts as sudden.',
         low=0.0, high=100.0)
@@ -116,6 +133,10 @@ class Affect:
         self.triggers = 0
         self._spell = 0
         self._spell_states: Set[Optional[Hashable]] = set()
+        #: Per-object spells: frustrated outcomes in a row about each state, and the states
+        #: of those spells that hold a failure (spell_scope 'per_object').
+        self._object_spells: Dict[Optional[Hashable], int] = {}
+        self._object_tried: Set[Optional[Hashable]] = set()
         self._elated_left = 0
 
     @property
@@ -139,9 +160,24 @@ class Affect:
         return {Outcome.FAILURE: c.input_failure, Outcome.SUCCESS: c.input_success,
                 Outcome.NONE: c.input_none}[Outcome(outcome)]
 
+    @property
+    def per_object(self) -> bool:
+        """Whether the detector counts its spells per object (``dynamic`` with ``per_object``)."""
+        return self.config.elation_mode == 'dynamic' and self.config.spell_scope == 'per_object'
+
+    def spell_length(self, state: Optional[Hashable] = None) -> int:
+        """Return the frustrated spell the detector reads now: the global one or ``state``'s."""
+        if self.per_object:
+            return self._object_spells.get(state, 0)
+        return self._spell
+
     def _triggers(self, outcome: Outcome, state, before: float, after: float) -> bool:
         """Whether this update starts (or renews) elation under the configured detector."""
         c = self.config
+        if self.per_object:
+            return (outcome == Outcome.SUCCESS and before - after >= c.drop
+                    and self._object_spells.get(state, 0) >= c.spell_trials
+                    and state in self._object_tried)
         if self._spell < c.spell_trials or before - after < c.drop:
             return False
         if c.elation_mode == 'any_spell':
@@ -162,7 +198,10 @@ class Affect:
         after = leaky_step(before, self.input_for(outcome), c.leak_rate, c.dt)
         if self._elated_left > 0:
             self._elated_left -= 1
-        if c.elation_mode in DETECTED_MODES and self._triggers(outcome, state, before, after):
+        triggered = (c.elation_mode in DETECTED_MODES
+                     and self._triggers(outcome, state, before, after))
+        self._count_object_spell(outcome, state, after, triggered)
+        if triggered:
             self._elated_left = c.duration_trials
             self.triggers += 1
             self._spell, self._spell_states = 0, set()
@@ -175,6 +214,17 @@ class Affect:
         self.frustration = after
         self.updates += 1
         return after
+
+    def _count_object_spell(self, outcome: Outcome, state, after: float,
+                            triggered: bool) -> None:
+        """Advance ``state``'s own spell (kept in every mode, as the global one is)."""
+        if triggered or outcome == Outcome.SUCCESS or after < self.config.spell_threshold:
+            self._object_spells[state] = 0
+            self._object_tried.discard(state)
+            return
+        self._object_spells[state] = self._object_spells.get(state, 0) + 1
+        if outcome == Outcome.FAILURE:
+            self._object_tried.add(state)
 
     def reconfigure(self, config: AffectConfig) -> None:
         """Apply new parameters; the frustration level and detector state are kept."""

@@ -34,6 +34,19 @@ projected on the direction to the object at the start (metres), so the trunk's s
   episode ends, success.
 - ``fall`` (``reward_fall``, alone: no progress terms): the robot fell during the transition;
   the episode ends, failure.
+
+Practice (the skill improves with use, not in one jump): every posture the mature legs are
+commanded to is executed with an error, Gaussian noise of standard deviation
+``sd(n) = execution_noise_deg * practice_walks / (practice_walks + n)`` degrees on each of
+its 8 angles, where ``n`` is the number of mature walking episodes done before this one
+(:meth:`WalkingLearner.noise_deg`). The error is drawn per transition from a generator of its
+own (seeded from ``seed``, apart from the choices'), so the learner meets the same errors for
+the same seed. Measured through the physics (docs/physics.md): the designed gait cycle
+reaches the ball 0.40 m ahead in every episode at 0.5 deg, about 60 % at 1 deg, about 20 %
+at 1.5 deg and about 5 % at 2 deg; most failures are falls. Young legs (``mature`` false)
+are executed exactly and gain no practice: the maturity tie keeps them from travelling and
+from falling anyway. ``execution_noise_deg`` 0 is the exact module of before (its choices,
+bit for bit).
 """
 
 from dataclasses import dataclass
@@ -51,6 +64,9 @@ from neony_ros.physics.gait import POSTURES_DEG
 POSTURE_NAMES = tuple(POSTURES_DEG)
 N_POSTURES = len(POSTURE_NAMES)
 REWARD_TERMS = ('progress', 'backwards', 'goal', 'fall')
+
+#: The second entry of the execution errors' seed sequence ``[seed, EXECUTION_STREAM]``.
+EXECUTION_STREAM = 1
 
 _POSTURE_HELP = (' (deg, 8 leg angles: left hip pitch, knee, ankle pitch, ankle roll, then the '
                  'right leg; + flexion, + toe up, + leans left).')
@@ -89,8 +105,10 @@ class WalkingConfig:
         0.01, 'Torso displacement towards the object (m) that counts as neither closer nor '
         'backwards: the correct lift and place moves shift the torso back about 0.6 cm.',
         low=0.0, high=1.0)
-    learning_rate: float = param(0.5, 'Learning rate alpha of the Q-learning update.',
-                                 low=0.0, high=1.0)
+    learning_rate: float = param(
+        0.2, 'Learning rate alpha of the Q-learning update (0.5 before 2026-12-25: with the '
+        'execution error, 0.5 lets a few unlucky falls drive the correct moves below standing '
+        'still, and some seeds stop walking for good; docs/physics.md).', low=0.0, high=1.0)
     discount: float = param(0.9, 'Discount gamma of the Q-learning target r + gamma*max Q.',
                             low=0.0, high=1.0)
     temperature: float = param(2.0, 'Softmax temperature tau of the posture choice '
@@ -124,6 +142,16 @@ class WalkingConfig:
         'falling transitions is seen falling during its own transition (the -30 would land on '
         'the next, innocent move), with 0.8 s all 12 are; the gait is unchanged.',
         low=0.0, high=60.0)
+    execution_noise_deg: float = param(
+        1.5, 'Practice: standard deviation (deg) of the execution error on each commanded leg '
+        'angle at the first mature walk; it shrinks with mature walks (practice_walks). '
+        'Measured, the designed gait reaches the ball 0.40 m ahead about 20 % of the time at '
+        '1.5 deg and always at 0.5 deg. 0 = exact execution (the module learned in one jump).',
+        low=0.0, high=10.0)
+    practice_walks: float = param(
+        200.0, 'Practice: mature walking episodes after which the execution error has halved '
+        '(sd = execution_noise_deg * practice_walks / (practice_walks + walks done)).',
+        low=1.0, high=1e6)
     mature: bool = param(True, 'Whether the legs can walk (walking onset). Before every episode '
                          "the walking node sets the sim's 'mature' parameter to this value.")
     motion_timeout_s: float = param(
@@ -289,6 +317,45 @@ def nearest_posture(config: WalkingConfig, leg_angles_rad) -> int:
     return int(np.argmin(np.max(np.abs(config.postures_rad() - angles), axis=1)))
 
 
+class Execution:
+    """How exactly the legs reach a commanded posture: an error that shrinks with practice.
+
+    ``practice`` counts the mature walking episodes done; the error's generator is seeded
+    ``[seed, EXECUTION_STREAM]``, a stream apart from the choices'.
+    """
+
+    def __init__(self, config: WalkingConfig = WalkingConfig()):
+        self.config = config
+        self.rng = np.random.default_rng([config.seed, EXECUTION_STREAM])
+        self.practice = 0
+
+    def noise_deg(self, practice: Optional[int] = None) -> float:
+        """Return the error's standard deviation (deg) after ``practice`` mature walks.
+
+        Without an argument, for the walks done so far (:attr:`practice`).
+        """
+        c = self.config
+        n = self.practice if practice is None else practice
+        return c.execution_noise_deg * c.practice_walks / (c.practice_walks + n)
+
+    def executed(self, posture: int) -> np.ndarray:
+        """Return the 8 leg angles (rad) the legs are commanded to for ``posture`` now.
+
+        Mature legs get the current error (one draw per angle); young legs the posture
+        itself, with no draw.
+        """
+        target = self.config.postures_rad()[posture]
+        sd = self.noise_deg()
+        if not self.config.mature or sd <= 0.0:
+            return target
+        return target + np.radians(self.rng.normal(0.0, sd, size=target.shape))
+
+    def finish_episode(self) -> None:
+        """Count one walking episode: a mature one is practice."""
+        if self.config.mature:
+            self.practice += 1
+
+
 class WalkingLearner:
     """The Q-table over (posture, next posture), its softmax choice and its update."""
 
@@ -297,10 +364,34 @@ class WalkingLearner:
         self.q = QTable(N_POSTURES, N_POSTURES, config.initial_q)
         np.fill_diagonal(self.q.values, -np.inf)  # staying put is not an action
         self.rng = np.random.default_rng(config.seed)
+        #: The execution of the commanded postures, which improves with practice.
+        self.execution = Execution(config)
+
+    @property
+    def practice(self) -> int:
+        """Mature walking episodes done (see :class:`Execution`)."""
+        return self.execution.practice
+
+    @practice.setter
+    def practice(self, value: int) -> None:
+        self.execution.practice = int(value)
+
+    def noise_deg(self, practice: Optional[int] = None) -> float:
+        """Return the execution error's standard deviation (:meth:`Execution.noise_deg`)."""
+        return self.execution.noise_deg(practice)
+
+    def executed(self, posture: int) -> np.ndarray:
+        """Return the leg angles commanded for ``posture`` now (:meth:`Execution.executed`)."""
+        return self.execution.executed(posture)
+
+    def finish_episode(self) -> None:
+        """Count one walking episode: a mature one is practice."""
+        self.execution.finish_episode()
 
     def reconfigure(self, config: WalkingConfig) -> None:
-        """Apply new run-time parameters; Q-values and the random generator are kept."""
+        """Apply new run-time parameters; Q-values, practice and the generators are kept."""
         self.config = config
+        self.execution.config = config
 
     def choose(self, state: int) -> int:
         """Draw the next posture (not ``state`` itself) by softmax over Q(state, .)."""

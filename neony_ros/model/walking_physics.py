@@ -30,13 +30,16 @@ CURVE_JITTER_M = 0.01
 PLACEMENT_SEED_BASE = 1000
 
 
-def transition_trajectory(config: WalkingConfig, posture: int):
+def transition_trajectory(config: WalkingConfig, posture: int, target_rad=None):
     """Return ``(joint_names, times_s, positions)`` of one move to posture ``posture``.
 
     As the walking node commands it: the 8 leg joints move to the posture in
     ``transition_s`` and, when ``hold_s`` > 0, hold it until ``transition_s + hold_s``.
+    ``target_rad`` (8 angles) is the posture as executed (``Execution.executed``); without
+    it, the posture itself.
     """
-    target = config.postures_rad()[posture]
+    target = config.postures_rad()[posture] if target_rad is None else \
+        np.asarray(target_rad, dtype=float)
     times = [config.transition_s]
     if config.hold_s > 0:
         times.append(config.transition_s + config.hold_s)

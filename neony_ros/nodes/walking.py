@@ -17,6 +17,11 @@ episode on ``/walking/episode`` (``interfaces.WALKING_EPISODE_FIELDS``). Every t
 also publishes ``/walking/reward`` and the 6x6 ``/walking/q_table`` (rows: posture, columns:
 next posture; latched).
 
+Practice: a mature episode's postures are commanded with the learner's execution error
+(``WalkingLearner.executed``), which shrinks with the mature episodes done
+(``execution_noise_deg``, ``practice_walks``); ``/walking/episode`` says the practice before
+the episode and the error's standard deviation it was walked with.
+
 Maturity: parameter ``mature`` (run-time settable). The node sets the sim node's ``mature``
 parameter (``/sim/set_parameters``, acknowledgement awaited) at start-up, whenever its own
 ``mature`` changes (so the walking onset the experimenter sets reaches the physics at once,
@@ -25,7 +30,8 @@ restarted sim is brought in line). The sim's maturity tie does the physics: an i
 makes no progress and never falls. Learning goes on regardless.
 
 Parameter ``q_table_file`` (string, empty = none): a JSON Q-table loaded at start-up when the
-file exists and saved after every episode, so a trained walker can be reused.
+file exists and saved after every episode (with the practice count), so a trained walker can
+be reused.
 
 A sim that is missing or does not finish a motion within ``motion_timeout_s`` (wall clock)
 aborts the episode: it fails with a message naming what did not answer, and nothing is learned
@@ -81,7 +87,8 @@ class WalkingNode(CountedNode):
         self.create_service(ifc.WALK.type, ifc.WALK.name, self._walk)
         self._publish_q()
         self._mature_gc.trigger()  # start-up: bring the sim in line as soon as it answers
-        self.get_logger().info(f'ready: seed={config.seed} mature={config.mature}'
+        self.get_logger().info(f'ready: seed={config.seed} mature={config.mature} '
+                               f'practice={self.learner.practice}'
                                + (f' q_table_file={self.q_file}' if self.q_file else ''))
 
     @property
@@ -114,7 +121,7 @@ class WalkingNode(CountedNode):
         """Send one posture transition; return its motion outcome."""
         c = self.config
         duration = c.transition_s + c.hold_s
-        target = [float(v) for v in c.postures_rad()[posture]]
+        target = [float(v) for v in self.learner.executed(posture)]
         times = [c.transition_s] + ([duration] if c.hold_s > 0 else [])
         return await self.sim.move(LEG_JOINT_NAMES, times, [target] * len(times),
                                    f'{duration:g} s motion to {POSTURE_NAMES[posture]}',
@@ -160,13 +167,16 @@ class WalkingNode(CountedNode):
             state = action
         if episode.fell:
             await self.sim.reset(c.motion_timeout_s)
+        noise = self.learner.noise_deg()
+        practice = self.learner.practice
+        self.learner.finish_episode()
         self.episodes += 1
         if self.q_file:
             self._save(self.q_file)
         self._episode_pub.publish(labelled_array(
             [self.episodes, float(episode.success), float(episode.fell), episode.steps,
              episode.advance_m, episode.start_distance_m, episode.distance_m,
-             episode.lateral_m, float(episode.stalled), episode.total_reward],
+             episode.lateral_m, float(episode.stalled), episode.total_reward, practice, noise],
             [','.join(names.WALKING_EPISODE_FIELDS)]))
         self.get_logger().debug(f'episode {self.episodes}: {episode.summary()}')
         return episode
@@ -183,6 +193,10 @@ class WalkingNode(CountedNode):
                 raise ValueError(f'its postures are {data.get("postures")!r}, '
                                  f'not {list(POSTURE_NAMES)}')
             self.learner.set_values(data['q'])
+            practice = data.get('practice', 0)
+            if not isinstance(practice, int) or isinstance(practice, bool) or practice < 0:
+                raise ValueError(f"its 'practice' must be a whole number >= 0, got {practice!r}")
+            self.learner.practice = practice
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UsageError(f"parameter 'q_table_file': cannot load {path!r}: {exc}.") from exc
         self.get_logger().info(f'loaded the walking Q-table from {path}')
@@ -191,6 +205,7 @@ class WalkingNode(CountedNode):
         tmp = f'{path}.tmp'
         with open(tmp, 'w') as f:
             json.dump({'postures': list(POSTURE_NAMES), 'episodes': self.episodes,
+                       'practice': self.learner.practice,
                        'q': self.learner.q.values.tolist()}, f, indent=1)
         os.replace(tmp, path)
 

@@ -144,4 +144,5 @@ def test_chain_facts_give_per_seed_walks_first_success_q_at_onset_and_elation():
     facts = chain_facts(Run(data, 'robot', 'dynamic', 3, params))
     assert facts == {'elated_before_onset': 0.0, 'elated_after_onset': round(7 / 12, 4),
                      'walks_after_onset': 9, 'first_walk_success': 5,
-                     'q_far_walk_at_onset': -12.0, 'elation_rises': 1}
+                     'q_far_walk_at_onset': -12.0, 'elation_rises': 1,
+                     'switch_epoch': None}  # walk leads in 2 epochs in a row, not 3

@@ -74,7 +74,8 @@ def chain_facts(run) -> dict:
     ``walks_after_onset``; ``first_walk_success``: the first mature trial (1 = the onset's
     first) whose walk succeeded, None if none did; ``q_far_walk_at_onset``: Q(far, walk) after
     the last young trial (far = the state of the mature trials); ``elation_rises``: how often
-    the elation flag rose (a renewal while elated is not seen).
+    the elation flag rose (a renewal while elated is not seen); ``switch_epoch``: the
+    epochs after the onset until walk leads none (:func:`overtake_epoch`), None if never.
     """
     tags = run.data.trial_epochs()
     mature = np.flatnonzero(tags > run.onset_epoch)
@@ -97,6 +98,7 @@ def chain_facts(run) -> dict:
         'first_walk_success': None if first is None else int(first - mature[0] + 1),
         'q_far_walk_at_onset': q_far_walk,
         'elation_rises': rises,
+        'switch_epoch': overtake_epoch(run),
     }
 
 

@@ -27,17 +27,37 @@ from typing import Dict, List
 
 import numpy as np
 
-#: The grid: one parameter at a time around the defaults, and the most permissive pair.
-POINTS: Dict[str, Dict[str, object]] = {
-    'defaults': {},
-    'tau_gain=8': {'decision.tau_gain': 8.0},
-    'spell_trials=30': {'affect.spell_trials': 30},
-    'duration_trials=200': {'affect.duration_trials': 200},
-    'walking_lr=0.2': {'walking.learning_rate': 0.2},
-    'tau_gain=8,duration_trials=200': {'decision.tau_gain': 8.0, 'affect.duration_trials': 200},
+#: The grid of 2026-12-25 (issue 31), fixed before any of its runs: a centre point, one
+#: parameter at a time around it, two pairs, and two controls. The centre is the stand-in's
+#: best guess: the walking skill that improves with practice (the defaults of
+#: WalkingConfig.execution_noise_deg and practice_walks, walking learning rate 0.2),
+#: tau_gain 8 (temperature up to 9 at f = 1), the spell counted per object, a 150-outcome
+#: elation.
+CENTRE: Dict[str, object] = {
+    'decision.tau_gain': 8.0,
+    'affect.spell_scope': 'per_object',
+    'affect.duration_trials': 150,
 }
+#: Each point: the centre with these changes.
+VARIATIONS: Dict[str, Dict[str, object]] = {
+    'centre': {},
+    'tau_gain=6': {'decision.tau_gain': 6.0},
+    'practice_walks=100': {'walking.practice_walks': 100.0},
+    'practice_walks=400': {'walking.practice_walks': 400.0},
+    'spell_scope=global': {'affect.spell_scope': 'global'},
+    'duration_trials=50': {'affect.duration_trials': 50},
+    'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0, 'affect.duration_trials': 50},
+    'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+                                              'affect.duration_trials': 50},
+    # Controls: the skill learned in one jump (exact execution), and today's temperature.
+    'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5},
+    'tau_gain=4': {'decision.tau_gain': 4.0},
+}
+POINTS: Dict[str, Dict[str, object]] = {
+    name: {**CENTRE, **change} for name, change in VARIATIONS.items()}
 #: no_elation does not read the detector's parameters: these set which no_elation a point uses.
-NO_ELATION_KEYS = ('decision.tau_gain', 'walking.learning_rate')
+NO_ELATION_KEYS = ('decision.tau_gain', 'walking.learning_rate', 'walking.practice_walks',
+                   'walking.execution_noise_deg')
 SEEDS = 10
 TARGET_NONE, TARGET_WALK, TARGET_SEEDS, TARGET_ELATED_BEFORE = 0.8, 0.6, 8, 0.05
 
@@ -110,12 +130,13 @@ def table(out: Path) -> List[dict]:
               f'walk >= {TARGET_WALK} in {dyn_ok} of {len(dyn)}; dynamic elated before onset '
               f'{elated:.3f}: {"HOLDS" if holds else "fails"}')
         print('  condition   seed  none   walk   walks  first_success  Q(far,walk)@onset  '
-              'elated_before  elated_after')
+              'elated_before  elated_after  switch_epoch')
         for r in sorted(ne, key=lambda r: r['seed']) + sorted(dyn, key=lambda r: r['seed']):
             print(f'  {r["condition"]:<11} {r["seed"]:>4}  {r["after_onset_none"]:.3f}  '
                   f'{r["after_onset_walk"]:.3f}  {r["walks_after_onset"]:>5}  '
                   f'{str(r["first_walk_success"]):>13}  {r["q_far_walk_at_onset"]:>17}  '
-                  f'{r["elated_before_onset"]:>13.3f}  {r["elated_after_onset"]:>12.3f}')
+                  f'{r["elated_before_onset"]:>13.3f}  {r["elated_after_onset"]:>12.3f}  '
+                  f'{str(r.get("switch_epoch")):>12}')
     return verdicts
 
 

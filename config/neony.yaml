@@ -109,6 +109,9 @@ experimenter:
     infant_jitter_m: 0.002  # infant: +- jitter, small so each distance keeps one decision state
     infant_repetitions: 3   # "time" 1..3
     infant_prior_trials: 30 # prior experience before the infant test
+    infant_history: prior   # infant: prior (presentations; walkers elated by hypothesis) | life (stages of one dynamic robot)
+    life_nine_month_epochs: 10  # life: young epochs a 9-month-old has lived
+    life_walker_trials: 150 # life: trials a walker without help has lived after its first elated walk
     infant_interest: 20.0   # infant: decision 'interest' of the groups GROUPS marks interested
     service_timeout_s: 600.0
     exit_when_done: false   # true: exit 0 when the run is done

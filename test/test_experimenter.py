@@ -25,7 +25,7 @@ TOPICS = (ifc.EXPERIMENT_EPOCH, ifc.EXPERIMENT_TRIAL, ifc.EXPERIMENT_CONDITION,
 
 
 def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0,
-        also=(), fails=False, inspect=None):
+        also=(), fails=False, inspect=None, affect=None, decision=None):
     """Run the whole graph in-process until the experimenter is done; return graph facts.
 
     ``also``: further topics to record; ``fails``: the run is expected to stop on an error;
@@ -39,9 +39,9 @@ def run(experimenter: dict, seed: int = 0, walking=None, timeout_s: float = 60.0
         # A short step budget keeps the young robot's fruitless walks cheap in tests.
         walk = graph.add(WalkingNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, 'step_budget': 4, **(walking or {})})))
-        affect = graph.add(AffectNode(context=ctx))
-        decision = graph.add(DecisionNode(context=ctx,
-                                          parameter_overrides=overrides({'seed': seed})))
+        affect = graph.add(AffectNode(context=ctx, parameter_overrides=overrides(affect or {})))
+        decision = graph.add(DecisionNode(context=ctx, parameter_overrides=overrides(
+            {'seed': seed, **(decision or {})})))
         log = Recorder(graph.probe, *TOPICS, *also)
         exp = graph.add(ExperimenterNode(context=ctx, parameter_overrides=overrides(
             {'seed': seed, **experimenter})))
@@ -173,6 +173,39 @@ def test_an_infant_run_publishes_reach_rates_per_distance_and_time():
     assert not r['walking_mature'] and not r['sim_mature']  # seated: the tie stays on
     assert r['elation_mode'] == 'on'
     assert r['interest'] == exp.config.infant_interest > 0  # a 12-month-old's interest
+
+
+def test_a_walker_is_seated_after_its_first_detected_elation_and_stays_elated(tmp_path):
+    """Infant history 'life': the walker's elation is the detector's, carried into the test.
+
+    A walking node that already knows the designed cycle (in its Q-table; a 1 deg execution
+    error makes some walks fall) and a 1-outcome spell: walks got without frustration before
+    them elate nobody; the life ends on the first walk got after a failure, and the seated
+    test starts from that robot's own state, elated.
+    """
+    import json
+    q = np.zeros((6, 6))
+    for i in range(6):
+        q[i, (i + 1) % 6] = 50.0  # P1 -> P2 -> ... -> P6 -> P1
+    path = tmp_path / 'walker.json'
+    path.write_text(json.dumps({'postures': ['P1', 'P2', 'P3', 'P4', 'P5', 'P6'],
+                                'q': q.tolist()}))
+    r = run({'protocol': 'infant', 'group': 'walker_with_help', 'infant_history': 'life',
+             'epochs': 4, 'onset_epoch': 0, 'trials_per_epoch': 5, 'infant_repetitions': 1},
+            walking={'q_table_file': str(path), 'step_budget': 60, 'execution_noise_deg': 1.0},
+            decision={'tau_gain': 20.0},
+            affect={'elation_mode': 'dynamic', 'spell_trials': 1}, timeout_s=240.0,
+            also=(ifc.AFFECT_STATE,))
+    exp, log = r['exp'], r['log']
+    life = [(t, ch, ok) for t, ch, ok in exp.records if t.epoch == 0]
+    test = [(t, ch, ok) for t, ch, ok in exp.records if t.epoch == 1]
+    assert 1 <= len(life) < 20 and len(test) == 9
+    assert life[-1][1:] == ('walk', True)  # the life ends on the walk that was got
+    # The affect node's state after every trial: elated from that walk on, through the test.
+    elated = [m.data[2] > 0.5 for m in log[ifc.AFFECT_STATE.name]
+              if m.data[0] >= 1][:len(exp.records)]
+    assert not any(elated[:len(life) - 1]) and all(elated[len(life) - 1:])
+    assert not r['walking_mature'] and r['elation_mode'] == 'dynamic'
 
 
 def test_the_infant_distances_scale_by_the_arm_length_read_from_the_mjcf():

@@ -138,3 +138,49 @@ def test_reach_rates_count_reach_choices_per_distance_and_time():
     assert rates.shape == (5, 3)
     assert rates[0].tolist() == [100.0] * 3 and rates[3].tolist() == [100.0, 0.0, 0.0]
     assert rates[2].tolist() == [0.0] * 3
+
+
+def _life(group, **kw):
+    from neony_ros.model.protocol import life_schedule
+    config = ExperimenterConfig(protocol='infant', group=group, infant_history='life',
+                                epochs=6, onset_epoch=4, trials_per_epoch=5,
+                                life_nine_month_epochs=2, life_walker_trials=7, **kw)
+    return life_schedule(config, 0.165)
+
+
+def test_each_infant_group_is_a_stage_of_the_dynamic_robots_life_then_the_seated_test():
+    test_trials = 3 * 9
+    nine, non_walker = _life('nine_month'), _life('non_walker')
+    with_help, without_help = _life('walker_with_help'), _life('walker_without_help')
+    for trials, young_epochs, mature_epochs in ((nine, 2, 0), (non_walker, 4, 0),
+                                                (with_help, 4, 2), (without_help, 4, 2)):
+        life = [t for t in trials if t.epoch == 0]
+        assert len(life) == 5 * (young_epochs + mature_epochs)
+        assert len(trials) == len(life) + test_trials
+        assert [t.index for t in life] == list(range(1, len(life) + 1))
+        assert sum(t.mature for t in life) == 5 * mature_epochs
+        assert {t.label for t in life if t.mature} <= {'far'}
+        assert {t.elation_mode for t in trials} == {'dynamic'}  # detected, never set
+        seated = trials[len(life):]
+        assert not any(t.mature for t in seated) and {t.epoch for t in seated} == {1, 2, 3}
+    # Only the walkers' mature life waits for the first elated walk (and then 0 or 7 more).
+    assert {t.after_elation for t in with_help if t.mature} == {0}
+    assert {t.after_elation for t in without_help if t.mature} == {7}
+    assert all(t.after_elation is None for t in nine + non_walker)
+    # The test keeps each group's interest (the 12-month-olds' heightened interest).
+    assert {t.interest for t in nine if t.epoch > 0} == {0.0}
+    assert {t.interest for t in with_help if t.epoch > 0} == {20.0}
+    assert {t.interest for t in with_help if t.epoch == 0} == {None}
+
+
+def test_a_life_that_cannot_hold_its_stage_is_refused_with_one_sentence():
+    from neony_ros.model.protocol import life_schedule
+    older = ExperimenterConfig(protocol='infant', group='nine_month', infant_history='life',
+                               onset_epoch=4, life_nine_month_epochs=5)
+    with pytest.raises(ValueError, match=r'life_nine_month_epochs \(5\) must be at most '
+                                         r'onset_epoch \(4\)'):
+        life_schedule(older, 0.165)
+    no_walking = ExperimenterConfig(protocol='infant', group='walker_with_help',
+                                    infant_history='life', epochs=4, onset_epoch=4)
+    with pytest.raises(ValueError, match='needs epochs after the onset'):
+        life_schedule(no_walking, 0.165)

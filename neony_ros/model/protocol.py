@@ -25,6 +25,17 @@ to 3), so the far distances are met once per repetition: "time" 1, 2, 3 of the p
 Before the test a group's prior experience (``infant_prior_trials`` presentations at the
 distances of :data:`GROUPS`) runs through the same nodes as epoch 0. docs/experiment.md says
 how each group maps onto the model and why.
+
+**Infant groups as stages of one robot's life** (``infant_history`` ``life``). Instead of a
+group's prior presentations and its elation set by hypothesis, each group is the ``dynamic``
+robot of the robot protocol at a stage of its own history (:func:`life_stage`), lived as
+epoch 0 through the same nodes, then seated (``mature`` false) for the same test sequences
+with its detector still deciding (``elation_mode`` dynamic): the 9-month-old has lived
+``life_nine_month_epochs`` young epochs, the non-walker all ``onset_epoch`` young epochs, the
+walker with help the young epochs and then walking (far object only) until its first detected
+elation in a walking trial, the walker without help ``life_walker_trials`` trials beyond that.
+A walker whose elation never comes within ``epochs`` epochs is seated at the end of them (the
+experimenter says so). So the walkers' elation is detected, not set.
 """
 
 from dataclasses import dataclass
@@ -83,6 +94,35 @@ GROUPS: Dict[str, Group] = {
         'throughout, by hypothesis'),
 }
 assert tuple(GROUPS) == GROUP_NAMES, 'neony_ros.names.GROUP_NAMES lists the groups'
+
+
+#: How an infant group's history before the test is made (``infant_history``).
+INFANT_HISTORIES = ('prior', 'life')
+
+
+@dataclass(frozen=True)
+class LifeStage:
+    """Where in the robot's life a group is seated for the test (``infant_history`` life)."""
+
+    epochs: int                  # robot-protocol epochs lived at most (young ones, or the cap)
+    after_elation: Optional[int]  # end this many trials after the first elated walking trial
+
+
+def life_stage(config: 'ExperimenterConfig') -> LifeStage:
+    """Return the configured group's stage of life (see the module's docstring)."""
+    c = config
+    if c.group == 'nine_month' and c.life_nine_month_epochs > c.onset_epoch:
+        raise ValueError(f'life_nine_month_epochs ({c.life_nine_month_epochs}) must be at most '
+                         f'onset_epoch ({c.onset_epoch}): a 9-month-old cannot walk yet.')
+    if c.epochs <= c.onset_epoch and c.group.startswith('walker'):
+        raise ValueError(f"a walker's life needs epochs after the onset: epochs ({c.epochs}) "
+                         f'must exceed onset_epoch ({c.onset_epoch}).')
+    return {
+        'nine_month': LifeStage(c.life_nine_month_epochs, None),
+        'non_walker': LifeStage(c.onset_epoch, None),
+        'walker_with_help': LifeStage(c.epochs, 0),
+        'walker_without_help': LifeStage(c.epochs, c.life_walker_trials),
+    }[c.group]
 
 
 @dataclass(frozen=True)
@@ -150,6 +190,18 @@ class ExperimenterConfig:
         30, "Infant protocol: presentations of prior experience before the test, at the "
         "group's prior distances (0 = a naive decision layer).", low=0, high=100000,
         read_only=True)
+    infant_history: str = param(
+        'prior', "Infant protocol: a group's history before the test: 'prior' (its prior "
+        "presentations, the walkers elated by hypothesis) or 'life' (the dynamic robot of the "
+        'robot protocol lived to the stage of life of the group, its elation detected; '
+        'docs/experiment.md).', choices=INFANT_HISTORIES, read_only=True)
+    life_nine_month_epochs: int = param(
+        10, "Infant protocol, history 'life': young epochs of the robot protocol a 9-month-old "
+        'has lived (at most onset_epoch).', low=0, high=100000, read_only=True)
+    life_walker_trials: int = param(
+        150, "Infant protocol, history 'life': trials a walker without help has lived after "
+        'its first detected elation in a walking trial.', low=0, high=1000000,
+        read_only=True)
     service_timeout_s: float = param(
         600.0, 'Wall-clock limit (s) for one /decision/act (a walk plus a reach) or a sim '
         'service to answer; past it the run stops with one sentence.', low=0.001,
@@ -189,6 +241,9 @@ class Trial:
     mature: bool          # the walking node's 'mature' during this trial
     elation_mode: str     # the affect node's 'elation_mode' during this trial
     interest: Optional[float] = None  # the decision node's 'interest' (None: left as set)
+    #: Life before an infant test: the trial ends the life this many trials after the first
+    #: elated walking trial (None: not a life trial, or one that does not wait for elation).
+    after_elation: Optional[int] = None
 
     @property
     def placed_distance_m(self) -> float:
@@ -278,11 +333,34 @@ def infant_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Tria
     return trials
 
 
+def life_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Trial]:
+    """Return a group's life (epoch 0, the robot protocol's dynamic trials), then its test.
+
+    The life is :func:`robot_schedule` in condition ``dynamic`` for the stage's epochs,
+    renumbered as epoch 0 (trial 1, 2, ...); walkers' life trials carry ``after_elation`` (the
+    experimenter ends the life that many trials after the first elated walking trial). The
+    test is :func:`infant_schedule`'s, seated, with the detector deciding and the group's
+    interest.
+    """
+    from dataclasses import replace
+    stage = life_stage(config)
+    robot = replace(config, condition='dynamic', epochs=stage.epochs)
+    life = [replace(t, epoch=0, index=i, interest=None,
+                    after_elation=stage.after_elation if t.mature else None)
+            for i, t in enumerate(robot_schedule(robot) if stage.epochs else [], start=1)]
+    seated = replace(config, infant_prior_trials=0)
+    test = [replace(t, elation_mode='dynamic')
+            for t in infant_schedule(seated, robot_arm_m)]
+    return life + test
+
+
 def schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Trial]:
     """Return the schedule of the configured protocol."""
     if config.protocol == 'robot':
         return robot_schedule(config)
     if config.protocol == 'infant':
+        if config.infant_history == 'life':
+            return life_schedule(config, robot_arm_m)
         return infant_schedule(config, robot_arm_m)
     raise ValueError(f'protocol {config.protocol!r} is not one of {", ".join(PROTOCOLS)}.')
 

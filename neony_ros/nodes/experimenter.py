@@ -35,6 +35,7 @@ from std_msgs.msg import Bool, Int32, Int32MultiArray, MultiArrayDimension, Stri
 from neony_ros import names
 from neony_ros.model import protocol as proto
 from neony_ros.model.decision import OPTIONS
+from neony_ros.params import UsageError
 from neony_ros.physics.robot import arm_length_m, Robot
 from neony_ros.ros import topics as ifc
 from neony_ros.ros.counting import CountedNode
@@ -62,7 +63,10 @@ class ExperimenterNode(CountedNode):
         self.robot_arm_m = arm_length_m(robot.model)
         self.torso_xy = tuple(float(v) for v in robot.torso_position()[:2])
         self.scale = proto.infant_scale(self.robot_arm_m, c.infant_arm_m)
-        self.trials = proto.schedule(c, self.robot_arm_m)
+        try:
+            self.trials = proto.schedule(c, self.robot_arm_m)
+        except ValueError as exc:  # parameters that are each in range but not together
+            raise UsageError(f'experimenter: {exc}') from None
         self.condition_name = c.condition if c.protocol == 'robot' else c.group
         self.records = []  # (Trial, choice, success) per finished trial
         self.reach_rates = None
@@ -219,24 +223,34 @@ class ExperimenterNode(CountedNode):
         epoch = None
         n_epochs = len({t.epoch for t in self.trials})
         epoch_start = time.monotonic()
+        first_elated = None  # records index after the first elated walking trial of a life
         for trial in self.trials:
+            if trial.after_elation is not None and first_elated is not None \
+                    and len(self.records) - first_elated >= trial.after_elation:
+                continue  # this stage of life is reached: on to the seated test
             if trial.epoch != epoch:
                 if epoch is not None:
                     self._progress(epoch, n_epochs, time.monotonic() - epoch_start)
+                    if epoch == 0 and c.infant_history == 'life':
+                        self._log_life(first_elated)
                 epoch, epoch_start = trial.epoch, time.monotonic()
-                if trial.mature != mature:
-                    await self._set_maturity(trial.mature)
-                    if mature is not None:
-                        self.get_logger().info(f'walking onset before epoch {epoch}')
-                    mature = trial.mature
-                if trial.elation_mode != elation:
-                    await self._set(ifc.AFFECT_SET_PARAMETERS, 'elation_mode',
-                                    trial.elation_mode)
-                    elation = trial.elation_mode
-                if trial.interest is not None and trial.interest != interest:
-                    await self._set(ifc.DECISION_SET_PARAMETERS, 'interest', trial.interest)
-                    interest = trial.interest
                 self._pub[ifc.EXPERIMENT_EPOCH.name].publish(Int32(data=epoch))
+            # A life changes maturity within its epoch 0: settings follow each trial.
+            if trial.mature != mature:
+                await self._set_maturity(trial.mature)
+                if mature is not None:
+                    where = f'epoch {epoch}' if trial.index == 1 else \
+                        f'trial {epoch}.{trial.index}'
+                    self.get_logger().info(
+                        f'walking onset before {where}' if trial.mature else
+                        f'seated (mature false) before {where}')
+                mature = trial.mature
+            if trial.elation_mode != elation:
+                await self._set(ifc.AFFECT_SET_PARAMETERS, 'elation_mode', trial.elation_mode)
+                elation = trial.elation_mode
+            if trial.interest is not None and trial.interest != interest:
+                await self._set(ifc.DECISION_SET_PARAMETERS, 'interest', trial.interest)
+                interest = trial.interest
             expected = {'on': True, 'off': False}.get(elation)
             await self._place(trial, expected)
             self._pub[ifc.EXPERIMENT_TRIAL.name].publish(_int_array(
@@ -246,6 +260,10 @@ class ExperimenterNode(CountedNode):
                 raise ExperimentAborted(f'/decision/act refused trial {trial.epoch}.'
                                         f'{trial.index}: {response.message}')
             self.records.append((trial, response.message, bool(response.success)))
+            if (trial.after_elation is not None and first_elated is None
+                    and response.message == 'walk' and response.success
+                    and await self._elated_after(len(self.records))):
+                first_elated = len(self.records)
         self._progress(epoch, n_epochs, time.monotonic() - epoch_start)
         if c.protocol == 'infant':
             self._publish_reach_rates()
@@ -254,6 +272,30 @@ class ExperimenterNode(CountedNode):
             shares = proto.choice_shares(after)
             self.get_logger().info('after onset: ' + _shares_text(shares)
                                    + f' over {len(after)} trials')
+
+    async def _elated_after(self, k: int) -> bool:
+        """Await the affect's update for this run's trial ``k``; return whether it is elated."""
+        timeout = self.config.start_timeout_s
+        if not await self._waiters.until(
+                lambda: self.inputs is not None and self.inputs[1] >= k, timeout):
+            raise ExperimentAborted(
+                f"the decision node did not pass on the affect node's update for trial {k} "
+                f'within {timeout:g} s (is affect_node running?).')
+        return self.inputs[3] > 0.5
+
+    def _log_life(self, first_elated) -> None:
+        """Say where the group's life ended (history 'life')."""
+        lived = sum(t.epoch == 0 for t, _, _ in self.records)
+        if first_elated is not None:
+            self.get_logger().info(
+                f'life of {self.config.group}: first elated walk at trial {first_elated}; '
+                f'seated after {lived} trials')
+        elif self.records and self.records[-1][0].after_elation is not None:
+            self.get_logger().warning(
+                f'life of {self.config.group}: never elated after a walk within '
+                f'{self.config.epochs} epochs; seated at their end ({lived} trials)')
+        else:
+            self.get_logger().info(f'life of {self.config.group}: seated after {lived} trials')
 
     def _progress(self, epoch: int, n_epochs: int, wall_s: float) -> None:
         self.wall_s[epoch] = wall_s

@@ -181,6 +181,11 @@ def main(argv=None) -> int:
           f'{n - 19}-{n} {succ[:, n - 20:].mean():.2f}; falls per seed '
           f'{falls.sum(axis=1).tolist()}; first episode with 10 successes in a row per seed '
           f'{[first_streak(row, 10) for row in succ]}')
+    blocks = succ[:, :n - n % 20].reshape(a.seeds, -1, 20).mean(axis=2)
+    print('success per block of 20 episodes, mean over seeds: '
+          + ' '.join(f'{v:.2f}' for v in blocks.mean(axis=0)))
+    print('first block of 20 above 1/3, per seed (1 = episodes 1-20): '
+          f'{[next((k + 1 for k, v in enumerate(row) if v > 1 / 3), None) for row in blocks]}')
     print(f'mature false ({a.young_episodes} episodes x {a.seeds} seeds): success '
           f'{ysucc.mean():.2f}, falls {int(yfell.sum())}, '
           f'advance max |{np.abs(yadv).max():.4f}| m')

@@ -44,9 +44,10 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
-  <!-- Optional extras (setup.py gym, ray), pinned in requirements-test.txt. -->
+  <!-- Optional extras (setup.py gym, ray, analysis), pinned in requirements-test.txt. -->
   <test_depend>python3-gymnasium-pip</test_depend>
   <test_depend>python3-ray-pip</test_depend>
+  <test_depend>python3-pandas</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>

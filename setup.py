@@ -27,8 +27,9 @@ TEST = pins('requirements-test.txt')
 # wheel only builds the editable install.
 INSTALL_REQUIRES = [pin for name, pin in RUN.items()
                     if not name.startswith('ros-jazzy-') and name != 'wheel']
-EXTRAS = {'gym': [TEST['gymnasium']], 'ray': [TEST['ray']],
-          'test': [pin for name, pin in TEST.items() if name not in ('gymnasium', 'ray')]}
+EXTRAS = {'gym': [TEST['gymnasium']], 'ray': [TEST['ray']], 'analysis': [TEST['pandas']],
+          'test': [pin for name, pin in TEST.items() if name not in ('gymnasium', 'ray',
+                                                                     'pandas')]}
 
 # Node executables: the names are part of the public interface (`ros2 run neony_ros <exe>`),
 # listed once in neony_ros/config/registry.py (read as a file: setup.py does not import the
@@ -56,7 +57,8 @@ setup(
         (f'share/{PACKAGE}/models', glob(f'{PACKAGE}/physics/models/*.xml')),
     ],
     # Pinned as in requirements.txt; `pip install .[gym]` (the Gymnasium env neony_ros.gym),
-    # `.[ray]` (neony_launch --engine ray), `.[test]` (the suite's tools): requirements-test.txt.
+    # `.[ray]` (neony_launch --engine ray), `.[analysis]` (pandas DataFrames of run folders,
+    # neony_ros.analysis.frames), `.[test]` (the suite's tools): requirements-test.txt.
     install_requires=INSTALL_REQUIRES,
     extras_require=EXTRAS,
     zip_safe=True,

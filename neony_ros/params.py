@@ -7,8 +7,10 @@ bad value is refused with one sentence naming the parameter and the allowed valu
 :class:`UsageError`, the package's one error for "the user asked for something wrong".
 """
 
+import argparse
 from dataclasses import dataclass, field, fields, MISSING
 import math
+import re
 from typing import Any, Callable, Optional, Sequence
 
 
@@ -19,6 +21,31 @@ class UsageError(ValueError):
     status 2 in one place (a node: :func:`neony_ros.ros.process.run_nodes`; a CLI: its
     ``main``).
     """
+
+
+def plain_text(text: str) -> str:
+    """Return docstring text as a terminal shows it: ``x`` and :func:`x` (reST markup) as x."""
+    text = re.sub(r':[a-z]+:`~?([^`]+)`', r'\1', text)
+    return re.sub(r'``(.+?)``', r'\1', text, flags=re.DOTALL)
+
+
+class CommandLine(argparse.ArgumentParser):
+    """The parser of every command: a usage error is one line, the help plain text.
+
+    argparse prints its usage block before every error; here a bad command line is
+    ``PROG: error: SENTENCE`` alone on stderr with exit status 2 (the usage is for ``-h``), and
+    the help shows docstrings without their reStructuredText markup (:func:`plain_text`).
+    Sub-commands (``add_subparsers``) get the same class.
+    """
+
+    def error(self, message: str):
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+    def format_help(self) -> str:
+        return plain_text(super().format_help())
+
+    def format_usage(self) -> str:
+        return plain_text(super().format_usage())
 
 
 @dataclass(frozen=True)

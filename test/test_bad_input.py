@@ -23,8 +23,9 @@ from neony_ros.paths import default_params_file
 ROBOT = ('--protocol', 'robot')
 BAD_COMMAND_LINES = [
     (('--protocol', 'walk'), "--protocol is 'walk'; allowed: robot, infant."),
-    ((*ROBOT, '--seeds', '0'), '--seeds, --epochs and --jobs must be at least 1.'),
-    ((*ROBOT, '--jobs', '0'), '--seeds, --epochs and --jobs must be at least 1.'),
+    ((*ROBOT, '--seeds', '0'), '--seeds must be at least 1, got 0.'),
+    ((*ROBOT, '--epochs', '0'), '--epochs must be at least 1, got 0.'),
+    ((*ROBOT, '--jobs', '0'), '--jobs must be at least 1, got 0.'),
     ((*ROBOT, '--seed0', '-1'), 'seeds -1..-1 are outside [0, 2147483647] (--seed0 and --seeds).'),
     ((*ROBOT, '--timeout', '0'), '--timeout must be a positive number of seconds, got 0.'),
     ((*ROBOT, '--params-file', '/no/such.yaml'), 'params file /no/such.yaml does not exist.'),
@@ -60,7 +61,30 @@ BAD_COMMAND_LINES = [
     (('--protocol', 'infant', '--epochs', '200'),
      "the experimenter would refuse infant_repetitions=200: parameter 'infant_repetitions' is "
      '200, above 100; allowed: a value in [1, 100].'),
-    (('--trials', '-1'), '--trials must be >= 0, got -1.'),
+    (('--trials', '-1'), '--trials must be at least 1, got -1; without --trials the launcher '
+                         'starts the graph and supervises it until Ctrl-C.'),
+    (('--trials', '0'), '--trials must be at least 1, got 0; without --trials the launcher '
+                        'starts the graph and supervises it until Ctrl-C.'),
+    ((*ROBOT, '--set', 'affect.elation_mode=on'),
+     '--set affect.elation_mode: the experimenter sets affect.elation_mode during every '
+     'robot-protocol run from experimenter.condition and experimenter.elation_from_epoch, so '
+     'this value would be overwritten; choose it with --condition, --elation-from-epoch '
+     'instead.'),
+    ((*ROBOT, '--set', 'walking.mature=true'),
+     '--set walking.mature: the experimenter sets walking.mature during every robot-protocol '
+     'run from experimenter.onset_epoch, so this value would be overwritten; choose it with '
+     '--onset-epoch instead.'),
+    (('--protocol', 'infant', '--sweep', 'decision.interest=0,5'),
+     '--sweep decision.interest: the experimenter sets decision.interest during every '
+     'infant-protocol run from experimenter.group and experimenter.infant_interest, so this '
+     'value would be overwritten; choose it with --group, --set experimenter.infant_interest '
+     'instead.'),
+    ((*ROBOT, '--set', 'experimenter.condition=elation'),
+     '--set experimenter.condition: experimenter.condition is set by --condition for each '
+     'run; give it there, not with --set.'),
+    ((*ROBOT, '--set', 'sim.seed=3'),
+     '--set sim.seed: sim.seed is set by --seeds and --seed0 for each run; give it there, not '
+     'with --set.'),
     (('--protocol', 'infant', '--group', 'toddler'),
      "--group 'toddler' is not a group; allowed: nine_month, non_walker, walker_with_help, "
      'walker_without_help.'),
@@ -83,6 +107,25 @@ def test_a_bad_launcher_command_line_exits_2_with_one_sentence(launcher, tmp_pat
     code, line = launcher(*argv, '--out', tmp_path)
     assert (code, line) == (2, f'neony_launch: error: {sentence}')
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('argv', [(*ROBOT, '--epochs', '0'), ('--trials', '0'),
+                                  (*ROBOT, '--epochs', 'x')])
+def test_a_bad_launcher_command_line_is_one_line_without_the_usage_block(capsys, tmp_path, argv):
+    with pytest.raises(SystemExit) as info:
+        launch.main([*argv, '--out', str(tmp_path)])
+    err = capsys.readouterr().err
+    assert info.value.code == 2
+    assert len(err.splitlines()) == 1 and err.startswith('neony_launch: error: '), err
+    assert 'usage:' not in err
+
+
+def test_the_launcher_s_help_is_plain_text_without_docstring_markup(capsys):
+    with pytest.raises(SystemExit) as info:
+        launch.main(['--help'])
+    out = capsys.readouterr().out
+    assert info.value.code == 0 and out.startswith('usage: neony_launch')
+    assert '--compose' in out and '``' not in out and ':func:' not in out, out
 
 
 @pytest.mark.parametrize('content, sentence', [

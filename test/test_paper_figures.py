@@ -11,6 +11,7 @@ from neony_ros.analysis.paper import (
     chain_facts,
     infant_claims,
     overtake_epoch,
+    parameter_set,
     robot_claims,
     SWITCH_RUN,
 )
@@ -145,3 +146,14 @@ def test_chain_facts_give_per_seed_walks_first_success_q_at_onset_and_elation():
     assert facts == {'elated_before_onset': 0.0, 'elated_after_onset': round(7 / 12, 4),
                      'walks_after_onset': 9, 'first_walk_success': 5,
                      'q_far_walk_at_onset': -12.0, 'elation_rises': 1}
+
+
+def test_a_pools_parameter_set_shows_every_set_given_even_one_at_its_default():
+    from neony_ros.config.registry import parameter_default
+    run = synthetic_run('elation', 0)
+    default = parameter_default('decision', 'tau_min')
+    run.extra = {'spec': {'overrides': {'decision': {'tau_min': default},
+                                        'affect': {'leak_rate': 0.5}}}}
+    shown = parameter_set([run])
+    assert shown['decision.tau_min'] == default  # given with --set: shown although default
+    assert shown['affect.leak_rate'] == 0.5

@@ -111,11 +111,17 @@ def parameter_set(runs) -> dict:
 
     ``{'node.param': value}`` from the run's effective params file ({} = every default);
     seeds, the condition and what the experimenter sets per trial are not parameters of it.
+    Every ``neony_launch --set`` the run was given (its summary.json's spec) is there too,
+    even one equal to the default.
     """
     from neony_ros.config.registry import node_parameters
-    if not runs or not runs[0].params:
+    if not runs:
         return {}
-    changed = {}
+    given_set = ((runs[0].extra.get('spec') or {}).get('overrides') or {})
+    changed = {f'{node}.{name}': value for node, values in given_set.items()
+               for name, value in values.items()}
+    if not runs[0].params:
+        return changed
     for node, table in node_parameters().items():
         values = given(runs[0].params, node)
         for name, (default, _spec) in table.items():

@@ -58,7 +58,7 @@ from neony_ros.analysis.runs import (
 from neony_ros.analysis.stats import mean_band, mean_ci, nanmean, rounded
 from neony_ros.config.registry import node_parameters
 from neony_ros.names import CONDITIONS, OPTIONS
-from neony_ros.params import UsageError
+from neony_ros.params import CommandLine, UsageError
 
 # ------------------------------------------------------------------------------- statistics
 
@@ -495,7 +495,7 @@ def write_figures(runs: Sequence[Run], out: Path, log=print,
 
 def main(argv=None) -> int:
     """Console script ``neony_report``."""
-    parser = argparse.ArgumentParser(prog='neony_report', description=__doc__,
+    parser = CommandLine(prog='neony_report', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('runs', nargs='+', type=Path, metavar='RUN_OR_BAG',
                         help='run folders (with bag/) or bag folders')

@@ -22,6 +22,7 @@ import sys
 from neony_ros.bag.errors import BagError
 from neony_ros.bag_verbs import export, info, play, record, recover
 from neony_ros.bag_verbs.common import check_bag_arg, USAGE_ERROR
+from neony_ros.params import CommandLine
 
 __all__ = ['build_parser', 'main']
 
@@ -30,7 +31,7 @@ VERBS = {'info': info, 'export': export, 'recover': recover, 'record': record, '
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandLine(
         prog='neony_bag', description='Inspect, export, record and replay rosbag2 MCAP bags '
         '(the verbs of ros2 bag).')
     verbs = parser.add_subparsers(dest='verb', required=True, metavar='VERB')

@@ -17,7 +17,6 @@ The same texts, as plain text, are every node executable's ``--help`` (:func:`no
 :func:`container_help`; :func:`wants_help` tells whether a command line asks for it).
 """
 
-import argparse
 from pathlib import Path
 import re
 import sys
@@ -184,7 +183,7 @@ def container_help(summary: str = '', exes: Sequence[str] = ()) -> str:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Rewrite the tables of docs/nodes.md (``--check``: only say whether they are current)."""
-    parser = argparse.ArgumentParser(prog='python -m neony_ros.config.docs',
+    parser = params.CommandLine(prog='python -m neony_ros.config.docs',
                                      description=__doc__.splitlines()[0])
     parser.add_argument('--page', type=Path, default=PAGE, help='the page (default: %(default)s)')
     parser.add_argument('--check', action='store_true',

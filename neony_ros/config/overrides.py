@@ -36,6 +36,37 @@ LAUNCHER_OWNED = {
 }
 
 
+#: The launcher's option of each experimenter parameter that decides a driven parameter
+#: (:data:`neony_ros.model.protocol.DRIVEN`).
+_DECIDED_BY = {'onset_epoch': '--onset-epoch', 'condition': '--condition',
+               'elation_from_epoch': '--elation-from-epoch', 'group': '--group',
+               'infant_interest': '--set experimenter.infant_interest'}
+
+
+def refuse_run_owned(protocol: str, keys: Sequence[str], flag: str) -> None:
+    """ValueError (one sentence) for the first ``node.param`` of ``keys`` that a run sets itself.
+
+    A run's launcher sets :data:`LAUNCHER_OWNED` from its options, and the experimenter sets
+    the parameters its protocol drives (:data:`neony_ros.model.protocol.DRIVEN`, e.g. the
+    affect node's ``elation_mode`` from the condition, every run): a value given with
+    ``--set`` or ``--sweep`` would be overwritten, and the run would not be what its
+    parameters say.
+    """
+    from neony_ros.model.protocol import DRIVEN
+    for key in keys:
+        owner = LAUNCHER_OWNED.get(key) or LAUNCHER_OWNED.get(key.split('.', 1)[1])
+        if owner:
+            raise ValueError(f'{flag} {key}: {key} is set by {owner} for each run; give it '
+                             f'there, not with {flag}.')
+        deciders = DRIVEN.get(protocol, {}).get(key)
+        if deciders:
+            options = ', '.join(_DECIDED_BY[d] for d in deciders)
+            raise ValueError(
+                f'{flag} {key}: the experimenter sets {key} during every {protocol}-protocol '
+                f'run from experimenter.{" and experimenter.".join(deciders)}, so this value '
+                f'would be overwritten; choose it with {options} instead.')
+
+
 def _split(item: str, flag: str, example: str) -> Tuple[str, str, str]:
     key, sep, value = item.partition('=')
     node, dot, name = key.strip().partition('.')

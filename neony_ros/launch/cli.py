@@ -41,7 +41,7 @@ from neony_ros.launch.quicklook import run_graph
 from neony_ros.launch.ray_engine import import_ray, on_loopback, RAY_INSTALL, run_ray
 from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
-from neony_ros.params import UsageError
+from neony_ros.params import CommandLine, UsageError
 from neony_ros.paths import default_params_file
 from neony_ros.ros.env import apply_ros_defaults, caller_domain
 
@@ -60,6 +60,17 @@ def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
     from neony_ros.config.overrides import grid_points, parse_sweeps
     try:
         return grid_points(parse_sweeps(values, fixed)) or [{}]
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _refuse_run_owned(protocol: str, overrides: dict, grid: list, parser) -> None:
+    """Refuse (parser error) a --set or --sweep of a parameter the run sets itself."""
+    from neony_ros.config.overrides import refuse_run_owned
+    try:
+        refuse_run_owned(protocol, [f'{node}.{name}' for node, values in overrides.items()
+                                    for name in values], '--set')
+        refuse_run_owned(protocol, list(grid[0]), '--sweep')
     except ValueError as exc:
         parser.error(str(exc))
 
@@ -140,10 +151,8 @@ def _option(name: str) -> str:
 
 
 def _given(args, names) -> list:
-    """Return the options among ``names`` that were given (not None, False or --trials 0)."""
-    return [_option(n) for n in names
-            if getattr(args, n, None) not in (None, False, [])
-            and not (n == 'trials' and args.trials == 0)]
+    """Return the options among ``names`` that were given (not None, False or empty)."""
+    return [_option(n) for n in names if getattr(args, n, None) not in (None, False, [])]
 
 
 def _check_onset(args, epochs: int, overrides: dict, params_file: Path, parser) -> None:
@@ -183,8 +192,10 @@ def build_specs(args, parser) -> list:
     if bad:
         parser.error(f"--condition '{bad[0]}' is not a condition; allowed: "
                      f"{', '.join(CONDITIONS)}.")
-    if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
-        parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    for name in ('seeds', 'epochs', 'jobs'):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f'{_option(name)} must be at least 1, got {value}.')
     if args.seed0 < 0 or args.seed0 + args.seeds - 1 > SEED_MAX:
         parser.error(f'seeds {args.seed0}..{args.seed0 + args.seeds - 1} are outside '
                      f'[0, {SEED_MAX}] (--seed0 and --seeds).')
@@ -201,6 +212,7 @@ def build_specs(args, parser) -> list:
             experimenter[name] = getattr(args, name)
     overrides = _parse_set(args.set or [], parser)
     grid = _parse_sweeps(args.sweep or [], overrides, parser)
+    _refuse_run_owned(args.protocol, overrides, grid, parser)
     groups = args.group or [None]
     if args.protocol == 'robot' and args.group:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
@@ -238,7 +250,7 @@ def build_specs(args, parser) -> list:
 
 def make_parser() -> argparse.ArgumentParser:
     """Return the command line of ``neony_launch`` (tests build run specs from it)."""
-    parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
+    parser = CommandLine(prog='neony_launch', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--protocol', default=None,
                         help='run experiments: robot (paper Sec. V) or infant (Sec. II)')
@@ -320,8 +332,9 @@ def main(argv=None) -> int:
         parser.error(str(exc))
     if args.out is not None:
         _check_out(args.out, parser)
-    if args.trials is not None and args.trials < 0:
-        parser.error(f'--trials must be >= 0, got {args.trials}.')
+    if args.trials is not None and args.trials < 1:
+        parser.error(f'--trials must be at least 1, got {args.trials}; without --trials the '
+                     'launcher starts the graph and supervises it until Ctrl-C.')
     refuse_other_mode(args, parser)
     if args.protocol is None:
         if not args.timeout > 0:

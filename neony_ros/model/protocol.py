@@ -46,6 +46,19 @@ from neony_ros.params import param
 #: (the sim computes it from the same numbers).
 PLACED_MATCH_M = 1e-9
 
+#: The other nodes' parameters the experimenter sets during a run, through their parameter
+#: services (at the first epoch, and again whenever the schedule changes them), per protocol:
+#: ``node.param`` -> the experimenter's own parameters that decide the value (:class:`Trial`'s
+#: ``mature``, ``elation_mode`` and ``interest``). A value given to one of them before the run
+#: is overwritten, so the launcher refuses it.
+DRIVEN = {
+    'robot': {'walking.mature': ('onset_epoch',), 'sim.mature': ('onset_epoch',),
+              'affect.elation_mode': ('condition', 'elation_from_epoch')},
+    'infant': {'walking.mature': ('group',), 'sim.mature': ('group',),
+               'affect.elation_mode': ('group',),
+               'decision.interest': ('group', 'infant_interest')},
+}
+
 #: The infant study's distances (cm) and which of them the infants could reach.
 INFANT_DISTANCES_CM = (30, 37, 47, 60, 70)
 INFANT_CLOSE_CM = (30, 37)

@@ -9,7 +9,6 @@ CLI: ``python -m neony_ros.physics.render --out neony.png [--object-distance 0.3
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 import os
 from pathlib import Path
@@ -20,6 +19,7 @@ os.environ.setdefault('MUJOCO_GL', 'egl')
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from neony_ros.params import CommandLine  # noqa: E402
 from neony_ros.physics import gait  # noqa: E402
 from neony_ros.physics.robot import Robot  # noqa: E402
 
@@ -107,7 +107,7 @@ def render_strip(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Render the robot standing with the ball in front, and optionally a gait strip."""
-    parser = argparse.ArgumentParser(prog='neony_render', description=main.__doc__)
+    parser = CommandLine(prog='neony_render', description=main.__doc__)
     parser.add_argument('--out', required=True, help='PNG file for the standing robot')
     parser.add_argument(
         '--object-distance', type=float, default=0.3,

@@ -3,6 +3,7 @@
 import json
 import os
 from pathlib import Path
+import shutil
 import signal
 import time
 
@@ -266,12 +267,25 @@ def test_trials_mode_starts_the_graph_without_the_experimenter_and_records(tmp_p
     assert parse_published((logs / 'decision.log').read_text())['/decision/choice'] == 3
 
 
-def test_trials_mode_without_out_keeps_the_nodes_lines_in_a_log_folder():
+def test_a_quick_look_without_out_logs_to_a_temporary_folder_it_removes_when_it_succeeds():
     code, out = run_launcher('--trials', '2', '--timeout', '30')
     assert code == 0, out
     assert 'published per topic' not in out and '[INFO]' not in out
-    logs = Path(out.split('neony_launch: node logs in ', 1)[1].splitlines()[0])
-    assert parse_published((logs / 'decision.log').read_text())['/decision/choice'] == 2
+    line = out.split('neony_launch: node logs in ', 1)[1].splitlines()[0]
+    assert line.endswith(' (removed at the end unless the quick look fails)')
+    assert not Path(line.split(' (', 1)[0]).exists(), 'the temporary log folder was left behind'
+
+
+def test_a_failed_quick_look_without_out_keeps_its_logs_and_says_where(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('affect:\n  ros__parameters:\n    leak_rate: -5.0\n')
+    code, out = run_launcher('--trials', '2', '--timeout', '30', '--params-file', str(bad))
+    assert code == 1, out
+    kept = Path(out.split("neony_launch: the nodes' logs are kept in ", 1)[1].splitlines()[0])
+    try:
+        assert "parameter 'leak_rate' is -5.0" in (kept / 'affect.log').read_text()
+    finally:
+        shutil.rmtree(kept, ignore_errors=True)
 
 
 def test_ctrl_c_during_trials_is_one_line_and_code_130():

@@ -232,6 +232,18 @@ class Session:
     bag_dir: Optional[Path] = None
     log_dir: Optional[Path] = None
     scratch: object = None  # a TemporaryDirectory kept for the session's life
+    temporary_logs: bool = False  # log_dir is a temporary folder: removed unless the look fails
+
+    def clean_up(self, failed: bool) -> None:
+        """Remove the session's temporary folders; keep its logs if it failed, and say where."""
+        if self.scratch is not None:
+            self.scratch.cleanup()
+        if self.temporary_logs and self.log_dir is not None:
+            if failed:
+                print(f"neony_launch: the nodes' logs are kept in {self.log_dir}",
+                      file=sys.stderr)
+            else:
+                shutil.rmtree(self.log_dir, ignore_errors=True)
 
 
 def _wanted_nodes(args, installed: set) -> list:
@@ -284,6 +296,7 @@ def plan_session(args, overrides=None) -> Session:
     if session.run_params != Path(params_file):
         session.run_params.write_text(yaml.safe_dump(params, sort_keys=False))
     if args.trials:  # the nodes' own lines (their counts among them) go to logs, not the terminal
+        session.temporary_logs = folder is None
         session.log_dir = (folder / 'logs' if folder is not None else
                            Path(tempfile.mkdtemp(prefix='neony-trials-logs-')))
     return session
@@ -312,7 +325,9 @@ def _start(session: Session, launcher: Launcher, args) -> Optional[int]:
     if session.bag_dir is not None:
         print(f'neony_launch: recording to {session.bag_dir}', flush=True)
     if session.log_dir is not None:
-        print(f'neony_launch: node logs in {session.log_dir}', flush=True)
+        gone = ' (removed at the end unless the quick look fails)' if session.temporary_logs \
+            else ''
+        print(f'neony_launch: node logs in {session.log_dir}{gone}', flush=True)
     return None
 
 
@@ -348,6 +363,16 @@ def run_graph(args, extra, overrides=None) -> int:
         print(f'neony_launch: {busy}', file=sys.stderr)
         return 2
     session = plan_session(args, overrides)
+    code = None
+    try:
+        code = _run_session(session, args, extra)
+        return code
+    finally:  # a quick look without --out leaves nothing behind, but the logs of a failure
+        session.clean_up(failed=code not in (0, EXIT_INTERRUPTED))
+
+
+def _run_session(session: Session, args, extra) -> int:
+    """Start the session's nodes, run its trials (or supervise), stop; the exit status."""
     launcher = Launcher(session.run_params, args.seed, extra, log_dir=session.log_dir)
     code, interrupted = 0, False
     try:

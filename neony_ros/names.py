@@ -126,7 +126,9 @@ DECISION_SET_PARAMETERS = '/decision/set_parameters'
 # experimenter node
 EXPERIMENT_EPOCH = '/experiment/epoch'
 EXPERIMENT_TRIAL = '/experiment/trial'
-EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
+#: ``trial_in_epoch`` counts within the epoch (1..trials_per_epoch); ``trial`` everywhere else
+#: (/decision/outcome, /affect/state) is the trial of the run, 1, 2, ... (one meaning per name).
+EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial_in_epoch')
 EXPERIMENT_CONDITION = '/experiment/condition'
 EXPERIMENT_PROTOCOL = '/experiment/protocol'
 EXPERIMENT_DONE = '/experiment/done'

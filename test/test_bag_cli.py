@@ -168,14 +168,34 @@ def test_export_of_several_topics_writes_one_csv_each_named_after_the_topic(caps
     frustration = tmp_path / 'run_affect_frustration.csv'
     q = tmp_path / 'run_q.csv'
     assert out.splitlines() == [f'/affect/frustration: 5 rows x 3 columns -> {frustration}',
-                                f'/q: 3 rows x 9 columns -> {q}']
+                                f'/q: 3 rows x 5 columns -> {q}']
     with frustration.open() as f:
         rows = list(csv.DictReader(f))
     assert [float(r['data']) for r in rows] == [0.0, 0.632, 0.865, -1.5, 1e-300]
     with q.open() as f:
         header = next(csv.reader(f))
-    assert header == ['log_time_ns', 'log_time_s', 'layout.dim.0.label', 'layout.dim.0.size',
-                      'layout.dim.0.stride', 'layout.data_offset', 'data.0', 'data.1', 'data.2']
+    assert header == ['log_time_ns', 'log_time_s', 'q=0', 'q=1', 'q=2']  # its one axis, 'q'
+
+
+def test_export_names_a_labelled_array_s_columns_from_its_labels():
+    from std_msgs.msg import Float64MultiArray, Int32MultiArray, MultiArrayDimension
+
+    from neony_ros.bag_verbs.export import flatten
+    from neony_ros.ros.messages import labelled_array
+    outcome = Int32MultiArray(data=[7, -1, 0, 2])
+    outcome.layout.dim.append(MultiArrayDimension(label='trial,outcome,run,state', size=4,
+                                                  stride=4))
+    assert flatten(outcome) == {'trial': 7, 'outcome': -1, 'run': 0, 'state': 2}
+    q = labelled_array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+                       ['distance_state', 'option:reach,walk,none'])
+    columns = flatten(q)
+    assert list(columns)[:4] == ['distance_state=0,option=reach', 'distance_state=0,option=walk',
+                                 'distance_state=0,option=none', 'distance_state=1,option=reach']
+    assert columns['distance_state=1,option=none'] == '6.0'
+    # labels that do not name every entry: flattened field by field, as any message
+    odd = Float64MultiArray(data=[1.0, 2.0])
+    odd.layout.dim.append(MultiArrayDimension(label='a,b,c', size=3, stride=3))
+    assert flatten(odd)['data.1'] == '2.0' and flatten(odd)['layout.dim.0.label'] == 'a,b,c'
 
 
 def test_export_of_an_unknown_topic_exits_2_and_writes_nothing(capsys, tmp_path, bag):

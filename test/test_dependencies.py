@@ -19,7 +19,7 @@ import setuptools
 REPO = Path(__file__).resolve().parents[1]
 # Imported only by an optional extra or a benchmark: may come from requirements-test.txt.
 OPTIONAL_PARTS = ('neony_ros/gym/', 'neony_ros/bench/', 'neony_ros/launch/ray_engine.py',
-                  'neony_ros/experiments/gym_baselines.py')
+                  'neony_ros/experiments/gym_baselines.py', 'neony_ros/analysis/frames.py')
 
 
 def imported_modules() -> dict:
@@ -85,5 +85,6 @@ def test_setup_py_declares_the_pins_of_the_requirements_files(monkeypatch):
     run = {n for n in pinned('requirements.txt') if not n.startswith('ros-jazzy-')}
     assert declared == run - {'wheel'}
     assert captured['extras_require']['gym'] == ['gymnasium==1.4.0']
+    assert captured['extras_require']['analysis'] == ['pandas==3.1.2']
     tools = {r.split('==')[0] for r in captured['extras_require']['test']}
     assert {'pytest', 'hypothesis'} <= tools

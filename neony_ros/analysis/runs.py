@@ -54,7 +54,7 @@ class RunData:
         self.condition: Optional[str] = None
         self.epoch = 0
         self.epochs_started: List[int] = []
-        self.trial_tags: List[list] = []   # /experiment/trial data: [epoch, trial]
+        self.trial_tags: List[list] = []   # /experiment/trial data: [epoch, trial_in_epoch]
         self.choices: List[str] = []
         self.outcomes: Dict[int, int] = {}
         self.affect: Dict[int, tuple] = {}  # trial -> (frustration, elated)
@@ -206,14 +206,24 @@ class RunData:
     # -- as a file ------------------------------------------------------------------------
 
     def to_record(self) -> dict:
-        """Return everything the report reads of the run, as JSON data (columns as lists)."""
+        """Return everything the report reads of the run, as JSON data.
+
+        Each table is ``{column name: values}`` (``pandas.DataFrame(record['outcomes'])`` names
+        its columns): ``trial_tags`` (``epoch``, ``trial_in_epoch``: /experiment/trial),
+        ``outcomes`` (``trial``, ``outcome``), ``affect`` (``trial``, ``frustration``,
+        ``elated``), ``states`` (``trial``, ``state``); ``trial`` is the trial of the run.
+        """
+        def table(columns, rows):
+            return {name: [row[i] for row in rows] for i, name in enumerate(columns)}
         return {
             'protocol': self.protocol, 'condition': self.condition, 'epoch': self.epoch,
-            'epochs_started': self.epochs_started, 'trial_tags': self.trial_tags,
+            'epochs_started': self.epochs_started,
+            'trial_tags': table(names.EXPERIMENT_TRIAL_FIELDS, self.trial_tags),
             'choices': self.choices,
-            'outcomes': [[k, v] for k, v in sorted(self.outcomes.items())],
-            'affect': [[k, f, e] for k, (f, e) in sorted(self.affect.items())],
-            'states': [[k, v] for k, v in sorted(self.states.items())],
+            'outcomes': table(('trial', 'outcome'), sorted(self.outcomes.items())),
+            'affect': table(('trial', 'frustration', 'elated'),
+                            [(k, f, e) for k, (f, e) in sorted(self.affect.items())]),
+            'states': table(('trial', 'state'), sorted(self.states.items())),
             'q_history': [q.tolist() for q in self.q_history], 'q_labels': self.q_labels,
             'reach_rates': None if self.reach_rates is None else _nan_none(self.reach_rates),
             'reach_distances_cm': self.reach_distances_cm, 'done': self.done_value,
@@ -226,11 +236,13 @@ class RunData:
         data = cls(name=name, seed=seed)
         data.protocol, data.condition = record['protocol'], record['condition']
         data.epoch, data.epochs_started = record['epoch'], list(record['epochs_started'])
-        data.trial_tags = [list(tag) for tag in record['trial_tags']]
+        def rows(table):
+            return zip(*table.values())
+        data.trial_tags = [list(tag) for tag in rows(record['trial_tags'])]
         data.choices = list(record['choices'])
-        data.outcomes = {int(k): int(v) for k, v in record['outcomes']}
-        data.affect = {int(k): (float(f), bool(e)) for k, f, e in record['affect']}
-        data.states = {int(k): int(v) for k, v in record['states']}
+        data.outcomes = {int(k): int(v) for k, v in rows(record['outcomes'])}
+        data.affect = {int(k): (float(f), bool(e)) for k, f, e in rows(record['affect'])}
+        data.states = {int(k): int(v) for k, v in rows(record['states'])}
         data.q_history = [np.asarray(q, dtype=float) for q in record['q_history']]
         data.q_labels = list(record['q_labels'])
         rates = record['reach_rates']
@@ -409,7 +421,8 @@ def read_run(path: Path) -> Run:
 
 #: The file beside a run's bag that holds what the report reads of it.
 RUN_RECORD = 'run.json'
-RUN_RECORD_FORMAT = 'neony_ros.run/1'
+#: /2: each table a mapping of named columns (/1, rows without names, is read from the bag).
+RUN_RECORD_FORMAT = 'neony_ros.run/2'
 
 
 def bag_fingerprint(bag_dir: Path) -> list:
@@ -454,9 +467,9 @@ def write_run_record(folder: Path) -> dict:
 
     The record holds the trials (:meth:`RunData.to_record`: choices, outcomes, affect, decision
     states, Q-values, reach rates) and the bag's completeness, stamped with
-    :func:`bag_fingerprint`, so that :func:`read_run` need not open the bag again. pandas
-    reads the trial columns with ``pd.DataFrame(json.load(f)['data']['trial_tags'])`` and
-    the like.
+    :func:`bag_fingerprint`, so that :func:`read_run` need not open the bag again. Its tables
+    have named columns (``pd.DataFrame(json.load(f)['data']['outcomes'])``); one row per
+    trial of whole runs is :func:`neony_ros.analysis.frames.trials`.
     """
     folder = Path(folder)
     bag = folder / 'bag'

@@ -2,8 +2,11 @@
 
 import csv
 import dataclasses
+import itertools
+import math
 from pathlib import Path
 import sys
+from typing import Optional
 
 from neony_ros.bag.errors import BagError
 from neony_ros.bag.reader import BagReader
@@ -11,7 +14,8 @@ from neony_ros.bag_verbs.common import format_seconds
 
 HELP = 'topics as CSV (fields flattened into columns, plus the log time)'
 DESCRIPTION = ("Write each topic's messages as CSV rows: log_time_ns, log_time_s, then "
-               'every field flattened (header.stamp.sec, position.0, ...). With one topic '
+               'every field flattened (header.stamp.sec, position.0, ...; a labelled array '
+               'gives a column per entry, named by its labels). With one topic '
                '--csv is the file; with several, each goes to <csv stem>_<topic with / as _>'
                '.csv beside it.')
 
@@ -26,12 +30,58 @@ def add_arguments(parser) -> None:
     parser.add_argument('--csv', required=True, metavar='OUT', help='the CSV file to write')
 
 
+def _axis_names(label: str, size: int) -> Optional[list]:
+    """Return the names of one labelled axis's entries, or None when the label does not say.
+
+    ``a,b,c`` (size 3) names each entry; ``name:v1,v2`` gives ``name=v1``, ``name=v2``; a
+    plain ``name`` gives ``name=0``, ``name=1``, ...
+    """
+    head, colon, values = label.partition(':')
+    if colon:
+        parts = values.split(',')
+        return [f'{head}={v}' for v in parts] if head and len(parts) == size else None
+    parts = label.split(',')
+    if len(parts) > 1:
+        return parts if len(parts) == size and all(parts) else None
+    return [f'{label}={i}' for i in range(size)] if label else None
+
+
+def labelled_columns(msg, prefix: str = '') -> Optional[dict]:
+    """Return a std_msgs ``*MultiArray`` as ``{entry name: value}`` where its labels name them.
+
+    The project's arrays label their layout (``/decision/outcome``: one dimension labelled
+    ``trial,outcome,run,state``; ``/decision/q_values``: ``distance_state`` x
+    ``option:reach,walk,none``), so a column is named by its entry (``outcome``;
+    ``distance_state=0,option=walk``) rather than ``data.1`` beside the label text. None when
+    the message is not such an array, or its labels do not name every entry once (then it is
+    flattened field by field).
+    """
+    layout, data = getattr(msg, 'layout', None), getattr(msg, 'data', None)
+    dims = getattr(layout, 'dim', None)
+    if dims is None or data is None or getattr(layout, 'data_offset', 0) or not len(dims):
+        return None
+    axes = [_axis_names(str(d.label), int(d.size)) for d in dims]
+    if any(a is None for a in axes) or math.prod(len(a) for a in axes) != len(data):
+        return None
+    names = [','.join(parts) for parts in itertools.product(*axes)]
+    if len(set(names)) != len(names):
+        return None
+    out = {}
+    for name, value in zip(names, data):
+        out.update(flatten(value, f'{prefix}{name}.'))
+    return out
+
+
 def flatten(msg, prefix: str = '') -> dict:
     """Return a message's fields as ``{column: value}``: nested joined by '.', arrays by index.
 
     ``header.stamp.sec``, ``position.0``, ``layout.dim.0.label``: the names pandas users
-    expect from ``json_normalize``-style flattening.
+    expect from ``json_normalize``-style flattening. A labelled ``*MultiArray`` gives a column
+    per entry, named by its labels (:func:`labelled_columns`).
     """
+    labelled = labelled_columns(msg, prefix)
+    if labelled is not None:
+        return labelled
     out = {}
     if hasattr(msg, 'get_fields_and_field_types'):
         for name in msg.get_fields_and_field_types():

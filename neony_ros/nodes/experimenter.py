@@ -4,7 +4,7 @@ The schedule comes from :mod:`neony_ros.model.protocol` (robot protocol, paper S
 protocol, paper Sec. II). Per trial: ``/sim/reset`` (the start pose), place the ball on
 ``/object/place`` at the trial's jittered offset from where the torso stands after a reset,
 wait until the decision node acknowledges that placement, publish ``/experiment/trial``
-``[epoch, trial]``, call ``/decision/act`` once.
+``[epoch, trial_in_epoch]``, call ``/decision/act`` once.
 
 Synchronisation (explicit, never by sleeping): in another process the decision node may see a
 new ``/object/distance`` later than this node does. The decision node republishes the inputs it

@@ -330,7 +330,7 @@ DECISION_SET_PARAMETERS = Service(names.DECISION_SET_PARAMETERS, SetParameters)
 # transient-local history hands them the ones they missed (a volatile reader started before
 # the experimenter misses them).
 EXPERIMENT_EPOCH = Topic(names.EXPERIMENT_EPOCH, Int32, TRACE)
-# [epoch, trial]: published before the trial's /decision/act.
+# [epoch, trial_in_epoch]: published before the trial's /decision/act.
 EXPERIMENT_TRIAL = Topic(names.EXPERIMENT_TRIAL, Int32MultiArray, TRACE)
 EXPERIMENT_CONDITION = Topic(names.EXPERIMENT_CONDITION, String, LATCHED)
 EXPERIMENT_PROTOCOL = Topic(names.EXPERIMENT_PROTOCOL, String, LATCHED)

@@ -232,6 +232,19 @@ def test_neony_report_refuses_a_missing_path_a_non_bag_and_an_out_that_is_a_file
            'figures and tables.')
 
 
+def test_neony_report_of_a_set_folder_points_to_its_run_folders(capsys, tmp_path):
+    (tmp_path / 'make-run' / 'robot-elation-seed0' / 'bag').mkdir(parents=True)
+    (tmp_path / 'make-run' / 'report').mkdir()
+    code = report.main([str(tmp_path / 'make-run'), '--out', str(tmp_path / 'r')])
+    run = tmp_path / 'make-run' / 'robot-elation-seed0'
+    assert code == 2
+    assert capsys.readouterr().err == (
+        f'neony_report: {tmp_path / "make-run"} is not a bag: it holds neither metadata.yaml nor '
+        f'.mcap files; it is a folder of 1 run(s): give a run folder ({run}; neony_report takes '
+        f'several, e.g. {tmp_path / "make-run" / "robot-*"}) or its bag ({run / "bag"}).\n')
+    assert not (tmp_path / 'r').exists()
+
+
 # ------------------------------------------------------------- docs/bad-input.md's table
 
 def documented_bad_input_rows() -> list:

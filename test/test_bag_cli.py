@@ -52,6 +52,29 @@ def run(capsys, *argv):
 
 # -- info ------------------------------------------------------------------------------------
 
+def test_a_run_folder_or_a_set_folder_given_as_a_bag_is_told_where_the_bag_is(capsys, tmp_path):
+    for seed in (0, 1):
+        (tmp_path / 'set' / f'robot-elation-seed{seed}' / 'bag').mkdir(parents=True)
+    run_folder = tmp_path / 'set' / 'robot-elation-seed0'
+    code, out, err = run(capsys, 'info', str(run_folder))
+    assert (code, out) == (2, '')
+    assert err == (f'neony_bag info: {run_folder} is not a bag: it holds neither metadata.yaml '
+                   f'nor .mcap files; it is a run folder: its bag is {run_folder / "bag"}.\n')
+    code, out, err = run(capsys, 'info', str(tmp_path / 'set'))
+    assert code == 2 and err == (
+        f'neony_bag info: {tmp_path / "set"} is not a bag: it holds neither metadata.yaml nor '
+        f'.mcap files; it is a folder of 2 run(s): give a run folder ({run_folder}; neony_report '
+        f'takes several, e.g. {tmp_path / "set" / "robot-*"}) or its bag ({run_folder / "bag"}).'
+        '\n')
+
+
+def test_a_bad_neony_bag_command_line_is_one_line_without_the_usage_block(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(['info'])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err == ('neony_bag info: error: the following arguments are '
+                                            'required: bag\n')
+
 def test_info_prints_ros2_bag_infos_fields_in_its_layout(capsys, bag, sample_list, stream):
     code, out, err = run(capsys, 'info', str(bag))
     assert code == 0 and err == ''

@@ -306,7 +306,7 @@ class BagReader:
             return found
         if not found:
             raise BagError(f'{path} is not a bag: it holds neither metadata.yaml nor .mcap '
-                           'files.')
+                           f'files{_what_to_give(path)}.')
         problems.append(('unfinished', f'{path} has no metadata.yaml'))
         return found
 
@@ -518,3 +518,30 @@ def message_class(type_name: str):
         raise BagError(f'The message type {type_name} is not installed, so its messages can '
                        'only be read as bytes.')
     return cls
+
+
+
+def _is_bag_folder(path: Path) -> bool:
+    return (path / 'metadata.yaml').is_file() or any(path.glob('*.mcap'))
+
+
+def _what_to_give(path: Path) -> str:
+    """Return where the bag is when ``path`` is a run folder or a folder of runs ('' if not).
+
+    A run folder (``neony_launch --out``'s ``<run>/``) holds its bag in ``bag/``; a set folder
+    holds run folders (or bag folders) one level down.
+    """
+    if (path / 'bag').is_dir():
+        return f"; it is a run folder: its bag is {path / 'bag'}"
+    try:
+        runs = sorted(p for p in path.iterdir() if p.is_dir() and (p / 'bag').is_dir())
+        bags = sorted(p for p in path.iterdir() if p.is_dir() and _is_bag_folder(p))
+    except OSError:
+        return ''
+    if runs:
+        pattern = path / f"{runs[0].name.split('-', 1)[0]}-*"
+        return (f'; it is a folder of {len(runs)} run(s): give a run folder ({runs[0]}; '
+                f'neony_report takes several, e.g. {pattern}) or its bag ({runs[0] / "bag"})')
+    if bags:
+        return f'; it is a folder of {len(bags)} bag(s): give one of them, e.g. {bags[0]}'
+    return ''

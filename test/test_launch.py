@@ -144,11 +144,19 @@ def _start_long_run(tmp_path, *more):
     proc = start_process([executable('neony_launch'), '--protocol', 'robot', '--condition',
                           'elation', '--epochs', '50', '--out', str(tmp_path), *more])
     lines = []
+    logs = tmp_path / 'robot-elation-seed0' / 'logs'
     try:
-        for line in proc.stdout:  # until the experiment is under way
+        for line in proc.stdout:  # until the experiment is under way (its start line) ...
             lines.append(line)
-            if 'epoch 2/50' in line:
+            if 'epoch 1/50' in line:
                 break
+        # ... and its first epoch is over: the experimenter's log line (a log has no line
+        # per epoch from the launcher; a file in another process tree: nothing to await)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None and not any(
+                'epoch 1/50' in p.read_text(errors='replace') for p in logs.glob('*.log')
+                if p.name in ('experimenter.log', 'container.log')):
+            time.sleep(0.2)
         assert proc.poll() is None, ''.join(lines)
     except BaseException:  # a failed or timed-out start leaves no launcher behind
         stop(proc)

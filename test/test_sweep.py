@@ -210,7 +210,7 @@ def _two_runs(progress):
     progress.finish_run('b', 2)
 
 
-def test_progress_is_a_line_per_epoch_in_a_log_and_a_bar_on_a_terminal():
+def test_progress_is_a_line_per_run_start_in_a_log_and_a_bar_on_a_terminal():
     from types import SimpleNamespace
 
     from neony_ros.launch.pool import Progress
@@ -218,9 +218,8 @@ def test_progress_is_a_line_per_epoch_in_a_log_and_a_bar_on_a_terminal():
     log = io.StringIO()
     _two_runs(Progress(specs, stream=log))
     lines = log.getvalue().splitlines()
-    assert [line.split(' | ETA')[0] for line in lines] == [
-        'neony_launch: runs 0/2 | a epoch 1/2', 'neony_launch: runs 0/2 | a epoch 2/2',
-        'neony_launch: runs 1/2 | b epoch 1/2']
+    assert [line.split(' | ETA')[0] for line in lines] == [  # not a line per epoch
+        'neony_launch: runs 0/2 | a epoch 1/2', 'neony_launch: runs 1/2 | b epoch 1/2']
     terminal = _Terminal()
     _two_runs(Progress(specs, stream=terminal))
     shown = terminal.getvalue()

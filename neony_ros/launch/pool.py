@@ -105,7 +105,11 @@ class Watch:
 
 
 class Progress:
-    """Runs done, the current epochs and an ETA: a tqdm bar on a terminal, else epoch lines."""
+    """Runs done, the current epochs and an ETA: a tqdm bar on a terminal, else a line per run.
+
+    Into a log (not a terminal) it writes one line when a run starts, with the set's ETA; the
+    line when the run ends is the launcher's (``... done in domain ...``).
+    """
 
     def __init__(self, specs: Sequence[RunSpec], stream=sys.stdout):
         self.total = sum(s.epochs for s in specs)
@@ -114,6 +118,7 @@ class Progress:
         self.epochs = {s.name: 0 for s in specs}
         self.stream = stream
         self.t0 = time.monotonic()
+        self.started = set()  # the runs whose start line a log has had
         self.bar = None
         if stream.isatty():
             self.bar = tqdm(total=self.total, unit='epoch', file=stream, dynamic_ncols=True,
@@ -139,6 +144,9 @@ class Progress:
         if self.bar is not None:
             self._show(text)
             return
+        if ev['run'] in self.started:
+            return
+        self.started.add(ev['run'])
         done = sum(self.epochs.values())
         elapsed = time.monotonic() - self.t0
         eta = (self.total - done) * elapsed / done if done else float('nan')

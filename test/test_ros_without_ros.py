@@ -43,8 +43,8 @@ def test_every_ros2_command_in_the_docs_has_the_venv_form_beside_it():
 
 def _echo_line() -> list:
     text = (Path(REPO) / 'docs' / 'launch.md').read_text()
-    block = re.search(r'<!-- echo: checked by test/test_ros_without_ros.py -->\n```bash\n(.*?)\n```',
-                      text, re.DOTALL)
+    marker = '<!-- echo: checked by test/test_ros_without_ros.py -->'
+    block = re.search(re.escape(marker) + r'\n```bash\n(.*?)\n```', text, re.DOTALL)
     assert block, 'docs/launch.md has no echo line'
     argv = shlex.split(block.group(1))
     assert argv[0] == '.venv/bin/python'

@@ -1,5 +1,6 @@
 """Suite-wide environment: DDS on loopback and a ROS domain of the suite's own."""
 
+import contextlib
 import os
 import signal
 import sys
@@ -14,6 +15,36 @@ from neony_ros.ros.env import apply_ros_defaults
 apply_ros_defaults(own_domain=True)
 os.environ.setdefault('MUJOCO_GL', 'egl')
 sys.path.insert(0, os.path.dirname(__file__))
+
+
+#: What a test may leave in the working tree: the caches of the tools that run it.
+CACHES = {'.pytest_cache', '.hypothesis', '__pycache__', '.ruff_cache'}
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _tree_entries() -> set:
+    """Return the working tree's top-level entries and those of runs/ (where outputs go)."""
+    found = {name for name in os.listdir(REPO) if name not in CACHES}
+    runs = os.path.join(REPO, 'runs')
+    if os.path.isdir(runs):
+        found |= {f'runs/{name}' for name in os.listdir(runs)}
+    return found
+
+
+@contextlib.contextmanager
+def nothing_left_in_the_tree():
+    """Raise AssertionError if the block leaves a file or folder in the repository."""
+    before = _tree_entries()
+    yield
+    left = sorted(_tree_entries() - before)
+    assert not left, f'the test left {", ".join(left)} in the working tree {REPO}'
+
+
+@pytest.fixture(autouse=True)
+def no_test_writes_into_the_working_tree():
+    """Fail the test that leaves a file or folder in the repository (outputs go to tmp_path)."""
+    with nothing_left_in_the_tree():
+        yield
 
 
 @pytest.fixture(autouse=True)

@@ -120,12 +120,20 @@ def test_a_bad_launcher_command_line_is_one_line_without_the_usage_block(capsys,
     assert 'usage:' not in err
 
 
-def test_the_launcher_s_help_is_plain_text_without_docstring_markup(capsys):
+def _mains():
+    from neony_ros import bag_verbs
+    from neony_ros.physics import render
+    return {'neony_launch': launch.main, 'neony_report': report.main,
+            'neony_bag': bag_verbs.main, 'neony_render': render.main}
+
+
+@pytest.mark.parametrize('prog', ['neony_launch', 'neony_report', 'neony_bag', 'neony_render'])
+def test_every_command_s_help_is_plain_text_without_docstring_markup(capsys, prog):
     with pytest.raises(SystemExit) as info:
-        launch.main(['--help'])
+        _mains()[prog](['--help'])
     out = capsys.readouterr().out
-    assert info.value.code == 0 and out.startswith('usage: neony_launch')
-    assert '--compose' in out and '``' not in out and ':func:' not in out, out
+    assert info.value.code == 0 and out.startswith(f'usage: {prog}')
+    assert not re.search(r'``|:(func|class|mod|data|meth):', out), out
 
 
 @pytest.mark.parametrize('content, sentence', [

@@ -254,12 +254,15 @@ def test_a_default_qos_distance_publisher_started_after_the_decision_node_is_hea
 def shared_params_file(tmp_path, section_extra=None):
     """Write the shipped params file plus a ``/**`` section (use_sim_time, seed); return it.
 
-    Each node's own ``seed`` is taken out, so the shared one applies where a node has one.
+    Each node's own ``seed`` is taken out, so the shared one applies where a node has one. The
+    recorder records into ``tmp_path`` (its default output, runs/<date-time>/bag under the
+    current folder, would be the working tree).
     """
     with open(CONFIG) as f:
         data = yaml.safe_load(f)
     for section in data.values():
         section['ros__parameters'].pop('seed', None)
+    data['recorder']['ros__parameters']['output'] = str(tmp_path / 'bag')
     node, key = section_extra or (None, None)
     if node:
         data[node]['ros__parameters'][key] = 1.0

@@ -9,8 +9,8 @@ import os
 import shutil
 import uuid
 
-import pytest
 from conftest import nothing_left_in_the_tree, REPO
+import pytest
 
 
 def test_a_test_that_leaves_a_run_folder_in_the_tree_is_failed_naming_it():

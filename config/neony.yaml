@@ -11,6 +11,7 @@ affect:
     elation_mode: "off"     # off | on | dynamic | any_spell
     spell_threshold: 0.6    # detected elation: frustration counted as a frustrated spell
     spell_trials: 10        # detected elation: a prolonged spell, in outcomes (was 2)
+    spell_scope: global     # detected elation: spells counted globally or per_object (per decision state)
     drop: 0.4               # detected elation: a sudden one-step fall of frustration
     duration_trials: 50     # detected elation: outcomes it lasts, temporary (was 200)
 
@@ -63,7 +64,7 @@ walking:
     reward_goal: 60.0       # additional, on reaching the goal distance (paper: 60)
     reward_fall: -30.0      # losing balance, replaces the other terms (paper: -30)
     progress_deadband_m: 0.01
-    learning_rate: 0.5      # alpha
+    learning_rate: 0.2      # alpha (0.5 before 2026-12-25, the exact module's)
     discount: 0.9           # gamma
     temperature: 2.0        # softmax tau
     initial_q: 0.0
@@ -74,6 +75,8 @@ walking:
     stall_transitions: 12   # an episode ends after this many transitions without new ground
     transition_s: 0.4
     hold_s: 0.8             # long enough that a falling transition falls within itself
+    execution_noise_deg: 1.5  # practice: execution error (deg sd) at the first mature walk; 0 = exact
+    practice_walks: 200.0   # ... halved after this many mature walks
     mature: true            # forwarded to the sim before every episode (walking onset)
     motion_timeout_s: 5.0
 
@@ -106,6 +109,9 @@ experimenter:
     infant_jitter_m: 0.002  # infant: +- jitter, small so each distance keeps one decision state
     infant_repetitions: 3   # "time" 1..3
     infant_prior_trials: 30 # prior experience before the infant test
+    infant_history: prior   # infant: prior (presentations; walkers elated by hypothesis) | life (stages of one dynamic robot)
+    life_nine_month_epochs: 10  # life: young epochs a 9-month-old has lived
+    life_walker_trials: 150 # life: trials a walker without help has lived after its first elated walk
     infant_interest: 20.0   # infant: decision 'interest' of the groups GROUPS marks interested
     service_timeout_s: 600.0
     exit_when_done: false   # true: exit 0 when the run is done

@@ -40,7 +40,8 @@ LAUNCHER_OWNED = {
 #: (:data:`neony_ros.model.protocol.DRIVEN`).
 _DECIDED_BY = {'onset_epoch': '--onset-epoch', 'condition': '--condition',
                'elation_from_epoch': '--elation-from-epoch', 'group': '--group',
-               'infant_interest': '--set experimenter.infant_interest'}
+               'infant_interest': '--set experimenter.infant_interest',
+               'infant_history': '--set experimenter.infant_history'}
 
 
 def refuse_run_owned(protocol: str, keys: Sequence[str], flag: str) -> None:

@@ -79,6 +79,11 @@ BAD_COMMAND_LINES = [
      'infant-protocol run from experimenter.group and experimenter.infant_interest, so this '
      'value would be overwritten; choose it with --group, --set experimenter.infant_interest '
      'instead.'),
+    (('--set', 'affect.elation_mode=on'),  # supervision starts the experimenter
+     '--set affect.elation_mode: the experimenter sets affect.elation_mode during every '
+     'robot-protocol run from experimenter.condition and experimenter.elation_from_epoch, so '
+     'this value would be overwritten; choose it with --set experimenter.condition, --set '
+     'experimenter.elation_from_epoch instead.'),
     ((*ROBOT, '--set', 'experimenter.condition=elation'),
      '--set experimenter.condition: experimenter.condition is set by --condition for each '
      'run; give it there, not with --set.'),

@@ -44,24 +44,27 @@ _DECIDED_BY = {'onset_epoch': '--onset-epoch', 'condition': '--condition',
                'infant_history': '--set experimenter.infant_history'}
 
 
-def refuse_run_owned(protocol: str, keys: Sequence[str], flag: str) -> None:
+def refuse_run_owned(protocol: str, keys: Sequence[str], flag: str, runs: bool = True) -> None:
     """ValueError (one sentence) for the first ``node.param`` of ``keys`` that a run sets itself.
 
     A run's launcher sets :data:`LAUNCHER_OWNED` from its options, and the experimenter sets
     the parameters its protocol drives (:data:`neony_ros.model.protocol.DRIVEN`, e.g. the
     affect node's ``elation_mode`` from the condition, every run): a value given with
     ``--set`` or ``--sweep`` would be overwritten, and the run would not be what its
-    parameters say.
+    parameters say. ``runs`` False: the launcher's supervision of a graph with the
+    experimenter (no run options; only what the experimenter drives is refused, and its own
+    parameters are named as ``--set experimenter.NAME``).
     """
     from neony_ros.model.protocol import DRIVEN
     for key in keys:
         owner = LAUNCHER_OWNED.get(key) or LAUNCHER_OWNED.get(key.split('.', 1)[1])
-        if owner:
+        if owner and runs:
             raise ValueError(f'{flag} {key}: {key} is set by {owner} for each run; give it '
                              f'there, not with {flag}.')
         deciders = DRIVEN.get(protocol, {}).get(key)
         if deciders:
-            options = ', '.join(_DECIDED_BY[d] for d in deciders)
+            options = ', '.join(_DECIDED_BY[d] if runs else f'--set experimenter.{d}'
+                                for d in deciders)
             raise ValueError(
                 f'{flag} {key}: the experimenter sets {key} during every {protocol}-protocol '
                 f'run from experimenter.{" and experimenter.".join(deciders)}, so this value '

@@ -75,6 +75,26 @@ def _refuse_run_owned(protocol: str, overrides: dict, grid: list, parser) -> Non
         parser.error(str(exc))
 
 
+def _refuse_driven_in_supervision(args, overrides: dict, parser) -> None:
+    """Refuse a --set the experimenter would overwrite when supervision starts it.
+
+    Without --trials and --protocol the launcher starts the graph's nodes, the experimenter
+    among them (unless --nodes leaves it out), which runs the params file's protocol.
+    """
+    if args.trials or (args.nodes is not None and 'experimenter_node' not in
+                       [n.strip() for n in args.nodes.split(',')]):
+        return
+    from neony_ros.config.overrides import refuse_run_owned
+    own = given(read_params_file(args.params_file or default_params_file()), 'experimenter')
+    protocol = overrides.get('experimenter', {}).get(
+        'protocol', own.get('protocol', parameter_default('experimenter', 'protocol')))
+    try:
+        refuse_run_owned(protocol, [f'{node}.{name}' for node, values in overrides.items()
+                                    for name in values], '--set', runs=False)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
 def _check_experimenter(values: dict, parser) -> None:
     """Refuse (parser error) an experimenter value from the options the node would refuse."""
     from neony_ros.config.overrides import check
@@ -343,6 +363,7 @@ def main(argv=None) -> int:
         if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
             parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
         overrides = _parse_set(args.set or [], parser)
+        _refuse_driven_in_supervision(args, overrides, parser)
         try:
             return run_graph(args, extra, overrides)
         except UsageError as exc:

@@ -3,6 +3,7 @@
 import contextlib
 import os
 import signal
+import subprocess
 import sys
 
 import pytest
@@ -29,6 +30,35 @@ def _tree_entries() -> set:
     if os.path.isdir(runs):
         found |= {f'runs/{name}' for name in os.listdir(runs)}
     return found
+
+
+def created_in_tree() -> set:
+    """Return the untracked and ignored paths git sees in the working tree, caches aside."""
+    try:
+        out = subprocess.run(['git', 'status', '--porcelain', '--ignored', '--untracked-files=all',
+                              '--', '.', ':(exclude).venv'], cwd=REPO, capture_output=True,
+                             text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return set()
+    paths = {line[3:] for line in out.stdout.splitlines() if line[:2] in ('??', '!!')}
+    return {p for p in paths if not CACHES & set(p.split('/'))}
+
+
+def pytest_sessionstart(session):
+    session.config.neony_created_before = created_in_tree()
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run if the suite left a file anywhere in the working tree (git's view)."""
+    before = getattr(session.config, 'neony_created_before', None)
+    left = sorted(created_in_tree() - before) if before is not None else []
+    if left:
+        reporter = session.config.pluginmanager.get_plugin('terminalreporter')
+        if reporter is not None:
+            reporter.write_line(f'the suite left {len(left)} file(s) in the working tree: '
+                                f'{", ".join(left[:10])}', red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 @contextlib.contextmanager

@@ -326,7 +326,7 @@ def make_parser() -> argparse.ArgumentParser:
                         help='--trials mode: comma-separated executables to start')
     parser.add_argument('--trials', type=int, default=None,
                         help='start the graph without the experimenter, run this many '
-                             '/decision/act trials, then stop')
+                             '(at least 1) /decision/act trials, then stop')
     parser.add_argument('--timeout', type=float, default=60.0,
                         help='seconds to wait for a node, a service or a trial (default 60)')
     for action in parser._actions:  # the mode of each option, from the one table

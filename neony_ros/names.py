@@ -116,7 +116,7 @@ WALKING_TRANSITION_FIELDS = ('episode', 'step', 'posture', 'next_posture', *WALK
 WALKING_EPISODE = '/walking/episode'
 WALKING_EPISODE_FIELDS = ('episode', 'success', 'fell', 'steps', 'advance_m',
                           'start_distance_m', 'end_distance_m', 'end_lateral_m', 'stalled',
-                          'return')
+                          'return', 'practice', 'noise_deg')
 
 # parameter services the experimenter sets (walking onset, elation condition)
 WALKING_SET_PARAMETERS = '/walking/set_parameters'
@@ -126,7 +126,9 @@ DECISION_SET_PARAMETERS = '/decision/set_parameters'
 # experimenter node
 EXPERIMENT_EPOCH = '/experiment/epoch'
 EXPERIMENT_TRIAL = '/experiment/trial'
-EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial')
+#: ``trial_in_epoch`` counts within the epoch (1..trials_per_epoch); ``trial`` everywhere else
+#: (/decision/outcome, /affect/state) is the trial of the run, 1, 2, ... (one meaning per name).
+EXPERIMENT_TRIAL_FIELDS = ('epoch', 'trial_in_epoch')
 EXPERIMENT_CONDITION = '/experiment/condition'
 EXPERIMENT_PROTOCOL = '/experiment/protocol'
 EXPERIMENT_DONE = '/experiment/done'

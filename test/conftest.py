@@ -1,7 +1,9 @@
 """Suite-wide environment: DDS on loopback and a ROS domain of the suite's own."""
 
+import contextlib
 import os
 import signal
+import subprocess
 import sys
 
 import pytest
@@ -14,6 +16,65 @@ from neony_ros.ros.env import apply_ros_defaults
 apply_ros_defaults(own_domain=True)
 os.environ.setdefault('MUJOCO_GL', 'egl')
 sys.path.insert(0, os.path.dirname(__file__))
+
+
+#: What a test may leave in the working tree: the caches of the tools that run it.
+CACHES = {'.pytest_cache', '.hypothesis', '__pycache__', '.ruff_cache'}
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _tree_entries() -> set:
+    """Return the working tree's top-level entries and those of runs/ (where outputs go)."""
+    found = {name for name in os.listdir(REPO) if name not in CACHES}
+    runs = os.path.join(REPO, 'runs')
+    if os.path.isdir(runs):
+        found |= {f'runs/{name}' for name in os.listdir(runs)}
+    return found
+
+
+def created_in_tree() -> set:
+    """Return the untracked and ignored paths git sees in the working tree, caches aside."""
+    try:
+        out = subprocess.run(['git', 'status', '--porcelain', '--ignored', '--untracked-files=all',
+                              '--', '.', ':(exclude).venv'], cwd=REPO, capture_output=True,
+                             text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return set()
+    paths = {line[3:] for line in out.stdout.splitlines() if line[:2] in ('??', '!!')}
+    return {p for p in paths if not CACHES & set(p.split('/'))}
+
+
+def pytest_sessionstart(session):
+    session.config.neony_created_before = created_in_tree()
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run if the suite left a file anywhere in the working tree (git's view)."""
+    before = getattr(session.config, 'neony_created_before', None)
+    left = sorted(created_in_tree() - before) if before is not None else []
+    if left:
+        reporter = session.config.pluginmanager.get_plugin('terminalreporter')
+        if reporter is not None:
+            reporter.write_line(f'the suite left {len(left)} file(s) in the working tree: '
+                                f'{", ".join(left[:10])}', red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+@contextlib.contextmanager
+def nothing_left_in_the_tree():
+    """Raise AssertionError if the block leaves a file or folder in the repository."""
+    before = _tree_entries()
+    yield
+    left = sorted(_tree_entries() - before)
+    assert not left, f'the test left {", ".join(left)} in the working tree {REPO}'
+
+
+@pytest.fixture(autouse=True)
+def no_test_writes_into_the_working_tree():
+    """Fail the test that leaves a file or folder in the repository (outputs go to tmp_path)."""
+    with nothing_left_in_the_tree():
+        yield
 
 
 @pytest.fixture(autouse=True)

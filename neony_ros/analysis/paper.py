@@ -74,7 +74,8 @@ def chain_facts(run) -> dict:
     ``walks_after_onset``; ``first_walk_success``: the first mature trial (1 = the onset's
     first) whose walk succeeded, None if none did; ``q_far_walk_at_onset``: Q(far, walk) after
     the last young trial (far = the state of the mature trials); ``elation_rises``: how often
-    the elation flag rose (a renewal while elated is not seen).
+    the elation flag rose (a renewal while elated is not seen); ``switch_epoch``: the
+    epochs after the onset until walk leads none (:func:`overtake_epoch`), None if never.
     """
     tags = run.data.trial_epochs()
     mature = np.flatnonzero(tags > run.onset_epoch)
@@ -97,6 +98,7 @@ def chain_facts(run) -> dict:
         'first_walk_success': None if first is None else int(first - mature[0] + 1),
         'q_far_walk_at_onset': q_far_walk,
         'elation_rises': rises,
+        'switch_epoch': overtake_epoch(run),
     }
 
 
@@ -111,11 +113,17 @@ def parameter_set(runs) -> dict:
 
     ``{'node.param': value}`` from the run's effective params file ({} = every default);
     seeds, the condition and what the experimenter sets per trial are not parameters of it.
+    Every ``neony_launch --set`` the run was given (its summary.json's spec) is there too,
+    even one equal to the default.
     """
     from neony_ros.config.registry import node_parameters
-    if not runs or not runs[0].params:
+    if not runs:
         return {}
-    changed = {}
+    given_set = ((runs[0].extra.get('spec') or {}).get('overrides') or {})
+    changed = {f'{node}.{name}': value for node, values in given_set.items()
+               for name, value in values.items()}
+    if not runs[0].params:
+        return changed
     for node, table in node_parameters().items():
         values = given(runs[0].params, node)
         for name, (default, _spec) in table.items():

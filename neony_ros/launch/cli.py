@@ -44,7 +44,7 @@ from neony_ros.launch.ray_engine import import_ray, on_loopback, RAY_INSTALL, ru
 from neony_ros.launch.resume import plan_resume, why_not_kept
 from neony_ros.launch.spec import ENGINES, RunFailed, RunSpec, set_end_line
 from neony_ros.names import CONDITIONS, DEFAULT_ONSET_EPOCH, GROUP_NAMES, PROTOCOLS, SEED_MAX
-from neony_ros.params import UsageError
+from neony_ros.params import CommandLine, UsageError
 from neony_ros.paths import default_params_file
 from neony_ros.ros.env import apply_ros_defaults, caller_domain
 
@@ -63,6 +63,37 @@ def _parse_sweeps(values: Sequence[str], fixed: dict, parser) -> list:
     from neony_ros.config.overrides import grid_points, parse_sweeps
     try:
         return grid_points(parse_sweeps(values, fixed)) or [{}]
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _refuse_run_owned(protocol: str, overrides: dict, grid: list, parser) -> None:
+    """Refuse (parser error) a --set or --sweep of a parameter the run sets itself."""
+    from neony_ros.config.overrides import refuse_run_owned
+    try:
+        refuse_run_owned(protocol, [f'{node}.{name}' for node, values in overrides.items()
+                                    for name in values], '--set')
+        refuse_run_owned(protocol, list(grid[0]), '--sweep')
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _refuse_driven_in_supervision(args, overrides: dict, parser) -> None:
+    """Refuse a --set the experimenter would overwrite when supervision starts it.
+
+    Without --trials and --protocol the launcher starts the graph's nodes, the experimenter
+    among them (unless --nodes leaves it out), which runs the params file's protocol.
+    """
+    if args.trials or (args.nodes is not None and 'experimenter_node' not in
+                       [n.strip() for n in args.nodes.split(',')]):
+        return
+    from neony_ros.config.overrides import refuse_run_owned
+    own = given(read_params_file(args.params_file or default_params_file()), 'experimenter')
+    protocol = overrides.get('experimenter', {}).get(
+        'protocol', own.get('protocol', parameter_default('experimenter', 'protocol')))
+    try:
+        refuse_run_owned(protocol, [f'{node}.{name}' for node, values in overrides.items()
+                                    for name in values], '--set', runs=False)
     except ValueError as exc:
         parser.error(str(exc))
 
@@ -144,10 +175,8 @@ def _option(name: str) -> str:
 
 
 def _given(args, names) -> list:
-    """Return the options among ``names`` that were given (not None, False or --trials 0)."""
-    return [_option(n) for n in names
-            if getattr(args, n, None) not in (None, False, [])
-            and not (n == 'trials' and args.trials == 0)]
+    """Return the options among ``names`` that were given (not None, False or empty)."""
+    return [_option(n) for n in names if getattr(args, n, None) not in (None, False, [])]
 
 
 def _check_onset(args, epochs: int, overrides: dict, params_file: Path, parser) -> None:
@@ -187,8 +216,10 @@ def build_specs(args, parser) -> list:
     if bad:
         parser.error(f"--condition '{bad[0]}' is not a condition; allowed: "
                      f"{', '.join(CONDITIONS)}.")
-    if args.seeds < 1 or args.epochs is not None and args.epochs < 1 or args.jobs < 1:
-        parser.error('--seeds, --epochs and --jobs must be at least 1.')
+    for name in ('seeds', 'epochs', 'jobs'):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f'{_option(name)} must be at least 1, got {value}.')
     if args.seed0 < 0 or args.seed0 + args.seeds - 1 > SEED_MAX:
         parser.error(f'seeds {args.seed0}..{args.seed0 + args.seeds - 1} are outside '
                      f'[0, {SEED_MAX}] (--seed0 and --seeds).')
@@ -205,6 +236,7 @@ def build_specs(args, parser) -> list:
             experimenter[name] = getattr(args, name)
     overrides = _parse_set(args.set or [], parser)
     grid = _parse_sweeps(args.sweep or [], overrides, parser)
+    _refuse_run_owned(args.protocol, overrides, grid, parser)
     groups = args.group or [None]
     if args.protocol == 'robot' and args.group:
         parser.error('--group belongs to the infant protocol (--protocol infant).')
@@ -245,7 +277,7 @@ def build_specs(args, parser) -> list:
 
 def make_parser() -> argparse.ArgumentParser:
     """Return the command line of ``neony_launch`` (tests build run specs from it)."""
-    parser = argparse.ArgumentParser(prog='neony_launch', description=__doc__,
+    parser = CommandLine(prog='neony_launch', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--protocol', default=None,
                         help='run experiments: robot (paper Sec. V) or infant (Sec. II)')
@@ -307,7 +339,7 @@ def make_parser() -> argparse.ArgumentParser:
                         help='--trials mode: comma-separated executables to start')
     parser.add_argument('--trials', type=int, default=None,
                         help='start the graph without the experimenter, run this many '
-                             '/decision/act trials, then stop')
+                             '(at least 1) /decision/act trials, then stop')
     parser.add_argument('--timeout', type=float, default=60.0,
                         help='seconds to wait for a node, a service or a trial (default 60)')
     for action in parser._actions:  # the mode of each option, from the one table
@@ -333,8 +365,9 @@ def main(argv=None) -> int:
         parser.error(str(exc))
     if args.out is not None:
         _check_out(args.out, parser)
-    if args.trials is not None and args.trials < 0:
-        parser.error(f'--trials must be >= 0, got {args.trials}.')
+    if args.trials is not None and args.trials < 1:
+        parser.error(f'--trials must be at least 1, got {args.trials}; without --trials the '
+                     'launcher starts the graph and supervises it until Ctrl-C.')
     refuse_other_mode(args, parser)
     if args.protocol is None:
         if not args.timeout > 0:
@@ -343,6 +376,7 @@ def main(argv=None) -> int:
         if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
             parser.error(f'--seed must be in [0, {SEED_MAX}], got {args.seed}.')
         overrides = _parse_set(args.set or [], parser)
+        _refuse_driven_in_supervision(args, overrides, parser)
         try:
             return run_graph(args, extra, overrides)
         except UsageError as exc:

@@ -56,6 +56,14 @@ class Launch:
             if text in line:
                 return line
 
+    def wait_for_log(self, path: Path, text: str, timeout_s: float = 180.0) -> None:
+        """Wait until the file ``path`` (a node's log) holds ``text``; fail after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while text not in (path.read_text(errors='replace') if path.exists() else ''):
+            assert self.proc.poll() is None, f'the launcher ended before {path} said {text!r}'
+            assert time.monotonic() < deadline, f'{path} did not say {text!r} in {timeout_s:g} s'
+            time.sleep(0.02)  # a file another process writes: nothing to await but its content
+
     def end(self, timeout_s: float = 180.0) -> tuple:
         """Wait for the launcher to exit; return (exit code, every line it printed)."""
         self.proc.wait(timeout=timeout_s)
@@ -111,12 +119,14 @@ def test_a_node_killed_in_one_run_fails_that_run_only_and_resume_redoes_only_it(
     rng = random.Random(SEED)
     victim = rng.choice(list(GRAPH_EXECUTABLES))
     epoch, delay = rng.randint(2, EPOCHS - 1), rng.uniform(0.0, 0.3)
-    print(f'fault: {victim} of robot-elation-seed0 at the start of epoch {epoch} + {delay:.2f} s '
-          f'(NEONY_FAULT_SEED={SEED})')
+    print(f'fault: {victim} of robot-elation-seed0 at the end of epoch {epoch - 1} + '
+          f'{delay:.2f} s (NEONY_FAULT_SEED={SEED})')
     out = tmp_path / 'set'
     launch = Launch(*SET, '--out', out)
     try:
-        launch.wait_for(f'robot-elation-seed0 epoch {epoch}/{EPOCHS}')
+        # The experimenter says each epoch's shares when the epoch ends: epoch - 1 is over.
+        launch.wait_for_log(out / 'robot-elation-seed0' / 'logs' / 'experimenter.log',
+                            f'epoch {epoch - 1}/{EPOCHS} ')
         time.sleep(delay)  # the fault's random moment, not a wait for something
         started = psutil.Process(launch.proc.pid).children(recursive=True)
         run_nodes(out, 'robot-elation-seed0')[victim].kill()

@@ -22,7 +22,7 @@ from neony_ros.bag import BagReader
 from neony_ros.config.registry import GRAPH_EXECUTABLES
 
 SEED = int(os.environ.get('NEONY_FAULT_SEED', '32'))
-EPOCHS, TRIALS = 5, 3
+EPOCHS, TRIALS = 6, 4
 SET = ('--protocol', 'robot', '--condition', 'elation', '--seeds', '3', '--jobs', '2',
        '--epochs', str(EPOCHS), '--trials-per-epoch', str(TRIALS), '--onset-epoch', '1')
 
@@ -118,7 +118,8 @@ def summary(folder: Path) -> dict:
 def test_a_node_killed_in_one_run_fails_that_run_only_and_resume_redoes_only_it(tmp_path):
     rng = random.Random(SEED)
     victim = rng.choice(list(GRAPH_EXECUTABLES))
-    epoch, delay = rng.randint(2, EPOCHS - 1), rng.uniform(0.0, 0.3)
+    # At least two epochs are left after the fault: it lands in the experiment, not after it.
+    epoch, delay = rng.randint(2, EPOCHS - 2), rng.uniform(0.0, 0.2)
     print(f'fault: {victim} of robot-elation-seed0 at the end of epoch {epoch - 1} + '
           f'{delay:.2f} s (NEONY_FAULT_SEED={SEED})')
     out = tmp_path / 'set'

@@ -231,6 +231,33 @@ def test_each_transition_and_episode_is_published_as_labelled_data(graphs):
     assert sum(r['reward'] for r in rows) == summary['return']
     assert rows[-1]['advance_m'] == summary['advance_m']
     assert names.WALKING_REWARD_TERMS == REWARD_TERMS  # the model's terms, in the same order
+    # The practice before this (first, mature) episode and the execution error it had.
+    assert summary['practice'] == 0.0
+    assert summary['noise_deg'] == pytest.approx(WalkingConfig().execution_noise_deg)
+
+
+def test_mature_walks_are_practice_that_shrinks_the_error_and_the_q_file_keeps_it(graphs,
+                                                                                   tmp_path):
+    path = tmp_path / 'walking_q.json'
+    graph = graphs(['-p', 'walking:step_budget:=3', '-p', f'walking:q_table_file:={path}'])
+    for _ in range(2):
+        graph.call(graph.walk, Trigger.Request(), 20.0)
+    episodes = graph.log.messages[ifc.WALKING_EPISODE.name]
+    assert graph.spin_until(lambda: len(episodes) == 2, 5.0)
+    rows = [fields(m, names.WALKING_EPISODE_FIELDS) for m in episodes]
+    assert [r['practice'] for r in rows] == [0.0, 1.0]
+    assert rows[1]['noise_deg'] < rows[0]['noise_deg']
+    assert graph.walking.learner.practice == 2
+    reloaded = WalkingNode(context=graph.context)
+    try:
+        assert reloaded.learner.practice == 2  # a trained walker keeps its practice
+    finally:
+        reloaded.destroy_node()
+    assert set_parameter(graph.walking, 'mature', False).successful  # young legs
+    graph.call(graph.walk, Trigger.Request(), 20.0)
+    assert graph.spin_until(lambda: len(episodes) == 3, 5.0)
+    young = fields(episodes[-1], names.WALKING_EPISODE_FIELDS)
+    assert young['practice'] == 2.0 and graph.walking.learner.practice == 2
 
 
 def test_setting_walking_mature_reaches_the_sim_at_once_without_a_walk(graphs):

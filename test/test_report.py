@@ -143,6 +143,8 @@ def test_an_infant_row_says_how_many_test_presentations_were_decided_elated():
     # the first presentation follows no elated update; every later one does
     assert rows['elation']['elated_at_presentations'] == pytest.approx(11 / 12, abs=1e-4)
     assert rows['no_elation']['elated_at_presentations'] == 0.0
+    # The trials before the test (prior presentations, or a life with history 'life').
+    assert rows['elation']['history_trials'] == int(np.sum(elated.data.trial_epochs() == 0))
     assert 'walks_after_onset' not in rows['elation']  # robot-only columns stay robot's
 
 

@@ -291,7 +291,8 @@ def summary_rows(runs: Sequence[Run]) -> List[dict]:
                 'after_onset_walk_success': rounded(nanmean(walk)) if len(walk) and
                 np.any(~np.isnan(walk)) else None,
                 **(chain_facts(r) if robot else {
-                    'elated_at_presentations': elated_in_test(r)}),
+                    'elated_at_presentations': elated_in_test(r),
+                    'history_trials': int(np.sum(r.data.trial_epochs() == 0))}),
                 'wall_time_s': r.extra.get('wall_time_s'),
                 'real_time_factor': r.extra.get('real_time_factor'),
             }

@@ -140,3 +140,25 @@ def test_writer_killed_as_it_split_leaves_the_earlier_files_readable(tmp_path):
     assert 'split_killed_1.mcap has no summary, so its 0 complete chunks were' in reader.notice
 
 
+
+
+def test_the_launcher_keeps_a_run_whose_bag_was_finished_and_fails_one_whose_bag_was_not(
+        tmp_path, sample_list, stream):
+    """A recorder that exits 1 in its DDS teardown after closing its bag keeps the run.
+
+    ``launch.run._bag_is_final`` is what the launcher asks when the recorder's exit code is
+    not a clean one: a closed bag is final, a copy taken while it was open is not.
+    """
+    from neony_ros.launch.run import _bag_is_final
+    folder = tmp_path / 'bag'
+    writer = BagWriter(folder, chunk_size=1500, compression='zstd')
+    for s in sample_list:
+        writer.add_topic(s.topic, s.type_name, s.qos)
+    for topic, data, t in stream:
+        writer.write(topic, data, t)
+    assert writer.flush_due(now_s=1e12)
+    shutil.copytree(folder, tmp_path / 'open')
+    writer.close()
+    assert _bag_is_final(folder)
+    assert not _bag_is_final(tmp_path / 'open')
+    assert not _bag_is_final(tmp_path / 'missing')

@@ -251,7 +251,7 @@ def _finish(session: RunSession) -> None:
     _write_summary(session)
     recorder = launcher.procs.get('recorder_node')
     if session.ok and recorder is not None and recorder.returncode not in (
-            0, -signal.SIGINT, -signal.SIGTERM):
+            0, -signal.SIGINT, -signal.SIGTERM) and not _bag_is_final(session.bag_dir):
         raise RunFailed(f'{spec.name}: the recorder did not stop cleanly ('
                         f'{how_it_ended(recorder.returncode)}): its bag is not finalised.')
     if session.ok and code:  # the data is complete: say so, do not fail the run
@@ -447,6 +447,20 @@ def _bag_facts(bag_dir: Path) -> dict:
         return write_run_record(bag_dir.parent)
     except Exception as exc:  # a bag that cannot be read is reported, not fatal for the run
         return {'bag_error': str(exc)}
+
+
+def _bag_is_final(bag_dir: Path) -> bool:
+    """Whether the bag was finished (every file summarised, metadata.yaml written).
+
+    A recorder process can exit 1 after finishing its bag: its DDS teardown, bounded by
+    ``TEARDOWN_S``, ran out on a loaded machine (docs/known-issues.md). Such a run and its
+    bag are complete; only an unfinished bag fails the run.
+    """
+    from neony_ros.bag.reader import BagError, BagReader
+    try:
+        return bool(BagReader(bag_dir).complete)
+    except (BagError, OSError, ValueError):
+        return False
 
 
 def say_bag(spec: RunSpec) -> None:

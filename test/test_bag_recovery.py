@@ -16,15 +16,21 @@ from neony_ros.bag import BagError, BagReader, BagWriter, QosRecord
 REPO = Path(__file__).resolve().parent.parent
 
 
-def test_bag_copied_before_close_is_read_from_its_complete_chunks_with_a_notice(
-        tmp_path, sample_list, stream):
-    folder = tmp_path / 'live'
+def open_bag(folder, sample_list, stream):
+    """Write every sample into a bag at ``folder`` and end its open chunk; return the writer."""
     writer = BagWriter(folder, chunk_size=1500, compression='zstd')
     for s in sample_list:
         writer.add_topic(s.topic, s.type_name, s.qos)
     for topic, data, t in stream:
         writer.write(topic, data, t)
     assert writer.flush_due(now_s=1e12)  # ends the open chunk: everything is in the file now
+    return writer
+
+
+def test_bag_copied_before_close_is_read_from_its_complete_chunks_with_a_notice(
+        tmp_path, sample_list, stream):
+    folder = tmp_path / 'live'
+    writer = open_bag(folder, sample_list, stream)
     writer.write(*stream[0][:2], stream[-1][2] + 1)  # left in the open chunk: lost below
     shutil.copytree(folder, tmp_path / 'copy')
     writer.close()
@@ -151,12 +157,7 @@ def test_the_launcher_keeps_a_run_whose_bag_was_finished_and_fails_one_whose_bag
     """
     from neony_ros.launch.run import _bag_is_final
     folder = tmp_path / 'bag'
-    writer = BagWriter(folder, chunk_size=1500, compression='zstd')
-    for s in sample_list:
-        writer.add_topic(s.topic, s.type_name, s.qos)
-    for topic, data, t in stream:
-        writer.write(topic, data, t)
-    assert writer.flush_due(now_s=1e12)
+    writer = open_bag(folder, sample_list, stream)
     shutil.copytree(folder, tmp_path / 'open')
     writer.close()
     assert _bag_is_final(folder)

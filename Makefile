@@ -11,7 +11,7 @@ TEST_STAMP := $(VENV)/.neony-test-installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MUJOCO_GL ?= egl
 
-.PHONY: run paper sensitivity chain test test-strict lint docs docs-figures bench bench-all soak experiments facts setup clean
+.PHONY: run paper sensitivity chain life test test-strict lint docs docs-figures bench bench-all soak experiments facts setup clean
 
 setup: $(TEST_STAMP)
 
@@ -66,6 +66,16 @@ paper: $(TEST_STAMP)
 CHAIN_OUT ?= runs/chain
 chain: $(TEST_STAMP)
 	$(PY) -m neony_ros.experiments.chain_study --out $(CHAIN_OUT)
+
+# Fig. 2 from stages of one dynamic robot's life (experimenter infant_history life) at the
+# chain grid's centre, 10 seeds a group (about 15 minutes on 2 cores); docs/mechanism.md 2b.
+LIFE_OUT ?= runs/life
+life: $(TEST_STAMP)
+	rm -rf $(LIFE_OUT)
+	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 2 --no-report --out $(LIFE_OUT) \
+	  --set experimenter.infant_history=life --set decision.tau_gain=8.0 \
+	  --set affect.spell_scope=per_object --set affect.duration_trials=150
+	$(VENV)/bin/neony_report $(LIFE_OUT)/infant-* --out $(LIFE_OUT)/report
 
 # The robustness of the claims around the defaults (hours on 2 cores): the after-onset shares of
 # the forced contrast (elation, no_elation) over learning_rate x tau_gain at the paper's size,

@@ -147,7 +147,7 @@ def plot(out: Path, path: Path) -> Path:
     import matplotlib.pyplot as plt
     owner = no_elation_owners()
     names = [n for n in POINTS if _rows(out, n, 'dynamic')]
-    fig, ax = plt.subplots(figsize=(9, 4.2))
+    fig, ax = plt.subplots(figsize=(max(9.0, 1.2 * len(names)), 4.6))
     for i, name in enumerate(names):
         ne = [r['after_onset_none'] for r in _rows(out, owner[no_elation_key(POINTS[name])],
                                                      'no_elation')]
@@ -162,7 +162,8 @@ def plot(out: Path, path: Path) -> Path:
     ax.axhline(TARGET_WALK, color='tab:orange', linestyle='--', linewidth=0.8)
     ax.set_xlim(-0.5, len(names) - 0.5)
     ax.set_xticks(range(len(names)))
-    ax.set_xticklabels([n.replace(',', ',\n') for n in names], fontsize=8)
+    ax.set_xticklabels([n.replace(',', ',\n') for n in names], fontsize=8, rotation=25,
+                       ha='right')
     ax.set_ylabel('share of the after-onset trials')
     ax.set_ylim(-0.03, 1.03)
     ax.set_title("The chain at the paper's size, one dot per seed (dashed: the targets)",

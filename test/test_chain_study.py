@@ -1,0 +1,46 @@
+"""chain_study's verdicts from its points' report summaries (no runs: summary.json files)."""
+
+import json
+
+from neony_ros.experiments import chain_study as cs
+
+
+def _write(out, point, condition, seeds, walk, none, elated_before=0.0):
+    path = out / point / 'report' / 'summary.json'
+    rows = json.loads(path.read_text())['runs'] if path.exists() else []
+    for seed in range(seeds):
+        rows.append({'condition': condition, 'seed': seed, 'after_onset_walk': walk,
+                     'after_onset_none': none, 'walks_after_onset': 5,
+                     'first_walk_success': None, 'q_far_walk_at_onset': -28.0,
+                     'elated_before_onset': elated_before, 'elated_after_onset': 0.0,
+                     'switch_epoch': None})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({'runs': rows}))
+
+
+def test_a_point_holds_only_when_both_conditions_meet_their_targets_in_8_of_10_seeds(
+        tmp_path, capsys):
+    _write(tmp_path, 'centre', 'no_elation', 10, walk=0.01, none=0.95)
+    _write(tmp_path, 'centre', 'dynamic', 10, walk=0.7, none=0.2)
+    # A point of the centre's no_elation key reads the centre's no_elation runs.
+    _write(tmp_path, 'duration_trials=50', 'dynamic', 10, walk=0.1, none=0.9)
+    # Elated too often before the onset: fails although both shares meet their targets.
+    _write(tmp_path, 'spell_scope=global', 'dynamic', 10, walk=0.7, none=0.2,
+           elated_before=0.2)
+    verdicts = {v['point']: v for v in cs.table(tmp_path)}
+    assert verdicts['centre']['holds'] and verdicts['centre']['dynamic_seeds'] == 10
+    assert not verdicts['duration_trials=50']['holds']
+    assert verdicts['duration_trials=50']['no_elation_seeds'] == 10
+    assert not verdicts['spell_scope=global']['holds']
+    out = capsys.readouterr().out
+    assert 'tau_gain=6: not run' in out and 'centre: no_elation none >= 0.8 in 10 of 10' in out
+
+
+def test_the_grid_is_the_centre_with_one_change_a_point_and_no_elation_runs_once_a_key():
+    assert cs.POINTS['centre'] == cs.CENTRE
+    for name, point in cs.POINTS.items():
+        assert {k: v for k, v in point.items() if cs.CENTRE.get(k) != v} == \
+            {k: v for k, v in cs.VARIATIONS[name].items() if cs.CENTRE.get(k) != v}
+    plan = cs.plan()
+    with_no_elation = [name for name, conditions, _ in plan if 'no_elation' in conditions]
+    assert len(with_no_elation) == len({cs.no_elation_key(p) for p in cs.POINTS.values()})

@@ -168,27 +168,28 @@ def test_bad_postures_and_tables_are_refused():
 def test_the_execution_error_halves_after_practice_walks_and_shrinks_with_each_walk():
     config = replace(CFG, execution_noise_deg=1.6, practice_walks=100.0)
     learner = WalkingLearner(config)
-    assert learner.noise_deg() == pytest.approx(1.6)
-    assert learner.noise_deg(100) == pytest.approx(0.8)
-    sds = [learner.noise_deg(n) for n in range(0, 400, 20)]
+    assert learner.execution.noise_deg() == pytest.approx(1.6)
+    assert learner.execution.noise_deg(100) == pytest.approx(0.8)
+    sds = [learner.execution.noise_deg(n) for n in range(0, 400, 20)]
     assert all(a > b for a, b in zip(sds, sds[1:]))
     for _ in range(3):
-        learner.finish_episode()
-    assert learner.practice == 3
-    assert learner.noise_deg() == pytest.approx(1.6 * 100 / 103)
+        learner.execution.finish_episode()
+    assert learner.execution.practice == 3
+    assert learner.execution.noise_deg() == pytest.approx(1.6 * 100 / 103)
 
 
 def test_young_legs_are_executed_exactly_and_gain_no_practice():
     learner = WalkingLearner(replace(CFG, mature=False, execution_noise_deg=2.0))
     for posture in range(len(POSTURE_NAMES)):
-        np.testing.assert_array_equal(learner.executed(posture), CFG.postures_rad()[posture])
-    learner.finish_episode()
-    assert learner.practice == 0
+        np.testing.assert_array_equal(learner.execution.executed(posture),
+                                      CFG.postures_rad()[posture])
+    learner.execution.finish_episode()
+    assert learner.execution.practice == 0
     learner.reconfigure(replace(learner.config, mature=True))  # the walking onset
-    error = np.degrees(learner.executed(0) - CFG.postures_rad()[0])
+    error = np.degrees(learner.execution.executed(0) - CFG.postures_rad()[0])
     assert np.all(error != 0.0) and np.all(np.abs(error) < 5 * 2.0)
-    learner.finish_episode()
-    assert learner.practice == 1
+    learner.execution.finish_episode()
+    assert learner.execution.practice == 1
 
 
 def test_mature_execution_errors_are_seeded_and_leave_the_choices_stream_alone():
@@ -196,7 +197,8 @@ def test_mature_execution_errors_are_seeded_and_leave_the_choices_stream_alone()
         learner = WalkingLearner(replace(CFG, seed=7, execution_noise_deg=noise))
         errors, choices = [], []
         for posture in range(40):
-            errors.append(learner.executed(posture % 6) - CFG.postures_rad()[posture % 6])
+            target = CFG.postures_rad()[posture % 6]
+            errors.append(learner.execution.executed(posture % 6) - target)
             choices.append(learner.choose(posture % 6))
         return np.array(errors), choices
     errors_a, choices_a = draws(1.3)

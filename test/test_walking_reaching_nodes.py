@@ -247,17 +247,17 @@ def test_mature_walks_are_practice_that_shrinks_the_error_and_the_q_file_keeps_i
     rows = [fields(m, names.WALKING_EPISODE_FIELDS) for m in episodes]
     assert [r['practice'] for r in rows] == [0.0, 1.0]
     assert rows[1]['noise_deg'] < rows[0]['noise_deg']
-    assert graph.walking.learner.practice == 2
+    assert graph.walking.learner.execution.practice == 2
     reloaded = WalkingNode(context=graph.context)
     try:
-        assert reloaded.learner.practice == 2  # a trained walker keeps its practice
+        assert reloaded.learner.execution.practice == 2  # a trained walker keeps its practice
     finally:
         reloaded.destroy_node()
     assert set_parameter(graph.walking, 'mature', False).successful  # young legs
     graph.call(graph.walk, Trigger.Request(), 20.0)
     assert graph.spin_until(lambda: len(episodes) == 3, 5.0)
     young = fields(episodes[-1], names.WALKING_EPISODE_FIELDS)
-    assert young['practice'] == 2.0 and graph.walking.learner.practice == 2
+    assert young['practice'] == 2.0 and graph.walking.learner.execution.practice == 2
 
 
 def test_setting_walking_mature_reaches_the_sim_at_once_without_a_walk(graphs):

@@ -165,12 +165,6 @@ class Affect:
         """Whether the detector counts its spells per object (``dynamic`` with ``per_object``)."""
         return self.config.elation_mode == 'dynamic' and self.config.spell_scope == 'per_object'
 
-    def spell_length(self, state: Optional[Hashable] = None) -> int:
-        """Return the frustrated spell the detector reads now: the global one or ``state``'s."""
-        if self.per_object:
-            return self._object_spells.get(state, 0)
-        return self._spell
-
     def _triggers(self, outcome: Outcome, state, before: float, after: float) -> bool:
         """Whether this update starts (or renews) elation under the configured detector."""
         c = self.config

@@ -38,7 +38,7 @@ A walker whose elation never comes within ``epochs`` epochs is seated at the end
 experimenter says so). So the walkers' elation is detected, not set.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -356,7 +356,6 @@ def life_schedule(config: ExperimenterConfig, robot_arm_m: float) -> List[Trial]
     test is :func:`infant_schedule`'s, seated, with the detector deciding and the group's
     interest.
     """
-    from dataclasses import replace
     stage = life_stage(config)
     robot = replace(config, condition='dynamic', epochs=stage.epochs)
     life = [replace(t, epoch=0, index=i, interest=None,

@@ -39,7 +39,7 @@ Practice (the skill improves with use, not in one jump): every posture the matur
 commanded to is executed with an error, Gaussian noise of standard deviation
 ``sd(n) = execution_noise_deg * practice_walks / (practice_walks + n)`` degrees on each of
 its 8 angles, where ``n`` is the number of mature walking episodes done before this one
-(:meth:`WalkingLearner.noise_deg`). The error is drawn per transition from a generator of its
+(:meth:`Execution.noise_deg`). The error is drawn per transition from a generator of its
 own (seeded from ``seed``, apart from the choices'), so the learner meets the same errors for
 the same seed. Measured through the physics (docs/physics.md): the designed gait cycle
 reaches the ball 0.40 m ahead in every episode at 0.5 deg, about 60 % at 1 deg, about 20 %
@@ -366,27 +366,6 @@ class WalkingLearner:
         self.rng = np.random.default_rng(config.seed)
         #: The execution of the commanded postures, which improves with practice.
         self.execution = Execution(config)
-
-    @property
-    def practice(self) -> int:
-        """Mature walking episodes done (see :class:`Execution`)."""
-        return self.execution.practice
-
-    @practice.setter
-    def practice(self, value: int) -> None:
-        self.execution.practice = int(value)
-
-    def noise_deg(self, practice: Optional[int] = None) -> float:
-        """Return the execution error's standard deviation (:meth:`Execution.noise_deg`)."""
-        return self.execution.noise_deg(practice)
-
-    def executed(self, posture: int) -> np.ndarray:
-        """Return the leg angles commanded for ``posture`` now (:meth:`Execution.executed`)."""
-        return self.execution.executed(posture)
-
-    def finish_episode(self) -> None:
-        """Count one walking episode: a mature one is practice."""
-        self.execution.finish_episode()
 
     def reconfigure(self, config: WalkingConfig) -> None:
         """Apply new run-time parameters; Q-values, practice and the generators are kept."""

@@ -18,7 +18,7 @@ also publishes ``/walking/reward`` and the 6x6 ``/walking/q_table`` (rows: postu
 next posture; latched).
 
 Practice: a mature episode's postures are commanded with the learner's execution error
-(``WalkingLearner.executed``), which shrinks with the mature episodes done
+(``WalkingLearner.execution``), which shrinks with the mature episodes done
 (``execution_noise_deg``, ``practice_walks``); ``/walking/episode`` says the practice before
 the episode and the error's standard deviation it was walked with.
 
@@ -88,7 +88,7 @@ class WalkingNode(CountedNode):
         self._publish_q()
         self._mature_gc.trigger()  # start-up: bring the sim in line as soon as it answers
         self.get_logger().info(f'ready: seed={config.seed} mature={config.mature} '
-                               f'practice={self.learner.practice}'
+                               f'practice={self.learner.execution.practice}'
                                + (f' q_table_file={self.q_file}' if self.q_file else ''))
 
     @property
@@ -121,7 +121,7 @@ class WalkingNode(CountedNode):
         """Send one posture transition; return its motion outcome."""
         c = self.config
         duration = c.transition_s + c.hold_s
-        target = [float(v) for v in self.learner.executed(posture)]
+        target = [float(v) for v in self.learner.execution.executed(posture)]
         times = [c.transition_s] + ([duration] if c.hold_s > 0 else [])
         return await self.sim.move(LEG_JOINT_NAMES, times, [target] * len(times),
                                    f'{duration:g} s motion to {POSTURE_NAMES[posture]}',
@@ -167,9 +167,9 @@ class WalkingNode(CountedNode):
             state = action
         if episode.fell:
             await self.sim.reset(c.motion_timeout_s)
-        noise = self.learner.noise_deg()
-        practice = self.learner.practice
-        self.learner.finish_episode()
+        noise = self.learner.execution.noise_deg()
+        practice = self.learner.execution.practice
+        self.learner.execution.finish_episode()
         self.episodes += 1
         if self.q_file:
             self._save(self.q_file)
@@ -196,7 +196,7 @@ class WalkingNode(CountedNode):
             practice = data.get('practice', 0)
             if not isinstance(practice, int) or isinstance(practice, bool) or practice < 0:
                 raise ValueError(f"its 'practice' must be a whole number >= 0, got {practice!r}")
-            self.learner.practice = practice
+            self.learner.execution.practice = practice
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise UsageError(f"parameter 'q_table_file': cannot load {path!r}: {exc}.") from exc
         self.get_logger().info(f'loaded the walking Q-table from {path}')
@@ -205,7 +205,7 @@ class WalkingNode(CountedNode):
         tmp = f'{path}.tmp'
         with open(tmp, 'w') as f:
             json.dump({'postures': list(POSTURE_NAMES), 'episodes': self.episodes,
-                       'practice': self.learner.practice,
+                       'practice': self.learner.execution.practice,
                        'q': self.learner.q.values.tolist()}, f, indent=1)
         os.replace(tmp, path)
 

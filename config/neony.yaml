@@ -76,7 +76,9 @@ walking:
     transition_s: 0.4
     hold_s: 0.8             # long enough that a falling transition falls within itself
     execution_noise_deg: 1.5  # practice: execution error (deg sd) at the first mature walk; 0 = exact
-    practice_walks: 200.0   # ... halved after this many mature walks
+    practice_walks: 150.0   # ... halved after this many mature walks
+    practice_exponent: 2.0  # ... slowly at first, then fast around practice_walks (1 = hyperbolic)
+    stepping_prior: 20.0    # Q the stepping cycle's 6 transitions start with; 0 = learned from nothing
     mature: true            # forwarded to the sim before every episode (walking onset)
     motion_timeout_s: 5.0
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from neony_ros.experiments import chain_study as cs
 
 
@@ -27,7 +29,7 @@ def test_a_point_holds_only_when_both_conditions_meet_their_targets_in_8_of_10_s
     # Elated too often before the onset: fails although both shares meet their targets.
     _write(tmp_path, 'spell_scope=global', 'dynamic', 10, walk=0.7, none=0.2,
            elated_before=0.2)
-    verdicts = {v['point']: v for v in cs.table(tmp_path)}
+    verdicts = {v['point']: v for v in cs.table(tmp_path, 'v2')}
     assert verdicts['centre']['holds'] and verdicts['centre']['dynamic_seeds'] == 10
     assert not verdicts['duration_trials=50']['holds']
     assert verdicts['duration_trials=50']['no_elation_seeds'] == 10
@@ -36,11 +38,32 @@ def test_a_point_holds_only_when_both_conditions_meet_their_targets_in_8_of_10_s
     assert 'tau_gain=6: not run' in out and 'centre: no_elation none >= 0.8 in 10 of 10' in out
 
 
-def test_the_grid_is_the_centre_with_one_change_a_point_and_no_elation_runs_once_a_key():
-    assert cs.POINTS['centre'] == cs.CENTRE
-    for name, point in cs.POINTS.items():
-        assert {k: v for k, v in point.items() if cs.CENTRE.get(k) != v} == \
-            {k: v for k, v in cs.VARIATIONS[name].items() if cs.CENTRE.get(k) != v}
-    plan = cs.plan()
+@pytest.mark.parametrize('grid', sorted(cs.GRIDS))
+def test_each_grid_is_its_centre_with_one_change_a_point_and_no_elation_runs_once_a_key(grid):
+    centre, variations = cs.GRIDS[grid]
+    points = cs.points(grid)
+    assert points['centre'] == centre
+    for name, point in points.items():
+        assert {k: v for k, v in point.items() if centre.get(k) != v} == \
+            {k: v for k, v in variations[name].items() if centre.get(k) != v}
+    plan = cs.plan(grid)
     with_no_elation = [name for name, conditions, _ in plan if 'no_elation' in conditions]
-    assert len(with_no_elation) == len({cs.no_elation_key(p) for p in cs.POINTS.values()})
+    assert len(with_no_elation) == len({cs.no_elation_key(p) for p in points.values()})
+
+
+def test_the_first_grid_names_the_skill_it_ran_on_so_that_new_defaults_do_not_change_it():
+    from neony_ros.model.walking import WalkingConfig
+    centre = cs.points('v1')['centre']
+    assert centre['walking.stepping_prior'] == 0.0 and centre['walking.practice_exponent'] == 1.0
+    assert centre['walking.practice_walks'] == 200.0
+    # v2 runs on the defaults: it names no skill parameter at its centre.
+    assert not any(k.startswith('walking.') for k in cs.points('v2')['centre'])
+    assert WalkingConfig().stepping_prior > 0.0
+
+
+def test_a_point_not_in_the_grid_is_refused_in_one_sentence(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cs.main(['--out', str(tmp_path), '--grid', 'v2', '--points', 'practice_walks=400'])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert 'no point practice_walks=400 in grid v2' in err and 'usage' not in err

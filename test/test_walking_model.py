@@ -8,6 +8,7 @@ import pytest
 from neony_ros import params
 from neony_ros.model.walking import (
     Episode,
+    Execution,
     nearest_posture,
     POSTURE_NAMES,
     reward_terms,
@@ -130,7 +131,7 @@ def test_an_episode_without_progress_ends_after_the_stall_limit():
 
 
 def test_the_td_update_of_one_transition_is_q_learning():
-    cfg = replace(CFG, learning_rate=0.5, discount=0.9, initial_q=20.0)
+    cfg = replace(CFG, learning_rate=0.5, discount=0.9, initial_q=20.0, stepping_prior=0.0)
     learner = WalkingLearner(cfg)
     learner.q.values[0] = [1.0, 2.0, 7.0, 3.0, 0.0, 0.0]
     before = learner.q.values.copy()
@@ -147,7 +148,7 @@ def test_the_td_update_of_one_transition_is_q_learning():
 def test_choices_are_seeded_and_follow_the_softmax():
     a, b = WalkingLearner(replace(CFG, seed=3)), WalkingLearner(replace(CFG, seed=3))
     assert [a.choose(0) for _ in range(50)] == [b.choose(0) for _ in range(50)]
-    greedy = WalkingLearner(replace(CFG, temperature=0.01))
+    greedy = WalkingLearner(replace(CFG, temperature=0.01, stepping_prior=0.0))
     greedy.q.values[2, 4] = 5.0
     assert {greedy.choose(2) for _ in range(20)} == {4}
 
@@ -166,7 +167,7 @@ def test_bad_postures_and_tables_are_refused():
 
 
 def test_the_execution_error_halves_after_practice_walks_and_shrinks_with_each_walk():
-    config = replace(CFG, execution_noise_deg=1.6, practice_walks=100.0)
+    config = replace(CFG, execution_noise_deg=1.6, practice_walks=100.0, practice_exponent=1.0)
     learner = WalkingLearner(config)
     assert learner.execution.noise_deg() == pytest.approx(1.6)
     assert learner.execution.noise_deg(100) == pytest.approx(0.8)
@@ -176,6 +177,33 @@ def test_the_execution_error_halves_after_practice_walks_and_shrinks_with_each_w
         learner.execution.finish_episode()
     assert learner.execution.practice == 3
     assert learner.execution.noise_deg() == pytest.approx(1.6 * 100 / 103)
+
+
+def test_with_exponent_2_the_error_falls_slowly_at_first_then_fast_around_practice_walks():
+    hyperbolic = Execution(replace(CFG, execution_noise_deg=1.5, practice_walks=150.0,
+                                   practice_exponent=1.0))
+    earned = Execution(replace(CFG, execution_noise_deg=1.5, practice_walks=150.0,
+                               practice_exponent=2.0))
+    assert earned.noise_deg(150) == pytest.approx(0.75) == hyperbolic.noise_deg(150)
+    # Still above 90 % of the first error after 40 walks (the hyperbola: 79 %) ...
+    assert earned.noise_deg(40) > 0.9 * 1.5 > hyperbolic.noise_deg(40)
+    # ... and a fifth of it after 300 (the hyperbola: a third).
+    assert earned.noise_deg(300) == pytest.approx(0.3)
+    assert hyperbolic.noise_deg(300) == pytest.approx(0.5)
+
+
+def test_the_stepping_prior_makes_the_cycle_the_likely_next_posture_from_every_posture():
+    learner = WalkingLearner(replace(CFG, stepping_prior=20.0, temperature=2.0))
+    for state in range(len(POSTURE_NAMES)):
+        row = learner.q.values[state]
+        assert row[(state + 1) % 6] == pytest.approx(CFG.initial_q + 20.0)
+        assert np.isneginf(row[state])
+        others = [a for a in range(6) if a not in (state, (state + 1) % 6)]
+        assert np.all(row[others] == CFG.initial_q)
+    chosen = [learner.choose(5) for _ in range(200)]
+    assert chosen.count(0) >= 195  # P6 -> P1 (probability e^10 / (e^10 + 4))
+    blank = WalkingLearner(replace(CFG, stepping_prior=0.0))
+    assert np.all(blank.q.values[~np.eye(6, dtype=bool)] == CFG.initial_q)
 
 
 def test_young_legs_are_executed_exactly_and_gain_no_practice():

@@ -16,6 +16,7 @@ after the onset, the first walking success, Q(far, walk) at the onset)::
 
     python -m neony_ros.experiments.chain_study --out runs/chain          # `make chain`
     python -m neony_ros.experiments.chain_study --out runs/chain --table  # only the table
+    python -m neony_ros.experiments.chain_study --grid v1 --out runs/chain-v1  # the first grid
 """
 
 import argparse
@@ -27,37 +28,65 @@ from typing import Dict, List
 
 import numpy as np
 
-#: The grid of 2026-12-25 (issue 31), fixed before any of its runs: a centre point, one
-#: parameter at a time around it, two pairs, and two controls. The centre is the stand-in's
-#: best guess: the walking skill that improves with practice (the defaults of
-#: WalkingConfig.execution_noise_deg and practice_walks, walking learning rate 0.2),
-#: tau_gain 8 (temperature up to 9 at f = 1), the spell counted per object, a 150-outcome
-#: elation.
-CENTRE: Dict[str, object] = {
-    'decision.tau_gain': 8.0,
-    'affect.spell_scope': 'per_object',
-    'affect.duration_trials': 150,
-}
-#: Each point: the centre with these changes.
-VARIATIONS: Dict[str, Dict[str, object]] = {
-    'centre': {},
-    'tau_gain=6': {'decision.tau_gain': 6.0},
-    'practice_walks=100': {'walking.practice_walks': 100.0},
-    'practice_walks=400': {'walking.practice_walks': 400.0},
-    'spell_scope=global': {'affect.spell_scope': 'global'},
-    'duration_trials=50': {'affect.duration_trials': 50},
-    'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0, 'affect.duration_trials': 50},
-    'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+#: The first grid of 2026-12-25 (issue 31), fixed before any of its runs (832ddf1): a centre
+#: point, one parameter at a time around it, two pairs, and two controls. Its walking skill is
+#: the first practised one: execution error 1.5 deg halving hyperbolically over 200 walks, the
+#: stepping order learned from nothing (0 of 10 points held; docs/mechanism.md section 4).
+_V1_SKILL = {'walking.practice_walks': 200.0, 'walking.practice_exponent': 1.0,
+             'walking.stepping_prior': 0.0}
+#: The second grid of 2026-12-25, fixed before any of its runs: the same centre and changes on
+#: the skill of today's defaults (the stepping cycle known before the onset, stepping_prior
+#: 20; the error falling slowly, then fast around 150 walks, practice_exponent 2), with the
+#: practice parameter at 100 and 250 walks and a weaker prior (10) in place of v1's 100 / 400.
+GRIDS: Dict[str, tuple] = {
+    'v1': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
+            'affect.duration_trials': 150, **_V1_SKILL},
+           {'centre': {},
+            'tau_gain=6': {'decision.tau_gain': 6.0},
+            'practice_walks=100': {'walking.practice_walks': 100.0},
+            'practice_walks=400': {'walking.practice_walks': 400.0},
+            'spell_scope=global': {'affect.spell_scope': 'global'},
+            'duration_trials=50': {'affect.duration_trials': 50},
+            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
                                               'affect.duration_trials': 50},
-    # Controls: the skill learned in one jump (exact execution), and today's temperature.
-    'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5},
-    'tau_gain=4': {'decision.tau_gain': 4.0},
+            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+                                                      'affect.duration_trials': 50},
+            # Controls: the skill learned in one jump (exact execution), today's temperature.
+            'exact_walking': {'walking.execution_noise_deg': 0.0,
+                              'walking.learning_rate': 0.5},
+            'tau_gain=4': {'decision.tau_gain': 4.0}}),
+    'v2': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
+            'affect.duration_trials': 150},
+           {'centre': {},
+            'tau_gain=6': {'decision.tau_gain': 6.0},
+            'practice_walks=100': {'walking.practice_walks': 100.0},
+            'practice_walks=250': {'walking.practice_walks': 250.0},
+            'stepping_prior=10': {'walking.stepping_prior': 10.0},
+            'spell_scope=global': {'affect.spell_scope': 'global'},
+            'duration_trials=50': {'affect.duration_trials': 50},
+            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
+                                              'affect.duration_trials': 50},
+            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+                                                      'affect.duration_trials': 50},
+            # Controls: the module learned in one jump, and the temperature of the defaults.
+            'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
+                              'walking.stepping_prior': 0.0},
+            'tau_gain=4': {'decision.tau_gain': 4.0}}),
 }
-POINTS: Dict[str, Dict[str, object]] = {
-    name: {**CENTRE, **change} for name, change in VARIATIONS.items()}
+#: The grid `make chain` runs.
+GRID = 'v2'
+
+
+def points(grid: str = GRID) -> Dict[str, Dict[str, object]]:
+    """Return the grid's points: each the centre with its changes."""
+    centre, variations = GRIDS[grid]
+    return {name: {**centre, **change} for name, change in variations.items()}
+
+
 #: no_elation does not read the detector's parameters: these set which no_elation a point uses.
 NO_ELATION_KEYS = ('decision.tau_gain', 'walking.learning_rate', 'walking.practice_walks',
-                   'walking.execution_noise_deg')
+                   'walking.execution_noise_deg', 'walking.practice_exponent',
+                   'walking.stepping_prior')
 SEEDS = 10
 TARGET_NONE, TARGET_WALK, TARGET_SEEDS, TARGET_ELATED_BEFORE = 0.8, 0.6, 8, 0.05
 
@@ -67,10 +96,10 @@ def no_elation_key(point: Dict[str, object]) -> tuple:
     return tuple(sorted((k, v) for k, v in point.items() if k in NO_ELATION_KEYS))
 
 
-def plan() -> List[tuple]:
+def plan(grid: str = GRID) -> List[tuple]:
     """Return (folder, conditions, parameters) per run set, no_elation run once per key."""
     sets, seen = [], {}
-    for name, point in POINTS.items():
+    for name, point in points(grid).items():
         key = no_elation_key(point)
         conditions = ['dynamic'] if key in seen else ['dynamic', 'no_elation']
         seen.setdefault(key, name)
@@ -78,10 +107,10 @@ def plan() -> List[tuple]:
     return sets
 
 
-def no_elation_owners() -> Dict[tuple, str]:
+def no_elation_owners(grid: str = GRID) -> Dict[tuple, str]:
     """Return, per no_elation key, the point whose folder holds those no_elation runs."""
     owners: Dict[tuple, str] = {}
-    for name, _, point in plan():
+    for name, _, point in plan(grid):
         owners.setdefault(no_elation_key(point), name)
     return owners
 
@@ -110,11 +139,11 @@ def _rows(out: Path, name: str, condition: str) -> List[dict]:
     return [r for r in json.loads(path.read_text())['runs'] if r['condition'] == condition]
 
 
-def table(out: Path) -> List[dict]:
+def table(out: Path, grid: str = GRID) -> List[dict]:
     """Print the per-point verdicts and per-seed facts; return one verdict dict per point."""
-    owner = no_elation_owners()
+    owner = no_elation_owners(grid)
     verdicts = []
-    for name, point in POINTS.items():
+    for name, point in points(grid).items():
         dyn = _rows(out, name, 'dynamic')
         ne = _rows(out, owner[no_elation_key(point)], 'no_elation')
         if not dyn or not ne:
@@ -140,16 +169,17 @@ def table(out: Path) -> List[dict]:
     return verdicts
 
 
-def plot(out: Path, path: Path) -> Path:
+def plot(out: Path, path: Path, grid: str = GRID) -> Path:
     """Draw every seed of every point against the two targets: ``path`` (a PNG)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    owner = no_elation_owners()
-    names = [n for n in POINTS if _rows(out, n, 'dynamic')]
+    owner = no_elation_owners(grid)
+    grid_points = points(grid)
+    names = [n for n in grid_points if _rows(out, n, 'dynamic')]
     fig, ax = plt.subplots(figsize=(max(9.0, 1.2 * len(names)), 4.6))
     for i, name in enumerate(names):
-        ne = [r['after_onset_none'] for r in _rows(out, owner[no_elation_key(POINTS[name])],
+        ne = [r['after_onset_none'] for r in _rows(out, owner[no_elation_key(grid_points[name])],
                                                      'no_elation')]
         dyn = [r['after_onset_walk'] for r in _rows(out, name, 'dynamic')]
         jitter = (np.arange(len(ne)) - len(ne) / 2) * 0.015
@@ -166,7 +196,8 @@ def plot(out: Path, path: Path) -> Path:
                        ha='right')
     ax.set_ylabel('share of the after-onset trials')
     ax.set_ylim(-0.03, 1.03)
-    ax.set_title("The chain at the paper's size, one dot per seed (dashed: the targets)",
+    ax.set_title(f"The chain at the paper's size, grid {grid}, one dot per seed (dashed: the "
+                 "targets)",
                  fontsize=10)
     ax.legend(fontsize=8, loc='center right')
     fig.tight_layout()
@@ -182,20 +213,26 @@ def main(argv=None) -> int:
     parser.add_argument('--out', type=Path, required=True, help='folder of the run sets')
     parser.add_argument('--seeds', type=int, default=SEEDS)
     parser.add_argument('--jobs', type=int, default=2)
-    parser.add_argument('--points', nargs='*', choices=list(POINTS), default=None,
+    parser.add_argument('--grid', choices=list(GRIDS), default=GRID,
+                        help=f'which fixed grid (default {GRID}; v1 is the first mapping)')
+    parser.add_argument('--points', nargs='*', default=None,
                         help='run only these points (default: every one not run yet)')
     parser.add_argument('--table', action='store_true', help='print the table, run nothing')
     args = parser.parse_args(argv)
+    unknown = sorted(set(args.points or ()) - set(points(args.grid)))
+    if unknown:
+        parser.exit(2, f'chain_study: no point {", ".join(unknown)} in grid {args.grid}; its '
+                    f'points are {", ".join(points(args.grid))}.\n')
     if not args.table:
-        for name, conditions, point in plan():
+        for name, conditions, point in plan(args.grid):
             if args.points is not None and name not in args.points:
                 continue
             if (args.out / name / 'report' / 'summary.json').exists():
                 continue
             run_point(args.out, name, conditions, point, args.seeds, args.jobs)
-    verdicts = table(args.out)
+    verdicts = table(args.out, args.grid)
     if verdicts:
-        print(f'chain_study: wrote {plot(args.out, args.out / "chain.png")}')
+        print(f'chain_study: wrote {plot(args.out, args.out / "chain.png", args.grid)}')
     held = [v['point'] for v in verdicts if v['holds']]
     print(f'\nchain_study: {len(held)} of {len(verdicts)} points hold'
           f'{": " + ", ".join(held) if held else ""}.')

@@ -56,7 +56,7 @@ TASK_PARAMETERS: tuple[str, ...] = tuple(
     + ['reward_progress', 'reward_backwards', 'reward_goal', 'reward_fall',
        'progress_deadband_m', 'goal_distance_m', 'goal_near_m', 'goal_lateral_m',
        'stall_transitions', 'transition_s', 'hold_s', 'execution_noise_deg',
-       'practice_walks'])
+       'practice_walks', 'practice_exponent'])
 
 #: What choosing the posture the legs are already in does (``same_posture=``).
 SAME_POSTURE_MODES: tuple[str, ...] = ('hold', 'refuse')

@@ -37,8 +37,8 @@ projected on the direction to the object at the start (metres), so the trunk's s
 
 Practice (the skill improves with use, not in one jump): every posture the mature legs are
 commanded to is executed with an error, Gaussian noise of standard deviation
-``sd(n) = execution_noise_deg * practice_walks / (practice_walks + n)`` degrees on each of
-its 8 angles, where ``n`` is the number of mature walking episodes done before this one
+``sd(n) = execution_noise_deg / (1 + (n / practice_walks) ** practice_exponent)`` degrees on
+each of its 8 angles, where ``n`` is the number of mature walking episodes done before this one
 (:meth:`Execution.noise_deg`). The error is drawn per transition from a generator of its
 own (seeded from ``seed``, apart from the choices'), so the learner meets the same errors for
 the same seed. Measured through the physics (docs/physics.md): the designed gait cycle
@@ -149,9 +149,18 @@ class WalkingConfig:
         '1.5 deg and always at 0.5 deg. 0 = exact execution (the module learned in one jump).',
         low=0.0, high=10.0)
     practice_walks: float = param(
-        200.0, 'Practice: mature walking episodes after which the execution error has halved '
-        '(sd = execution_noise_deg * practice_walks / (practice_walks + walks done)).',
+        150.0, 'Practice: mature walking episodes after which the execution error has halved '
+        '(sd = execution_noise_deg / (1 + (walks done / practice_walks)^practice_exponent)).',
         low=1.0, high=1e6)
+    practice_exponent: float = param(
+        2.0, "Practice: shape of the error's decline with mature walks. 1 = hyperbolic (the "
+        'first walks improve most); 2 or more = slow at first, then fast around '
+        'practice_walks (balance earned over many walks).', low=0.1, high=10.0)
+    stepping_prior: float = param(
+        20.0, 'Q-value the 6 transitions of the stepping cycle P6>P1>...>P6 start with (the '
+        'others start at initial_q): a stepping pattern present before the legs can carry the '
+        'body, as in newborn and supported stepping. 0 = the order is learned from nothing.',
+        low=0.0, high=1000.0, read_only=True)
     mature: bool = param(True, 'Whether the legs can walk (walking onset). Before every episode '
                          "the walking node sets the sim's 'mature' parameter to this value.")
     motion_timeout_s: float = param(
@@ -336,7 +345,7 @@ class Execution:
         """
         c = self.config
         n = self.practice if practice is None else practice
-        return c.execution_noise_deg * c.practice_walks / (c.practice_walks + n)
+        return c.execution_noise_deg / (1.0 + (n / c.practice_walks) ** c.practice_exponent)
 
     def executed(self, posture: int) -> np.ndarray:
         """Return the 8 leg angles (rad) the legs are commanded to for ``posture`` now.
@@ -363,6 +372,8 @@ class WalkingLearner:
         self.config = config
         self.q = QTable(N_POSTURES, N_POSTURES, config.initial_q)
         np.fill_diagonal(self.q.values, -np.inf)  # staying put is not an action
+        for state in range(N_POSTURES):  # the stepping cycle: P1 > P2 > ... > P6 > P1
+            self.q.values[state, (state + 1) % N_POSTURES] += config.stepping_prior
         self.rng = np.random.default_rng(config.seed)
         #: The execution of the commanded postures, which improves with practice.
         self.execution = Execution(config)

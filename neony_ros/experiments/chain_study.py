@@ -28,6 +28,8 @@ from typing import Dict, List
 
 import numpy as np
 
+from neony_ros.analysis import verdict
+
 #: The first grid of 2026-12-25 (issue 31), fixed before any of its runs (832ddf1): a centre
 #: point, one parameter at a time around it, two pairs, and two controls. Its walking skill is
 #: the first practised one: execution error 1.5 deg halving hyperbolically over 200 walks, the
@@ -88,7 +90,10 @@ NO_ELATION_KEYS = ('decision.tau_gain', 'walking.learning_rate', 'walking.practi
                    'walking.execution_noise_deg', 'walking.practice_exponent',
                    'walking.stepping_prior')
 SEEDS = 10
-TARGET_NONE, TARGET_WALK, TARGET_SEEDS, TARGET_ELATED_BEFORE = 0.8, 0.6, 8, 0.05
+#: The targets are the report's verdict's (:mod:`neony_ros.analysis.verdict`): 8 of 10 seeds.
+TARGET_NONE, TARGET_WALK = verdict.NONE_AT_LEAST, verdict.WALK_AT_LEAST
+TARGET_SEEDS = round(verdict.SEEDS_AT_LEAST * SEEDS)
+TARGET_ELATED_BEFORE = verdict.ELATED_BEFORE_AT_MOST
 
 
 def no_elation_key(point: Dict[str, object]) -> tuple:
@@ -136,7 +141,7 @@ def _rows(out: Path, name: str, condition: str) -> List[dict]:
     path = out / name / 'report' / 'summary.json'
     if not path.exists():
         return []
-    return [r for r in json.loads(path.read_text())['runs'] if r['condition'] == condition]
+    return [r for r in json.loads(path.read_text())['runs'] if r.get('condition') == condition]
 
 
 def table(out: Path, grid: str = GRID) -> List[dict]:

@@ -22,6 +22,14 @@ def _dims(*sizes):
     return Msg(dim=[Msg(size=s, label=f'd{i}') for i, s in enumerate(sizes)])
 
 
+CLOSE_STATE, FAR_STATE = 1, 5  # 0.17 m and 0.40 m at the default decision bins
+
+
+def q_far_walk(trial, walk_after):
+    """Q(far, walk) after ``trial`` of a synthetic run: rising where it walks, falling not."""
+    return 0.5 * trial if walk_after else -0.5 * trial
+
+
 def synthetic_run(condition, seed, epochs=6, trials=4, onset=3, walk_after=True,
                   shuffle_topics=False, protocol='robot'):
     """Build a run's messages as a bag holds them; after onset the choice follows walk_after."""
@@ -55,13 +63,15 @@ def synthetic_messages(condition, seed, epochs=6, trials=4, onset=3, walk_after=
             else:
                 choice = OPTIONS[rng.integers(3)]
             outcome = 0 if choice == 'none' else (1 if e > onset + 1 else -1)
+            state = FAR_STATE if e > onset or t % 2 else CLOSE_STATE  # mature: only far
             msgs.append(('/experiment/trial', Msg(data=[e, t])))
-            msgs.append(('/decision/outcome', Msg(data=[k, outcome])))
+            msgs.append(('/decision/outcome', Msg(data=[k, outcome, 0, state])))
             msgs.append(('/decision/choice', Msg(data=choice)))
             msgs.append(('/affect/state', Msg(data=[k, 0.5 if outcome < 0 else 0.1,
                                                     float(condition == 'elation'), 0.8])))
-    msgs.append(('/decision/q_values', Msg(data=list(np.arange(18.0) + seed),
-                                           layout=_dims(6, 3))))
+            q = np.arange(18.0).reshape(6, 3) + seed
+            q[FAR_STATE, 1] = q_far_walk(k, walk_after)
+            msgs.append(('/decision/q_values', Msg(data=list(q.ravel()), layout=_dims(6, 3))))
     msgs.append(('/experiment/done', Msg(data=True)))
     return msgs
 
@@ -139,13 +149,24 @@ def test_the_report_writes_every_figure_and_a_row_per_run(tmp_path):
 def test_an_infant_row_says_how_many_test_presentations_were_decided_elated():
     elated = synthetic_run('elation', 0, epochs=3, onset=0, protocol='infant')
     plain = synthetic_run('no_elation', 1, epochs=3, onset=0, protocol='infant')
-    rows = {r['condition']: r for r in summary_rows([elated, plain])}
+    rows = {r['run']: r for r in summary_rows([elated, plain])}
+    elated_row, plain_row = rows['infant-elation-seed0'], rows['infant-no_elation-seed1']
     # the first presentation follows no elated update; every later one does
-    assert rows['elation']['elated_at_presentations'] == pytest.approx(11 / 12, abs=1e-4)
-    assert rows['no_elation']['elated_at_presentations'] == 0.0
+    assert elated_row['elated_at_presentations'] == pytest.approx(11 / 12, abs=1e-4)
+    assert plain_row['elated_at_presentations'] == 0.0
     # The trials before the test (prior presentations, or a life with history 'life').
-    assert rows['elation']['history_trials'] == int(np.sum(elated.data.trial_epochs() == 0))
-    assert 'walks_after_onset' not in rows['elation']  # robot-only columns stay robot's
+    assert elated_row['history_trials'] == int(np.sum(elated.data.trial_epochs() == 0))
+    assert 'walks_after_onset' not in elated_row  # robot-only columns stay robot's
+
+
+def test_an_infant_row_shows_its_group_and_trials_not_a_robot_condition_or_epochs():
+    from test_paper_figures import infant_run
+    robot, infant = summary_rows([synthetic_run('no_elation', 0), infant_run('walker_with_help',
+                                                                              [100, 100, 0])])
+    assert infant['group'] == 'infant walker_with_help' and infant['trials'] == 1
+    assert 'condition' not in infant and 'epochs' not in infant
+    assert not any(key.startswith(('before_onset', 'after_onset')) for key in infant)
+    assert robot['condition'] == 'no_elation' and robot['epochs'] == 6
 
 
 def test_parameters_csv_has_every_node_parameter_with_the_files_value_or_the_code_default(
@@ -307,3 +328,88 @@ def test_a_truncated_bag_gives_a_report_or_one_sentence_never_a_traceback(capsys
     else:
         assert code == 2 and out == [] and len(err) == 1 and err[0].startswith('neony_report: ')
         assert not (tmp_path / 'r').exists()
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """Return a function that draws one report figure and returns it still open."""
+    from neony_ros.analysis.plots import pyplot
+    plt = pyplot()
+    close, figures = plt.close, []
+    monkeypatch.setattr(plt, 'close', lambda fig=None: figures.append(fig))
+
+    def draw(plot, *args):
+        plot(*args)
+        return figures[-1]
+    yield draw
+    for fig in figures:
+        close(fig)
+
+
+def _forced_pools(epochs=6):
+    runs = [synthetic_run('no_elation', s, epochs=epochs, walk_after=False) for s in range(3)]
+    runs += [synthetic_run('dynamic', s, epochs=epochs, walk_after=False) for s in range(3)]
+    runs += [synthetic_run('elation', s, epochs=epochs) for s in range(3)]
+    return group_runs(runs)
+
+
+def _band_ys(ax):
+    return np.concatenate([p.vertices[:, 1] for c in ax.collections for p in c.get_paths()])
+
+
+def test_in_affect_png_every_pool_has_a_line_of_its_own_and_bands_stay_within_bounds(drawn,
+                                                                                      tmp_path):
+    from neony_ros.analysis.report import plot_affect
+    fig = drawn(plot_affect, _forced_pools(), tmp_path / 'affect.png')
+    frustration, elated, per_epoch = fig.axes
+    for ax in fig.axes:
+        lines = [line for line in ax.get_lines() if line.get_label() in
+                 ('no_elation', 'dynamic', 'elation')]
+        styles = {(line.get_linestyle(), line.get_marker()) for line in lines}
+        assert len(lines) == 3 and len(styles) == 3  # no_elation and dynamic coincide here
+    assert np.nanmin(_band_ys(frustration)) >= 0.0  # a t-band of frustration can go below 0
+    assert 0.0 <= np.nanmin(_band_ys(per_epoch)) and np.nanmax(_band_ys(per_epoch)) <= 100.0
+
+
+def test_every_percentage_axis_of_the_report_is_percent_of_trials_from_0_to_100(drawn,
+                                                                                tmp_path):
+    from neony_ros.analysis.paper import plot_after_onset
+    from neony_ros.analysis.report import plot_choices
+    pools = _forced_pools()
+    for fig in (drawn(plot_choices, pools['elation'], 'elation', tmp_path / 'c.png'),
+                drawn(plot_after_onset, pools, tmp_path / 'a.png')):
+        ax = fig.axes[0]
+        assert ax.get_ylabel() == '% of trials'
+        assert ax.get_ylim()[0] <= 0 and 100 <= ax.get_ylim()[1] <= 110
+        assert 0.0 <= np.nanmin(_band_ys(ax)) and np.nanmax(_band_ys(ax)) <= 100.0
+
+
+def test_q_values_png_labels_the_visited_states_by_distance_and_leaves_out_the_others(drawn,
+                                                                                      tmp_path):
+    from neony_ros.analysis.report import plot_q_values
+    fig = drawn(plot_q_values, _forced_pools(), tmp_path / 'q.png')
+    for ax in fig.axes:
+        assert [t.get_text() for t in ax.get_xticklabels()] == ['16-20 cm', '>= 32 cm']
+
+
+def test_q_far_walk_png_draws_each_pools_q_far_walk_over_the_trials(drawn, tmp_path):
+    from neony_ros.analysis.report import plot_q_far_walk
+    fig = drawn(plot_q_far_walk, _forced_pools(), tmp_path / 'q_far_walk.png')
+    ax = fig.axes[0]
+    lines = {line.get_label().split(' (')[0]: line for line in ax.get_lines()
+             if '(3 seeds)' in line.get_label()}
+    assert set(lines) == {'no_elation', 'dynamic', 'elation'}
+    n = 6 * 4
+    for name, line in lines.items():
+        x, y = line.get_data()
+        assert list(x) == list(range(1, n + 1))
+        assert y[-1] == q_far_walk(n, walk_after=name == 'elation')
+    assert '>= 32 cm' in ax.get_title()
+
+
+def test_without_decision_states_in_the_bags_no_q_far_walk_figure_is_written(tmp_path):
+    from neony_ros.analysis.report import plot_q_far_walk
+    run = synthetic_run('elation', 0)
+    run.data.states.clear()  # bags before 2026-12-23 carry no state
+    assert plot_q_far_walk({'elation': [run]}, tmp_path / 'q.png') is None
+    assert not (tmp_path / 'q.png').exists()

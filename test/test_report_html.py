@@ -37,6 +37,78 @@ class Page(HTMLParser):
         self.text.append(data)
 
 
+class Tables(HTMLParser):
+    """The page as a reader meets it: title, heading order, every table's rows, the folds.
+
+    ``tables``: ``{id or index: [[cell text, ...], ...]}`` (the header row first);
+    ``headings``: ``[(tag, id, text)]`` of h1-h3 in order; ``details``: the text inside each
+    ``<details>``; ``title``: the ``<title>``; ``images``: every ``<img>`` src.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self.headings, self.details, self.images = {}, [], [], []
+        self.title, self._in, self._table, self._row, self._cell = '', [], None, None, None
+        self._heading, self._fold = None, None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        self._in.append(tag)
+        if tag == 'table':
+            self._table = attrs.get('id') or len(self.tables)
+            self.tables[self._table] = []
+        elif tag == 'tr' and self._table is not None:
+            self._row = []
+        elif tag in ('td', 'th') and self._row is not None:
+            self._cell = []
+        elif tag in ('h1', 'h2', 'h3'):
+            self._heading = [tag, attrs.get('id'), '']
+        elif tag == 'details':
+            self._fold = []
+        elif tag == 'img':
+            self.images.append(attrs.get('src'))
+
+    def handle_endtag(self, tag):
+        if self._in and self._in[-1] == tag:
+            self._in.pop()
+        if tag in ('td', 'th') and self._cell is not None:
+            self._row.append(''.join(self._cell).strip())
+            self._cell = None
+        elif tag == 'tr' and self._row is not None:
+            self.tables[self._table].append(self._row)
+            self._row = None
+        elif tag == 'table':
+            self._table = None
+        elif tag in ('h1', 'h2', 'h3') and self._heading:
+            self.headings.append(tuple(self._heading))
+            self._heading = None
+        elif tag == 'details' and self._fold is not None:
+            self.details.append(''.join(self._fold))
+            self._fold = None
+
+    def handle_data(self, data):
+        if self._in and self._in[-1] == 'title':
+            self.title += data
+        if self._cell is not None:
+            self._cell.append(data)
+        if self._heading:
+            self._heading[2] += data
+        if self._fold is not None:
+            self._fold.append(data)
+
+    def records(self, key):
+        """Return a table's body rows as dicts of its header."""
+        head, *rows = self.tables[key]
+        return [dict(zip(head, row)) for row in rows]
+
+
+def parse_tables(text: str) -> Tables:
+    """Parse a page (or a browser's dump of it) into :class:`Tables`."""
+    page = Tables()
+    page.feed(text)
+    return page
+
+
 @pytest.fixture(scope='module')
 def report(tmp_path_factory):
     """Write the report of two robot conditions and the four infant groups; parse its page.
@@ -133,3 +205,54 @@ def test_neony_report_prints_the_page_last(capsys, tmp_path):
     page = (tmp_path / 'r' / 'index.html').read_text()
     assert f'neony_report {run} --out {tmp_path / "r"}' in page
     assert all(Path(line.split('wrote ', 1)[1]).is_file() for line in out if 'wrote ' in line)
+
+
+def test_the_title_says_which_protocols_conditions_groups_and_seeds_ran(report):
+    out, _, text, _ = report
+    page = parse_tables(text)
+    said = ('robot no_elation, elation (3 seeds each: 0-2; 6 epochs) · infant nine_month, '
+            'non_walker, walker_with_help, walker_without_help (2 seeds each: 0-1)')
+    assert page.title == said and page.headings[0] == ('h1', None, said)
+
+
+def test_the_page_opens_with_the_verdict_each_claim_beside_the_papers_value(report):
+    out, _, text, _ = report
+    page = parse_tables(text)
+    assert page.headings[1][:2] == ('h2', 'verdict')
+    assert list(page.tables)[0] == 'verdict-table'  # the first table a reader meets
+    rows = page.records('verdict-table')
+    said = json.loads((out / 'summary.json').read_text())['verdict']
+    assert [r['verdict'] for r in rows] == [r['verdict'] for r in said]
+    by_claim = {(r["the paper's claim"], r['pool']): r for r in rows}
+    fig6 = by_claim[('Fig. 6: without elation the robot keeps to none after the onset',
+                     'no_elation')]
+    assert fig6['verdict'] == 'held' and fig6['seeds (n and which)'] == '3 (0-2)'
+    assert fig6['ours (mean [95 % interval])'].startswith('none 1.000 [1.000, 1.000]')
+    switch = by_claim[('The switch: epochs after the onset until walk leads none (3 epochs in '
+                       'a row)', 'elation')]
+    assert switch["the paper's value"] == 'about 13 epochs after the onset'
+    assert switch['verdict'] == 'not held'  # these runs switch at once, not after 13 epochs
+    twelve = by_claim[('Fig. 2, time 1: walkers with help reach for the 60 cm ball', 'infant')]
+    assert twelve["the paper's value"].startswith('100 %') and twelve['verdict'] == 'held'
+    assert all(r['held when'] for r in rows)
+
+
+def test_the_command_line_is_folded_away_and_the_ratios_are_said_in_words(report):
+    out, _, text, _ = report
+    page = parse_tables(text)
+    assert page.details == ['The command line (3 arguments)neony_report runs/x-* --out report']
+    assert text.count('neony_report runs/x-*') == 1
+    seen = unescape(re.sub(r'<[^>]+>', '', text))
+    assert 'claim: ≥' not in seen
+    assert 'the 12-month-olds reach at least twice as often as the 9-month-olds' in seen
+
+
+def test_infant_runs_show_their_group_and_trials_not_a_condition_or_epochs(report):
+    out, _, text, _ = report
+    page = parse_tables(text)
+    heads = {tuple(rows[0]) for key, rows in page.tables.items() if rows and rows[0][0] == 'run'}
+    infant = next(h for h in heads if 'history_trials' in h)
+    robot = next(h for h in heads if 'after_onset_walk' in h)
+    assert {'group', 'trials'} <= set(infant)
+    assert not {'condition', 'epochs', 'after_onset_walk'} & set(infant)
+    assert {'condition', 'epochs'} <= set(robot)

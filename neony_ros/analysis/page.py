@@ -2,11 +2,15 @@
 
 :func:`write_page` writes a self-contained page next to the figures and tables it shows: no
 server, no network, no external asset. The figures are relative links to the PNGs in the same
-folder, the CSS is inline, and nothing on the page is an ``http(s)://`` URL. Its sections:
-what the report is (date, command line, runs read), the claims (``summary.json``'s ``claims``:
-mean, 95 % interval, n and seeds), every figure with a caption, each pool's parameter set (the
-values that differ from the code defaults, :func:`neony_ros.analysis.paper.parameter_set`),
-the runs table (``summary.csv``'s rows) and every file written.
+folder, the CSS is inline, and nothing on the page is an ``http(s)://`` URL. Its title says
+what ran (:func:`page_title`: protocols, conditions or groups, seeds); its first screen is the
+verdict (:mod:`neony_ros.analysis.verdict`: each of the paper's claims, the paper's value, ours
+with its interval and seeds, held or not; table ``id="verdict-table"``), the command line
+folded away under it. Then the claims in full (``summary.json``'s ``claims``: mean, 95 %
+interval, n and seeds), every figure with a caption, each pool's parameter set (the values
+that differ from the code defaults, :func:`neony_ros.analysis.paper.parameter_set`), the runs
+tables (``summary.csv``'s rows, robot and infant runs each with their own columns) and every
+file written.
 """
 
 from datetime import datetime
@@ -14,6 +18,15 @@ import html
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 from urllib.parse import quote
+
+from neony_ros.analysis.verdict import (
+    NONE_AT_LEAST,
+    ratio_words,
+    seeds_text,
+    verdict_counts,
+    verdict_rows,
+    WALK_AT_LEAST,
+)
 
 PAGE = 'index.html'
 
@@ -30,6 +43,10 @@ th { background: #f2f2f2; }
 figure { margin: 1em 0 2em; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.9em; color: #444; max-width: 60em; }
 code { background: #f5f5f5; padding: 0 0.2em; } .note { color: #8a4b00; }
+#verdict-table td { text-align: left; vertical-align: top; }
+td.held { background: #e3f4e1; font-weight: bold; }
+td.not-held { background: #fbe3e1; font-weight: bold; } td.not-measured { color: #777; }
+details { margin: 0.5em 0; } details code { word-break: break-all; }
 """
 
 # What each figure shows; choices_<pool>.png is captioned per pool (see :func:`caption`).
@@ -42,8 +59,13 @@ CAPTIONS = {
     'walking_success.png': 'Per epoch, the % of walk trials that succeeded (the walk reached '
                            'its goal and the reach after it touched the ball), mean over the '
                            'seeds that walked with 95 % bands; epochs without a walk are gaps.',
-    'q_values.png': 'The decision Q-values at the end of the runs: per distance state (near to '
-                    'far) and option, mean over seeds with 95 % intervals.',
+    'q_values.png': 'The decision Q-values at the end of the runs: per decision state the runs '
+                    'decided in (labelled by the torso-object distances it covers) and option, '
+                    'mean over seeds with 95 % intervals.',
+    'q_far_walk.png': 'Q(far, walk), the value of walking when the object is far, after each '
+                      'trial: per pool, mean over seeds with its 95 % band; dashed: the walking '
+                      "onset. Without elation the young robot's failed walks push it down "
+                      'before the onset; with elation it stays at 0 until walking pays.',
     'fig2_infant.png': 'Infant protocol: the % of presentations with a reach per ball distance, '
                        'one line per time (1-3), mean over seeds with 95 % intervals (Fig. 2).',
     'choices_after_onset.png': "Fig. 6/7 as the paper plots them: each choice's share from the "
@@ -120,11 +142,12 @@ def robot_claims_html(name: str, claims: dict) -> str:
     """Return one robot pool's claims: a table of mean, 95 % interval and n, and its seeds."""
     rows = [(label, *_interval(claims.get(key))) for key, label in _ROBOT_QUANTITIES]
     seeds = claims.get('seeds', 0)
+    walk, none = f'seeds_walk_at_least_{WALK_AT_LEAST}', f'seeds_none_at_least_{NONE_AT_LEAST}'
     facts = (f"{esc(seeds)} seeds ({esc(', '.join(str(s) for s in claims.get('seed_list', [])))}"
              f"), {esc(claims.get('epochs'))} epochs, walking onset after epoch "
-             f"{esc(claims.get('onset_epoch'))}; seeds with walk ≥ 0.6: "
-             f"{esc(claims.get('seeds_walk_at_least_0.6'))}/{esc(seeds)}, with none ≥ 0.8: "
-             f"{esc(claims.get('seeds_none_at_least_0.8'))}/{esc(seeds)}.")
+             f"{esc(claims.get('onset_epoch'))}; seeds with walk ≥ {WALK_AT_LEAST:g}: "
+             f"{esc(claims.get(walk))}/{esc(seeds)}, with none ≥ {NONE_AT_LEAST:g}: "
+             f"{esc(claims.get(none))}/{esc(seeds)}.")
     return (f'<h3>{esc(name)}</h3><p>{facts}</p>'
             + _table(('quantity', 'mean', '95 % interval', 'n'), rows))
 
@@ -140,9 +163,8 @@ def infant_claims_html(point: str, claims: dict) -> str:
         rows.append((group, *t1, *later, f'{len(seeds.get(group, []))} ({listed})'))
     table = _table(('group', 'time 1: mean', '95 % interval', 'n', 'times 2-3: mean',
                     '95 % interval', 'n', 'seeds'), rows)
-    ratios = (f"12- / 9-month-olds at time 1: {esc(claims.get('ratio_12_to_9_time1'))} "
-              "(claim: ≥ 2); walkers / non-walkers at times 2-3: "
-              f"{esc(claims.get('ratio_walkers_to_non_walkers'))} (claim: ≥ 1.5).")
+    ratios = '; '.join(esc(ratio_words(key, claims.get(key))) for key in (
+        'ratio_12_to_9_time1', 'ratio_walkers_to_non_walkers')) + '.'
     title = 'infant protocol' if point == 'all' else f'infant protocol, {point}'
     return (f'<h3>{esc(title)}</h3><p>Share of presentations with a reach to the 60 cm ball.'
             f'</p>{table}<p>Ratios of the means: {ratios}</p>')
@@ -204,15 +226,79 @@ def figures_html(figures: Sequence[Path], pools: Dict[str, list]) -> str:
     return ''.join(parts) or '<p>No figure: no run had trials.</p>'
 
 
+_VERDICT_COLUMNS = (('claim', "the paper's claim"), ('pool', 'pool'),
+                    ('paper', "the paper's value"), ('ours', 'ours (mean [95 % interval])'),
+                    ('seeds', 'seeds (n and which)'), ('held_when', 'held when'),
+                    ('verdict', 'verdict'))
+
+
+def verdict_html(rows: Sequence[dict]) -> str:
+    """Return the verdict table (``id="verdict-table"``) and a line counting its verdicts."""
+    if not rows:
+        return ('<p>No claim of the paper applies to these runs (its claims are about the '
+                'robot conditions no_elation, elation and dynamic and the infant groups).</p>')
+    counts = verdict_counts(rows)
+    said = ', '.join(f'{n} {v}' for v, n in counts.items() if n)
+    head = ''.join(f'<th>{esc(title)}</th>' for _, title in _VERDICT_COLUMNS)
+    body = []
+    for row in rows:
+        cells = [f'<td>{esc(row[key])}</td>' for key, _ in _VERDICT_COLUMNS[:-1]]
+        verdict = row['verdict']
+        cells.append(f'<td class="{verdict.replace(" ", "-")}">{esc(verdict)}</td>')
+        body.append('<tr>' + ''.join(cells) + '</tr>')
+    intro = (f"<p>{esc(said)}. Each claim of the paper beside ours: the paper's value as the "
+             'docs quote it ("not given" where the paper gives no number, with what it says), '
+             'ours as the mean over seeds with its 95 % t-interval, and the rule that makes it '
+             'held (the targets of docs/mechanism.md, fixed before its runs).</p>')
+    return (intro + '<div class="wide"><table id="verdict-table"><thead><tr>' + head
+            + '</tr></thead><tbody>' + ''.join(body) + '</tbody></table></div>')
+
+
+def page_title(rows: Sequence[dict]) -> str:
+    """Say what ran: per protocol its conditions or groups, the seeds and (robot) the epochs."""
+    parts = []
+    for protocol in dict.fromkeys(r.get('protocol') for r in rows):
+        mine = [r for r in rows if r.get('protocol') == protocol]
+        pools: Dict[str, list] = {}
+        for r in mine:
+            grid = r.get('grid') or ''
+            name = r.get('group') or '?'
+            name = name[:-len(grid)].strip() if grid and name.endswith(grid) else name
+            if protocol == 'infant' and name.startswith('infant '):
+                name = name[len('infant '):]
+            pools.setdefault(name, []).append(r)
+        counts = sorted({len(v) for v in pools.values()})
+        seeds = seeds_text([r['seed'] for r in mine if r.get('seed') is not None])
+        each = (f'{counts[0]} seed{"s" if counts[0] != 1 else ""} each' if len(counts) == 1
+                else f'{counts[0]}-{counts[-1]} seeds a pool')
+        facts = [f'{each}{": " + seeds if seeds else ""}']
+        points = {r.get('grid') for r in mine if r.get('grid')}
+        if points:
+            facts.append(f'{len(points)} grid points')
+        epochs = sorted({r['epochs'] for r in mine if r.get('epochs')})
+        if epochs:
+            span = str(epochs[0]) if len(epochs) == 1 else f'{epochs[0]}-{epochs[-1]}'
+            facts.append(f'{span} epochs')
+        parts.append(f'{protocol} {", ".join(pools)} ({"; ".join(facts)})')
+    return ' · '.join(parts) or 'no run'
+
+
 def runs_html(rows: Sequence[dict]) -> str:
-    """Return the runs table: summary.csv's rows and columns."""
-    columns = list(dict.fromkeys(k for row in rows for k in row))
-    return _table(columns, [[row.get(c) for c in columns] for row in rows], wide=True)
+    """Return the runs tables: summary.csv's rows, one table per protocol with its columns."""
+    parts = []
+    for protocol in dict.fromkeys(r.get('protocol') for r in rows):
+        mine = [r for r in rows if r.get('protocol') == protocol]
+        columns = list(dict.fromkeys(k for row in mine for k in row))
+        parts.append(f'<h3>{esc(protocol)} runs ({len(mine)})</h3>'
+                     + _table(columns, [[row.get(c) for c in columns] for row in mine],
+                              wide=True))
+    return ''.join(parts)
 
 
 def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims: dict,
                pools: Dict[str, list], command: Optional[str] = None,
-               notes: Sequence[str] = (), unfinished: Optional[Dict[str, list]] = None) -> Path:
+               notes: Sequence[str] = (), unfinished: Optional[Dict[str, list]] = None,
+               verdict: Optional[Sequence[dict]] = None) -> Path:
     """Write ``out/index.html`` showing the report's files; return its path.
 
     ``written``: the files already in ``out`` (the PNGs become the figures section, the rest
@@ -220,17 +306,25 @@ def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims:
     ``pools``: the robot pools (pool name -> runs) for the choice figures' captions;
     ``command``: the command line (None: not shown); ``notes``: lines the report said;
     ``unfinished``: the pools that count unfinished runs and those runs (marked in the claims
-    and parameter tables; the runs table has its ``finished`` column).
+    and parameter tables; the runs table has its ``finished`` column); ``verdict``: the
+    verdict rows (None: :func:`neony_ros.analysis.verdict.verdict_rows` of ``claims``).
     """
     out = Path(out)
     figures = [p for p in written if Path(p).suffix == '.png']
     when = datetime.now().astimezone().isoformat(timespec='seconds')
+    title = page_title(rows)
+    verdict = verdict_rows(claims) if verdict is None else verdict
     head = [f'<p>Written {esc(when)} from {len(rows)} run{"s" if len(rows) != 1 else ""}.</p>']
+    top = [verdict_html(verdict)]
     if command:
-        head.append(f'<p>Command: <code>{esc(command)}</code></p>')
-    head += [f'<p class="note">{esc(n)}</p>' for n in notes]
+        given = len(command.split()) - 1
+        top.append(f'<details><summary>The command line ({given} argument'
+                   f'{"s" if given != 1 else ""})</summary>'
+                   f'<p><code>{esc(command)}</code></p></details>')
+    top += [f'<p class="note">{esc(n)}</p>' for n in notes]
     files = ', '.join(link(Path(p).name) for p in written)
     sections = [
+        ('verdict', "The paper's claims against ours", ''.join(top)),
         ('claims', 'Claims', '<p>Mean over seeds with its 95 % t-interval (shares clipped to '
          '0-1) and n, the seeds it counted (' + link('summary.json') + ', <code>claims</code>).'
          '</p>' + claims_html(claims, unfinished)),
@@ -240,12 +334,13 @@ def write_page(out: Path, written: Sequence[Path], rows: Sequence[dict], claims:
          + runs_html(rows)),
         ('files', 'Files', f'<p>{files}</p>'),
     ]
-    nav = ' '.join(f'<a href="#{key}">{title}</a>' for key, title, _ in sections)
-    body = ''.join(f'<h2 id="{key}">{title}</h2>{content}' for key, title, content in sections)
+    nav = ' '.join(f'<a href="#{key}">{esc(name)}</a>' for key, name, _ in sections)
+    body = ''.join(f'<h2 id="{key}">{esc(name)}</h2>{content}'
+                   for key, name, content in sections)
     page = ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
             '<meta name="viewport" content="width=device-width, initial-scale=1">'
-            f'<title>neony_report: {esc(out.name)}</title><style>{_CSS}</style></head>'
-            f'<body><h1>neony_report</h1>{"".join(head)}<nav>{nav}</nav>{body}</body></html>\n')
+            f'<title>{esc(title)}</title><style>{_CSS}</style></head>'
+            f'<body><h1>{esc(title)}</h1>{"".join(head)}<nav>{nav}</nav>{body}</body></html>\n')
     path = out / PAGE
     path.write_text(page, encoding='utf-8')
     return path

@@ -8,7 +8,7 @@ every report.
   epoch from the first mature epoch on, as the paper plots them, one panel per condition.
 - **The switch** (:func:`overtake_epoch`): the number of epochs after the onset until ``walk``
   is chosen more often than ``none`` in an epoch and in the two that follow (three in a row,
-  so a single lucky epoch does not count; the paper: "after 13 epochs"); per condition its
+  so a single lucky epoch does not count; the paper: about 13 epochs); per condition its
   mean and 95 % t-interval over the seeds that switched, and how many did.
 - **Fig. 2 as the paper draws it** (``fig2_paper.png``): x time 1, 2, 3; y % of
   presentations with a reach to the 60 cm ball; one line per group with 95 % intervals; a
@@ -30,6 +30,13 @@ import numpy as np
 from neony_ros.analysis.plots import COLOURS, percent_band, pyplot
 from neony_ros.analysis.runs import after_onset_shares, decided_elated, infant_reach_rates
 from neony_ros.analysis.stats import mean_band, mean_ci, SHARE
+from neony_ros.analysis.verdict import (
+    NONE_AT_LEAST,
+    PAPER_SWITCH_EPOCHS,
+    RATIO_12_TO_9_AT_LEAST,
+    RATIO_WALKERS_AT_LEAST,
+    WALK_AT_LEAST,
+)
 from neony_ros.config.files import given
 from neony_ros.names import OPTIONS, OUTCOME_SUCCESS
 
@@ -59,6 +66,32 @@ def overtake_epoch(run) -> Optional[int]:
     return None
 
 
+def far_state(run) -> Optional[int]:
+    """Return the decision state of the far object: the most common state of the mature trials.
+
+    After the onset the robot protocol shows only the far object. None when the run has no
+    mature trial with a recorded state (bags before 2026-12-23 carry no state).
+    """
+    tags = run.data.trial_epochs()
+    states = [run.data.states[k + 1] for k in np.flatnonzero(tags > run.onset_epoch)
+              if k + 1 in run.data.states]
+    return max(set(states), key=states.count) if states else None
+
+
+def q_far_walk_history(run) -> np.ndarray:
+    """Q(far, walk) after each trial 1..n of a robot run (NaN where not recorded)."""
+    far, n = far_state(run), run.data.n_trials
+    if far is None:
+        return np.full(n, math.nan)
+    walk = OPTIONS.index('walk')
+    values = []
+    for k in range(1, n + 1):
+        q = run.data.q_after(k)
+        values.append(float(q[far, walk]) if q is not None and q.ndim == 2 and
+                      far < q.shape[0] else math.nan)
+    return np.array(values)
+
+
 def elated_share(run, after: bool) -> float:
     """Share of a robot run's trials decided while elated, before or after the onset."""
     tags = run.data.trial_epochs()
@@ -84,10 +117,9 @@ def chain_facts(run) -> dict:
     walks = [k for k in mature if choices[k] == 'walk']
     first = next((k for k in walks if outcomes[k] == OUTCOME_SUCCESS), None)
     q_far_walk = None
-    states = [run.data.states[k + 1] for k in mature if k + 1 in run.data.states]
+    far = far_state(run)
     q = run.data.q_after(int(mature[0])) if len(mature) else None
-    if states and q is not None:
-        far = max(set(states), key=states.count)
+    if far is not None and q is not None:
         q_far_walk = round(float(q[far, OPTIONS.index('walk')]), 3)
     elated = run.data.elated()
     rises = int(np.sum(np.diff(np.concatenate([[0.0], elated])) > 0))
@@ -146,6 +178,7 @@ def robot_claims(runs) -> dict:
     shares = [after_onset_shares(r) for r in runs]
     switch = [overtake_epoch(r) for r in runs]
     return {
+        'condition': runs[0].condition_group, 'grid': runs[0].grid_label,
         'seeds': len(runs), 'seed_list': _seeds(runs), 'epochs': runs[0].epochs,
         'onset_epoch': runs[0].onset_epoch, 'parameters': parameter_set(runs),
         'walk': mean_ci([s['walk'] for s in shares], SHARE),
@@ -154,8 +187,8 @@ def robot_claims(runs) -> dict:
         'elated_after_onset': mean_ci([elated_share(r, True) for r in runs], SHARE),
         'walk_per_seed': [round(s['walk'], 3) for s in shares],
         'none_per_seed': [round(s['none'], 3) for s in shares],
-        'seeds_walk_at_least_0.6': sum(s['walk'] >= 0.6 for s in shares),
-        'seeds_none_at_least_0.8': sum(s['none'] >= 0.8 for s in shares),
+        f'seeds_walk_at_least_{WALK_AT_LEAST}': sum(s['walk'] >= WALK_AT_LEAST for s in shares),
+        f'seeds_none_at_least_{NONE_AT_LEAST}': sum(s['none'] >= NONE_AT_LEAST for s in shares),
         'walk_overtakes_none_after_epochs': {
             **mean_ci([float(k) for k in switch if k is not None]),
             'seeds_switched': sum(k is not None for k in switch)},
@@ -224,12 +257,16 @@ def plot_after_onset(groups: Dict[str, list], path) -> object:
             ax.axvline(switch['mean'], color='k', linestyle=':', linewidth=1)
             ax.text(switch['mean'] + 0.5, 103, f"walk > none after {switch['mean']:.1f} "
                     f"epochs ({switch['seeds_switched']}/{len(runs)})", fontsize=7)
+        if runs[0].condition_group == 'elation' and PAPER_SWITCH_EPOCHS <= n:
+            ax.axvline(PAPER_SWITCH_EPOCHS, color='grey', linestyle='-.', linewidth=1)
+            ax.text(PAPER_SWITCH_EPOCHS + 0.5, 93, f'the paper: about {PAPER_SWITCH_EPOCHS}',
+                    fontsize=7, color='grey')
         ax.set_title(f'{name} ({len(runs)} seeds, 95% band)', fontsize=9)
         ax.set_xlabel('epochs after the walking onset')
         ax.set_ylim(0, 110)
         ax.set_xlim(1, max(n, 2))
         ax.legend(loc='center right', fontsize=8)
-    axes[0][0].set_ylabel('% of decisions')
+    axes[0][0].set_ylabel('% of trials')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -328,10 +365,10 @@ def sensitivity_robot(groups: Dict[str, list], path) -> Optional[object]:
         _, _, _, row_label = _grid_axes([point])
         claims = robot_claims(runs)
         walk = claims['walk']
-        label = (f"{walk['mean']:.2f}\n{claims['seeds_walk_at_least_0.6']}/{len(runs)} >=0.6"
-                 if runs[0].condition != 'no_elation' else
-                 f"{walk['mean']:.2f}\n{claims['seeds_none_at_least_0.8']}/{len(runs)} "
-                 'none>=0.8')
+        label = (f"{walk['mean']:.2f}\n{claims[f'seeds_walk_at_least_{WALK_AT_LEAST}']}/"
+                 f"{len(runs)} >={WALK_AT_LEAST:g}" if runs[0].condition != 'no_elation' else
+                 f"{walk['mean']:.2f}\n{claims[f'seeds_none_at_least_{NONE_AT_LEAST}']}/"
+                 f"{len(runs)} none>={NONE_AT_LEAST:g}")
         panels.setdefault(runs[0].condition_group, {})[(row_label[0], point[col_key])] = (
             walk['mean'], label)
     return plot_heatmaps(panels, col_key, cols, rows, 'after-onset walk share (mean over seeds); '
@@ -364,8 +401,10 @@ def sensitivity_infant(groups: Dict[str, list], path) -> Optional[object]:
             text = 'n/a' if value is None else ('inf' if value == 'inf' else f'{value:.2f}')
             shown = None if value is None else (4.0 if value == 'inf' else min(value, 4.0))
             panels[name][(row_label[0], point[col_key])] = (shown, f'{text}\n{seeds} seeds')
-    return plot_heatmaps(panels, col_key, cols, rows, 'Fig. 2 ratios (claim: >= 2 and >= 1.5); '
-                         'colour capped at 4', path, vmax=4.0)
+    return plot_heatmaps(panels, col_key, cols, rows, 'Fig. 2 ratios (held when walkers reach '
+                         f'>= {RATIO_WALKERS_AT_LEAST:g}x as often as non-walkers, 12-month-olds '
+                         f'>= {RATIO_12_TO_9_AT_LEAST:g}x as often as 9-month-olds); colour '
+                         'capped at 4', path, vmax=4.0)
 
 
 def write_paper_figures(robot: Dict[str, list], infant: Dict[str, list], out) -> list:

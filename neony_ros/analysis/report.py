@@ -10,17 +10,20 @@
   each epoch's trials decided while elated;
 - ``walking_success.png``: per epoch, the share of ``walk`` trials that succeeded (the walk
   reached its goal and the reach after it touched the ball);
-- ``q_values.png``: the decision Q-values at the end of the runs;
+- ``q_values.png``: the decision Q-values at the end of the runs, per visited state (in cm);
+- ``q_far_walk.png``: Q(far, walk) after each trial, per condition (mean, 95 % band);
 - ``fig2_infant.png``: the infant protocol's reach rates per distance and time (Fig. 2);
 - the paper's own forms and the claims' statistics (:mod:`neony_ros.analysis.paper`):
   ``choices_after_onset.png`` (Fig. 6/7 after the onset, with the switch epoch),
   ``fig2_paper.png`` (Fig. 2: time 1-3 at 60 cm, one line per group), and over a sweep's grid
   ``sensitivity_robot.png`` / ``sensitivity_infant.png``; ``claims`` in ``summary.json``;
-- ``summary.csv`` (one row per run) and ``summary.json`` (runs and per-condition figures);
+- ``summary.csv`` (one row per run) and ``summary.json`` (runs, per-condition figures, the
+  claims and the verdict: :mod:`neony_ros.analysis.verdict`);
 - ``parameters.csv``: per run, the value each node parameter ran with (file or default);
-- ``index.html`` (:mod:`neony_ros.analysis.page`): one self-contained page of it all (the
-  claims with their 95 % intervals, every figure with its caption, each pool's parameter set,
-  the runs table, the date and command line), printed last.
+- ``index.html`` (:mod:`neony_ros.analysis.page`): one self-contained page of it all, printed
+  last: titled by what ran, opening with the verdict (each of the paper's claims, the paper's
+  value, ours with its interval and seeds, held or not), then the claims with their 95 %
+  intervals, every figure with its caption, each pool's parameter set, the runs tables.
 
 Every run is read and checked before ``--out`` is created: a bag that cannot be read, or one
 without an experiment (no ``/experiment/protocol`` and no ``/experiment/trial`` message, as a
@@ -44,8 +47,14 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from neony_ros.analysis.page import write_page
-from neony_ros.analysis.paper import chain_facts, claims_summary, write_paper_figures
-from neony_ros.analysis.plots import COLOURS, percent_band, pyplot
+from neony_ros.analysis.paper import (
+    chain_facts,
+    claims_summary,
+    far_state,
+    q_far_walk_history,
+    write_paper_figures,
+)
+from neony_ros.analysis.plots import COLOURS, percent_axis, percent_band, pool_style, pyplot
 from neony_ros.analysis.runs import (
     after_onset_shares,
     elated_in_test,
@@ -57,6 +66,7 @@ from neony_ros.analysis.runs import (
     run_summary,
 )
 from neony_ros.analysis.stats import mean_band, mean_ci, nanmean, rounded
+from neony_ros.analysis.verdict import verdict_rows
 from neony_ros.config.registry import node_parameters
 from neony_ros.names import CONDITIONS, OPTIONS
 from neony_ros.params import CommandLine, UsageError
@@ -89,11 +99,10 @@ def _choices_axes(ax, runs: List[Run], title: str) -> None:
     onset = runs[0].onset_epoch
     if onset < epochs:
         ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
-        ax.text(onset + 1, 102, 'walking onset', fontsize=8, va='bottom')
-    ax.set_ylim(0, 110)
+        ax.text(onset + 1, 101, 'walking onset', fontsize=8, va='bottom')
+    percent_axis(ax, '% of trials')
     ax.set_xlim(1, max(epochs, 2))
     ax.set_xlabel('epoch')
-    ax.set_ylabel('% of trials')
     ax.set_title(f'{title} ({len(runs)} seed{"s" if len(runs) != 1 else ""}, 95% band)')
     ax.legend(loc='center right', fontsize=8)
 
@@ -143,37 +152,44 @@ def plot_conditions_grid(groups: Dict[str, List[Run]], path: Path) -> Path:
 
 
 def plot_affect(groups: Dict[str, List[Run]], path: Path) -> Path:
-    """Frustration (mean, 95 % band), the share of elated seeds over trials, elation per epoch."""
+    """Frustration (mean, 95 % band), the share of elated seeds over trials, elation per epoch.
+
+    Each pool has its own colour, line style and marker (:func:`pool_style`): two pools with
+    the same values, as no_elation and dynamic before any elation, both stay visible. The
+    bands are clipped to what the quantity can be: frustration >= 0, shares 0-100 %.
+    """
     plt = pyplot()
     fig = plt.figure(figsize=(8, 8))
     top = fig.add_subplot(3, 1, 1)
     bottom = fig.add_subplot(3, 1, 2, sharex=top)
     epochs_ax = fig.add_subplot(3, 1, 3)
-    for name, runs in groups.items():
+    for k, (name, runs) in enumerate(groups.items()):
         n = min(r.data.n_trials for r in runs)
         if n == 0:
             continue
         x = np.arange(1, n + 1)
+        style = pool_style(k, n)
         mean, lo, hi, _ = mean_band([r.data.frustration()[:n] for r in runs])
-        line, = top.plot(x, mean, label=name, linewidth=0.8)
-        top.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        top.plot(x, mean, label=name, **style)
+        top.fill_between(x, np.maximum(lo, 0.0), hi, color=style['color'], alpha=0.15,
+                         linewidth=0)
         elated, _, _, _ = mean_band([r.data.elated()[:n] for r in runs])
-        bottom.plot(x, 100 * elated, color=line.get_color(), label=name, linewidth=0.8)
+        bottom.plot(x, 100 * elated, label=name, **style)
         epochs = min(r.epochs for r in runs)
         per_epoch, lo, hi, _ = mean_band([elated_per_epoch(r)[:epochs] for r in runs])
         ex = np.arange(1, epochs + 1)
-        epochs_ax.plot(ex, 100 * per_epoch, color=line.get_color(), label=name, linewidth=1.0)
-        epochs_ax.fill_between(ex, 100 * lo, 100 * hi, color=line.get_color(), alpha=0.15,
+        epochs_ax.plot(ex, 100 * per_epoch, label=name, **pool_style(k, epochs))
+        epochs_ax.fill_between(ex, *percent_band(lo, hi), color=style['color'], alpha=0.15,
                                linewidth=0)
         epochs_ax.axvline(runs[0].onset_epoch + 0.5, color='grey', linestyle=':', linewidth=0.8)
-    top.set_ylabel('frustration')
+    top.set_ylabel('frustration (>= 0)')
+    top.set_ylim(bottom=0)
     top.legend(fontsize=8)
-    bottom.set_ylabel('% of seeds elated')
+    percent_axis(bottom, '% of seeds elated')
     bottom.set_xlabel('trial')
-    bottom.set_ylim(-5, 105)
-    epochs_ax.set_ylabel('% of trials decided elated')
+    percent_axis(epochs_ax, '% of trials decided elated')
     epochs_ax.set_xlabel('epoch (dotted: walking onset)')
-    epochs_ax.set_ylim(-5, 105)
+    epochs_ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -185,18 +201,18 @@ def plot_walking_success(groups: Dict[str, List[Run]], path: Path) -> Path:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     onset = None
-    for name, runs in groups.items():
+    for k, (name, runs) in enumerate(groups.items()):
         epochs = max(r.epochs for r in runs)
         mean, lo, hi, _ = mean_band([r.data.walking_success(epochs) for r in runs])
         x = np.arange(1, epochs + 1)
-        line, = ax.plot(x, 100 * mean, marker='.', label=name)
-        ax.fill_between(x, *percent_band(lo, hi), color=line.get_color(), alpha=0.2, linewidth=0)
+        style = pool_style(k, epochs)
+        ax.plot(x, 100 * mean, label=name, **style)
+        ax.fill_between(x, *percent_band(lo, hi), color=style['color'], alpha=0.15, linewidth=0)
         onset = runs[0].onset_epoch
     if onset is not None:
         ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
-    ax.set_ylim(-5, 105)
+    percent_axis(ax, '% of walk trials that succeeded')
     ax.set_xlabel('epoch')
-    ax.set_ylabel('% of walk trials that succeeded')
     ax.set_title('walking module success (epochs without a walk are gaps)')
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -205,8 +221,27 @@ def plot_walking_success(groups: Dict[str, List[Run]], path: Path) -> Path:
     return path
 
 
+def state_label(state: int, edges: Sequence[float]) -> str:
+    """Say a decision state as the torso-object distances it covers, in cm."""
+    cm = [round(100 * e, 1) for e in edges]
+    if state == 0:
+        return f'< {cm[0]:g} cm'
+    if state >= len(cm):
+        return f'>= {cm[-1]:g} cm'
+    return f'{cm[state - 1]:g}-{cm[state]:g} cm'
+
+
+def visited_states(runs: Sequence[Run]) -> List[int]:
+    """Return the decision states the runs decided in (from /decision/outcome), in order."""
+    return sorted({s for r in runs for s in r.data.states.values()})
+
+
 def plot_q_values(groups: Dict[str, List[Run]], path: Path) -> Path:
-    """Plot the decision Q-values at the end: per condition, each state's three options."""
+    """Plot the decision Q-values at the end: per pool, each visited state's three options.
+
+    The states are labelled by the distances they cover (the runs' decision bin edges); only
+    states the runs decided in are drawn (every state when the bags carry none).
+    """
     plt = pyplot()
     with_q = {k: [r for r in v if r.data.q_values is not None] for k, v in groups.items()}
     with_q = {k: v for k, v in with_q.items() if v}
@@ -214,20 +249,66 @@ def plot_q_values(groups: Dict[str, List[Run]], path: Path) -> Path:
                              squeeze=False)
     for ax, (name, runs) in zip(axes[0], with_q.items()):
         mean, lo, hi, _ = mean_band([r.data.q_values for r in runs])
-        states = np.arange(mean.shape[0])
+        edges = runs[0].param('decision', 'distance_bin_edges_m')
+        states = [s for s in visited_states(runs) if s < mean.shape[0]]
+        shown = states or list(range(mean.shape[0]))
+        x = np.arange(len(shown))
         width = 0.8 / mean.shape[1]
         for j in range(mean.shape[1]):
             option = OPTIONS[j] if j < len(OPTIONS) else str(j)
-            ax.bar(states + (j - 1) * width, mean[:, j], width, color=COLOURS.get(option),
-                   yerr=[mean[:, j] - lo[:, j], hi[:, j] - mean[:, j]], capsize=2,
-                   label=option)
+            m, low, high = mean[shown, j], lo[shown, j], hi[shown, j]
+            ax.bar(x + (j - 1) * width, m, width, color=COLOURS.get(option),
+                   yerr=[m - low, high - m], capsize=2, label=option)
         ax.axhline(0, color='k', linewidth=0.5)
-        ax.set_xticks(states)
-        ax.set_xticklabels([f's{i}' for i in states])
-        ax.set_xlabel('distance state (near to far)')
+        ax.set_xticks(x)
+        ax.set_xticklabels([state_label(s, edges) for s in shown])
+        ax.set_xlabel('torso-object distance (decision state)' if states else
+                      'torso-object distance (every state: the bags record none visited)')
         ax.set_ylabel('Q at the end')
-        ax.set_title(f'{name} ({len(runs)} seeds)')
+        ax.set_title(f'{name} ({len(runs)} seeds, 95% interval)')
         ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_q_far_walk(groups: Dict[str, List[Run]], path: Path) -> Optional[Path]:
+    """Q(far, walk) after each trial, per pool: mean over seeds with its 95 % band.
+
+    Far is the decision state of the after-onset trials
+    (:func:`neony_ros.analysis.paper.far_state`). None (no file) when no run recorded it.
+    """
+    curves = {}
+    for name, runs in groups.items():
+        histories = [q_far_walk_history(r) for r in runs]
+        histories = [h for h in histories if len(h) and np.any(np.isfinite(h))]
+        if histories:
+            n = min(len(h) for h in histories)
+            curves[name] = (runs, [h[:n] for h in histories])
+    if not curves:
+        return None
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    onset, far = None, None
+    for k, (name, (runs, histories)) in enumerate(curves.items()):
+        mean, lo, hi, _ = mean_band(histories)
+        x = np.arange(1, len(mean) + 1)
+        style = pool_style(k, len(mean))
+        ax.plot(x, mean, label=f'{name} ({len(histories)} seeds)', **style)
+        ax.fill_between(x, lo, hi, color=style['color'], alpha=0.15, linewidth=0)
+        young = int(np.sum(runs[0].data.trial_epochs() <= runs[0].onset_epoch))
+        onset = young if onset is None else onset
+        state = next(s for s in map(far_state, runs) if s is not None)
+        far = far or state_label(state, runs[0].param('decision', 'distance_bin_edges_m'))
+    if onset:
+        ax.axvline(onset + 0.5, color='k', linestyle='--', linewidth=1)
+        ax.text(onset + 1, ax.get_ylim()[1], 'walking onset', fontsize=8, va='top')
+    ax.axhline(0, color='k', linewidth=0.5)
+    ax.set_xlabel('trial')
+    ax.set_ylabel('Q(far, walk)')
+    ax.set_title(f'Q of walking in the far state ({far}) after each trial, 95% band')
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -251,9 +332,8 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
                         marker='o', capsize=3, label=f'time {t}')
         ax.set_title(f'{name} ({len(runs)} seeds)')
         ax.set_xlabel('ball distance (cm)')
-        ax.set_ylim(-5, 105)
+        percent_axis(ax, '% of presentations with a reach' if ax is axes[0][0] else '')
         ax.legend(fontsize=8)
-    axes[0][0].set_ylabel('% of presentations with a reach')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -266,40 +346,51 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
 def summary_rows(runs: Sequence[Run]) -> List[dict]:
     """One row per run: who it was, what it chose before and after onset, the bag's state.
 
-    Runs of a sweep also say their grid point (column ``grid``).
+    Runs of a sweep also say their grid point (column ``grid``). A robot row has its
+    condition, epochs and the choices around the onset; an infant row has what an infant run
+    is: its group, its trials and how many of them were the history before the test (it has
+    no condition of the robot protocol, no epochs of ten trials and no onset).
     """
     swept = any(r.grid for r in runs)
     rows = []
     for r in runs:
-        epochs = r.epochs
-        shares = r.data.choice_shares(epochs)
-        robot = r.protocol == 'robot'  # the infant protocol has no onset: no split
-        before = shares[:min(r.onset_epoch, epochs)] if robot else shares[:0]
-        after = after_onset_shares(r) if robot else {}
-        walk = r.data.walking_success(epochs)[r.onset_epoch:] if robot else np.zeros(0)
-        with np.errstate(invalid='ignore'):
-            row = {
-                'run': r.data.name or r.source, 'finished': r.finished,
-                'protocol': r.protocol, 'group': r.group,
-                'condition': r.condition, **({'grid': r.grid_label} if swept else {}),
-                'seed': r.seed, 'epochs': epochs,
-                'trials': r.data.n_trials, 'bag_complete': r.complete,
-                'before_onset_reach': rounded(nanmean(before[:, 0])) if len(before) else None,
-                'before_onset_walk': rounded(nanmean(before[:, 1])) if len(before) else None,
-                'before_onset_none': rounded(nanmean(before[:, 2])) if len(before) else None,
-                'after_onset_reach': rounded(after.get('reach')),
-                'after_onset_walk': rounded(after.get('walk')),
-                'after_onset_none': rounded(after.get('none')),
-                'after_onset_walk_success': rounded(nanmean(walk)) if len(walk) and
-                np.any(~np.isnan(walk)) else None,
-                **(chain_facts(r) if robot else {
-                    'elated_at_presentations': elated_in_test(r),
-                    'history_trials': int(np.sum(r.data.trial_epochs() == 0))}),
-                'wall_time_s': r.extra.get('wall_time_s'),
-                'real_time_factor': r.extra.get('real_time_factor'),
-            }
+        robot = r.protocol == 'robot'
+        row = {'run': r.data.name or r.source, 'finished': r.finished,
+               'protocol': r.protocol, 'group': r.group}
+        if robot:
+            row['condition'] = r.condition
+        row.update({**({'grid': r.grid_label} if swept else {}), 'seed': r.seed})
+        if robot:
+            row['epochs'] = r.epochs
+        row.update({'trials': r.data.n_trials, 'bag_complete': r.complete})
+        row.update(_robot_columns(r) if robot else {
+            'history_trials': int(np.sum(r.data.trial_epochs() == 0)),
+            'elated_at_presentations': elated_in_test(r)})
+        row.update({'wall_time_s': r.extra.get('wall_time_s'),
+                    'real_time_factor': r.extra.get('real_time_factor')})
         rows.append(row)
     return rows
+
+
+def _robot_columns(r: Run) -> dict:
+    """Return a robot row's choices before and after the onset and its chain's facts."""
+    epochs = r.epochs
+    shares = r.data.choice_shares(epochs)
+    before = shares[:min(r.onset_epoch, epochs)]
+    after = after_onset_shares(r)
+    walk = r.data.walking_success(epochs)[r.onset_epoch:]
+    with np.errstate(invalid='ignore'):
+        return {
+            'before_onset_reach': rounded(nanmean(before[:, 0])) if len(before) else None,
+            'before_onset_walk': rounded(nanmean(before[:, 1])) if len(before) else None,
+            'before_onset_none': rounded(nanmean(before[:, 2])) if len(before) else None,
+            'after_onset_reach': rounded(after.get('reach')),
+            'after_onset_walk': rounded(after.get('walk')),
+            'after_onset_none': rounded(after.get('none')),
+            'after_onset_walk_success': rounded(nanmean(walk)) if len(walk) and
+            np.any(~np.isnan(walk)) else None,
+            **chain_facts(r),
+        }
 
 
 def parameter_rows(runs: Sequence[Run]) -> List[dict]:
@@ -528,6 +619,9 @@ def write_figures(runs: Sequence[Run], out: Path, log=print,
         written.append(plot_affect(robot_shown, out / 'affect.png'))
         written.append(plot_walking_success(robot_shown, out / 'walking_success.png'))
         written.append(plot_q_values(robot_shown, out / 'q_values.png'))
+        q_far = plot_q_far_walk(robot_shown, out / 'q_far_walk.png')
+        if q_far is not None:
+            written.append(q_far)
     if infant:
         written.append(plot_infant(infant_shown, out / 'fig2_infant.png'))
     written.extend(write_paper_figures(robot, infant, out))
@@ -540,14 +634,14 @@ def write_figures(runs: Sequence[Run], out: Path, log=print,
         writer.writerows(rows)
     written.append(out / 'summary.csv')
     written.append(write_parameters(runs, out / 'parameters.csv'))
-    claims = claims_summary(robot, infant)
+    claims = json.loads(json.dumps(claims_summary(robot, infant), default=_json_number))
+    verdict = verdict_rows(claims)
     (out / 'summary.json').write_text(json.dumps(
         {'runs': rows, 'groups': group_summary({**robot, **infant}),
-         'claims': claims}, indent=1, default=_json_number) + '\n')
+         'claims': claims, 'verdict': verdict}, indent=1, default=_json_number) + '\n')
     written.append(out / 'summary.json')
-    written.append(write_page(out, written, rows, json.loads(json.dumps(
-        claims, default=_json_number)), robot, command=command, notes=notes,
-        unfinished=unfinished_pools(robot, infant)))
+    written.append(write_page(out, written, rows, claims, robot, command=command, notes=notes,
+                              unfinished=unfinished_pools(robot, infant), verdict=verdict))
     return written
 
 

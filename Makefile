@@ -21,8 +21,20 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
+# The suite's browser test renders the report's page in headless Chromium (Debian's package):
+# installed here when missing and apt-get is usable (root); if it cannot be, one line says why
+# and that test is skipped, never the set-up failed.
 $(TEST_STAMP): $(STAMP) requirements-test.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements-test.txt
+	@why=''; \
+	if [ -x /usr/bin/chromium ]; then :; \
+	elif [ "$$(id -u)" != 0 ]; then why='not root, so apt-get cannot install it'; \
+	elif ! command -v apt-get >/dev/null; then why='no apt-get on this machine'; \
+	elif out=$$(DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium 2>&1); then \
+	  echo 'make setup: installed chromium (apt-get) for the browser test of the report page'; \
+	else why="apt-get install -y chromium failed: $$(echo "$$out" | tail -n 1)"; fi; \
+	if [ -n "$$why" ]; then echo "make setup: no /usr/bin/chromium ($$why); the browser test of \
+	the report page will be skipped."; fi
 	@touch $(TEST_STAMP)
 
 # `make run` = the paper's mechanism in at most 15 minutes on 2 cores: the three robot conditions

@@ -109,20 +109,26 @@ def parse_tables(text: str) -> Tables:
     return page
 
 
-@pytest.fixture(scope='module')
-def report(tmp_path_factory):
-    """Write the report of two robot conditions and the four infant groups; parse its page.
+def write_sample_report(out: Path) -> list:
+    """Write the report of two robot conditions and the four infant groups into ``out``.
 
-    Robot: 3 seeds each, elation's with a parameter changed; infant: 2 seeds a group.
+    Robot: 3 seeds each, elation's with a parameter changed; infant: 2 seeds a group. Return
+    the files written, the page last.
     """
-    out = tmp_path_factory.mktemp('report')
     robot = [synthetic_run('no_elation', s, walk_after=False) for s in range(3)] + \
         [synthetic_run('elation', s) for s in range(3)]
     for run in robot[3:]:
         run.params['decision'] = {'ros__parameters': {'learning_rate': 0.25}}
     infants = [infant_run(g, [100, 100 * (g != 'non_walker'), 0], s)
                for g in GROUPS for s in range(2)]
-    written = write_figures(robot + infants, out, command='neony_report runs/x-* --out report')
+    return write_figures(robot + infants, out, command='neony_report runs/x-* --out report')
+
+
+@pytest.fixture(scope='module')
+def report(tmp_path_factory):
+    """Write :func:`write_sample_report`; parse its page."""
+    out = tmp_path_factory.mktemp('report')
+    written = write_sample_report(out)
     page = Page()
     text = (out / 'index.html').read_text(encoding='utf-8')
     page.feed(text)

@@ -239,7 +239,7 @@ def test_the_page_opens_with_the_verdict_each_claim_beside_the_papers_value(repo
     assert switch["the paper's value"] == 'about 13 epochs after the onset'
     assert switch['verdict'] == 'not held'  # these runs switch at once, not after 13 epochs
     twelve = by_claim[('Fig. 2, time 1: walkers with help reach for the 60 cm ball', 'infant')]
-    assert twelve["the paper's value"].startswith('100 %') and twelve['verdict'] == 'held'
+    assert twelve["the paper's value"].startswith('1.00: all') and twelve['verdict'] == 'held'
     assert all(r['held when'] for r in rows)
 
 

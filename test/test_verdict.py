@@ -69,7 +69,7 @@ def test_fig2_rows_say_the_papers_100_percent_and_hold_by_each_groups_bound():
     nine = rows['Fig. 2, time 1: 9-month-olds reach for the 60 cm ball']
     assert nine['verdict'] == NOT_HELD and nine['paper'].startswith('not given')
     twelve = rows['Fig. 2, time 1: 12-month-old non-walkers reach for the 60 cm ball']
-    assert twelve['paper'].startswith('100 %') and twelve['verdict'] == HELD
+    assert twelve['paper'].startswith('1.00: all') and twelve['verdict'] == HELD
     assert rows['Fig. 2, times 2-3: 12-month-old non-walkers stop reaching for the 60 cm '
                 'ball']['verdict'] == HELD
     assert rows['Fig. 2, times 2-3: walkers with help go on reaching for the 60 cm '

@@ -27,7 +27,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from neony_ros.analysis.plots import COLOURS, percent_band, pyplot
+from neony_ros.analysis.plots import COLOURS, percent_axis, percent_band, pyplot, seeds_said
 from neony_ros.analysis.runs import after_onset_shares, decided_elated, infant_reach_rates
 from neony_ros.analysis.stats import mean_band, mean_ci, SHARE
 from neony_ros.analysis.verdict import (
@@ -255,24 +255,25 @@ def plot_after_onset(groups: Dict[str, list], path) -> object:
         switch = robot_claims(runs)['walk_overtakes_none_after_epochs']
         if switch['mean'] is not None:
             ax.axvline(switch['mean'], color='k', linestyle=':', linewidth=1)
-            ax.text(switch['mean'] + 0.5, 103, f"walk > none after {switch['mean']:.1f} "
+            ax.text(switch['mean'] + 0.5, 101, f"walk > none after {switch['mean']:.1f} "
                     f"epochs ({switch['seeds_switched']}/{len(runs)})", fontsize=7)
         if runs[0].condition_group == 'elation' and PAPER_SWITCH_EPOCHS <= n:
             ax.axvline(PAPER_SWITCH_EPOCHS, color='grey', linestyle='-.', linewidth=1)
             ax.text(PAPER_SWITCH_EPOCHS + 0.5, 93, f'the paper: about {PAPER_SWITCH_EPOCHS}',
                     fontsize=7, color='grey')
-        ax.set_title(f'{name} ({len(runs)} seeds, 95% band)', fontsize=9)
+        ax.set_title(f'{name} ({seeds_said(len(runs))}, 95% band)', fontsize=9)
         ax.set_xlabel('epochs after the walking onset')
-        ax.set_ylim(0, 110)
+        percent_axis(ax, '% of trials' if ax is axes[0][0] else '')
         ax.set_xlim(1, max(n, 2))
         ax.legend(loc='center right', fontsize=8)
-    axes[0][0].set_ylabel('% of trials')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
+# Two groups with the same rates (the two walker groups are one model) stay told apart.
+_LINESTYLES, _MARKERS = ('-', '--', ':', '-.'), ('o', 's', '^', 'D')
 GROUP_COLOURS = {'non_walker': '#1f3a93', 'walker_with_help': '#5dade2',
                  'walker_without_help': '#f1c40f', 'nine_month': '#c0392b'}
 
@@ -295,13 +296,16 @@ def plot_fig2_paper(pools: Dict[str, list], path) -> object:
                            for s in stats])
             x = np.array(times, dtype=float) + (k - 1.5) * 0.04  # bars side by side
             ax.errorbar(x, mean, yerr=[mean - np.clip(lo, 0, 100), np.clip(hi, 0, 100) - mean],
-                        marker='o', capsize=3, color=GROUP_COLOURS.get(group),
-                        label=f'{group} ({len(runs)} seeds)')
+                        marker=_MARKERS[k % len(_MARKERS)], capsize=3,
+                        linestyle=_LINESTYLES[k % len(_LINESTYLES)], zorder=2 + k,
+                        linewidth=max(1.0, 3.0 - 0.6 * k), markersize=max(4, 9 - k),
+                        color=GROUP_COLOURS.get(group),
+                        label=f'{group} ({seeds_said(len(runs))})')
         ax.set_xticks([1, 2, 3])
         ax.set_xlabel('time (presentation of the distance)')
         ax.set_title(title, fontsize=10)
-        ax.set_ylim(-5, 105)
-    axes[0].set_ylabel('% of presentations with a reach (95% interval)')
+        percent_axis(ax, '% of presentations with a reach (95% interval)' if ax is axes[0]
+                     else '')
     axes[1].legend(fontsize=8, loc='upper right')
     fig.tight_layout()
     fig.savefig(path, dpi=100)

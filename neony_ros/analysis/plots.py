@@ -23,6 +23,11 @@ def percent_axis(ax, label: str) -> None:
     ax.set_ylabel(label)
 
 
+def seeds_said(n: int) -> str:
+    """Return '1 seed' or 'n seeds' for a figure's title or legend."""
+    return f'{n} seed{"s" if n != 1 else ""}'
+
+
 COLOURS = {'reach': '#1f77b4', 'walk': '#2ca02c', 'none': '#d62728'}
 
 _LINESTYLES = ('-', '--', ':', '-.')

@@ -54,7 +54,14 @@ from neony_ros.analysis.paper import (
     q_far_walk_history,
     write_paper_figures,
 )
-from neony_ros.analysis.plots import COLOURS, percent_axis, percent_band, pool_style, pyplot
+from neony_ros.analysis.plots import (
+    COLOURS,
+    percent_axis,
+    percent_band,
+    pool_style,
+    pyplot,
+    seeds_said,
+)
 from neony_ros.analysis.runs import (
     after_onset_shares,
     elated_in_test,
@@ -103,7 +110,7 @@ def _choices_axes(ax, runs: List[Run], title: str) -> None:
     percent_axis(ax, '% of trials')
     ax.set_xlim(1, max(epochs, 2))
     ax.set_xlabel('epoch')
-    ax.set_title(f'{title} ({len(runs)} seed{"s" if len(runs) != 1 else ""}, 95% band)')
+    ax.set_title(f'{title} ({seeds_said(len(runs))}, 95% band)')
     ax.legend(loc='center right', fontsize=8)
 
 
@@ -265,7 +272,7 @@ def plot_q_values(groups: Dict[str, List[Run]], path: Path) -> Path:
         ax.set_xlabel('torso-object distance (decision state)' if states else
                       'torso-object distance (every state: the bags record none visited)')
         ax.set_ylabel('Q at the end')
-        ax.set_title(f'{name} ({len(runs)} seeds, 95% interval)')
+        ax.set_title(f'{name} ({seeds_said(len(runs))}, 95% interval)')
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -295,7 +302,7 @@ def plot_q_far_walk(groups: Dict[str, List[Run]], path: Path) -> Optional[Path]:
         mean, lo, hi, _ = mean_band(histories)
         x = np.arange(1, len(mean) + 1)
         style = pool_style(k, len(mean))
-        ax.plot(x, mean, label=f'{name} ({len(histories)} seeds)', **style)
+        ax.plot(x, mean, label=f'{name} ({seeds_said(len(histories))})', **style)
         ax.fill_between(x, lo, hi, color=style['color'], alpha=0.15, linewidth=0)
         young = int(np.sum(runs[0].data.trial_epochs() <= runs[0].onset_epoch))
         onset = young if onset is None else onset
@@ -330,7 +337,7 @@ def plot_infant(groups: Dict[str, List[Run]], path: Path) -> Path:
             low, high = percent_band(lo, hi)
             ax.errorbar(distances, 100 * mean, yerr=[100 * mean - low, high - 100 * mean],
                         marker='o', capsize=3, label=f'time {t}')
-        ax.set_title(f'{name} ({len(runs)} seeds)')
+        ax.set_title(f'{name} ({seeds_said(len(runs))})')
         ax.set_xlabel('ball distance (cm)')
         percent_axis(ax, '% of presentations with a reach' if ax is axes[0][0] else '')
         ax.legend(fontsize=8)

@@ -53,7 +53,7 @@ _PAPER_CHAIN = "not given (the paper's simulation forces elation on)"
 _PAPER_SWITCH = f'about {PAPER_SWITCH_EPOCHS} epochs after the onset'
 _PAPER_FIG2 = {
     ('time1', 'nine_month'): 'not given (fewer than the 12-month-olds)',
-    ('time1', 'twelve'): '100 % (all 12-month-olds reached the first time)',
+    ('time1', 'twelve'): '1.00: all 12-month-olds reached the first time',
     ('later', 'non_walker'): 'not given (only walkers went on reaching)',
     ('later', 'walker'): 'not given (the walkers went on reaching)',
 }
@@ -106,7 +106,7 @@ def _seed_share_row(claim, pool, paper, c, option, bound, key) -> dict:
         verdict = NOT_MEASURED
     else:
         verdict = HELD if _enough(meeting, n) else NOT_HELD
-    ours = f'{option} {_share(stats)}; {meeting} of {n} seeds >= {bound:g}'
+    ours = f'{option} {_share(stats)}; {meeting} of {n} seed{"s" if n != 1 else ""} >= {bound:g}'
     rule = (f'{option} in >= {100 * bound:.0f} % of the after-onset trials, in >= '
             f'{100 * SEEDS_AT_LEAST:.0f} % of the seeds')
     return _row(claim, pool, paper, ours, _seeds(c.get('seed_list', []), n), rule, verdict)
@@ -194,10 +194,10 @@ def _fig2_row(claim, pool, paper, stats, listed, bound, at_most) -> dict:
         verdict = NOT_MEASURED
     else:
         verdict = HELD if (mean <= bound if at_most else mean >= bound) else NOT_HELD
-    rule = (f'the share of seeds that reach is {"<=" if at_most else ">="} '
-            f'{100 * bound:.0f} %')
-    return _row(claim, pool, paper, f'{_share(stats)} of the seeds reached', _seeds(listed),
-                rule, verdict)
+    rule = (f'the reach share (per seed: its share of presentations; mean over seeds) is '
+            f'{"<=" if at_most else ">="} {bound:g}')
+    return _row(claim, pool, paper, f'reach share {_share(stats)}', _seeds(listed), rule,
+                verdict)
 
 
 def ratio_words(key: str, value) -> str:

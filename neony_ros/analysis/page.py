@@ -21,6 +21,7 @@ from urllib.parse import quote
 
 from neony_ros.analysis.verdict import (
     NONE_AT_LEAST,
+    PAPER_SWITCH_EPOCHS,
     ratio_words,
     seeds_text,
     verdict_counts,
@@ -70,7 +71,9 @@ CAPTIONS = {
                        'one line per time (1-3), mean over seeds with 95 % intervals (Fig. 2).',
     'choices_after_onset.png': "Fig. 6/7 as the paper plots them: each choice's share from the "
                                'first mature epoch on, per pool (95 % bands); dotted: the mean '
-                               'number of epochs until walk leads none three epochs in a row.',
+                               'number of epochs until walk leads none three epochs in a row; '
+                               f"dash-dot (elation): the paper's switch, about "
+                               f'{PAPER_SWITCH_EPOCHS} epochs.',
     'fig2_paper.png': 'Fig. 2 as the paper draws it: the % of presentations with a reach to the '
                       '60 cm ball at time 1-3, one line per group (95 % intervals); right: the '
                       'far distances (47, 60, 70 cm) pooled.',

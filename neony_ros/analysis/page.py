@@ -252,7 +252,8 @@ def verdict_html(rows: Sequence[dict]) -> str:
     intro = (f"<p>{esc(said)}. Each claim of the paper beside ours: the paper's value as the "
              'docs quote it ("not given" where the paper gives no number, with what it says), '
              'ours as the mean over seeds with its 95 % t-interval, and the rule that makes it '
-             'held (the targets of docs/mechanism.md, fixed before its runs).</p>')
+             'held (the targets of docs/mechanism.md, fixed before its runs; the docs fix none '
+             "for the switch, which holds when the paper's value lies in our interval).</p>")
     return (intro + '<div class="wide"><table id="verdict-table"><thead><tr>' + head
             + '</tr></thead><tbody>' + ''.join(body) + '</tbody></table></div>')
 

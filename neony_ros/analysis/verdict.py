@@ -9,7 +9,8 @@ The report's page opens with it, and ``summary.json`` holds it (``verdict``):
   docs/experiment.md, the README), "not given" where they give no number (the paper shows
   Figs. 6, 7 and most of Fig. 2 as plots), with what the paper says in words;
 - ``ours``: the mean over seeds with its 95 % interval, and ``seeds``: how many and which;
-- ``held_when``: the rule, in words (the targets docs/mechanism.md fixed before its runs);
+- ``held_when``: the rule, in words (the targets docs/mechanism.md fixed before its runs; it
+  fixes none for the switch, which holds when the paper's value lies in our 95 % interval);
 - ``verdict``: ``held``, ``not held``, or ``not measured`` (no seed had the quantity).
 
 The thresholds below are the one place those targets live: the claims' statistics, the

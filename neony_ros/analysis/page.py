@@ -44,7 +44,8 @@ th { background: #f2f2f2; }
 figure { margin: 1em 0 2em; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.9em; color: #444; max-width: 60em; }
 code { background: #f5f5f5; padding: 0 0.2em; } .note { color: #8a4b00; }
-#verdict-table td { text-align: left; vertical-align: top; }
+#verdict-table td, #verdict-table th { text-align: left; vertical-align: top; }
+#verdict-table td:last-child { white-space: nowrap; }
 td.held { background: #e3f4e1; font-weight: bold; }
 td.not-held { background: #fbe3e1; font-weight: bold; } td.not-measured { color: #777; }
 details { margin: 0.5em 0; } details code { word-break: break-all; }

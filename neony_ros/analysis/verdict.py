@@ -137,7 +137,7 @@ def robot_rows(pool: str, c: dict) -> List[dict]:
             verdict = HELD if lo <= PAPER_SWITCH_EPOCHS <= hi else NOT_HELD
         ours = ('never' if switch.get('mean') is None else
                 f"{switch['mean']:.1f} epochs [{lo:.1f}, {hi:.1f}]") + \
-            f'; {switched} of {n} seeds switched'
+            f'; {switched} of {n} seed{"s" if n != 1 else ""} switched'
         rule = (f">= {100 * SEEDS_AT_LEAST:.0f} % of the seeds switch and the paper's "
                 f'{PAPER_SWITCH_EPOCHS} epochs lie in our 95 % interval')
         return [

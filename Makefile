@@ -72,7 +72,7 @@ paper: $(TEST_STAMP)
 	$(MAKE) sensitivity SENS_OUT=$(PAPER_OUT)/sensitivity
 
 # The full chain (detected elation, condition dynamic) against no_elation at the paper's size,
-# over the grid and targets fixed in neony_ros/experiments/chain_study.py (10 points, 10 seeds a
+# over the grid and targets fixed in neony_ros/experiments/chain_study.py (grid v3: 11 points, 10 seeds a
 # point; 10-20 minutes a point on 2 cores, points already run are skipped); prints every point
 # and seed. docs/mechanism.md reports it.
 CHAIN_OUT ?= runs/chain

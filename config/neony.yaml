@@ -64,7 +64,7 @@ walking:
     reward_goal: 60.0       # additional, on reaching the goal distance (paper: 60)
     reward_fall: -30.0      # losing balance, replaces the other terms (paper: -30)
     progress_deadband_m: 0.01
-    learning_rate: 0.2      # alpha (0.5 before 2026-12-25, the exact module's)
+    learning_rate: 0.1      # alpha (0.5 until 2026-12-25, the exact module's)
     discount: 0.9           # gamma
     temperature: 2.0        # softmax tau
     initial_q: 0.0
@@ -78,7 +78,7 @@ walking:
     execution_noise_deg: 1.5  # practice: execution error (deg sd) at the first mature walk; 0 = exact
     practice_walks: 150.0   # ... halved after this many mature walks
     practice_exponent: 2.0  # ... slowly at first, then fast around practice_walks (1 = hyperbolic)
-    stepping_prior: 20.0    # Q the stepping cycle's 6 transitions start with; 0 = learned from nothing
+    stepping_prior: 30.0    # Q the stepping cycle's 6 transitions start with; 0 = learned from nothing
     mature: true            # forwarded to the sim before every episode (walking onset)
     motion_timeout_s: 5.0
 

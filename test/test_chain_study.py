@@ -29,7 +29,7 @@ def test_a_point_holds_only_when_both_conditions_meet_their_targets_in_8_of_10_s
     # Elated too often before the onset: fails although both shares meet their targets.
     _write(tmp_path, 'spell_scope=global', 'dynamic', 10, walk=0.7, none=0.2,
            elated_before=0.2)
-    verdicts = {v['point']: v for v in cs.table(tmp_path, 'v2')}
+    verdicts = {v['point']: v for v in cs.table(tmp_path, 'v3')}
     assert verdicts['centre']['holds'] and verdicts['centre']['dynamic_seeds'] == 10
     assert not verdicts['duration_trials=50']['holds']
     assert verdicts['duration_trials=50']['no_elation_seeds'] == 10
@@ -51,14 +51,16 @@ def test_each_grid_is_its_centre_with_one_change_a_point_and_no_elation_runs_onc
     assert len(with_no_elation) == len({cs.no_elation_key(p) for p in points.values()})
 
 
-def test_the_first_grid_names_the_skill_it_ran_on_so_that_new_defaults_do_not_change_it():
+def test_earlier_grids_name_the_skill_they_ran_on_so_that_new_defaults_do_not_change_them():
     from neony_ros.model.walking import WalkingConfig
-    centre = cs.points('v1')['centre']
-    assert centre['walking.stepping_prior'] == 0.0 and centre['walking.practice_exponent'] == 1.0
-    assert centre['walking.practice_walks'] == 200.0
-    # v2 runs on the defaults: it names no skill parameter at its centre.
-    assert not any(k.startswith('walking.') for k in cs.points('v2')['centre'])
-    assert WalkingConfig().stepping_prior > 0.0
+    v1, v2 = cs.points('v1')['centre'], cs.points('v2')['centre']
+    assert v1['walking.stepping_prior'] == 0.0 and v1['walking.practice_exponent'] == 1.0
+    assert v1['walking.practice_walks'] == 200.0
+    assert v2['walking.stepping_prior'] == 20.0 and v2['walking.learning_rate'] == 0.2
+    # The grid make chain runs is on the defaults: it names no skill parameter at its centre.
+    assert not any(k.startswith('walking.') for k in cs.points(cs.GRID)['centre'])
+    defaults = WalkingConfig()
+    assert (defaults.stepping_prior, defaults.learning_rate) == (30.0, 0.1)
 
 
 def test_a_point_not_in_the_grid_is_refused_in_one_sentence(tmp_path, capsys):

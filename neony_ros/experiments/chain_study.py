@@ -36,10 +36,17 @@ from neony_ros.analysis import verdict
 #: stepping order learned from nothing (0 of 10 points held; docs/mechanism.md section 4).
 _V1_SKILL = {'walking.practice_walks': 200.0, 'walking.practice_exponent': 1.0,
              'walking.stepping_prior': 0.0}
-#: The second grid of 2026-12-25, fixed before any of its runs: the same centre and changes on
-#: the skill of today's defaults (the stepping cycle known before the onset, stepping_prior
-#: 20; the error falling slowly, then fast around 150 walks, practice_exponent 2), with the
-#: practice parameter at 100 and 250 walks and a weaker prior (10) in place of v1's 100 / 400.
+#: The second grid of 2026-12-25, fixed before any of its runs (7467481): the same centre and
+#: changes on the skill with the stepping cycle known before the onset (stepping_prior 20) and
+#: an error falling slowly, then fast around 150 walks (practice_exponent 2), walking learning
+#: rate 0.2; the practice parameter at 100 and 250 walks, a weaker prior (10). Its centre: 6 of
+#: 10 seeds; the two that fail never got a walk right.
+_V2_SKILL = {'walking.stepping_prior': 20.0, 'walking.learning_rate': 0.2,
+             'walking.practice_walks': 150.0, 'walking.practice_exponent': 2.0}
+#: The third grid of 2026-12-25, fixed before any of its runs: v2's on today's defaults, the
+#: skill whose early successes survive the first falls (stepping_prior 30, walking learning
+#: rate 0.1: in-process every one of 6 seeds gets 2-7 of its first 20 walks right, against
+#: 0-6 with v2's), and the prior varied to 15.
 GRIDS: Dict[str, tuple] = {
     'v1': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
             'affect.duration_trials': 150, **_V1_SKILL},
@@ -58,7 +65,7 @@ GRIDS: Dict[str, tuple] = {
                               'walking.learning_rate': 0.5},
             'tau_gain=4': {'decision.tau_gain': 4.0}}),
     'v2': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
-            'affect.duration_trials': 150},
+            'affect.duration_trials': 150, **_V2_SKILL},
            {'centre': {},
             'tau_gain=6': {'decision.tau_gain': 6.0},
             'practice_walks=100': {'walking.practice_walks': 100.0},
@@ -74,9 +81,26 @@ GRIDS: Dict[str, tuple] = {
             'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
                               'walking.stepping_prior': 0.0},
             'tau_gain=4': {'decision.tau_gain': 4.0}}),
+    'v3': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
+            'affect.duration_trials': 150},
+           {'centre': {},
+            'tau_gain=6': {'decision.tau_gain': 6.0},
+            'practice_walks=100': {'walking.practice_walks': 100.0},
+            'practice_walks=250': {'walking.practice_walks': 250.0},
+            'stepping_prior=15': {'walking.stepping_prior': 15.0},
+            'spell_scope=global': {'affect.spell_scope': 'global'},
+            'duration_trials=50': {'affect.duration_trials': 50},
+            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
+                                              'affect.duration_trials': 50},
+            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+                                                      'affect.duration_trials': 50},
+            # Controls: the module learned in one jump, and the temperature of the defaults.
+            'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
+                              'walking.stepping_prior': 0.0},
+            'tau_gain=4': {'decision.tau_gain': 4.0}}),
 }
 #: The grid `make chain` runs.
-GRID = 'v2'
+GRID = 'v3'
 
 
 def points(grid: str = GRID) -> Dict[str, Dict[str, object]]:

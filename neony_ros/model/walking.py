@@ -106,9 +106,10 @@ class WalkingConfig:
         'backwards: the correct lift and place moves shift the torso back about 0.6 cm.',
         low=0.0, high=1.0)
     learning_rate: float = param(
-        0.2, 'Learning rate alpha of the Q-learning update (0.5 before 2026-12-25: with the '
-        'execution error, 0.5 lets a few unlucky falls drive the correct moves below standing '
-        'still, and some seeds stop walking for good; docs/physics.md).', low=0.0, high=1.0)
+        0.1, 'Learning rate alpha of the Q-learning update (0.5 until 2026-12-25: with the '
+        'execution error a few unlucky falls then drive the correct moves below the untried '
+        'ones, and some seeds lose the stepping cycle for dozens of walks; docs/physics.md).',
+        low=0.0, high=1.0)
     discount: float = param(0.9, 'Discount gamma of the Q-learning target r + gamma*max Q.',
                             low=0.0, high=1.0)
     temperature: float = param(2.0, 'Softmax temperature tau of the posture choice '
@@ -157,7 +158,7 @@ class WalkingConfig:
         'first walks improve most); 2 or more = slow at first, then fast around '
         'practice_walks (balance earned over many walks).', low=0.1, high=10.0)
     stepping_prior: float = param(
-        20.0, 'Q-value the 6 transitions of the stepping cycle P6>P1>...>P6 start with (the '
+        30.0, 'Q-value the 6 transitions of the stepping cycle P6>P1>...>P6 start with (the '
         'others start at initial_q): a stepping pattern present before the legs can carry the '
         'body, as in newborn and supported stepping. 0 = the order is learned from nothing.',
         low=0.0, high=1000.0, read_only=True)

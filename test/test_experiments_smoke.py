@@ -38,3 +38,20 @@ def test_walk_then_reach_prints_the_reach_rate_after_successful_walks():
     assert 'mature, 1 seeds x 2 episodes at 0.4 m:' in out
     assert 'young (mature false), 1 episodes at 0.17 m: 0 successes, 0 falls, episode lengths ' \
         '[12] transitions' in out
+
+
+def test_practice_curves_show_early_successes_with_the_stepping_cycle_and_none_without():
+    out = run('neony_ros.experiments.practice_curves', '--seeds', '1', '--episodes', '20',
+              '--setting', '', '--setting', 'stepping_prior=0,learning_rate=0.2')
+    defaults, blank = [line for line in out.splitlines() if 'first 20:' in line]
+    assert defaults.startswith('defaults: ') and blank.startswith('stepping_prior=0,')
+    first = [int(line.split('first 20: [')[1].split(']')[0]) for line in (defaults, blank)]
+    assert first[0] >= 2 and first[1] == 0, out
+
+
+def test_practice_curves_refuse_an_unknown_parameter_with_one_sentence():
+    result = subprocess.run([sys.executable, '-m', 'neony_ros.experiments.practice_curves',
+                             '--setting', 'stepping=3'], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert "got 'stepping=3'" in result.stderr and 'stepping_prior' in result.stderr

@@ -8,8 +8,7 @@ nodes bit for bit, test/test_gym_env.py). It prints, per setting, the success pe
 episodes (mean over seeds), the successes in the first 20 per seed and the first block above
 1/3 per seed. docs/physics.md tables its output::
 
-    python -m neony_ros.experiments.practice_curves --seeds 3 --episodes 300 \\
-        --setting stepping_prior=30 --setting stepping_prior=0,learning_rate=0.2
+    python -m neony_ros.experiments.practice_curves --setting stepping_prior=0,learning_rate=0.2
 
 No rclpy.
 """

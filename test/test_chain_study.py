@@ -69,3 +69,14 @@ def test_a_point_not_in_the_grid_is_refused_in_one_sentence(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert 'no point practice_walks=400 in grid v2' in err and 'usage' not in err
+
+
+def test_the_markdown_table_gives_every_point_of_the_grid_run_or_not(tmp_path):
+    _write(tmp_path, 'centre', 'no_elation', 10, walk=0.01, none=0.95)
+    _write(tmp_path, 'centre', 'dynamic', 10, walk=0.7, none=0.2)
+    rows = cs.markdown(tmp_path, 'v3').splitlines()[2:]
+    assert len(rows) == len(cs.points('v3'))
+    centre = rows[0].split(' | ')
+    assert centre[0] == '| `centre`' and centre[1] == '10 of 10 (0.95-0.95)'
+    assert centre[2] == '10 of 10 (0.70-0.70)' and rows[0].endswith('| **yes** |')
+    assert rows[1] == '| `tau_gain=6` | not run | | | | | | |'

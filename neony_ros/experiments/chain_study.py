@@ -198,6 +198,46 @@ def table(out: Path, grid: str = GRID) -> List[dict]:
     return verdicts
 
 
+def _span(values, fmt='{:.2f}') -> str:
+    values = [v for v in values if v is not None]
+    return '-' if not values else f'{fmt.format(min(values))}-{fmt.format(max(values))}'
+
+
+def markdown(out: Path, grid: str = GRID) -> str:
+    """Return docs/mechanism.md's table of the grid's points (one row per point run)."""
+    owner = no_elation_owners(grid)
+    lines = ['| point | `no_elation`: none >= 0.8 | `dynamic`: walk >= 0.6 | `dynamic` elated, '
+             'before / after the onset | walks after the onset, `no_elation` / `dynamic` | '
+             '`dynamic` seeds with a walking success (its mature trial) | switch epoch '
+             '(`dynamic`, median and range) | holds |',
+             '|---|---|---|---|---|---|---|---|']
+    for name, point in points(grid).items():
+        dyn = _rows(out, name, 'dynamic')
+        ne = _rows(out, owner[no_elation_key(point)], 'no_elation')
+        if not dyn or not ne:
+            lines.append(f'| `{name}` | not run | | | | | | |')
+            continue
+        ne_ok = sum((r['after_onset_none'] or 0) >= TARGET_NONE for r in ne)
+        dyn_ok = sum((r['after_onset_walk'] or 0) >= TARGET_WALK for r in dyn)
+        firsts = [r['first_walk_success'] for r in dyn if r['first_walk_success'] is not None]
+        switches = [r.get('switch_epoch') for r in dyn if r.get('switch_epoch') is not None]
+        before = sum(r['elated_before_onset'] for r in dyn) / len(dyn)
+        after = sum(r['elated_after_onset'] for r in dyn) / len(dyn)
+        holds = (ne_ok >= TARGET_SEEDS and dyn_ok >= TARGET_SEEDS
+                 and before <= TARGET_ELATED_BEFORE)
+        switch = (f'{float(np.median(switches)):g} ({_span(switches, "{:g}")}), '
+                  f'{len(switches)} seeds' if switches else '-')
+        lines.append(
+            f'| `{name}` | {ne_ok} of {len(ne)} ({_span([r["after_onset_none"] for r in ne])}) '
+            f'| {dyn_ok} of {len(dyn)} ({_span([r["after_onset_walk"] for r in dyn])}) '
+            f'| {before:.3f} / {after:.3f} '
+            f'| {_span([r["walks_after_onset"] for r in ne], "{:g}")} / '
+            f'{_span([r["walks_after_onset"] for r in dyn], "{:g}")} '
+            f'| {len(firsts)} of {len(dyn)} ({_span(firsts, "{:g}")}) | {switch} '
+            f'| {"**yes**" if holds else "no"} |')
+    return '\n'.join(lines)
+
+
 def plot(out: Path, path: Path, grid: str = GRID) -> Path:
     """Draw every seed of every point against the two targets: ``path`` (a PNG)."""
     import matplotlib
@@ -247,6 +287,8 @@ def main(argv=None) -> int:
     parser.add_argument('--points', nargs='*', default=None,
                         help='run only these points (default: every one not run yet)')
     parser.add_argument('--table', action='store_true', help='print the table, run nothing')
+    parser.add_argument('--markdown', action='store_true',
+                        help="with --table: also print docs/mechanism.md's table of the points")
     args = parser.parse_args(argv)
     unknown = sorted(set(args.points or ()) - set(points(args.grid)))
     if unknown:
@@ -260,6 +302,8 @@ def main(argv=None) -> int:
                 continue
             run_point(args.out, name, conditions, point, args.seeds, args.jobs)
     verdicts = table(args.out, args.grid)
+    if args.markdown:
+        print('\n' + markdown(args.out, args.grid))
     if verdicts:
         print(f'chain_study: wrote {plot(args.out, args.out / "chain.png", args.grid)}')
     held = [v['point'] for v in verdicts if v['holds']]

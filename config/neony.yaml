@@ -11,9 +11,9 @@ affect:
     elation_mode: "off"     # off | on | dynamic | any_spell
     spell_threshold: 0.6    # detected elation: frustration counted as a frustrated spell
     spell_trials: 10        # detected elation: a prolonged spell, in outcomes (was 2)
-    spell_scope: global     # detected elation: spells counted globally or per_object (per decision state)
+    spell_scope: per_object # detected elation: spells counted per decision state or globally (was global)
     drop: 0.4               # detected elation: a sudden one-step fall of frustration
-    duration_trials: 50     # detected elation: outcomes it lasts, temporary (was 200)
+    duration_trials: 150    # detected elation: outcomes it lasts, temporary (was 50, before that 200)
 
 decision:
   ros__parameters:
@@ -24,7 +24,7 @@ decision:
     reward_none: 0.0
     initial_q: 0.0
     tau_min: 1.0            # tau = tau_min + tau_gain * frustration
-    tau_gain: 4.0           # (was 20; docs/mechanism.md)
+    tau_gain: 8.0           # (was 4, before that 20; docs/mechanism.md)
     interest: 0.0           # raise 'reach' by this in a distance state met for the first time
     distance_bin_edges_m: [0.16, 0.20, 0.24, 0.28, 0.32]
     module_timeout_s: 30.0

@@ -96,16 +96,18 @@ class AffectConfig:
         "'prolonged' (10 = a whole epoch of frustration; 2 before 2026-12-23).",
         low=1, high=100000)
     spell_scope: str = param(
-        'global', "Detected elation ('dynamic'): where a frustrated spell is counted: 'global' "
-        "(consecutive frustrated updates about any object) or 'per_object' (consecutive "
-        "frustrated outcomes about one object; outcomes about other objects do not break it). "
-        "'any_spell' always counts globally.", choices=SPELL_SCOPES)
+        'per_object', "Detected elation ('dynamic'): where a frustrated spell is counted: "
+        "'global' (consecutive frustrated updates about any object) or 'per_object' "
+        '(consecutive frustrated outcomes about one object; outcomes about other objects do not '
+        "break it; global until 2026-12-25). 'any_spell' always counts globally.",
+        choices=SPELL_SCOPES)
     drop: float = param(
         0.4, 'Detected elation: minimum one-step fall of frustration that counts as sudden.',
         low=0.0, high=100.0)
     duration_trials: int = param(
-        50, "Detected elation: outcomes it lasts once triggered; 'temporary' (50 = 5 epochs "
-        'of 10 trials, against 60 epochs after the onset; 200 before 2026-12-23).',
+        150, "Detected elation: outcomes it lasts once triggered; 'temporary' (150 = 15 epochs "
+        'of 10 trials, against 60 epochs after the onset; 50 until 2026-12-25, 200 before '
+        '2026-12-23).',
         low=1, high=100000)
 
 

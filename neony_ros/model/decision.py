@@ -48,8 +48,9 @@ class DecisionConfig:
         1.0, 'Softmax temperature floor: tau = tau_min + tau_gain * frustration.',
         low=1e-3, high=1e4)
     tau_gain: float = param(
-        4.0, 'Softmax temperature per unit of frustration: tau = tau_min + tau_gain * f (20 '
-        'before 2026-12-18, docs/mechanism.md).', low=0.0, high=1e4)
+        8.0, 'Softmax temperature per unit of frustration: tau = tau_min + tau_gain * f (4 '
+        'until 2026-12-25: the temperature at most 5, where an option valued -25 is chosen '
+        '0.7 % of the time; 20 before 2026-12-18; docs/mechanism.md).', low=0.0, high=1e4)
     interest: float = param(
         0.0, "Interest in an object met in a distance state for the first time (the paper's "
         "heightened interest in distal objects): 'reach' in that state is raised by this much "

@@ -80,13 +80,12 @@ chain: $(TEST_STAMP)
 	$(PY) -m neony_ros.experiments.chain_study --out $(CHAIN_OUT)
 
 # Fig. 2 from stages of one dynamic robot's life (experimenter infant_history life) at the
-# chain grid's centre, 10 seeds a group (about 15 minutes on 2 cores); docs/mechanism.md 2b.
+# defaults (the chain grid's centre), 10 seeds a group; docs/mechanism.md 2b.
 LIFE_OUT ?= runs/life
 life: $(TEST_STAMP)
 	rm -rf $(LIFE_OUT)
 	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 2 --no-report --out $(LIFE_OUT) \
-	  --set experimenter.infant_history=life --set decision.tau_gain=8.0 \
-	  --set affect.spell_scope=per_object --set affect.duration_trials=150
+	  --set experimenter.infant_history=life
 	$(VENV)/bin/neony_report $(LIFE_OUT)/infant-* --out $(LIFE_OUT)/report
 
 # The robustness of the claims around the defaults (hours on 2 cores): the after-onset shares of

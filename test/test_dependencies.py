@@ -19,8 +19,8 @@ import setuptools
 REPO = Path(__file__).resolve().parents[1]
 # Imported only by an optional extra or a benchmark: may come from requirements-test.txt.
 OPTIONAL_PARTS = ('neony_ros/gym/', 'neony_ros/bench/', 'neony_ros/launch/ray_engine.py',
-                  'neony_ros/experiments/gym_baselines.py', 'neony_ros/experiments/practice_curves.py',
-                  'neony_ros/analysis/frames.py')
+                  'neony_ros/experiments/gym_baselines.py',
+                  'neony_ros/experiments/practice_curves.py', 'neony_ros/analysis/frames.py')
 
 
 def imported_modules() -> dict:

@@ -14,6 +14,9 @@ from neony_ros.params import UsageError
 
 #: The key of a node's values in its section (rcl's).
 ROS_PARAMETERS = 'ros__parameters'
+#: libyaml's safe loader where PyYAML has it: the same objects at about 10x the speed of the
+#: pure-Python one (every node of a run and its launcher read the params file at start-up).
+YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
 def read_params_file(path) -> dict:
@@ -23,9 +26,14 @@ def read_params_file(path) -> dict:
     ``/**``) to a mapping holding ``ros__parameters``, itself a mapping of names to values.
     """
     try:
-        base = yaml.safe_load(Path(path).read_text())
+        text = Path(path).read_text()
     except OSError as exc:
         raise UsageError(f'params file {path} cannot be read ({exc.strerror or exc}).') from None
+    try:
+        try:
+            base = yaml.load(text, Loader=YAML_LOADER)
+        except yaml.YAMLError:  # parsed again: the pure-Python loader's error names the place
+            base = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         where = getattr(exc, 'problem_mark', None)
         at = f' at line {where.line + 1}' if where is not None else ''

@@ -50,6 +50,10 @@ ENGINE ?= local
 # The experiment jobs run each run's nodes in one process (--compose: the same choices and bags
 # as a process per node, in about half the time; docs/launch.md).
 LAUNCH := $(VENV)/bin/neony_launch --compose
+# Each step of `make paper` and `make sensitivity` is timed into $(TIMINGS); at their end one
+# table says where the time went (steps, runs by kind, start-up, physics, reports).
+TIMED = $(PY) -m neony_ros.analysis.timings stage --log $(TIMINGS) --name
+TIMES = $(PY) -m neony_ros.analysis.timings report --log $(TIMINGS)
 GROUPS := --group nine_month --group non_walker --group walker_with_help --group walker_without_help
 run: $(STAMP)
 	@start=$$(date +%s); rm -rf $(RUN_OUT) && \
@@ -60,16 +64,21 @@ run: $(STAMP)
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \
 	echo "make run: $$(( $$(date +%s) - start )) s; figures in $(RUN_OUT)/report; open $(RUN_OUT)/report/index.html"
 
+paper: TIMINGS = $(PAPER_OUT)/timings.jsonl
 paper: $(TEST_STAMP)
 	rm -rf $(PAPER_OUT)
-	$(LAUNCH) --protocol robot --condition no_elation --condition dynamic --condition elation \
-	  --seeds 10 --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)
-	$(LAUNCH) --protocol robot --condition elation --elation-from-epoch 40 --seeds 10 \
-	  --epochs 100 --jobs 2 --no-report --out $(PAPER_OUT)/elation_from_40
-	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 2 --no-report --out $(PAPER_OUT)
-	$(VENV)/bin/neony_report $(PAPER_OUT)/robot-* $(PAPER_OUT)/elation_from_40/robot-* \
-	  $(PAPER_OUT)/infant-* --out $(PAPER_OUT)/report
-	$(MAKE) sensitivity SENS_OUT=$(PAPER_OUT)/sensitivity
+	$(TIMED) 'robot conditions' -- $(LAUNCH) --protocol robot --condition no_elation \
+	  --condition dynamic --condition elation --seeds 10 --epochs 100 --jobs 2 --no-report \
+	  --out $(PAPER_OUT)
+	$(TIMED) 'elation from epoch 40' -- $(LAUNCH) --protocol robot --condition elation \
+	  --elation-from-epoch 40 --seeds 10 --epochs 100 --jobs 2 --no-report \
+	  --out $(PAPER_OUT)/elation_from_40
+	$(TIMED) 'infant groups' -- $(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 2 \
+	  --no-report --out $(PAPER_OUT)
+	$(TIMED) 'report' -- $(VENV)/bin/neony_report $(PAPER_OUT)/robot-* \
+	  $(PAPER_OUT)/elation_from_40/robot-* $(PAPER_OUT)/infant-* --out $(PAPER_OUT)/report
+	$(MAKE) sensitivity SENS_OUT=$(PAPER_OUT)/sensitivity TIMINGS=$(TIMINGS)
+	$(TIMES) --title 'make paper' $(PAPER_OUT)
 
 # The full chain (detected elation, condition dynamic) against no_elation at the paper's size,
 # over the grid and targets fixed in neony_ros/experiments/chain_study.py (grid v3: 11 points, 10 seeds a
@@ -94,16 +103,20 @@ life: $(TEST_STAMP)
 # and Fig. 2's rates over learning_rate x infant_interest, 5 seeds a point (the defaults, 0.5,
 # 4 and 20, are grid points); `make sensitivity ENGINE=ray` runs them as Ray tasks. Heat maps
 # in $(SENS_OUT)/report-robot and report-infant (sensitivity_*.png).
+sensitivity: TIMINGS = $(SENS_OUT)/timings.jsonl
 sensitivity: $(TEST_STAMP)
 	rm -rf $(SENS_OUT)
-	$(LAUNCH) --protocol robot --condition elation --condition no_elation --seeds 5 \
-	  --epochs 100 --sweep decision.learning_rate=0.3,0.5,0.7 --sweep decision.tau_gain=4,8 \
+	$(TIMED) 'sensitivity: robot grid' -- $(LAUNCH) --protocol robot --condition elation \
+	  --condition no_elation --seeds 5 --epochs 100 --sweep decision.learning_rate=0.3,0.5,0.7 \
+	  --sweep decision.tau_gain=4,8 --engine $(ENGINE) --jobs 2 --no-report --out $(SENS_OUT)
+	$(TIMED) 'sensitivity: infant grid' -- $(LAUNCH) --protocol infant $(GROUPS) --seeds 5 \
+	  --sweep decision.learning_rate=0.3,0.5,0.7 --sweep experimenter.infant_interest=10,20,30 \
 	  --engine $(ENGINE) --jobs 2 --no-report --out $(SENS_OUT)
-	$(LAUNCH) --protocol infant $(GROUPS) --seeds 5 --sweep decision.learning_rate=0.3,0.5,0.7 \
-	  --sweep experimenter.infant_interest=10,20,30 --engine $(ENGINE) --jobs 2 --no-report \
-	  --out $(SENS_OUT)
-	$(VENV)/bin/neony_report $(SENS_OUT)/robot-* --out $(SENS_OUT)/report-robot
-	$(VENV)/bin/neony_report $(SENS_OUT)/infant-* --out $(SENS_OUT)/report-infant
+	$(TIMED) 'sensitivity: robot report' -- $(VENV)/bin/neony_report $(SENS_OUT)/robot-* \
+	  --out $(SENS_OUT)/report-robot
+	$(TIMED) 'sensitivity: infant report' -- $(VENV)/bin/neony_report $(SENS_OUT)/infant-* \
+	  --out $(SENS_OUT)/report-infant
+	$(TIMES) --title 'make sensitivity' --steps 'sensitivity:' $(SENS_OUT)
 
 test: $(TEST_STAMP)
 	$(PY) -m pytest

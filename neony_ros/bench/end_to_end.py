@@ -40,6 +40,7 @@ import time
 
 from neony_ros import names
 from neony_ros.bench.figures import record
+from neony_ros.physics.robot import raw_steps_s as physics_floor_s
 
 CONDITIONS = names.CONDITIONS[:2]  # no_elation and elation: the two the paper compares
 OPTIONAL_FORMS = ('b0', 'c0', 'c', 'd')
@@ -50,30 +51,6 @@ RECORDER_CALLBACKS = ('_drain_tick', 'flush_due', '_poll')
 def _experimenter(a, condition: str) -> dict:
     return {'protocol': 'robot', 'condition': condition, 'seed': a.seed, 'epochs': a.epochs,
             'trials_per_epoch': a.trials, 'onset_epoch': a.onset}
-
-
-def physics_floor_s(steps: int) -> float:
-    """Wall time of ``steps`` raw mj_step calls on the robot model walking the gait."""
-    import mujoco
-
-    from neony_ros.physics import gait
-    from neony_ros.physics.robot import Robot
-    robot = Robot()
-    names, times, positions = gait.cycle(1)
-    robot.start_motion(names, times, positions)
-    rows = robot.motion_table()
-    m, d = robot.model, robot.data
-    done, start = 0, time.perf_counter()
-    while done < steps:
-        if m.nkey:
-            mujoco.mj_resetDataKeyframe(m, d, 0)
-        else:
-            mujoco.mj_resetData(m, d)
-        for row in rows[:steps - done]:
-            d.ctrl[:] = row
-            mujoco.mj_step(m, d)
-        done += min(len(rows), steps - done)
-    return time.perf_counter() - start
 
 
 def in_process(a, condition: str, profile: cProfile.Profile = None,

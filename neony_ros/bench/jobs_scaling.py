@@ -55,8 +55,8 @@ def launch(out: Path, a, jobs: int, form: str = 'processes') -> tuple:
     return wall, cpu
 
 
-_RAW_LOOP = ('from neony_ros.bench.end_to_end import physics_floor_s; physics_floor_s(2000); '
-             'print(physics_floor_s({steps}))')
+_RAW_LOOP = ('from neony_ros.physics.robot import raw_steps_s; raw_steps_s(2000); '
+             'print(raw_steps_s({steps}))')
 
 
 def machine_speedup(jobs: int, steps: int = 100_000) -> float:

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 import dataclasses
 import math
 from pathlib import Path
+import time
 
 import mujoco
 import numpy as np
@@ -571,3 +572,28 @@ class _Motion:
         rows = np.repeat(base[None, :], len(ks), axis=0)
         rows[:, self.idx] = interp
         return rows
+
+
+def raw_steps_s(steps: int) -> float:
+    """Wall time of ``steps`` raw mj_step calls on the robot model walking the gait.
+
+    Nothing but physics: the floor a run's physics steps cost (``bench/end_to_end``'s (a),
+    ``make paper``'s breakdown).
+    """
+    from neony_ros.physics import gait
+    robot = Robot()
+    joint_names, times, positions = gait.cycle(1)
+    robot.start_motion(joint_names, times, positions)
+    rows = robot.motion_table()
+    m, d = robot.model, robot.data
+    done, start = 0, time.perf_counter()
+    while done < steps:
+        if m.nkey:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        else:
+            mujoco.mj_resetData(m, d)
+        for row in rows[:steps - done]:
+            d.ctrl[:] = row
+            mujoco.mj_step(m, d)
+        done += min(len(rows), steps - done)
+    return time.perf_counter() - start

@@ -150,6 +150,7 @@ bench-all:
 	$(PY) -m neony_ros.bench.jobs_scaling
 	$(PY) -m neony_ros.bench.jobs_scaling --epochs 30 --onset 15 --forms composed \
 	  --label "30 epochs (make run's size)"
+	$(PY) -m neony_ros.bench.paper_estimate
 	$(PY) -m neony_ros.bench.sim_throughput --rounds 7
 	$(PY) -m neony_ros.bench.sim_throughput --odom-every-sample --rounds 3
 	$(PY) -m neony_ros.bench.decision_overhead

@@ -8,7 +8,8 @@ group, at its epochs; a grid point is priced as its kind at the defaults), runs 
 runs of every kind one at a time exactly as ``make paper`` runs them (composed, recorded,
 the paper's size) and takes their mean wall time as the kind's cost, with the launcher's own
 time per set beside it; then the report's time per run folder (neony_report over the measured
-folders).
+folders), and the physics alone: the runs' steps at the raw ``mj_step`` price measured
+then (the floor).
 
 The estimate: each set as its ``--jobs`` pool runs it (the runs in their order, each started
 on the first free slot, each taking its cost times jobs / speed-up while the slots are shared),
@@ -29,6 +30,7 @@ import sys
 import tempfile
 import time
 
+from neony_ros.analysis import timings
 from neony_ros.bench.figures import FIGURES_ENV, record
 
 TARGET_MIN = 45.0
@@ -103,7 +105,7 @@ def set_name(args) -> str:
 
 
 def measure_kind(kind: tuple, compose: bool, seeds: int, out: Path) -> tuple:
-    """Run ``seeds`` runs of ``kind`` one at a time: (mean run s, launcher s, folders)."""
+    """Run ``seeds`` runs of ``kind`` one at a time: (run s, steps: means; launcher s, folders)."""
     from neony_ros.launch import executable_path
     argv = [executable_path('neony_launch'), *kind_argv(kind, compose), '--seeds', str(seeds),
             '--jobs', '1', '--no-report', '--out', str(out)]
@@ -113,9 +115,19 @@ def measure_kind(kind: tuple, compose: bool, seeds: int, out: Path) -> tuple:
     if proc.returncode != 0:
         raise SystemExit(f'error: {" ".join(argv)} failed (exit {proc.returncode}):\n'
                          + proc.stdout[-2000:])
-    folders = sorted(p.parent for p in out.glob('*/summary.json'))
-    runs = [json.loads((f / 'summary.json').read_text())['wall_time_s'] for f in folders]
-    return statistics.mean(runs), max(0.0, wall - sum(runs)), folders
+    runs = timings.read_runs(out)
+    walls = [r['wall_s'] for r in runs]
+    return (statistics.mean(walls), statistics.mean(r['steps'] for r in runs),
+            max(0.0, wall - sum(walls)), sorted(p.parent for p in out.glob('*/summary.json')))
+
+
+def report_s_per_folder(folders: list, out: Path) -> float:
+    """Wall seconds per run folder of one neony_report over ``folders``."""
+    from neony_ros.launch import executable_path
+    t0 = time.monotonic()
+    subprocess.run([executable_path('neony_report'), *map(str, folders), '--out', str(out)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return (time.monotonic() - t0) / len(folders)
 
 
 def pool_s(costs: list, jobs: int, speedup: float) -> float:
@@ -166,20 +178,18 @@ def main(argv=None) -> int:
         speedup, where = 1.0, 'none measured: --jobs 2 priced as --jobs 1'
     from neony_ros.ros.env import apply_ros_defaults
     apply_ros_defaults()
-    cost, launcher, folders = {}, [], []
+    cost, steps, launcher, folders = {}, {}, [], []
     with tempfile.TemporaryDirectory(prefix='neony-paper-estimate-') as tmp:
         for i, (kind, (n, compose)) in enumerate(kinds.items()):
-            cost[kind], own, made = measure_kind(kind, compose, a.seeds, Path(tmp) / f'k{i}')
+            cost[kind], steps[kind], own, made = measure_kind(kind, compose, a.seeds,
+                                                              Path(tmp) / f'k{i}')
             launcher.append(own)
             folders += made
             print(f'paper_estimate: {kind_name(kind)}: {cost[kind]:.1f} s a run '
                   f'({a.seeds} measured), {n} in make paper', flush=True)
-        from neony_ros.launch import executable_path
-        t0 = time.monotonic()
-        subprocess.run([executable_path('neony_report'), *map(str, folders), '--out',
-                        str(Path(tmp) / 'report')], check=True, stdout=subprocess.DEVNULL)
-        report_per_run = (time.monotonic() - t0) / len(folders)
+        report_per_run = report_s_per_folder(folders, Path(tmp) / 'report')
     own = statistics.median(launcher)
+    price = timings.step_price_s()
     total = 0.0
     print(f'\nmake paper, estimated from one-at-a-time runs of each kind and a speed-up of '
           f'{speedup:.2f} ({where})')
@@ -197,9 +207,14 @@ def main(argv=None) -> int:
           f'{"":>5} {"":>8} {report_s:8.0f}')
     print(f'  {"make paper":<58} {n_runs:5d} {"":>8} {total:8.0f} = {total / 60:.1f} min '
           f'(target <= {TARGET_MIN:g} min)')
+    print(f'  {"kind":<44} {"runs":>4} {"s a run":>8} {"run-s":>7} {"physics run-s":>14}')
     for kind, (n, _) in sorted(kinds.items(), key=lambda kv: -kv[1][0] * cost[kv[0]]):
-        print(f'  {kind_name(kind):<40} {n:4d} runs x {cost[kind]:6.1f} s = '
-              f'{n * cost[kind]:7.0f} run-s')
+        print(f'  {kind_name(kind):<44} {n:4d} {cost[kind]:8.1f} {n * cost[kind]:7.0f} '
+              f'{n * steps[kind] * price:14.0f}')
+    physics = sum(n * steps[kind] * price for kind, (n, _) in kinds.items())
+    print(f'  physics alone (raw mj_step at {price * 1e6:.1f} us a step, measured now, the same '
+          f'steps): {physics:.0f} run-s, {physics / 120:.1f} min on 2 cores at a speed-up of 2: '
+          'the floor')
     record('make paper, estimated', total / 60, f'<= {TARGET_MIN:g} min',
            total / 60 <= TARGET_MIN, 'min')
     return 0

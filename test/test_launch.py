@@ -73,11 +73,15 @@ def alive(pid: int) -> bool:
 
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
-    """One run in the caller's domain, and seeds 0 and 1 with --jobs 2 in domains of their own."""
+    """One run in the caller's domain, and seeds 0 and 1 with --jobs 2 in domains of their own.
+
+    The pair's report is made by test_neony_report_reads_real_run_bags_into_figures_and_tables
+    (with the single run's): the launcher's own report is the single run's.
+    """
     out = tmp_path_factory.mktemp('launch')
     single = run_launcher(*SHORT, '--condition', 'no_elation', '--out', str(out / 'single'))
     pair = run_launcher(*SHORT, '--condition', 'no_elation', '--seeds', '2', '--jobs', '2',
-                        '--out', str(out / 'pair'))
+                        '--no-report', '--out', str(out / 'pair'))  # its runs are reported below
     return out, single, pair
 
 

@@ -110,16 +110,24 @@ def test_a_domain_another_graph_holds_is_left_and_the_run_finishes_in_another(tm
         assert summary['finished'] and Path(summary['bag']).exists()
 
 
-def test_the_next_run_starts_while_the_run_before_stops(tmp_path, capsys):
-    with _free_domains(3) as domains:
-        code = run_all([_spec(k, tmp_path) for k in range(3)], jobs=2, domains=domains)
-    lines = capsys.readouterr().out.splitlines()
+def test_the_next_run_starts_while_the_run_before_stops_and_a_domain_takes_one_after_another(
+        tmp_path, capsys):
+    with _free_domains(3) as held:
+        code = run_all([_spec(k, tmp_path) for k in range(4)], jobs=2, domains=held)
+    out = capsys.readouterr().out
+    lines = out.splitlines()
     assert code == 0, lines
     third = lines.index(next(x for x in lines if x.startswith(
         'neony_launch: starting robot-no_elation-seed2')))
     first_done = lines.index(next(x for x in lines if ' done in domain ' in x))
     # The third run was handed out when a run's experiment ended, before that run had stopped.
     assert third < first_done, lines
+    assert 'moves to' not in out and 'already has a running graph' not in out, out
+    domains = [json.loads((tmp_path / f'robot-no_elation-seed{k}' / 'summary.json')
+                          .read_text())['domain_id'] for k in range(4)]
+    # Four runs in three domains: a domain held a run after another, watched by the same probe
+    # (which did not take that run's leaving nodes for another graph).
+    assert set(domains) <= set(held) and len(set(domains)) < 4, domains
 
 
 def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experiment_is_over(
@@ -133,19 +141,6 @@ def test_run_one_tells_progress_only_epochs_and_stopping_once_when_the_experimen
     assert [e['epoch'] for e in events] == [1, 2]
     assert all(set(e) == {'run', 'epoch', 'epochs', 'domain'} for e in events), events
     assert stops == [2]  # once, after the last epoch had started
-
-
-def test_a_worker_runs_one_run_after_another_in_its_domain_without_taking_it_for_busy(
-        tmp_path, capsys):
-    with _free_domains(2) as held:
-        code = run_all([_spec(k, tmp_path) for k in range(4)], jobs=2, domains=held)
-    out = capsys.readouterr().out
-    assert code == 0, out
-    assert 'moves to' not in out and 'already has a running graph' not in out, out
-    domains = [json.loads((tmp_path / f'robot-no_elation-seed{k}' / 'summary.json')
-                          .read_text())['domain_id'] for k in range(4)]
-    # Four runs in two domains: a domain held a run after another, watched by the same probe.
-    assert set(domains) <= set(held), domains
 
 
 def test_with_jobs_1_a_failed_run_is_said_and_the_next_runs_still_run(monkeypatch, tmp_path,

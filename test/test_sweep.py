@@ -12,7 +12,6 @@ from test_launch import run_launcher, SHORT
 from test_report import synthetic_run
 import yaml
 
-from harness import executable, start_process
 from neony_ros import launch
 from neony_ros.analysis.report import write_figures
 from neony_ros.launch import build_specs, effective_params, make_parser, params_header
@@ -176,11 +175,8 @@ def test_a_swept_run_set_on_the_local_pool_writes_one_folder_per_grid_point(tmp_
         params = (folder / 'params.yaml').read_text()
         assert params.startswith('# neony_launch --sweep grid point: tau_min=')
         assert yaml.safe_load(params)['decision']['ros__parameters']['tau_min'] == value
-    report = start_process([executable('neony_report'), *(str(tmp_path / n) for n in names),
-                            '--out', str(tmp_path / 'again')])
-    text, _ = report.communicate(timeout=120)
-    assert report.returncode == 0, text
-    groups = json.loads((tmp_path / 'again' / 'summary.json').read_text())['groups']
+    # The set's report (neony_report's write_report) pools the runs by grid point.
+    groups = json.loads((tmp_path / 'report' / 'summary.json').read_text())['groups']
     assert list(groups) == ['no_elation tau_min=0.5', 'no_elation tau_min=2']
     assert (tmp_path / 'report' / 'choices_no_elation_tau_min=2.png').exists()
 

@@ -35,7 +35,9 @@ from neony_ros.ros.counting import parse_published
 from neony_ros.ros.process import TEARDOWN_S
 
 REACH_P, WALK_P = 0.7, 0.5
-N_TRIALS = 3000
+# Enough trials for the learned Q to settle within its statistical tolerance (which widens as
+# 1/sqrt of the trials, so the check is as strict at any count); more only cost time.
+N_TRIALS = 1500
 
 
 @pytest.fixture

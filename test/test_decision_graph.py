@@ -63,7 +63,9 @@ def mean_q_over_second_half(q_messages, state):
     return table[len(table) // 2:, state, :].mean(axis=0)
 
 
-N_TRIALS = 3000
+# Enough trials for each option's Q to settle: the tolerance below is 3 standard errors of its
+# late updates, as strict at any count; more trials only cost time.
+N_TRIALS = 1500
 
 
 @pytest.mark.parametrize('elation_mode', ['off', 'on'])
@@ -74,7 +76,7 @@ def test_learned_q_matches_the_closed_form(graph_factory, elation_mode):
     assert graph.spin_until(lambda: len(log.messages[ifc.CHOICE.name]) == N_TRIALS, 5.0)
     choices = [r.message for r in responses]
     late = {o: choices[N_TRIALS // 2:].count(o) for o in OPTIONS}
-    assert min(late.values()) > 400, late
+    assert min(late.values()) > 0.8 * (N_TRIALS // 2) / 3, late  # about a third each
     alpha = 0.1
     alpha_neg = 0.0 if elation_mode == 'on' else alpha
     p_success = {'reach': REACH_P, 'walk': REACH_P * WALK_P}

@@ -178,14 +178,14 @@ def test_the_env_and_the_walking_node_learn_the_same_curve_for_the_same_seed():
     defaults): per episode the same success, fall, transitions and advance, bit for bit.
     """
     from neony_ros.experiments import gym_baselines
-    for seed in (0, 1):
-        env = gym_baselines.run_policy('q', seed, 30)
-        nodes = gym_baselines.node_episodes(seed, 30)
-        assert [(e[0], e[1], e[2], e[4]) for e in env] == nodes
-        # Falls, and advances that differ from episode to episode: the execution error is
-        # applied alike (the first goal comes after 30-70 mature walks, docs/physics.md).
-        assert any(e[1] for e in env) and len({e[4] for e in env}) > 10
-        assert gym_baselines.same_episodes(env, nodes) == 30
+    # Seed 1, not the default 0: a side that left its seed at the default would differ.
+    env = gym_baselines.run_policy('q', 1, 30)
+    nodes = gym_baselines.node_episodes(1, 30)
+    assert [(e[0], e[1], e[2], e[4]) for e in env] == nodes
+    # Falls, and advances that differ from episode to episode: the execution error is
+    # applied alike (the first goal comes after 30-70 mature walks, docs/physics.md).
+    assert any(e[1] for e in env) and len({e[4] for e in env}) > 10
+    assert gym_baselines.same_episodes(env, nodes) == 30
 
 
 def test_observation_is_a_fresh_array_of_the_documented_fields():

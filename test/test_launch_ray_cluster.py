@@ -46,7 +46,8 @@ def cluster():
 
 
 def test_a_sweep_on_a_two_raylet_cluster_runs_on_both_and_stays_on_loopback(cluster, tmp_path):
-    code, out = run_launcher(*SHORT, '--condition', 'no_elation', '--seeds', '2',
+    # Composed, as `make sensitivity ENGINE=ray` runs (test_launch_ray runs a process per node).
+    code, out = run_launcher(*SHORT, '--condition', 'no_elation', '--seeds', '2', '--compose',
                              '--engine', 'ray', '--ray-address', cluster.address,
                              '--out', str(tmp_path), timeout_s=240)
     assert code == 0, out

@@ -22,6 +22,7 @@ from importlib import metadata as importlib_metadata
 import os
 from pathlib import Path
 import re
+import sys
 import time
 
 from neony_ros.bag import definitions
@@ -53,8 +54,23 @@ def ros_distro() -> str:
     return os.environ.get('ROS_DISTRO') or _wheel_distro()
 
 
+#: The folder a ros-<distro>-rclpy (or -common-interfaces) wheel installs its metadata in.
+_WHEEL_INFO = re.compile(r'ros[-_]([a-z]+)[-_](rclpy|common[-_]interfaces)-[^/]*\.dist-info')
+
+
 @lru_cache(maxsize=1)
 def _wheel_distro() -> str:
+    # The metadata folders' names first: one listing per path entry, about 50x faster here than
+    # parsing every installed distribution's metadata (each recorder's start, composed too).
+    for entry in sys.path:
+        try:
+            names = sorted(os.listdir(entry or '.'))
+        except OSError:
+            continue
+        for name in names:
+            match = _WHEEL_INFO.fullmatch(name)
+            if match:
+                return match.group(1)
     for dist in importlib_metadata.distributions():
         name = dist.metadata['Name'] or ''
         match = re.fullmatch(r'ros-([a-z]+)-(rclpy|common-interfaces)', name)

@@ -102,6 +102,15 @@ def launcher(capsys):
         signal.signal(sig, handler)
 
 
+# The sample report of the page suites (test_report_html, test_report_browser), written once
+# for both: they only read it (the browser suite adds a probe page of its own beside it).
+@pytest.fixture(scope='session')
+def sample_report(tmp_path_factory):
+    from test_report_html import write_sample_report
+    out = tmp_path_factory.mktemp('report')
+    return out, write_sample_report(out)
+
+
 # The sample bag of the bag-format suites (test_bag_format, test_bag_recovery): one message of
 # every kind the graph publishes, serialised by rclpy (bag_samples.py).
 @pytest.fixture(scope='module')

@@ -13,7 +13,7 @@ import tempfile
 from urllib.parse import unquote
 
 import pytest
-from test_report_html import parse_tables, write_sample_report
+from test_report_html import parse_tables
 
 CHROMIUM = '/usr/bin/chromium'
 pytestmark = pytest.mark.skipif(
@@ -36,9 +36,8 @@ def dump_dom(page: Path, *extra: str) -> str:
 
 
 @pytest.fixture(scope='module')
-def rendered(tmp_path_factory):
-    out = tmp_path_factory.mktemp('report')
-    write_sample_report(out)
+def rendered(sample_report):
+    out, _ = sample_report  # write_sample_report's files, shared with test_report_html
     return out, dump_dom(out / 'index.html')
 
 

@@ -125,10 +125,9 @@ def write_sample_report(out: Path) -> list:
 
 
 @pytest.fixture(scope='module')
-def report(tmp_path_factory):
-    """Write :func:`write_sample_report`; parse its page."""
-    out = tmp_path_factory.mktemp('report')
-    written = write_sample_report(out)
+def report(sample_report):
+    """:func:`write_sample_report`'s files (conftest's session fixture); its page parsed."""
+    out, written = sample_report
     page = Page()
     text = (out / 'index.html').read_text(encoding='utf-8')
     page.feed(text)

@@ -39,8 +39,8 @@ $(TEST_STAMP): $(STAMP) requirements-test.txt
 
 # `make run` = the paper's mechanism in at most 15 minutes on 2 cores: the three robot conditions
 # (no_elation; elation: forced on, the paper's simulation; dynamic: elation once the far object
-# is got after a prolonged frustrated spell, the paper's elation detected; 5 seeds, 30 epochs of
-# 10 trials, walking onset after epoch 15), the infant protocol (4 groups x 10 seeds), then the
+# is got after a prolonged frustrated spell, the paper's elation detected; 5 seeds, 50 epochs of
+# 10 trials, walking onset after epoch 20), the infant protocol (4 groups x 10 seeds), then the
 # report in runs/make-run/report. `make paper` is the full study at the paper's size (hours),
 # `make chain` the grid of the detected chain, `make sensitivity` the robustness grids.
 RUN_OUT ?= runs/make-run
@@ -58,7 +58,7 @@ GROUPS := --group nine_month --group non_walker --group walker_with_help --group
 run: $(STAMP)
 	@start=$$(date +%s); rm -rf $(RUN_OUT) && \
 	$(LAUNCH) --protocol robot --condition no_elation --condition dynamic --condition elation \
-	  --seeds 5 --epochs 30 --onset-epoch 15 --trials-per-epoch 10 --jobs 3 --no-report \
+	  --seeds 5 --epochs 50 --onset-epoch 20 --trials-per-epoch 10 --jobs 3 --no-report \
 	  --out $(RUN_OUT) && \
 	$(LAUNCH) --protocol infant $(GROUPS) --seeds 10 --jobs 3 --no-report --out $(RUN_OUT) && \
 	$(VENV)/bin/neony_report $(RUN_OUT)/robot-* $(RUN_OUT)/infant-* --out $(RUN_OUT)/report && \

@@ -55,7 +55,7 @@ def test_earlier_grids_name_the_skill_they_ran_on_so_that_new_defaults_do_not_ch
     from neony_ros.model.walking import WalkingConfig
     v1, v2 = cs.points('v1')['centre'], cs.points('v2')['centre']
     assert v1['walking.stepping_prior'] == 0.0 and v1['walking.practice_exponent'] == 1.0
-    assert v1['walking.practice_walks'] == 200.0
+    assert v1['walking.practice_walks'] == 200.0 and v1['walking.learning_rate'] == 0.2
     assert v2['walking.stepping_prior'] == 20.0 and v2['walking.learning_rate'] == 0.2
     # The grid make chain runs is on the defaults: it names no skill parameter at its centre.
     assert not any(k.startswith('walking.') for k in cs.points(cs.GRID)['centre'])

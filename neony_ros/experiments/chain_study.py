@@ -35,7 +35,7 @@ from neony_ros.analysis import verdict
 #: the first practised one: execution error 1.5 deg halving hyperbolically over 200 walks, the
 #: stepping order learned from nothing (0 of 10 points held; docs/mechanism.md section 4).
 _V1_SKILL = {'walking.practice_walks': 200.0, 'walking.practice_exponent': 1.0,
-             'walking.stepping_prior': 0.0}
+             'walking.stepping_prior': 0.0, 'walking.learning_rate': 0.2}
 #: The second grid of 2026-12-25, fixed before any of its runs (7467481): the same centre and
 #: changes on the skill with the stepping cycle known before the onset (stepping_prior 20) and
 #: an error falling slowly, then fast around 150 walks (practice_exponent 2), walking learning
@@ -47,57 +47,46 @@ _V2_SKILL = {'walking.stepping_prior': 20.0, 'walking.learning_rate': 0.2,
 #: skill whose early successes survive the first falls (stepping_prior 30, walking learning
 #: rate 0.1: in-process every one of 6 seeds gets 2-7 of its first 20 walks right, against
 #: 0-6 with v2's), and the prior varied to 15.
+_CENTRE = {'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
+           'affect.duration_trials': 150}
+
+
+def _changes(skill: Dict[str, Dict[str, object]], exact: Dict[str, object]) -> Dict[str, dict]:
+    """Return a grid's points as changes to its centre, in the order they run.
+
+    ``skill`` holds the grid's own changes of the walking skill, ``exact`` the control of the
+    module learned in one jump; the other changes are every grid's.
+    """
+    return {'centre': {},
+            'tau_gain=6': {'decision.tau_gain': 6.0},
+            **skill,
+            'spell_scope=global': {'affect.spell_scope': 'global'},
+            'duration_trials=50': {'affect.duration_trials': 50},
+            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
+                                              'affect.duration_trials': 50},
+            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
+                                                      'affect.duration_trials': 50},
+            # Controls: the module learned in one jump, and the temperature of before.
+            'exact_walking': exact,
+            'tau_gain=4': {'decision.tau_gain': 4.0}}
+
+
+_EXACT = {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
+          'walking.stepping_prior': 0.0}
+#: Each grid: (centre, {point: change}).
 GRIDS: Dict[str, tuple] = {
-    'v1': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
-            'affect.duration_trials': 150, **_V1_SKILL},
-           {'centre': {},
-            'tau_gain=6': {'decision.tau_gain': 6.0},
-            'practice_walks=100': {'walking.practice_walks': 100.0},
-            'practice_walks=400': {'walking.practice_walks': 400.0},
-            'spell_scope=global': {'affect.spell_scope': 'global'},
-            'duration_trials=50': {'affect.duration_trials': 50},
-            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
-                                              'affect.duration_trials': 50},
-            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
-                                                      'affect.duration_trials': 50},
-            # Controls: the skill learned in one jump (exact execution), today's temperature.
-            'exact_walking': {'walking.execution_noise_deg': 0.0,
-                              'walking.learning_rate': 0.5},
-            'tau_gain=4': {'decision.tau_gain': 4.0}}),
-    'v2': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
-            'affect.duration_trials': 150, **_V2_SKILL},
-           {'centre': {},
-            'tau_gain=6': {'decision.tau_gain': 6.0},
-            'practice_walks=100': {'walking.practice_walks': 100.0},
-            'practice_walks=250': {'walking.practice_walks': 250.0},
-            'stepping_prior=10': {'walking.stepping_prior': 10.0},
-            'spell_scope=global': {'affect.spell_scope': 'global'},
-            'duration_trials=50': {'affect.duration_trials': 50},
-            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
-                                              'affect.duration_trials': 50},
-            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
-                                                      'affect.duration_trials': 50},
-            # Controls: the module learned in one jump, and the temperature of the defaults.
-            'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
-                              'walking.stepping_prior': 0.0},
-            'tau_gain=4': {'decision.tau_gain': 4.0}}),
-    'v3': ({'decision.tau_gain': 8.0, 'affect.spell_scope': 'per_object',
-            'affect.duration_trials': 150},
-           {'centre': {},
-            'tau_gain=6': {'decision.tau_gain': 6.0},
-            'practice_walks=100': {'walking.practice_walks': 100.0},
-            'practice_walks=250': {'walking.practice_walks': 250.0},
-            'stepping_prior=15': {'walking.stepping_prior': 15.0},
-            'spell_scope=global': {'affect.spell_scope': 'global'},
-            'duration_trials=50': {'affect.duration_trials': 50},
-            'tau_gain=6,duration_trials=50': {'decision.tau_gain': 6.0,
-                                              'affect.duration_trials': 50},
-            'spell_scope=global,duration_trials=50': {'affect.spell_scope': 'global',
-                                                      'affect.duration_trials': 50},
-            # Controls: the module learned in one jump, and the temperature of the defaults.
-            'exact_walking': {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5,
-                              'walking.stepping_prior': 0.0},
-            'tau_gain=4': {'decision.tau_gain': 4.0}}),
+    'v1': ({**_CENTRE, **_V1_SKILL}, _changes(
+        {'practice_walks=100': {'walking.practice_walks': 100.0},
+         'practice_walks=400': {'walking.practice_walks': 400.0}},
+        {'walking.execution_noise_deg': 0.0, 'walking.learning_rate': 0.5})),
+    'v2': ({**_CENTRE, **_V2_SKILL}, _changes(
+        {'practice_walks=100': {'walking.practice_walks': 100.0},
+         'practice_walks=250': {'walking.practice_walks': 250.0},
+         'stepping_prior=10': {'walking.stepping_prior': 10.0}}, _EXACT)),
+    'v3': (dict(_CENTRE), _changes(
+        {'practice_walks=100': {'walking.practice_walks': 100.0},
+         'practice_walks=250': {'walking.practice_walks': 250.0},
+         'stepping_prior=15': {'walking.stepping_prior': 15.0}}, _EXACT)),
 }
 #: The grid `make chain` runs.
 GRID = 'v3'

@@ -33,15 +33,24 @@ import numpy as np
 BLOCK = 20
 
 
-def run_policy(policy: str, seed: int, episodes: int) -> list:
-    """Run one policy's episodes for one seed; (success, fell, steps, return, advance) each."""
+def run_policy(policy: str, seed: int, episodes: int, walking=None) -> list:
+    """Run one policy's episodes for one seed; (success, fell, steps, return, advance) each.
+
+    ``walking`` overrides walking parameters (names of WalkingConfig): the task's go to the
+    env, all of them to the learner.
+    """
+    from dataclasses import replace
+
     import gymnasium as gym
 
     import neony_ros.gym  # noqa: F401 (registers neony/Walk-v0)
+    from neony_ros.gym.walk import TASK_PARAMETERS
     from neony_ros.model.walking import WalkingConfig, WalkingLearner
-    env = gym.make('neony/Walk-v0')
+    walking = dict(walking or {})
+    env = gym.make('neony/Walk-v0',
+                   walking={k: v for k, v in walking.items() if k in TASK_PARAMETERS})
     env.action_space.seed(seed)
-    learner = WalkingLearner(WalkingConfig(seed=seed))
+    learner = WalkingLearner(replace(WalkingConfig(seed=seed), **walking))
     out = []
     try:
         for e in range(episodes):

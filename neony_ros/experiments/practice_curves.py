@@ -43,30 +43,8 @@ def parse_setting(text: str) -> Dict[str, float]:
 
 def run(setting: Dict[str, float], seed: int, episodes: int) -> List[int]:
     """Return 1/0 success per mature episode for one seed of one setting."""
-    from dataclasses import replace
-
-    import gymnasium as gym
-
-    import neony_ros.gym  # noqa: F401 (registers neony/Walk-v0)
-    from neony_ros.gym.walk import TASK_PARAMETERS
-    from neony_ros.model.walking import WalkingConfig, WalkingLearner
-    task = {k: v for k, v in setting.items() if k in TASK_PARAMETERS}
-    env = gym.make('neony/Walk-v0', walking=task)
-    learner = WalkingLearner(replace(WalkingConfig(seed=seed), **setting))
-    out = []
-    try:
-        for e in range(episodes):
-            _, info = env.reset(seed=seed if e == 0 else None)
-            state, done = env.unwrapped.posture, False
-            while not done:
-                action = learner.choose(state)
-                _, reward, terminated, truncated, info = env.step(action)
-                learner.learn(state, action, reward, None if terminated else action)
-                state, done = action, terminated or truncated
-            out.append(int(info['is_success']))
-    finally:
-        env.close()
-    return out
+    from neony_ros.experiments.gym_baselines import run_policy
+    return [int(episode[0]) for episode in run_policy('q', seed, episodes, setting)]
 
 
 def main(argv=None) -> int:
